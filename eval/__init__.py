@@ -1,0 +1,1 @@
+"""swarmzoo.eval: evaluation runner, metrics, statistics, lower bounds, leaderboard, plots, rerun, bench."""
