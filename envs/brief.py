@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from swarmzoo.envs.observation_layout import ObsLayout
+
 MISSIONS = ("find_target", "explore")
 MODES = ("2.5d", "2d")
 
@@ -33,12 +35,22 @@ class CameraModel:
     height_px: int = 720
     marker_size_m: float = 0.15
     min_marker_px: float = 35.0
-    detection_range_m: float = 3.0
 
     @property
     def focal_px(self) -> float:
         """Horizontal focal length in pixels (pinhole model)."""
         return (self.width_px / 2.0) / math.tan(self.hfov_rad / 2.0)
+
+    @property
+    def detection_range_m(self) -> float:
+        """Farthest distance at which a marker is recognised.
+
+        A square marker of side ``s`` at distance ``d`` spans ``f * s / d`` pixels in a pinhole
+        camera of focal length ``f`` (pixels). ArUco detection needs the marker to span at least
+        ``min_marker_px`` pixels, so ``d_max = f * s / min_marker_px``. For the AR.Drone 2.0
+        (f = 640 / tan(42°) ≈ 711 px), a 0.15 m marker and 35 px: d_max ≈ 3.05 m.
+        """
+        return self.focal_px * self.marker_size_m / self.min_marker_px
 
 
 @dataclass(frozen=True)
@@ -71,6 +83,7 @@ class MissionBrief:
         home_radius_m: how close to its takeoff point a drone must land to count as home.
         coverage_goal: fraction of free area the camera must see for Explore to succeed.
         n_mission_points: the scenario's suggested number of mission points K for k-means.
+        obs_layout: the named layout of each agent's observation vector.
         mode: ``"2.5d"`` (take-off and landing) or ``"2d"`` (fixed altitude).
         comms: latency and loss of the GMP <-> AMP channel in this scenario.
         lidar_range_m: maximum lidar range.
@@ -94,6 +107,7 @@ class MissionBrief:
     home_radius_m: float
     coverage_goal: float
     n_mission_points: int
+    obs_layout: ObsLayout
     mode: str = "2.5d"
     comms: CommsConfig = field(default_factory=CommsConfig)
     lidar_range_m: float = 4.0
