@@ -54,9 +54,10 @@ def wall_distances(
 ) -> np.ndarray:
     """Distance from ``(px, py)`` (``(N, 1)``) along ``(dx, dy)`` (``(N, R)``) to the zone boundary."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        tx = (np.where(dx > 0.0, width, 0.0) - px) / dx
-        ty = (np.where(dy > 0.0, height, 0.0) - py) / dy
-    # fmin skips the NaN of 0/0 (a ray parallel to a wall it sits on); negative = outside the zone.
+        tx = np.where(dx > 0.0, width - px, px) / np.abs(dx)
+        ty = np.where(dy > 0.0, height - py, py) / np.abs(dy)
+    # A ray parallel to a wall gives +inf (or NaN for 0/0 on the wall, which fmin skips); a
+    # negative distance means the origin is outside the zone and is clamped to 0.
     t = np.fmin(tx, ty)
     np.maximum(t, 0.0, out=t)
     return t
