@@ -1,0 +1,274 @@
+"""Sampling the Mission Zone and k-means clustering (paper III-B, "Sample the Mission Zone").
+
+The GMP scatters random points over the Mission Zone and clusters them with k-means into K
+clusters; the centroids are the mission points and the clusters form a Voronoi partition.
+
+``kmeans`` is Lloyd's algorithm with the paper's two steps: the assignment step (Eq. 1) done as a
+nearest-centroid query on a ``cKDTree`` and the update step (Eq. 2) done with ``np.bincount``.
+Why not ``scipy.cluster.vq.kmeans2``: its assignment is a dense S x K distance computation, so one
+iteration at S = 50,000 samples and K = 10,000 clusters costs 5e8 distance evaluations; a k-d tree
+query is O(S log K) per iteration, which keeps the 1,000-UAV / 10,000-point plan within seconds.
+
+``project_to_free`` is a documented deviation from the paper: the paper's zones never put a
+centroid inside an obstacle; ours may (obstacles are random), so any mission point inside an
+inflated obstacle or too close to a wall is moved to the nearest free spot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+# k-means++ seeding costs O(S * K) (one distance pass per chosen centre); above this many
+# sample-centre products the seeding is a uniform draw of K distinct samples instead.
+_KMEANSPP_MAX_WORK = 5_000_000
+
+
+def _as_points(points: np.ndarray, name: str) -> np.ndarray:
+    arr = np.asarray(points, dtype=np.float64)
+    if arr.size == 0:
+        return np.zeros((0, 2))
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"{name}: shape {arr.shape}, expected (n, 2)")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: contains NaN or inf")
+    return arr
+
+
+def _as_obstacles(obstacles: np.ndarray | None) -> np.ndarray:
+    if obstacles is None:
+        return np.zeros((0, 3))
+    arr = np.asarray(obstacles, dtype=np.float64)
+    if arr.size == 0:
+        return np.zeros((0, 3))
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"obstacles: shape {arr.shape}, expected (M, 3) rows (x, y, r)")
+    if np.any(arr[:, 2] < 0):
+        raise ValueError("obstacles: radius (column 2) must be >= 0")
+    return arr
+
+
+def _zone(zone_size: tuple[float, float]) -> tuple[float, float]:
+    w, h = (float(v) for v in zone_size)
+    if not (w > 0 and h > 0):
+        raise ValueError(f"zone_size: {zone_size!r}, expected two positive numbers (W, H)")
+    return w, h
+
+
+def sample_zone(
+    zone_size: tuple[float, float],
+    n_samples: int,
+    rng: np.random.Generator,
+    obstacles: np.ndarray | None = None,
+    clearance: float = 0.0,
+) -> np.ndarray:
+    """Uniform random points over ``[0, W] x [0, H]`` (the paper's Mission Zone sampling).
+
+    With ``obstacles``, points closer than ``r + clearance`` to an obstacle centre are rejected
+    and redrawn, so the k-means centroids gravitate to free space.
+
+    Returns:
+        ``(n_samples, 2)`` float array.
+    """
+    w, h = _zone(zone_size)
+    if not isinstance(n_samples, (int, np.integer)) or n_samples < 0:
+        raise ValueError(f"n_samples: {n_samples!r}, expected an integer >= 0")
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng: expected numpy.random.Generator, got {type(rng).__name__}")
+    if clearance < 0:
+        raise ValueError(f"clearance: {clearance}, expected >= 0")
+    obs = _as_obstacles(obstacles)
+    if obs.shape[0] == 0:
+        return rng.uniform((0.0, 0.0), (w, h), size=(int(n_samples), 2))
+    tree = cKDTree(obs[:, :2])
+    inflated = obs[:, 2] + clearance
+    rmax = float(inflated.max())
+    out: list[np.ndarray] = []
+    have = 0
+    for _ in range(1000):
+        if have >= n_samples:
+            break
+        batch = rng.uniform((0.0, 0.0), (w, h), size=(max(2 * (n_samples - have), 64), 2))
+        keep = np.ones(len(batch), dtype=bool)
+        for i, near in enumerate(tree.query_ball_point(batch, rmax)):
+            if near:
+                d = np.hypot(*(batch[i] - obs[near, :2]).T)
+                keep[i] = bool(np.all(d >= inflated[near]))
+        out.append(batch[keep])
+        have += int(keep.sum())
+    else:  # pragma: no cover - only when obstacles cover (almost) the whole zone
+        raise ValueError("obstacles: inflated obstacles leave (almost) no free space to sample")
+    return np.concatenate(out)[: int(n_samples)]
+
+
+def _init_centroids(points: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """k-means++ seeding for small problems, K distinct random samples for large ones."""
+    s = len(points)
+    if s * k > _KMEANSPP_MAX_WORK:
+        return points[rng.choice(s, size=k, replace=False)].copy()
+    centres = np.empty((k, 2))
+    centres[0] = points[rng.integers(s)]
+    d2 = np.sum((points - centres[0]) ** 2, axis=1)
+    for i in range(1, k):
+        total = d2.sum()
+        if total <= 0.0:  # fewer distinct samples than k: the rest are duplicates
+            j = int(rng.integers(s))
+        else:
+            j = int(np.searchsorted(np.cumsum(d2), rng.uniform(0.0, total)))
+            j = min(j, s - 1)
+        centres[i] = points[j]
+        np.minimum(d2, np.sum((points - centres[i]) ** 2, axis=1), out=d2)
+    return centres
+
+
+def kmeans(
+    points: np.ndarray,
+    k: int,
+    rng: np.random.Generator,
+    max_iter: int = 100,
+    tol: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lloyd's k-means, the paper's Eq. 1-3.
+
+    Args:
+        points: ``(S, 2)`` samples, S >= k.
+        k: number of clusters K (the number of mission points).
+        rng: seeds the initial centroids (k-means++ when S*K is small, else K random samples).
+        max_iter: cap on assignment/update rounds.
+        tol: stop when at most this fraction of samples changed cluster in a round; the default
+            0 is the paper's criterion (assignments no longer change).
+
+    Returns:
+        ``(centroids (k, 2), labels (S,))``.
+    """
+    pts = _as_points(points, "points")
+    if not isinstance(k, (int, np.integer)) or k < 1:
+        raise ValueError(f"k: {k!r}, expected an integer >= 1")
+    if len(pts) < k:
+        raise ValueError(f"points: {len(pts)} samples for k={k} clusters; need at least k")
+    if max_iter < 1:
+        raise ValueError(f"max_iter: {max_iter}, expected >= 1")
+    if not 0.0 <= tol < 1.0:
+        raise ValueError(f"tol: {tol}, expected 0 <= tol < 1")
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng: expected numpy.random.Generator, got {type(rng).__name__}")
+    k = int(k)
+    s = len(pts)
+    centroids = _init_centroids(pts, k, rng)
+    labels = np.full(s, -1, dtype=np.intp)
+    for _ in range(max_iter):
+        # Eq. 1 (assignment): each sample joins the cluster of its nearest centroid.
+        dist, new_labels = cKDTree(centroids).query(pts, k=1)
+        changed = int(np.count_nonzero(new_labels != labels))
+        labels = new_labels
+        # Eq. 2 (update): each centroid becomes the mean of its members.
+        counts = np.bincount(labels, minlength=k)
+        sx = np.bincount(labels, weights=pts[:, 0], minlength=k)
+        sy = np.bincount(labels, weights=pts[:, 1], minlength=k)
+        empty = counts == 0
+        nonempty = ~empty
+        centroids[nonempty, 0] = sx[nonempty] / counts[nonempty]
+        centroids[nonempty, 1] = sy[nonempty] / counts[nonempty]
+        if empty.any():
+            # An empty cluster takes over the samples farthest from their centroids, one each
+            # (deterministic: ties broken by sample index), so every cluster stays in use.
+            far = np.argsort(-dist, kind="stable")[: int(empty.sum())]
+            centroids[np.flatnonzero(empty)] = pts[far]
+            labels[far] = np.flatnonzero(empty)
+            changed = max(changed, 1)
+        # Eq. 3: converged when the assignments no longer change (the objective is stationary).
+        if changed <= tol * s:
+            break
+    return centroids, labels
+
+
+def project_to_free(
+    points: np.ndarray,
+    obstacles: np.ndarray | None,
+    clearance: float,
+    zone_size: tuple[float, float],
+    drone_radius: float,
+) -> np.ndarray:
+    """Move points inside inflated obstacles or too close to a wall to the nearest free spot.
+
+    The required gap ``g = max(clearance, drone_radius)`` is kept both from every obstacle
+    surface (distance to centre >= r + g) and from every wall. ``clearance`` is normally the path
+    planner's clearance (drone radius plus margin); ``drone_radius`` is the floor that keeps the
+    hull inside the zone even with ``clearance = 0``. The nearest free spot is exact: it is the
+    closest candidate among radial projections onto each violated circle, the wall clamp, and the
+    corners formed by two constraints (circle-circle, circle-wall, wall-wall). A deviation from
+    the paper, whose hand-made zones never put a centroid inside an obstacle.
+
+    Returns:
+        a new ``(n, 2)`` array; free points are returned unchanged.
+    """
+    pts = _as_points(points, "points").copy()
+    obs = _as_obstacles(obstacles)
+    w, h = _zone(zone_size)
+    if clearance < 0 or drone_radius < 0:
+        raise ValueError("clearance, drone_radius: expected >= 0")
+    gap = max(float(clearance), float(drone_radius))
+    if 2 * gap >= min(w, h):
+        raise ValueError(f"clearance: gap {gap} leaves no free space in zone {zone_size!r}")
+    lo = np.array([gap, gap])
+    hi = np.array([w - gap, h - gap])
+    centres = obs[:, :2]
+    radii = obs[:, 2] + gap
+    # Boundary candidates are pushed out by this much so they test as free.
+    eps = 1e-9 * max(w, h, 1.0)
+
+    def bad(q: np.ndarray) -> np.ndarray:
+        q = np.atleast_2d(q)
+        out = np.any(q < lo - 1e-12, axis=1) | np.any(q > hi + 1e-12, axis=1)
+        if len(radii):
+            d = np.linalg.norm(q[:, None, :] - centres[None, :, :], axis=2)
+            out |= np.any(d < radii[None, :], axis=1)
+        return out
+
+    for i in np.flatnonzero(bad(pts)):
+        pts[i] = _nearest_free(pts[i], centres, radii + eps, lo, hi, bad)
+    return pts
+
+
+def _nearest_free(p, centres, radii, lo, hi, bad) -> np.ndarray:
+    cands = [np.clip(p, lo, hi)]
+    # Wall-wall corners.
+    cands += [np.array([x, y]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]
+    if len(radii):
+        v = p - centres
+        n = np.linalg.norm(v, axis=1)
+        safe = np.where(n > 1e-12, n, 1.0)
+        u = np.where((n > 1e-12)[:, None], v / safe[:, None], np.array([1.0, 0.0]))
+        cands.append(centres + u * radii[:, None])  # radial projection on each circle
+        # Circle-wall intersections.
+        for axis, val in ((0, lo[0]), (0, hi[0]), (1, lo[1]), (1, hi[1])):
+            off = val - centres[:, axis]
+            ok = np.abs(off) <= radii
+            half = np.sqrt(np.maximum(radii[ok] ** 2 - off[ok] ** 2, 0.0))
+            for sgn in (-1.0, 1.0):
+                q = np.empty((int(ok.sum()), 2))
+                q[:, axis] = val
+                q[:, 1 - axis] = centres[ok, 1 - axis] + sgn * half
+                cands.append(q)
+        # Circle-circle intersections among circles near p (the only ones that can matter).
+        order = np.argsort(np.linalg.norm(v, axis=1) - radii)[:24]
+        for a_i, a in enumerate(order):
+            for b in order[a_i + 1:]:
+                d_vec = centres[b] - centres[a]
+                d = float(np.hypot(*d_vec))
+                ra, rb = radii[a], radii[b]
+                if d < 1e-12 or d > ra + rb or d < abs(ra - rb):
+                    continue
+                x = (d * d + ra * ra - rb * rb) / (2 * d)
+                y = np.sqrt(max(ra * ra - x * x, 0.0))
+                e = d_vec / d
+                base = centres[a] + x * e
+                perp = np.array([-e[1], e[0]])
+                # Nudge outward from both circles so the corner tests as free.
+                for q in (base + y * perp, base - y * perp):
+                    cands.append(q + 1e-9 * (q - (centres[a] + centres[b]) / 2))
+    allc = np.vstack([np.atleast_2d(c) for c in cands if np.size(c)])
+    allc = allc[~bad(allc)]
+    if len(allc) == 0:
+        raise ValueError("obstacles: no free spot left in the zone for a mission point")
+    return allc[np.argmin(np.sum((allc - p) ** 2, axis=1))].copy()

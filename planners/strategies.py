@@ -1,0 +1,166 @@
+"""Route strategies (``swarmzoo.planners.routing_api.RouteStrategy``): allocation + ordering.
+
+- ``PaperStrategy``: the paper, Eq. 4 nearest-UAV assignment and the progressive-nearest chain.
+- ``TwoOptStrategy``: Eq. 4 with the chain improved by 2-opt / or-opt.
+- ``BalancedStrategy``: capacity-balanced assignment, chain + 2-opt.
+- ``MinMaxStrategy``, ``AuctionMinMaxStrategy``: makespan-minimising planners
+  (``swarmzoo.planners.minmax``).
+
+Routes are open paths from the depot (Explore lands after its last point; Find Target ends when
+all points are visited), costed with Euclidean distances: the strategies are env-free and know
+nothing of obstacles, which the AMP's path planner avoids.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from swarmzoo.planners.allocation import assign_balanced, assign_nearest
+from swarmzoo.planners.ordering import order_progressive_nearest, two_opt
+from swarmzoo.planners.routing_api import RouteContext
+
+
+def check_plan_inputs(points: np.ndarray, depots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Validate ``points (K, 2)`` (K may be 0) and ``depots (N, 2)`` (N >= 1)."""
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.size == 0:
+        pts = np.zeros((0, 2))
+    dep = np.asarray(depots, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"points: shape {pts.shape}, expected (K, 2)")
+    if dep.ndim != 2 or dep.shape[1] != 2 or len(dep) < 1:
+        raise ValueError(f"depots: shape {dep.shape}, expected (N, 2) with N >= 1")
+    if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(dep))):
+        raise ValueError("points, depots: must be finite")
+    return pts, dep
+
+
+def check_reassign_inputs(
+    lost_points: np.ndarray, positions: np.ndarray, remaining: list[np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+    """Validate the ``reassign`` arguments; returns float copies."""
+    lost = np.asarray(lost_points, dtype=np.float64)
+    lost = np.zeros((0, 2)) if lost.size == 0 else lost
+    pos = np.asarray(positions, dtype=np.float64)
+    pos = np.zeros((0, 2)) if pos.size == 0 else pos
+    if lost.ndim != 2 or lost.shape[1] != 2:
+        raise ValueError(f"lost_points: shape {lost.shape}, expected (P, 2)")
+    if pos.ndim != 2 or pos.shape[1] != 2:
+        raise ValueError(f"positions: shape {pos.shape}, expected (S, 2)")
+    if len(remaining) != len(pos):
+        raise ValueError(f"remaining: {len(remaining)} routes for {len(pos)} survivor positions")
+    rem = []
+    for i, r in enumerate(remaining):
+        arr = np.asarray(r, dtype=np.float64)
+        arr = np.zeros((0, 2)) if arr.size == 0 else arr
+        if arr.ndim != 2 or arr.shape[1] != 2:
+            raise ValueError(f"remaining[{i}]: shape {arr.shape}, expected (L, 2)")
+        rem.append(arr.copy())
+    return lost, pos, rem
+
+
+def group_by_label(labels: np.ndarray, n: int) -> list[np.ndarray]:
+    """Indices of each label ``0..n-1``, ascending within a group."""
+    order = np.argsort(labels, kind="stable")
+    bounds = np.cumsum(np.bincount(labels, minlength=n))[:-1]
+    return [np.asarray(g, dtype=np.intp) for g in np.split(order, bounds)]
+
+
+def _chain(points: np.ndarray, members: np.ndarray, start: np.ndarray, improve: bool) -> np.ndarray:
+    if len(members) == 0:
+        return np.zeros(0, dtype=np.intp)
+    sub = points[members]
+    order = order_progressive_nearest(sub, start)
+    if improve:
+        order = two_opt(sub, start, order)
+    return members[order]
+
+
+def _rechain(route: np.ndarray, start: np.ndarray, improve: bool) -> np.ndarray:
+    return route[_chain(route, np.arange(len(route)), start, improve)]
+
+
+class PaperStrategy:
+    """The paper's GMP: Eq. 4 assignment, progressive-nearest ordering from the takeoff point.
+
+    ``reassign`` (beyond the paper, for ``gmp_paper_replan``): each lost point goes to the
+    survivor nearest to it (Eq. 4 against current positions); every survivor that received points
+    re-chains its whole remaining list from where it is. Survivors that received nothing keep
+    their route untouched, so their missions need not be re-sent.
+    """
+
+    name = "paper"
+    improve = False
+
+    def _assign(self, points: np.ndarray, depots: np.ndarray) -> np.ndarray:
+        return assign_nearest(points, depots)
+
+    def plan_routes(
+        self, points: np.ndarray, depots: np.ndarray, ctx: RouteContext
+    ) -> list[np.ndarray]:
+        pts, dep = check_plan_inputs(points, depots)
+        groups = group_by_label(self._assign(pts, dep), len(dep))
+        return [_chain(pts, g, dep[i], self.improve) for i, g in enumerate(groups)]
+
+    def _assign_lost(
+        self, lost: np.ndarray, pos: np.ndarray, rem: list[np.ndarray]
+    ) -> np.ndarray:
+        return assign_nearest(lost, pos)
+
+    def reassign(
+        self,
+        lost_points: np.ndarray,
+        positions: np.ndarray,
+        remaining: list[np.ndarray],
+        ctx: RouteContext,
+    ) -> list[np.ndarray]:
+        lost, pos, rem = check_reassign_inputs(lost_points, positions, remaining)
+        if len(pos) == 0 or len(lost) == 0:
+            return rem  # nobody left to take the points, or nothing to hand over
+        labels = self._assign_lost(lost, pos, rem)
+        out = []
+        for i, r in enumerate(rem):
+            extra = lost[labels == i]
+            if len(extra) == 0:
+                out.append(r)
+            else:
+                out.append(_rechain(np.vstack([r, extra]), pos[i], self.improve))
+        return out
+
+
+class TwoOptStrategy(PaperStrategy):
+    """Eq. 4 assignment; progressive-nearest chain improved by 2-opt and or-opt."""
+
+    name = "2opt"
+    improve = True
+
+
+class BalancedStrategy(PaperStrategy):
+    """Capacity-balanced assignment (ceil(K/N) per UAV), chain + 2-opt.
+
+    ``reassign`` fills survivors up to the new balanced share ceil((P + sum L_i) / S): survivor
+    ``i`` offers ``share - L_i`` slots and the lost points are matched to slots by least distance
+    to the survivors' current positions.
+    """
+
+    name = "balanced"
+    improve = True
+
+    def _assign(self, points: np.ndarray, depots: np.ndarray) -> np.ndarray:
+        return assign_balanced(points, depots)
+
+    def _assign_lost(
+        self, lost: np.ndarray, pos: np.ndarray, rem: list[np.ndarray]
+    ) -> np.ndarray:
+        lens = np.array([len(r) for r in rem])
+        share = math.ceil((len(lost) + lens.sum()) / len(pos))
+        slots = np.maximum(share - lens, 0)
+        owner = np.repeat(np.arange(len(pos)), slots)
+        dist = np.linalg.norm(lost[:, None, :] - pos[None, :, :], axis=2)
+        rows, cols = linear_sum_assignment(dist[:, owner])
+        labels = np.empty(len(lost), dtype=np.intp)
+        labels[rows] = owner[cols]
+        return labels
