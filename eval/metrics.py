@@ -1,0 +1,78 @@
+"""The per-episode record every evaluation produces (DESIGN.md, "Evaluation protocol").
+
+One `EpisodeRecord` per (policy, scenario, seed). ``mission_time_s`` is the simulated time until
+the env declared success (the makespan), NaN when the episode did not succeed; the JSON form
+writes NaN as ``null`` so files stay standard JSON. ``plan_cpu_ms`` is the process CPU time spent
+inside ``policy.reset`` and ``policy.act`` (the planner's CPU time); it is a timing, so it is left
+out of `EpisodeRecord.identity` which compares runs for bit-identical results.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+TIMING_FIELDS = ("plan_cpu_ms",)
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """Outcome of one episode. Floats are SI (s, m); counts are ints."""
+
+    policy: str
+    scenario: str
+    seed: int
+    success: bool
+    mission_time_s: float
+    time_to_find_s: float
+    coverage: float
+    path_length_m: float
+    collisions: int
+    plan_cpu_ms: float
+    steps: int
+    n_agents: int
+    lower_bound_s: float = math.nan
+    sim_time_s: float = math.nan
+
+    @property
+    def gap(self) -> float:
+        """``mission_time_s / lower_bound_s`` (NaN unless both are finite and the bound > 0)."""
+        if math.isfinite(self.mission_time_s) and math.isfinite(self.lower_bound_s):
+            if self.lower_bound_s > 0:
+                return self.mission_time_s / self.lower_bound_s
+        return math.nan
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict: non-finite floats become ``None``; includes ``gap``."""
+        out: dict[str, Any] = {}
+        for k, v in asdict(self).items():
+            out[k] = None if isinstance(v, float) and not math.isfinite(v) else v
+        g = self.gap
+        out["gap"] = g if math.isfinite(g) else None
+        return out
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> EpisodeRecord:
+        """Inverse of `to_dict` (``None`` floats back to NaN; derived keys ignored)."""
+        kwargs: dict[str, Any] = {}
+        for f in fields(cls):
+            if f.name not in d:
+                if f.name in ("lower_bound_s", "sim_time_s"):
+                    continue
+                raise ValueError(f"EpisodeRecord.from_dict: missing field {f.name!r}")
+            v = d[f.name]
+            if f.type in ("float", float):
+                v = math.nan if v is None else float(v)
+            kwargs[f.name] = v
+        return cls(**kwargs)
+
+    def identity(self) -> tuple:
+        """Everything but the timings, with NaN made comparable: equal for identical runs."""
+        d = self.to_dict()
+        for k in TIMING_FIELDS:
+            d.pop(k)
+        return tuple(sorted(d.items()))
+
+
+FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in fields(EpisodeRecord))
