@@ -1,0 +1,329 @@
+"""The Agent Mission Planner (paper III-C): one per UAV, executes its mission task by task.
+
+The AMP knows its mission, never the mission kind. It
+
+1. schedules the tasks of the mission it received and runs them **sequentially**: each task is
+   turned into velocity commands (MoveToPoint/ReturnHome: a collision-free path from the
+   `PathPlanner` over the known obstacle map, inflated by the drone radius plus a margin, flown
+   by the ``move_controller``; the other tasks by the scripted `PathFollower` holding a pose);
+2. **monitors completion** of each task before starting the next, and reports it
+   (`TaskCompleted`);
+3. **monitors events** during execution: a mission lists the events that break it
+   (``monitor_events``); "target_detected" fires when the ``target`` field of the agent's own
+   observation says visible. On an event the AMP breaks the mission, reports `ObjectFound` with
+   its estimate of the target (own position + the relative dx, dy, dz), hovers, and switches as
+   soon as the GMP's new mission arrives.
+
+It reads only the brief, its own observation and its messages: never the world or the target.
+
+**Protocol under delay and loss** (the channel may drop any message):
+
+* every ``heartbeat_s`` the AMP sends a `Heartbeat` (position, mission id, tasks done): it is
+  the GMP's proof of life, its view of progress (so lost `TaskCompleted` messages do not matter)
+  and its acknowledgement of the mission (the GMP re-sends a mission until a heartbeat carries
+  its id);
+* with no mission, the AMP sends `MissionRequest` every ``retry_s`` (landed: it stays landed;
+  airborne: it hovers);
+* after an event it re-sends `ObjectFound` every ``retry_s`` until a newer mission arrives;
+* a `MissionAssigned` whose id is not newer than the current mission is a duplicate and ignored.
+
+So at 30% loss nothing waits forever on one message; the worst case is a few retry periods.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmzoo.envs.brief import MissionBrief
+from swarmzoo.envs.observation_layout import ObsLayout
+from swarmzoo.planners.comms import Channel
+from swarmzoo.planners.flight_controller import MoveController, PathFollower, wrap_angle
+from swarmzoo.planners.messages import (
+    GMP_ADDRESS,
+    Heartbeat,
+    MissionAssigned,
+    MissionRequest,
+    ObjectFound,
+    TaskCompleted,
+)
+from swarmzoo.planners.tasks import (
+    Hover,
+    Inspect,
+    Land,
+    Mission,
+    MoveToPoint,
+    ReturnHome,
+    Show,
+    Takeoff,
+    Task,
+    TurnInYaw,
+)
+
+IDLE, EXECUTING, BROKEN, FINISHED, STOPPED = "idle", "executing", "broken", "finished", "stopped"
+
+
+@dataclass(frozen=True)
+class AmpParams:
+    """Tolerances and timings of task execution and of the protocol."""
+
+    pos_tol_m: float = 0.2
+    speed_tol_mps: float = 0.3
+    alt_tol_m: float = 0.12
+    yaw_tol_rad: float = 0.12
+    heartbeat_s: float = 0.5
+    retry_s: float = 1.0
+    stuck_s: float = 8.0
+    give_up_s: float = 60.0
+
+
+class _Exec:
+    """Runs one task: ``step`` returns ``(action, done)``."""
+
+    def __init__(self, amp: "AgentMissionPlanner", task: Task, obs: np.ndarray, now: float):
+        self.amp, self.task, self.t0 = amp, task, now
+        lay = amp.layout
+        self.hold = lay.get(obs, "pos").astype(np.float64).copy()
+        self.yaw0 = float(lay.get(obs, "yaw")[0])
+        self.stage = 0
+        self.stage_t = now
+        self.path: np.ndarray | None = None
+        self.best = math.inf
+        self.best_t = now
+        t = task
+        if isinstance(t, (MoveToPoint, ReturnHome)):
+            goal = t.point if isinstance(t, MoveToPoint) else (*t.home, t.altitude_m)
+            self.goal = np.array(goal, dtype=np.float64)
+            self.path = amp.plan_path(self.hold[:2], self.goal[:2])
+            self.goal[:2] = self.path[-1]  # the planner moves a non-free goal to free space
+            amp.move_controller.reset()
+        elif isinstance(t, Takeoff):
+            self.goal = np.array([self.hold[0], self.hold[1], t.altitude_m])
+        else:
+            self.goal = self.hold.copy()
+
+    # helpers
+    def _state(self, obs):
+        lay = self.amp.layout
+        return (lay.get(obs, "pos").astype(np.float64), float(lay.get(obs, "yaw")[0]),
+                lay.get(obs, "vel").astype(np.float64))
+
+    def _hold(self, obs, xyz, yaw=None):
+        yaw = self.yaw0 if yaw is None else yaw
+        return self.amp.hold_controller.command(obs, self.amp.layout, xyz, yaw)
+
+    def step(self, obs: np.ndarray, now: float) -> tuple[np.ndarray, bool]:
+        t, p = self.task, self.amp.params
+        pos, yaw, vel = self._state(obs)
+        still = float(np.linalg.norm(vel[:2])) < p.speed_tol_mps
+        flying = self.amp.layout.flight_state(obs) == "flying"
+        two_d = self.amp.brief.mode == "2d"
+        if isinstance(t, Takeoff):
+            done = two_d or (flying and pos[2] >= t.altitude_m - p.alt_tol_m)
+            return self._hold(obs, self.goal), done
+        if isinstance(t, Hover):
+            return self._hold(obs, self.hold), now - self.t0 >= t.duration_s
+        if isinstance(t, (MoveToPoint, ReturnHome)):
+            return self._move(obs, now, pos, still)
+        if isinstance(t, TurnInYaw):
+            step_rad = t.angle_rad / t.steps
+            target = wrap_angle(self.yaw0 + step_rad * (self.stage + 1))
+            act = self._hold(obs, self.hold, target)
+            if abs(wrap_angle(target - yaw)) < p.yaw_tol_rad:
+                if now - self.stage_t >= t.dwell_s:
+                    self.stage += 1
+                    self.stage_t = now
+            else:
+                self.stage_t = now
+            return act, self.stage >= t.steps
+        if isinstance(t, Land):
+            if two_d:
+                return self._hold(obs, self.hold), still
+            ground = np.array([self.hold[0], self.hold[1], -1.0])
+            act = self._hold(obs, ground)
+            return act, self.amp.layout.flight_state(obs) == "landed"
+        if isinstance(t, Show):
+            if two_d:  # no altitude to bob in: a full yaw turn instead
+                return self._spin(obs, now, yaw)
+            up = self.stage % 2 == 0
+            z = self.hold[2] + (t.height_m if up else 0.0)
+            act = self._hold(obs, np.array([self.hold[0], self.hold[1], z]))
+            if abs(pos[2] - z) < p.alt_tol_m:
+                self.stage += 1
+            return act, self.stage >= 2 * t.bobs
+        if isinstance(t, Inspect):
+            face = math.atan2(t.target[1] - pos[1], t.target[0] - pos[0])
+            return self._hold(obs, self.hold, face), now - self.t0 >= t.duration_s
+        raise TypeError(f"AMP cannot execute task {type(t).__name__}")  # pragma: no cover
+
+    def _spin(self, obs, now, yaw):
+        target = wrap_angle(self.yaw0 + math.pi / 2 * (self.stage + 1))
+        if abs(wrap_angle(target - yaw)) < self.amp.params.yaw_tol_rad:
+            self.stage += 1
+        return self._hold(obs, self.hold, target), self.stage >= 4
+
+    def _move(self, obs, now, pos, still):
+        p = self.amp.params
+        d = float(np.linalg.norm(self.goal[:2] - pos[:2]))
+        z_ok = self.amp.brief.mode == "2d" or abs(self.goal[2] - pos[2]) < p.alt_tol_m
+        if d < p.pos_tol_m and still and z_ok:
+            return self._hold(obs, self.goal), True
+        # Stuck detection: re-plan from here when no progress for a while, give up much later.
+        if d < self.best - 0.1:
+            self.best, self.best_t = d, now
+        elif now - self.best_t > p.stuck_s:
+            self.path = self.amp.plan_path(pos[:2], self.goal[:2])
+            self.amp.move_controller.reset()
+            self.best, self.best_t = d, now
+        if now - self.t0 > p.give_up_s:
+            self.amp.log(now, f"gave up {type(self.task).__name__} at {d:.2f} m")
+            return self._hold(obs, pos), True
+        act = self.amp.move_controller.command(obs, self.amp.layout, self.goal, None, path=self.path)
+        return act, False
+
+
+class AgentMissionPlanner:
+    """The AMP of one agent.
+
+    Args:
+        agent: the agent's name (its channel address).
+        brief: the mission brief (flight envelope, layout, takeoff point).
+        channel: the shared GMP <-> AMP channel.
+        path_planner: trajectory planner with ``plan(start, goal) -> (L, 2)`` over the known map.
+        move_controller: flies MoveToPoint/ReturnHome (`MoveController`); default `PathFollower`.
+        params: tolerances and protocol timings.
+    """
+
+    def __init__(
+        self,
+        agent: str,
+        brief: MissionBrief,
+        channel: Channel,
+        path_planner,
+        move_controller: MoveController | None = None,
+        params: AmpParams | None = None,
+    ) -> None:
+        if agent not in brief.agents:
+            raise ValueError(f"AgentMissionPlanner.agent: {agent!r} not in brief.agents")
+        self.agent, self.brief, self.channel = agent, brief, channel
+        self.layout: ObsLayout = brief.obs_layout
+        self.path_planner = path_planner
+        self.hold_controller = PathFollower(brief)
+        self.move_controller = move_controller if move_controller is not None else PathFollower(brief)
+        self.params = params or AmpParams()
+        self.mission: Mission | None = None
+        self.task_index = 0
+        self.state = IDLE
+        self._exec: _Exec | None = None
+        self._last_hb = -math.inf
+        self._last_retry = -math.inf
+        self._found: tuple[float, float, float] | None = None
+        self.events: list[tuple[float, str]] = []
+
+    # --- utilities -------------------------------------------------------------------------
+    def log(self, now: float, text: str) -> None:
+        self.events.append((round(now, 3), f"{self.agent}: {text}"))
+
+    def plan_path(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        """Collision-free polyline start -> goal; a straight segment if the planner fails."""
+        try:
+            path = np.asarray(self.path_planner.plan(np.asarray(start), np.asarray(goal)), float)
+            if path.ndim == 2 and len(path) >= 2:
+                return path
+        except ValueError:
+            pass
+        return np.array([start, goal], dtype=np.float64)
+
+    def _send(self, msg, now: float) -> None:
+        self.channel.send(msg, now)
+
+    @property
+    def mission_id(self) -> int:
+        return self.mission.mission_id if self.mission is not None else -1
+
+    # --- the loop --------------------------------------------------------------------------
+    def step(self, obs: np.ndarray, now: float) -> np.ndarray:
+        """One control period: read messages, monitor events, run the task, talk to the GMP."""
+        if self.state == STOPPED:
+            return np.zeros(4, dtype=np.float32)
+        for msg in self.channel.receive(self.agent, now):
+            if isinstance(msg, MissionAssigned) and msg.mission.mission_id > self.mission_id:
+                self._switch(msg.mission, obs, now)
+        if self.state == EXECUTING and self._event(obs, now):
+            self._break(obs, now)
+        act = self._act(obs, now)
+        self._talk(obs, now)
+        return act
+
+    def stop(self, now: float) -> None:
+        """The agent is gone (failed, crashed, left the episode): no more actions or messages."""
+        if self.state != STOPPED:
+            self.log(now, "stopped")
+        self.state = STOPPED
+
+    def _switch(self, mission: Mission, obs: np.ndarray, now: float) -> None:
+        self.mission, self.task_index, self.state = mission, 0, EXECUTING
+        self._found = None
+        self.log(now, f"mission {mission.mission_id} received ({len(mission)} tasks)")
+        self._start_task(obs, now)
+
+    def _start_task(self, obs: np.ndarray, now: float) -> None:
+        while self.mission is not None and self.task_index < len(self.mission):
+            self._exec = _Exec(self, self.mission.tasks[self.task_index], obs, now)
+            return
+        self.state, self._exec = FINISHED, None
+        self.log(now, f"mission {self.mission_id} finished")
+
+    def _event(self, obs: np.ndarray, now: float) -> bool:
+        if self.mission is None or "target_detected" not in self.mission.monitor_events:
+            return False
+        tgt = self.layout.get(obs, "target")
+        if tgt[0] < 0.5:
+            return False
+        pos = self.layout.get(obs, "pos").astype(np.float64)
+        self._found = tuple(float(v) for v in pos + tgt[1:4])
+        return True
+
+    def _break(self, obs: np.ndarray, now: float) -> None:
+        self.state = BROKEN
+        self._exec = _Exec(self, Hover(0.0), obs, now)
+        self.log(now, f"target detected near {np.round(self._found, 2).tolist()}; mission broken")
+        self._last_retry = -math.inf
+
+    def _act(self, obs: np.ndarray, now: float) -> np.ndarray:
+        flying = self.layout.flight_state(obs) == "flying"
+        if self.state == EXECUTING and self._exec is not None:
+            act, done = self._exec.step(obs, now)
+            if done:
+                task = self._exec.task
+                pid = task.point_id if isinstance(task, MoveToPoint) else -1
+                self._send(TaskCompleted(self.agent, GMP_ADDRESS, now, self.mission_id,
+                                         self.task_index, pid), now)
+                self.task_index += 1
+                self._start_task(obs, now)
+            return act
+        if self.state == BROKEN and self._exec is not None:
+            return self._exec.step(obs, now)[0]
+        if flying:  # idle or finished in the air: hover where we are
+            if self._exec is None or not isinstance(self._exec.task, Hover):
+                self._exec = _Exec(self, Hover(0.0), obs, now)
+            return self._exec.step(obs, now)[0]
+        return np.zeros(4, dtype=np.float32)
+
+    def _talk(self, obs: np.ndarray, now: float) -> None:
+        p = self.params
+        if now - self._last_hb >= p.heartbeat_s:
+            pos = tuple(float(v) for v in self.layout.get(obs, "pos"))
+            self._send(Heartbeat(self.agent, GMP_ADDRESS, now, pos, self.mission_id,
+                                 self.task_index, self.state == FINISHED), now)
+            self._last_hb = now
+        if now - self._last_retry >= p.retry_s:
+            if self.state == IDLE:
+                self._send(MissionRequest(self.agent, GMP_ADDRESS, now, self.mission_id), now)
+                self._last_retry = now
+            elif self.state == BROKEN and self._found is not None:
+                self._send(ObjectFound(self.agent, GMP_ADDRESS, now, self._found,
+                                       self.mission_id), now)
+                self._last_retry = now

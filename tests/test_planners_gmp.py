@@ -1,0 +1,191 @@
+"""Each GMP step on a small hand-checked case, dispatch, the Find Target re-plan through the
+channel, and lost-agent re-planning."""
+
+import math
+
+import numpy as np
+import pytest
+
+from swarmzoo.envs.brief import CameraModel, MissionBrief
+from swarmzoo.envs.observation_layout import ObsLayout
+from swarmzoo.planners.comms import Channel
+from swarmzoo.planners.gmp import (
+    GlobalMissionPlanner, arrange_mission_points, cluster_mission_zone, distribute_mission_points,
+    generate_mission_points, plan_mission, sample_mission_zone,
+)
+from swarmzoo.planners.messages import AgentLost, Heartbeat, MissionAssigned, ObjectFound
+from swarmzoo.planners.strategies import PaperStrategy
+from swarmzoo.planners.tasks import Inspect, Land, MoveToPoint, ReturnHome, Show, Takeoff
+
+
+def make_brief(mission="explore", takeoff=((1.0, 0.5), (8.0, 0.5)), **kw):
+    n = len(takeoff)
+    d = dict(mission=mission, zone_size=(9.0, 10.0), agents=tuple(f"uav_{i}" for i in range(n)),
+             takeoff_points=np.array(takeoff), obstacles=np.array([[4.5, 5.0, 0.2]]),
+             cruise_altitude_m=1.3, camera=CameraModel(), dt=0.1, max_steps=3000,
+             drone_radius_m=0.3, max_speed_mps=1.0, max_vz_mps=0.7,
+             max_yaw_rate_rps=math.pi / 2, max_accel_mps2=2.0, home_radius_m=0.5,
+             coverage_goal=0.95, n_mission_points=6, obs_layout=ObsLayout(16, 3))
+    d.update(kw)
+    return MissionBrief(**d)
+
+
+def test_sample_mission_zone_inside_zone_and_outside_inflated_obstacles():
+    b = make_brief()
+    s = sample_mission_zone(b, 2000, np.random.default_rng(0), clearance=0.5)
+    assert s.shape == (2000, 2)
+    assert np.all((s >= 0) & (s <= [9.0, 10.0]))
+    assert np.min(np.hypot(*(s - [4.5, 5.0]).T)) >= 0.7
+
+
+def test_cluster_mission_zone_finds_two_blobs():
+    rng = np.random.default_rng(1)
+    a = rng.normal([2.0, 2.0], 0.1, (100, 2))
+    c = rng.normal([7.0, 8.0], 0.1, (100, 2))
+    cent, labels = cluster_mission_zone(np.vstack([a, c]), 2, rng)
+    cent = cent[np.argsort(cent[:, 0])]
+    np.testing.assert_allclose(cent, [a.mean(0), c.mean(0)], atol=1e-9)  # Eq. 2 at convergence
+    assert len(set(labels[:100])) == 1 and len(set(labels[100:])) == 1 and labels[0] != labels[100]
+
+
+def test_generate_mission_points_moves_centroid_out_of_obstacle():
+    b = make_brief()
+    pts = generate_mission_points(np.array([[4.55, 5.0], [1.0, 1.0]]), b, clearance=0.5)
+    assert np.hypot(*(pts[0] - [4.5, 5.0])) == pytest.approx(0.7, abs=1e-6)
+    assert pts[0][0] > 4.5  # nearest free spot is on the side it was on
+    np.testing.assert_array_equal(pts[1], [1.0, 1.0])  # free points untouched
+
+
+def test_distribute_is_eq4_nearest_takeoff():
+    pts = np.array([[1.0, 1.0], [9.0, 1.0], [2.0, 2.0], [8.0, 3.0], [4.9, 9.0]])
+    labels = distribute_mission_points(pts, np.array([[0.0, 0.0], [10.0, 0.0]]))
+    assert labels.tolist() == [0, 1, 0, 1, 0]
+
+
+def test_arrange_is_nearest_neighbour_chain_from_takeoff():
+    pts = np.array([[3.0, 0.0], [1.0, 0.0], [5.0, 5.0], [2.0, 0.0], [9.0, 0.0]])
+    labels = np.array([0, 0, 1, 0, 1])
+    routes = arrange_mission_points(pts, labels, np.array([[0.0, 0.0], [10.0, 0.0]]))
+    assert routes[0].tolist() == [1, 3, 0]  # 1 m, then 2 m, then 3 m along x
+    assert routes[1].tolist() == [4, 2]
+
+
+def test_plan_mission_paper_strategy_is_steps_4_then_5():
+    b = make_brief()
+    plan = plan_mission(b, PaperStrategy(), np.random.default_rng(3))
+    labels = distribute_mission_points(plan.mission_points, b.takeoff_points)
+    expect = arrange_mission_points(plan.mission_points, labels, b.takeoff_points)
+    assert [r.tolist() for r in plan.routes] == [r.tolist() for r in expect]
+    assert sorted(np.concatenate(plan.routes).tolist()) == list(range(6))
+    assert plan.samples.shape[0] >= 300 and plan.labels.shape == (plan.samples.shape[0],)
+    for agent, route in zip(b.agents, plan.routes):
+        assert plan.missions[agent].point_ids() == route.tolist()
+    # Same seed, same plan; another seed, another plan.
+    again = plan_mission(b, PaperStrategy(), np.random.default_rng(3))
+    np.testing.assert_array_equal(again.mission_points, plan.mission_points)
+    other = plan_mission(b, PaperStrategy(), np.random.default_rng(4))
+    assert not np.allclose(other.mission_points, plan.mission_points)
+
+
+def _gmp(mission="explore", replan=False, **kw):
+    b = make_brief(mission, **kw)
+    ch = Channel(0.0, 0.0, np.random.default_rng(0))
+    return b, ch, GlobalMissionPlanner(b, ch, seed=0, replan_lost_agents=replan)
+
+
+def _heartbeat(gmp, ch, agent, now, done, mid=None, pos=None):
+    mid = gmp.assigned[agent].mission_id if mid is None else mid
+    pos = pos if pos is not None else (*gmp.brief.takeoff_point(agent), 1.3)
+    ch.send(Heartbeat(agent, "gmp", now, tuple(pos), mid, done), now)
+
+
+def test_dispatch_and_resend_until_heartbeat_confirms():
+    b, ch, gmp = _gmp()
+    gmp.send_missions(0.0)
+    got = ch.receive("uav_0", 0.0)
+    assert len(got) == 1 and isinstance(got[0], MissionAssigned)
+    assert got[0].mission == gmp.assigned["uav_0"]
+    assert len(ch.receive("uav_1", 0.0)) == 1
+    _heartbeat(gmp, ch, "uav_1", 0.5, 0)  # uav_1 confirms, uav_0 stays silent
+    gmp.step(1.5)
+    assert len(ch.receive("uav_0", 1.5)) == 1  # re-sent
+    assert ch.receive("uav_1", 1.5) == []  # confirmed: not re-sent
+
+
+def test_visited_points_from_heartbeat_progress():
+    b, ch, gmp = _gmp()
+    gmp.send_missions(0.0)
+    route = gmp.assigned["uav_0"].point_ids()
+    # Takeoff, Hover, MoveToPoint(p0) done but its scan not yet: p0 not visited.
+    _heartbeat(gmp, ch, "uav_0", 1.0, 3)
+    gmp.step(1.0)
+    assert route[0] not in gmp.visited
+    _heartbeat(gmp, ch, "uav_0", 2.0, 4)
+    gmp.step(2.0)
+    assert route[0] in gmp.visited and gmp.remaining_points("uav_0") == route[1:]
+
+
+def test_object_found_replans_finder_and_others():
+    b, ch, gmp = _gmp("find_target")
+    gmp.send_missions(0.0)
+    for a in b.agents:
+        ch.receive(a, 0.0)
+    ch.send(ObjectFound("uav_1", "gmp", 5.0, (2.0, 7.0, 1.3), 0), 5.0)
+    gmp.step(5.0)
+    m1 = ch.receive("uav_1", 5.0)[0].mission
+    m0 = ch.receive("uav_0", 5.0)[0].mission
+    assert m1.mission_id == 1 and m0.mission_id == 1
+    assert [type(t) for t in m1.tasks] == [Show, Inspect, ReturnHome, Land]
+    assert m1.tasks[1].target == (2.0, 7.0, 1.3) and m1.tasks[2].home == (8.0, 0.5)
+    assert [type(t) for t in m0.tasks] == [Takeoff, ReturnHome, Land]
+    assert m0.tasks[1].home == (1.0, 0.5)
+    assert not m0.monitor_events and not m1.monitor_events
+    # A duplicate report does not re-plan again.
+    ch.send(ObjectFound("uav_0", "gmp", 5.5, (2.1, 7.0, 1.3), 0), 5.5)
+    gmp.step(5.5)
+    assert gmp.assigned["uav_0"].mission_id == 1 and gmp.finder == "uav_1"
+
+
+def test_lost_agent_points_go_to_survivors_when_replanning():
+    b, ch, gmp = _gmp(replan=True, takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
+    gmp.send_missions(0.0)
+    lost_route = gmp.assigned["uav_2"].point_ids()
+    assert lost_route, "the seed should give uav_2 some points"
+    # uav_2 visits its first point, then falls silent; the others keep heartbeating.
+    _heartbeat(gmp, ch, "uav_2", 1.0, 4)
+    for t in np.arange(0.5, 6.0, 0.5):
+        for a in ("uav_0", "uav_1"):
+            _heartbeat(gmp, ch, a, float(t), 2)
+        gmp.step(float(t))
+    assert "uav_2" in gmp.lost
+    owned = gmp.assigned["uav_0"].point_ids() + gmp.assigned["uav_1"].point_ids()
+    assert set(lost_route[1:]) <= set(owned)  # unvisited ones re-assigned
+    assert lost_route[0] not in owned  # the visited one is not flown again
+    assert sorted(owned) == sorted(set(range(6)) - {lost_route[0]})
+    new = [a for a in ("uav_0", "uav_1") if gmp.assigned[a].mission_id == 1]
+    assert new and all(isinstance(gmp.assigned[a].tasks[0], Takeoff) for a in new)
+    assert all(isinstance(gmp.assigned[a].tasks[-1], Land) for a in new)
+
+
+def test_agent_lost_report_triggers_replan_and_paper_gmp_ignores_it():
+    for replan in (True, False):
+        b, ch, gmp = _gmp(replan=replan)
+        gmp.send_missions(0.0)
+        before = gmp.assigned["uav_0"].point_ids()
+        ch.send(AgentLost("uav_1", "gmp", 1.0, "uav_1"), 1.0)
+        _heartbeat(gmp, ch, "uav_0", 1.0, 2)
+        gmp.step(1.0)
+        gmp.step(10.0)  # long silence of everyone: only the re-planning GMP reacts
+        if replan:
+            assert "uav_1" in gmp.lost
+            assert sorted(gmp.assigned["uav_0"].point_ids()) == list(range(6))
+        else:
+            assert not gmp.lost and gmp.assigned["uav_0"].point_ids() == before
+
+
+def test_moves_target_mission_point_ids():
+    b, ch, gmp = _gmp()
+    for agent, m in gmp.assigned.items():
+        moves = [t for t in m.tasks if isinstance(t, MoveToPoint)]
+        for t in moves:
+            np.testing.assert_allclose(t.point[:2], gmp.plan.mission_points[t.point_id])
