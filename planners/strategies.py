@@ -3,8 +3,8 @@
 - ``PaperStrategy``: the paper, Eq. 4 nearest-UAV assignment and the progressive-nearest chain.
 - ``TwoOptStrategy``: Eq. 4 with the chain improved by 2-opt / or-opt.
 - ``BalancedStrategy``: capacity-balanced assignment, chain + 2-opt.
-- ``MinMaxStrategy``, ``AuctionMinMaxStrategy``: makespan-minimising planners
-  (``swarmzoo.planners.minmax``).
+- ``MinMaxStrategy``: balanced warm start + min-max local search (``swarmzoo.planners.minmax``).
+- ``AuctionMinMaxStrategy``: sequential single-item auction, MiniMax team objective.
 
 Routes are open paths from the depot (Explore lands after its last point; Find Target ends when
 all points are visited), costed with Euclidean distances: the strategies are env-free and know
@@ -19,6 +19,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from swarmzoo.planners.allocation import assign_balanced, assign_nearest
+from swarmzoo.planners.minmax import auction, improve_minmax, polish
 from swarmzoo.planners.ordering import order_progressive_nearest, two_opt
 from swarmzoo.planners.routing_api import RouteContext
 
@@ -164,3 +165,113 @@ class BalancedStrategy(PaperStrategy):
         labels = np.empty(len(lost), dtype=np.intp)
         labels[rows] = owner[cols]
         return labels
+
+
+def _id_routes(routes: list[np.ndarray]) -> tuple[np.ndarray, list[list[int]]]:
+    """Stack ``(L_i, 2)`` routes into one coordinate array and per-route id lists."""
+    coords = np.vstack([np.zeros((0, 2))] + [np.asarray(r, dtype=np.float64) for r in routes])
+    ids, base = [], 0
+    for r in routes:
+        ids.append(list(range(base, base + len(r))))
+        base += len(r)
+    return coords, ids
+
+
+class MinMaxStrategy:
+    """Min-max multi-depot routing: minimise the makespan max_i (length_i / speed + scan * n_i).
+
+    Warm start: the balanced plan (balanced assignment, chain, 2-opt); then the local search of
+    ``swarmzoo.planners.minmax.improve_minmax`` (relocate / swap out of the longest route, 2-opt
+    inside changed routes). Own local search rather than OR-Tools routing: OR-Tools is not
+    installed and would be a heavy extra dependency, and at the benchmark's sizes the search
+    reaches its local optimum in milliseconds. ``reassign`` auctions the lost points into the
+    survivors' remaining routes (starting from their positions) and runs the same search.
+
+    Args:
+        max_moves: deterministic cap on accepted moves.
+        time_budget_s: safety net on wall time (only when it binds does the result depend on the
+            machine).
+    """
+
+    name = "minmax"
+
+    def __init__(self, max_moves: int = 100_000, time_budget_s: float = 5.0) -> None:
+        self.max_moves = int(max_moves)
+        self.time_budget_s = float(time_budget_s)
+
+    def _search(self, coords, starts, routes, ctx: RouteContext) -> list[list[int]]:
+        return improve_minmax(
+            coords, starts, routes, _speed(ctx), ctx.scan_time_s, self.max_moves, self.time_budget_s
+        )
+
+    def plan_routes(
+        self, points: np.ndarray, depots: np.ndarray, ctx: RouteContext
+    ) -> list[np.ndarray]:
+        pts, dep = check_plan_inputs(points, depots)
+        warm = [list(r) for r in BalancedStrategy().plan_routes(pts, dep, ctx)]
+        return [np.asarray(r, dtype=np.intp) for r in self._search(pts, dep, warm, ctx)]
+
+    def reassign(
+        self,
+        lost_points: np.ndarray,
+        positions: np.ndarray,
+        remaining: list[np.ndarray],
+        ctx: RouteContext,
+    ) -> list[np.ndarray]:
+        lost, pos, rem = check_reassign_inputs(lost_points, positions, remaining)
+        if len(pos) == 0 or len(lost) == 0:
+            return rem
+        coords, ids = _id_routes(rem + [lost])
+        routes = auction(coords, pos, ids[:-1], ids[-1], _speed(ctx), ctx.scan_time_s)
+        routes = self._search(coords, pos, routes, ctx)
+        return [coords[r].reshape(-1, 2) for r in routes]
+
+
+class AuctionMinMaxStrategy:
+    """Sequential single-item auction with the MiniMax team objective.
+
+    Items are auctioned one per round; each UAV bids the marginal increase of the team's maximum
+    route time from inserting the item at its best position in its own route, lowest bid wins
+    (see ``swarmzoo.planners.minmax.auction``). With ``polish`` the won routes are then 2-opted
+    individually (allocation unchanged). ``reassign`` re-auctions the lost points the same way
+    into the survivors' remaining routes, starting from their current positions.
+    """
+
+    name = "auction_minmax"
+
+    def __init__(self, polish: bool = True) -> None:
+        self.polish = bool(polish)
+
+    def _run(self, coords, starts, routes, items, ctx: RouteContext) -> list[list[int]]:
+        out = auction(coords, starts, routes, items, _speed(ctx), ctx.scan_time_s)
+        return polish(coords, starts, out) if self.polish else out
+
+    def plan_routes(
+        self, points: np.ndarray, depots: np.ndarray, ctx: RouteContext
+    ) -> list[np.ndarray]:
+        pts, dep = check_plan_inputs(points, depots)
+        routes = self._run(pts, dep, [[] for _ in dep], list(range(len(pts))), ctx)
+        return [np.asarray(r, dtype=np.intp) for r in routes]
+
+    def reassign(
+        self,
+        lost_points: np.ndarray,
+        positions: np.ndarray,
+        remaining: list[np.ndarray],
+        ctx: RouteContext,
+    ) -> list[np.ndarray]:
+        lost, pos, rem = check_reassign_inputs(lost_points, positions, remaining)
+        if len(pos) == 0 or len(lost) == 0:
+            return rem
+        coords, ids = _id_routes(rem + [lost])
+        # Survivors' orders are kept; the lost points are auctioned into them (then polished).
+        routes = self._run(coords, pos, ids[:-1], ids[-1], ctx)
+        return [coords[r].reshape(-1, 2) for r in routes]
+
+
+def _speed(ctx: RouteContext) -> float:
+    if not ctx.speed_mps > 0:
+        raise ValueError(f"ctx.speed_mps: {ctx.speed_mps}, expected > 0")
+    if ctx.scan_time_s < 0:
+        raise ValueError(f"ctx.scan_time_s: {ctx.scan_time_s}, expected >= 0")
+    return float(ctx.speed_mps)
