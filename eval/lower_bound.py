@@ -7,17 +7,20 @@ straight to it). Each policy's optimality gap is ``mission_time / bound`` (>= 1 
 
 Facts about the env that the argument uses (``swarmzoo.envs``):
 
-* a drone's horizontal speed never exceeds ``v = max_speed_mps`` (the command's norm is clipped)
-  and its horizontal acceleration never exceeds ``a = max_accel_mps2``; drones start at rest, so
-  by time ``t`` a drone has flown at most ``s(t) = v t - v^2/(2a)`` (``a t^2/2`` while
-  ``t < v/a``), and the inverse ``t(s)`` turns distances into times;
+* a drone's horizontal velocity is set each step from the last one changed by at most
+  ``max_accel * dt`` and clipped to ``max_speed`` (the command's norm is clipped), and the drone
+  then moves by ``velocity * dt``; drones start at rest. `Kinematics` turns that into the least
+  number of steps to fly a distance. A drone that must land ends with a step no faster than
+  ``land_speed`` (the env only lands a drone that is nearly still);
 * a coverage cell is marked only if its centre lies within ``R_c = range + cell*sqrt(2)/2`` of a
-  drone (see ``swarmzoo.envs.coverage``); a target is detected only within ``R_t = range``
-  (3D distance, so the horizontal distance is at most that too);
-* Explore succeeds only once at least ``ceil(goal * n_free)`` free cells are marked; Find Target
-  only once the target has been detected and every surviving drone has landed within
-  ``home_radius`` of its takeoff point.
+  flying drone's position after a step (see ``swarmzoo.envs.coverage``); a target is detected
+  only within ``R_t = range`` (3D distance, so the horizontal distance is at most that too);
+* Explore succeeds only once at least ``ceil(goal * n_free)`` free cells are marked and every
+  surviving drone has landed; Find Target only once the target has been detected and every
+  surviving drone has landed within ``home_radius`` of its takeoff point.
 
+Take-off and landing cost no horizontal time (a drone moves in its take-off step), so vertical
+motion adds nothing to the bound.
 Straight lines ignore obstacles, cones, occlusion and yaw limits: each only makes the real task
 longer, so dropping them keeps the bound valid (and loose by as much).
 
@@ -50,8 +53,9 @@ within ``home_radius`` of its takeoff point: it flies at least ``(|p_f - x| - R_
 (any could be the finder); the drones that stay home need no time. ``time_to_find_s`` has its own
 bound, the minimum of the outbound leg alone.
 
-The bound assumes every drone survives; a failing drone only removes flying capacity, so the bound
-stays valid on failure scenarios.
+A failing drone only removes flying capacity, so counting it as a full-time flyer keeps the bound
+valid; but a drone that fails need not land, so with ``may_fail`` no landing is required (and the
+Find Target finder may fail right after the detection: the bound is then the detection time).
 """
 
 from __future__ import annotations
@@ -67,37 +71,86 @@ from scipy.spatial.distance import cdist
 
 @dataclass(frozen=True)
 class Kinematics:
-    """Horizontal speed (m/s) and acceleration (m/s^2) limits; ``accel=inf`` ignores it."""
+    """The env's horizontal velocity tracker, as limits on distance flown per step.
+
+    The env sets each step's velocity from the previous one changed by at most ``accel * dt``
+    and clipped to ``speed``, then moves the drone by ``velocity * dt`` (pymunk), starting from
+    rest. So in step ``j`` (1-based) a drone moves at most ``dt * min(speed, j * accel * dt)``;
+    if it must also land at the end (speed at most ``end_speed`` in the last step ``k``) also at
+    most ``dt * (end_speed + (k - j) * accel * dt)``. ``dt = 0`` gives the continuous limits
+    (``accel = inf`` ignores acceleration). Times are whole steps: a bound ``k * dt``.
+    """
 
     speed: float
     accel: float = math.inf
+    dt: float = 0.0
+    end_speed: float | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.speed) and self.speed > 0):
             raise ValueError(f"Kinematics.speed must be a finite number > 0, got {self.speed!r}")
         if not self.accel > 0:
             raise ValueError(f"Kinematics.accel must be > 0, got {self.accel!r}")
+        if not (math.isfinite(self.dt) and self.dt >= 0):
+            raise ValueError(f"Kinematics.dt must be a finite number >= 0, got {self.dt!r}")
+        if self.end_speed is not None and not self.end_speed >= 0:
+            raise ValueError(f"Kinematics.end_speed must be >= 0 or None, got {self.end_speed!r}")
 
-    def time_for(self, distance: float) -> float:
-        """Least time to fly ``distance`` from rest (speed and acceleration limited)."""
-        d = max(0.0, float(distance))
+    def landing(self, end_speed: float) -> Kinematics:
+        """The same limits for a flight that ends in a landing at most ``end_speed`` fast."""
+        return Kinematics(self.speed, self.accel, self.dt, float(end_speed))
+
+    def _continuous_time(self, d: float) -> float:
         v, a = self.speed, self.accel
         if not math.isfinite(a):
             return d / v
-        d_ramp = v * v / (2.0 * a)
-        if d <= d_ramp:
+        u = v if self.end_speed is None else min(self.end_speed, v)
+        # Accelerate 0 -> peak, cruise, decelerate peak -> u (u = v: no deceleration).
+        d_up, d_down = v * v / (2 * a), (v * v - u * u) / (2 * a)
+        if d >= d_up + d_down:
+            return v / a + (v - u) / a + (d - d_up - d_down) / v
+        # Triangle profile: peak p with p^2/2a + (p^2 - u^2)/2a = d, but never below u.
+        p = math.sqrt(max(a * d + u * u / 2.0, 0.0))
+        if p <= u:  # too short to reach u: plain acceleration
             return math.sqrt(2.0 * d / a)
-        return v / a + (d - d_ramp) / v
+        return p / a + (p - u) / a
+
+    def _steps_distance(self, k: int) -> float:
+        j = np.arange(1, k + 1, dtype=np.float64)
+        per = np.minimum(self.speed, j * self.accel * self.dt)
+        if self.end_speed is not None:
+            per = np.minimum(per, self.end_speed + (k - j) * self.accel * self.dt)
+        return float(self.dt * per.sum())
+
+    def time_for(self, distance: float) -> float:
+        """Least time (s) to fly ``distance`` from rest (whole steps when ``dt > 0``)."""
+        d = max(0.0, float(distance))
+        if self.dt == 0.0:
+            return self._continuous_time(d)
+        if d == 0.0:
+            return 0.0
+        # The distance per step is at most speed * dt: start the search there.
+        lo, hi = 0, max(1, int(math.ceil(d / (self.speed * self.dt))))
+        while self._steps_distance(hi) < d:
+            lo, hi = hi, 2 * hi
+        while hi - lo > 1:  # invariant: distance(lo) < d <= distance(hi)
+            mid = (lo + hi) // 2
+            if self._steps_distance(mid) >= d:
+                hi = mid
+            else:
+                lo = mid
+        return hi * self.dt
 
     def distance_in(self, t: float) -> float:
-        """Farthest a drone can fly from rest in time ``t`` (inverse of `time_for`)."""
+        """Farthest a drone can fly from rest within time ``t``."""
         t = max(0.0, float(t))
-        v, a = self.speed, self.accel
-        if not math.isfinite(a):
-            return v * t
-        if t <= v / a:
-            return 0.5 * a * t * t
-        return v * t - v * v / (2.0 * a)
+        if self.dt > 0.0:
+            return self._steps_distance(int(math.floor(t / self.dt + 1e-9)))
+        lo, hi = 0.0, self.speed * t
+        for _ in range(80):  # invert the continuous time_for
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self._continuous_time(mid) <= t else (lo, mid)
+        return lo
 
 
 @dataclass(frozen=True)
@@ -253,14 +306,17 @@ def find_target_bound(
     camera_range: float,
     home_radius: float,
     kin: Kinematics,
+    *,
+    may_fail: bool = False,
 ) -> LowerBound:
-    """Find Target makespan bound (module docstring)."""
+    """Find Target makespan bound (module docstring); ``kin`` for flights ending in a landing."""
     depots = np.asarray(depots, dtype=np.float64).reshape(-1, 2)
-    d = np.linalg.norm(depots - np.asarray(target_xy, dtype=np.float64)[:2], axis=1)
+    d = np.linalg.norm(depots - np.asarray(target_xy, dtype=np.float64).ravel()[:2], axis=1)
     out = np.maximum(d - camera_range, 0.0)
     back = np.maximum(d - camera_range - home_radius, 0.0)
-    total = min(kin.time_for(o + b) for o, b in zip(out, back))
-    find = min(kin.time_for(o) for o in out)
+    rest = Kinematics(kin.speed, kin.accel, kin.dt)  # the outbound leg need not stop
+    find = min(rest.time_for(o) for o in out)
+    total = find if may_fail else min(kin.time_for(o + b) for o, b in zip(out, back))
     return LowerBound(total, {"find": total}, time_to_find_s=find)
 
 
@@ -270,6 +326,8 @@ def lower_bound(
     target: np.ndarray | None = None,
     free_mask: np.ndarray | None = None,
     cell_size: float = 0.25,
+    land_speed: float | None = None,
+    may_fail: bool = False,
 ) -> LowerBound:
     """The makespan bound of one scenario instance.
 
@@ -279,13 +337,20 @@ def lower_bound(
         free_mask: the env's ``(ny, nx)`` free-cell grid (Explore); recomputed from the brief's
             obstacles with ``swarmzoo.envs.coverage.free_cells`` when omitted.
         cell_size: side of a coverage cell (m).
+        land_speed: the env's landing speed; with it (and ``may_fail`` False) every flight ends
+            with a slow step. ``None`` drops that (weaker, still valid).
+        may_fail: the scenario may fail drones (fault injection): no landing is required.
     """
-    kin = Kinematics(float(brief.max_speed_mps), float(brief.max_accel_mps2))
+    kin = Kinematics(float(brief.max_speed_mps), float(brief.max_accel_mps2), float(brief.dt))
+    if land_speed is not None and not may_fail and brief.mode != "2d":
+        kin = kin.landing(land_speed)
     rng = float(brief.camera.detection_range_m)
     if brief.mission == "find_target":
         if target is None:
             raise ValueError("lower_bound: find_target needs the true target position")
-        return find_target_bound(brief.takeoff_points, target, rng, brief.home_radius_m, kin)
+        return find_target_bound(
+            brief.takeoff_points, target, rng, brief.home_radius_m, kin, may_fail=may_fail
+        )
     if brief.mission == "explore":
         if free_mask is None:
             from swarmzoo.envs.coverage import free_cells

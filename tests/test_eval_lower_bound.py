@@ -18,6 +18,26 @@ def test_kinematics_time_and_distance_are_inverse():
     for d in (0.0, 0.1, 0.25, 3.0, 40.0):
         assert kin.distance_in(kin.time_for(d)) == pytest.approx(d)
     assert lb.Kinematics(speed=2.0).time_for(10.0) == pytest.approx(5.0)
+    # Continuous, ending at rest: 0.5 s up, 0.5 s down, 9.5 m cruise.
+    assert kin.landing(0.0).time_for(10.0) == pytest.approx(10.5)
+    assert kin.landing(0.0).distance_in(10.5) == pytest.approx(10.0, abs=1e-6)
+
+
+def test_discrete_kinematics_match_the_env_tracker():
+    kin = lb.Kinematics(speed=1.0, accel=2.0, dt=0.1)
+    # Step speeds 0.2, 0.4, ..., 1.0: 0.3 m in the first 5 steps, then 0.1 m per step.
+    assert kin.distance_in(0.5) == pytest.approx(0.3)
+    assert kin.time_for(0.3) == pytest.approx(0.5)
+    assert kin.time_for(10.0) == pytest.approx(10.2)
+    # Landing (last steps at most 0.2, 0.4, 0.6, 0.8 m/s) costs 0.2 m: two more steps.
+    assert kin.landing(0.2).time_for(10.0) == pytest.approx(10.4)
+    # Simulate the tracker at full command: the bound's time is exactly when it gets there.
+    v, x, k = 0.0, 0.0, 0
+    while x < 7.77:
+        v = min(1.0, v + 2.0 * 0.1)
+        x += v * 0.1
+        k += 1
+    assert kin.time_for(7.77) == pytest.approx(k * 0.1)
     with pytest.raises(ValueError, match="speed"):
         lb.Kinematics(speed=0.0)
 

@@ -1,0 +1,267 @@
+"""Run episodes of a registered policy on a scenario: serially, on local processes, or on Ray.
+
+Episodes are independent (own env, own policy, both seeded by the episode seed), so they spread
+over worker processes (`concurrent.futures.ProcessPoolExecutor`) or a Ray cluster and give the
+same records however they ran: `run_many` sorts by seed, and only ``plan_cpu_ms`` (a timing)
+differs between runs.
+
+The env and policy are made by name: ``swarmzoo.envs.uav_swarm_v0.parallel_env(scenario=...)``
+and ``swarmzoo.baselines.registry.make_policy(name, seed=seed)``. Tests may inject other factories
+(module-level callables, so they pickle for worker processes).
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from swarmzoo.eval.metrics import EpisodeRecord
+
+EnvFactory = Callable[[str], Any]
+PolicyFactory = Callable[..., Any]
+
+
+class EpisodeObserver(Protocol):
+    """Hooks called by `run_episode` (recorders and plot traces implement these)."""
+
+    def on_reset(self, env: Any, policy: Any) -> None: ...
+
+    def on_step(self, env: Any, policy: Any, infos: dict[str, Any]) -> None: ...
+
+    def on_end(self, env: Any, policy: Any, record: EpisodeRecord) -> None: ...
+
+
+def default_env_factory(scenario: str) -> Any:
+    """``uav_swarm_v0.parallel_env(scenario=scenario)``."""
+    from swarmzoo.envs import uav_swarm_v0
+
+    return uav_swarm_v0.parallel_env(scenario=scenario)
+
+
+def default_policy_factory(name: str, seed: int = 0) -> Any:
+    """``swarmzoo.baselines.registry.make_policy(name, seed=seed)``."""
+    from swarmzoo.baselines.registry import make_policy
+
+    return make_policy(name, seed=seed)
+
+
+def _float(x: Any) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _bound_for(env: Any, brief: Any) -> float:
+    """The makespan lower bound of this episode (NaN if it cannot be computed)."""
+    from swarmzoo.eval.lower_bound import lower_bound_from_env
+
+    try:
+        return float(lower_bound_from_env(env).value_s)
+    except (NotImplementedError, KeyError, AttributeError):
+        return math.nan
+
+
+def run_episode(
+    policy_name: str,
+    scenario: str,
+    seed: int,
+    *,
+    record: EpisodeObserver | Sequence[EpisodeObserver] | None = None,
+    max_steps: int | None = None,
+    env_factory: EnvFactory | None = None,
+    policy_factory: PolicyFactory | None = None,
+    compute_bound: bool = True,
+) -> EpisodeRecord:
+    """Play one episode and return its `EpisodeRecord`.
+
+    Args:
+        policy_name: a registry name (``swarmzoo.baselines.registry.list_policies()``).
+        scenario: a scenario id (``swarmzoo.envs.list_scenarios()``).
+        seed: the env reset seed, also the policy's seed.
+        record: observer(s) whose hooks see the env and policy (rerun recorder, plot trace).
+        max_steps: stop after this many steps even if the env has not ended (the episode then
+            counts as unsuccessful unless it already succeeded); ``None`` = the env's own limit.
+        env_factory, policy_factory: override how env and policy are made (tests).
+        compute_bound: also compute the makespan lower bound (``lower_bound_s``).
+    """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed must be an int, got {type(seed).__name__}")
+    if max_steps is not None and (not isinstance(max_steps, (int, np.integer)) or max_steps < 1):
+        raise ValueError(f"max_steps must be a positive int or None, got {max_steps!r}")
+    observers: list[EpisodeObserver]
+    if record is None:
+        observers = []
+    elif isinstance(record, (list, tuple)):
+        observers = list(record)
+    else:
+        observers = [record]
+    env = (env_factory or default_env_factory)(scenario)
+    try:
+        obs, infos = env.reset(seed=int(seed))
+        brief = env.unwrapped.brief
+        policy = (policy_factory or default_policy_factory)(policy_name, seed=int(seed))
+        bound = _bound_for(env, brief) if compute_bound else math.nan
+        cpu = 0.0
+        t0 = time.process_time()
+        policy.reset(brief, obs, infos)
+        cpu += time.process_time() - t0
+        for ob in observers:
+            ob.on_reset(env, policy)
+        limit = int(max_steps) if max_steps is not None else None
+        steps = 0
+        while env.agents and (limit is None or steps < limit):
+            t0 = time.process_time()
+            actions = policy.act(obs, infos)
+            cpu += time.process_time() - t0
+            live = set(env.agents)
+            actions = {a: act for a, act in actions.items() if a in live}
+            obs, _rew, _term, _trunc, infos = env.step(actions)
+            steps += 1
+            for ob in observers:
+                ob.on_step(env, policy, infos)
+        m = env.unwrapped.episode_metrics()
+        success = bool(m["success"])
+        sim_time = _float(m["time_s"])
+        rec = EpisodeRecord(
+            policy=str(policy_name),
+            scenario=str(scenario),
+            seed=int(seed),
+            success=success,
+            mission_time_s=sim_time if success else math.nan,
+            time_to_find_s=_float(m.get("time_to_find_s", math.nan)),
+            coverage=_float(m["coverage"]),
+            path_length_m=_float(m["path_length_m"]),
+            collisions=int(m["collisions"]),
+            plan_cpu_ms=1000.0 * cpu,
+            steps=steps,
+            n_agents=int(len(brief.agents)),
+            lower_bound_s=bound,
+            sim_time_s=sim_time,
+        )
+        for ob in observers:
+            ob.on_end(env, policy, rec)
+        return rec
+    finally:
+        close = getattr(env, "close", None)
+        if close is not None:
+            close()
+
+
+@dataclass(frozen=True)
+class _Job:
+    policy: str
+    scenario: str
+    seed: int
+    max_steps: int | None
+    env_factory: EnvFactory | None
+    policy_factory: PolicyFactory | None
+    compute_bound: bool
+
+
+def _run_job(job: _Job) -> EpisodeRecord:
+    return run_episode(
+        job.policy,
+        job.scenario,
+        job.seed,
+        max_steps=job.max_steps,
+        env_factory=job.env_factory,
+        policy_factory=job.policy_factory,
+        compute_bound=job.compute_bound,
+    )
+
+
+def _progress(total: int, desc: str, enabled: bool) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=desc, disable=not enabled, leave=False, dynamic_ncols=True)
+
+
+def _resolve_workers(workers: int | None, n_jobs: int) -> int:
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise ValueError(f"workers must be a positive int or None, got {workers!r}")
+    return max(1, min(int(workers), n_jobs))
+
+
+def _run_ray(jobs: list[_Job], address: str, bar: Any) -> list[EpisodeRecord]:
+    try:
+        import ray
+    except ImportError as exc:  # pragma: no cover - depends on the optional extra
+        raise ImportError(
+            "--ray needs the optional 'ray' extra: pip install 'swarmzoo[ray]'"
+        ) from exc
+    if not ray.is_initialized():
+        if address == "local":
+            ray.init(include_dashboard=False, log_to_driver=False)
+        else:
+            ray.init(address=address, log_to_driver=False)
+    remote = ray.remote(_run_job)
+    pending = [remote.remote(j) for j in jobs]
+    out: list[EpisodeRecord] = []
+    while pending:
+        done, pending = ray.wait(pending, num_returns=1)
+        out.extend(ray.get(done))
+        bar.update(len(done))
+    return out
+
+
+def run_many(
+    policy: str,
+    scenario: str,
+    seeds: Iterable[int],
+    *,
+    workers: int | None = None,
+    ray: str | None = None,
+    progress: bool = True,
+    max_steps: int | None = None,
+    env_factory: EnvFactory | None = None,
+    policy_factory: PolicyFactory | None = None,
+    compute_bound: bool = True,
+    mp_context: str = "spawn",
+) -> list[EpisodeRecord]:
+    """Run one episode per seed and return the records sorted by seed.
+
+    Args:
+        workers: local worker processes; ``None`` = ``os.cpu_count()``; 1 runs in this process.
+        ray: ``None`` (local), ``"auto"`` (join a running cluster), ``"local"`` (start a local
+            Ray instance) or a cluster address; an already initialised Ray is used as is.
+        progress: show a tqdm bar.
+        mp_context: start method of the worker processes (``"spawn"`` or ``"fork"``...).
+    """
+    seed_list = sorted({int(s) for s in seeds})
+    if not seed_list:
+        raise ValueError("seeds must contain at least one seed")
+    jobs = [
+        _Job(policy, scenario, s, max_steps, env_factory, policy_factory, compute_bound)
+        for s in seed_list
+    ]
+    desc = f"{policy} on {scenario}"
+    with _progress(len(jobs), desc, progress) as bar:
+        if ray is not None:
+            results = _run_ray(jobs, str(ray), bar)
+        else:
+            n = _resolve_workers(workers, len(jobs))
+            if n == 1:
+                results = []
+                for j in jobs:
+                    results.append(_run_job(j))
+                    bar.update(1)
+            else:
+                ctx = mp.get_context(mp_context)
+                with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+                    futures = [pool.submit(_run_job, j) for j in jobs]
+                    results = []
+                    for fut in as_completed(futures):
+                        results.append(fut.result())
+                        bar.update(1)
+    return sorted(results, key=lambda r: r.seed)

@@ -1,0 +1,127 @@
+"""The episode runner: records from a fake env, and serial == process pool == Ray."""
+
+import math
+import types
+
+import numpy as np
+import pytest
+
+from swarmzoo.eval import runner
+from swarmzoo.eval.metrics import EpisodeRecord
+
+
+class FakeEnv:
+    """A 1D 'mission': each agent walks by its action; success when everyone passed x = 3."""
+
+    def __init__(self, scenario: str) -> None:
+        self.scenario = scenario
+        self.unwrapped = self
+        self.possible_agents = ["uav_0", "uav_1"]
+        self.closed = False
+
+    def reset(self, seed=None):
+        self.rng = np.random.default_rng(seed)
+        self.x = self.rng.uniform(0, 1, size=2)
+        self.t = 0.0
+        self.agents = list(self.possible_agents)
+        self.brief = types.SimpleNamespace(agents=tuple(self.possible_agents))
+        return self._obs(), {a: {} for a in self.agents}
+
+    def _obs(self):
+        return {a: np.array([self.x[i]], dtype=np.float32) for i, a in enumerate(self.agents)}
+
+    def step(self, actions):
+        assert set(actions) == set(self.agents)
+        for i, a in enumerate(self.possible_agents):
+            if a in actions:
+                self.x[i] += 0.1 * float(actions[a][0]) + 0.01 * self.rng.random()
+        self.t += 0.1
+        done = bool((self.x > 3).all())
+        obs = self._obs()
+        if done:
+            self.agents = []
+        infos = {a: {} for a in obs}
+        z = {a: 0.0 for a in obs}
+        return obs, z, {a: done for a in obs}, {a: False for a in obs}, infos
+
+    def episode_metrics(self):
+        ok = bool((self.x > 3).all())
+        return {"success": ok, "time_s": self.t, "coverage": float(self.x.mean()),
+                "time_to_find_s": math.nan, "path_length_m": float(self.x.sum()), "collisions": 0}
+
+    def close(self):
+        self.closed = True
+
+
+class FakePolicy:
+    def __init__(self, seed: int) -> None:
+        self.rng = np.random.default_rng(seed)
+        self.resets = 0
+
+    def reset(self, brief, observations, infos):
+        self.resets += 1
+
+    def act(self, observations, infos):
+        return {a: np.array([self.rng.uniform(0.2, 1.0)], dtype=np.float32) for a in observations}
+
+
+def fake_env(scenario):
+    return FakeEnv(scenario)
+
+
+def fake_policy(name, seed=0):
+    return FakePolicy(seed)
+
+
+FAKE = dict(env_factory=fake_env, policy_factory=fake_policy, compute_bound=False)
+
+
+class Counter:
+    def __init__(self):
+        self.events = []
+
+    def on_reset(self, env, policy):
+        self.events.append("reset")
+
+    def on_step(self, env, policy, infos):
+        self.events.append("step")
+
+    def on_end(self, env, policy, record):
+        self.events.append(("end", record.steps))
+
+
+def test_run_episode_record_fields_and_observer():
+    obs = Counter()
+    rec = runner.run_episode("fake", "line", 3, record=obs, **FAKE)
+    assert isinstance(rec, EpisodeRecord)
+    assert rec.success and rec.policy == "fake" and rec.scenario == "line" and rec.seed == 3
+    assert rec.mission_time_s == pytest.approx(rec.steps * 0.1)
+    assert rec.n_agents == 2 and rec.plan_cpu_ms >= 0.0
+    assert obs.events[0] == "reset" and obs.events[-1] == ("end", rec.steps)
+    assert obs.events.count("step") == rec.steps
+
+
+def test_max_steps_cuts_an_episode_short_and_it_fails():
+    rec = runner.run_episode("fake", "line", 3, max_steps=2, **FAKE)
+    assert rec.steps == 2 and not rec.success and math.isnan(rec.mission_time_s)
+    d = rec.to_dict()
+    assert d["mission_time_s"] is None and d["gap"] is None
+    assert EpisodeRecord.from_dict(d).identity() == rec.identity()
+    with pytest.raises(ValueError, match="max_steps"):
+        runner.run_episode("fake", "line", 3, max_steps=0, **FAKE)
+
+
+def test_serial_equals_process_pool_and_is_sorted():
+    seeds = [5, 1, 3]
+    serial = runner.run_many("fake", "line", seeds, workers=1, progress=False, **FAKE)
+    pooled = runner.run_many(
+        "fake", "line", seeds, workers=2, progress=False, mp_context="fork", **FAKE
+    )
+    assert [r.seed for r in serial] == [1, 3, 5]
+    assert [r.identity() for r in serial] == [r.identity() for r in pooled]
+    # Different seeds really give different episodes.
+    assert len({r.steps for r in serial} | {r.coverage for r in serial}) > 1
+    with pytest.raises(ValueError, match="workers"):
+        runner.run_many("fake", "line", seeds, workers=0, progress=False, **FAKE)
+    with pytest.raises(ValueError, match="seeds"):
+        runner.run_many("fake", "line", [], progress=False, **FAKE)
