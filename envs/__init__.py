@@ -1,6 +1,20 @@
 """swarmzoo.envs: the UAV swarm world, its sensors and scenarios, as a PettingZoo parallel env."""
 
 from swarmzoo.envs.brief import CameraModel, CommsConfig, MissionBrief
+from swarmzoo.envs.config import EnvConfig, FaultSpec, RewardWeights, ScenarioConfig
 from swarmzoo.envs.observation_layout import FLIGHT_STATES, ObsLayout
+from swarmzoo.envs.scenario_registry import list_scenarios, load_scenario
 
-__all__ = ["CameraModel", "CommsConfig", "MissionBrief", "ObsLayout", "FLIGHT_STATES"]
+__all__ = ["CameraModel", "CommsConfig", "MissionBrief", "ObsLayout", "FLIGHT_STATES",
+           "ScenarioConfig", "EnvConfig", "FaultSpec", "RewardWeights", "list_scenarios",
+           "load_scenario", "uav_swarm_v0"]
+
+
+def __getattr__(name: str):
+    # `uav_swarm_v0` pulls in pymunk and pettingzoo; load it on first use so that planners
+    # importing `swarmzoo.envs.brief` stay light.
+    if name == "uav_swarm_v0":
+        import importlib
+
+        return importlib.import_module("swarmzoo.envs.uav_swarm_v0")
+    raise AttributeError(f"module 'swarmzoo.envs' has no attribute {name!r}")

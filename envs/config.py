@@ -1,0 +1,404 @@
+"""Validated, frozen configuration of a scenario and of the simulated platform.
+
+Two dataclasses split what a scenario *is* (`ScenarioConfig`: mission, zone, swarm, obstacles,
+target, step limit, comms, faults) from how the platform *flies and senses* (`EnvConfig`: time
+step, hull radius, speed/acceleration/yaw-rate limits, lidar, coverage grid, collision handling,
+reward weights, 2.5D or 2D). `ScenarioConfig.physics` holds the `EnvConfig`.
+
+Everything is validated at construction: an impossible value raises `ValueError` naming the field
+and what is allowed. `ScenarioConfig.from_dict` / `with_overrides` accept flat keys of either
+dataclass (their names are disjoint), so ``load_scenario("explore_20x30", max_speed=2.0,
+n_agents=4)`` works; an unknown key raises `ValueError` listing the allowed keys.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from swarmzoo.envs.brief import MISSIONS, MODES, CameraModel
+
+COLLISION_MODES = ("crash", "penalty")
+TAKEOFF_LAYOUTS = ("edge", "clustered")
+MIN_ZONE_M = 3.0
+
+
+def _check(cond: bool, field_name: str, msg: str) -> None:
+    if not cond:
+        raise ValueError(f"{field_name}: {msg}")
+
+
+def _finite(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Reward weights (see `swarmzoo.envs.rewards` for the exact terms).
+
+    Team terms (every live agent receives them): ``coverage`` x newly seen fraction of the free
+    area, ``detection`` on the first target detection, ``success`` when the mission succeeds.
+    Individual terms: ``landed_home`` the first time an agent lands where the mission wants it
+    after the goal is met (home after the target was found; anywhere after the coverage goal),
+    ``collision`` per collision event, ``crash`` when the agent crashes, ``time`` per step alive.
+    """
+
+    coverage: float = 10.0
+    detection: float = 10.0
+    success: float = 10.0
+    landed_home: float = 1.0
+    collision: float = -1.0
+    crash: float = -5.0
+    time: float = -0.01
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            _check(_finite(v), f"rewards.{f.name}", f"must be a finite number, got {v!r}")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Platform and simulation parameters (defaults: Parrot AR.Drone 2.0, indoor).
+
+    Attributes:
+        dt: control period (s); one env step. 0.1 s keeps a 1 m/s drone moving 0.1 m per step,
+            well under the 0.4 m obstacle diameter, so no tunnelling with one physics step.
+        drone_radius: hull radius (m); the indoor hull is about 0.52 x 0.45 m -> 0.3 m circle.
+        max_speed: horizontal speed at action magnitude 1 (m/s); the command vector's norm is
+            clipped to it.
+        max_vz: vertical speed at |action| = 1 (m/s).
+        max_yaw_rate: yaw rate at |action| = 1 (rad/s); pi/2 -> a 360 deg scan takes 4 s.
+        max_accel: horizontal acceleration limit of the velocity tracker (m/s^2).
+        max_altitude: ceiling (m).
+        land_speed: a drone touching z = 0 lands only when its horizontal speed is below this.
+        lidar_rays, lidar_range: planar lidar, ray i at yaw + 2 pi i / rays.
+        n_teammates: nearest teammates reported in the observation.
+        coverage_cell: side of a coverage-grid cell (m).
+        collision_mode: ``"crash"`` (default: a drone touching an obstacle, a wall or another
+            drone crashes and is terminated, as a real quadrotor would) or ``"penalty"`` (the
+            contact is counted and penalised, physics keeps the drone out, it keeps flying).
+        drone_overlap_dz: two drones only touch when their altitudes differ by less than this.
+        mode: ``"2.5d"`` (take-off, landing, altitude) or ``"2d"`` (fixed cruise altitude).
+        camera: camera model (field of view, marker-based detection range).
+        rewards: reward weights.
+    """
+
+    dt: float = 0.1
+    drone_radius: float = 0.3
+    max_speed: float = 1.0
+    max_vz: float = 0.7
+    max_yaw_rate: float = math.pi / 2
+    max_accel: float = 2.0
+    max_altitude: float = 3.0
+    land_speed: float = 0.2
+    lidar_rays: int = 16
+    lidar_range: float = 4.0
+    n_teammates: int = 3
+    coverage_cell: float = 0.25
+    collision_mode: str = "crash"
+    drone_overlap_dz: float = 0.4
+    mode: str = "2.5d"
+    camera: CameraModel = field(default_factory=CameraModel)
+    rewards: RewardWeights = field(default_factory=RewardWeights)
+
+    def __post_init__(self) -> None:
+        for name in ("dt", "drone_radius", "max_speed", "max_vz", "max_yaw_rate", "max_accel",
+                     "max_altitude", "land_speed", "lidar_range", "coverage_cell",
+                     "drone_overlap_dz"):
+            v = getattr(self, name)
+            _check(_finite(v) and v > 0, name, f"must be a finite number > 0, got {v!r}")
+        _check(self.dt <= 0.5, "dt", f"must be <= 0.5 s, got {self.dt}")
+        _check(self.max_speed * self.dt < self.drone_radius, "max_speed",
+               f"max_speed * dt must stay below drone_radius (no tunnelling), got "
+               f"{self.max_speed} * {self.dt}")
+        for name in ("lidar_rays", "n_teammates"):
+            v = getattr(self, name)
+            _check(isinstance(v, int) and not isinstance(v, bool), name,
+                   f"must be an int, got {v!r}")
+        _check(self.lidar_rays >= 1, "lidar_rays", f"must be >= 1, got {self.lidar_rays}")
+        _check(self.n_teammates >= 0, "n_teammates", f"must be >= 0, got {self.n_teammates}")
+        _check(self.collision_mode in COLLISION_MODES, "collision_mode",
+               f"{self.collision_mode!r} is not one of {COLLISION_MODES}")
+        _check(self.mode in MODES, "mode", f"{self.mode!r} is not one of {MODES}")
+        _check(isinstance(self.camera, CameraModel), "camera", "must be a CameraModel")
+        _check(isinstance(self.rewards, RewardWeights), "rewards", "must be a RewardWeights")
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """One injected drone failure.
+
+    ``agent``: index of the drone that fails, or None for one drawn from the reset seed.
+    Exactly one of ``time_s`` (fails at that simulated time) or ``window_s`` ``(t0, t1)`` (fails
+    at a time drawn uniformly in the window from the reset seed) is given.
+    """
+
+    agent: int | None = None
+    time_s: float | None = None
+    window_s: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.agent is not None:
+            _check(isinstance(self.agent, int) and not isinstance(self.agent, bool)
+                   and self.agent >= 0, "faults.agent",
+                   f"must be a drone index >= 0 or null, got {self.agent!r}")
+        _check((self.time_s is None) != (self.window_s is None), "faults",
+               "give exactly one of time_s or window_s")
+        if self.time_s is not None:
+            _check(_finite(self.time_s) and self.time_s >= 0, "faults.time_s",
+                   f"must be a time >= 0, got {self.time_s!r}")
+        if self.window_s is not None:
+            w = tuple(self.window_s)
+            _check(len(w) == 2 and all(_finite(x) for x in w) and 0 <= w[0] <= w[1],
+                   "faults.window_s", f"must be [t0, t1] with 0 <= t0 <= t1, got {self.window_s!r}")
+            object.__setattr__(self, "window_s", (float(w[0]), float(w[1])))
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "FaultSpec":
+        if isinstance(d, FaultSpec):
+            return d
+        _check(isinstance(d, Mapping), "faults", f"each fault must be a mapping, got {d!r}")
+        allowed = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - allowed
+        _check(not unknown, "faults", f"unknown keys {sorted(unknown)}; allowed: {sorted(allowed)}")
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class RandomRanges:
+    """Ranges the ``random`` scenario draws from at each reset (zone side, obstacle density).
+
+    The number of drones stays ``n_agents``: PettingZoo fixes ``possible_agents`` and the spaces
+    for the env's lifetime.
+    """
+
+    zone_m: tuple[float, float] = (8.0, 30.0)
+    obstacles_per_100m2: tuple[float, float] = (1.0, 3.0)
+
+    def __post_init__(self) -> None:
+        for name in ("zone_m", "obstacles_per_100m2"):
+            v = tuple(getattr(self, name))
+            _check(len(v) == 2 and all(_finite(x) for x in v) and 0 <= v[0] <= v[1],
+                   f"random.{name}", f"must be [lo, hi] with 0 <= lo <= hi, got {v!r}")
+            object.__setattr__(self, name, (float(v[0]), float(v[1])))
+        _check(self.zone_m[0] >= MIN_ZONE_M, "random.zone_m", f"lo must be >= {MIN_ZONE_M} m")
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """A mission scenario.
+
+    Attributes:
+        id: scenario id.
+        mission: ``"find_target"`` or ``"explore"``.
+        zone: ``(W, H)`` in metres.
+        n_agents: number of drones.
+        n_obstacles: number of cylinders drawn by the layout generator (ignored when
+            ``obstacles`` is given).
+        obstacle_radius: cylinder radius (m); the paper's poles are 0.2 m.
+        obstacles: explicit rows ``(x, y, r)``, or None to draw a layout.
+        layout_seed: seed of the obstacle layout; None = drawn from the reset seed.
+        takeoff_layout: ``"edge"``, ``"clustered"`` or an explicit list of ``(x, y)``.
+        target: ``(x, y, z)``, ``"random"`` (drawn free at reset) or None (no target).
+        n_mission_points: suggested K for the planners' k-means.
+        cruise_altitude: mission altitude (m).
+        max_steps: step limit (truncation).
+        coverage_goal: Explore succeeds at this fraction of free area seen.
+        home_radius: Find Target needs drones landed within this of their takeoff point.
+        comms_latency_s, comms_loss_prob: the GMP <-> AMP channel, carried in the brief.
+        faults: injected drone failures.
+        random: if not None, zone and obstacle count are drawn at reset from these ranges.
+        physics: the `EnvConfig`.
+    """
+
+    id: str
+    mission: str
+    zone: tuple[float, float]
+    n_agents: int
+    n_obstacles: int = 0
+    obstacle_radius: float = 0.2
+    obstacles: tuple[tuple[float, float, float], ...] | None = None
+    layout_seed: int | None = None
+    takeoff_layout: str | tuple[tuple[float, float], ...] = "edge"
+    target: tuple[float, float, float] | str | None = None
+    n_mission_points: int = 8
+    cruise_altitude: float = 1.3
+    max_steps: int = 3000
+    coverage_goal: float = 0.95
+    home_radius: float = 0.5
+    comms_latency_s: float = 0.0
+    comms_loss_prob: float = 0.0
+    faults: tuple[FaultSpec, ...] = ()
+    random: RandomRanges | None = None
+    physics: EnvConfig = field(default_factory=EnvConfig)
+
+    def __post_init__(self) -> None:
+        _check(isinstance(self.id, str) and self.id != "", "id", "must be a non-empty string")
+        _check(self.mission in MISSIONS, "mission", f"{self.mission!r} is not one of {MISSIONS}")
+        _check(isinstance(self.physics, EnvConfig), "physics", "must be an EnvConfig")
+        z = tuple(self.zone) if isinstance(self.zone, (list, tuple)) else ()
+        _check(len(z) == 2 and all(_finite(v) for v in z), "zone",
+               f"must be [W, H] in metres, got {self.zone!r}")
+        _check(min(z) >= MIN_ZONE_M, "zone", f"zone too small: {z}; each side must be >= "
+               f"{MIN_ZONE_M} m")
+        object.__setattr__(self, "zone", (float(z[0]), float(z[1])))
+        for name in ("n_agents", "n_obstacles", "n_mission_points", "max_steps"):
+            v = getattr(self, name)
+            _check(isinstance(v, int) and not isinstance(v, bool), name, f"must be an int, got {v!r}")
+        _check(self.n_agents >= 1, "n_agents", f"must be >= 1, got {self.n_agents}")
+        _check(self.n_obstacles >= 0, "n_obstacles", f"must be >= 0, got {self.n_obstacles}")
+        _check(self.n_mission_points >= 1, "n_mission_points",
+               f"must be >= 1, got {self.n_mission_points}")
+        _check(self.max_steps >= 1, "max_steps", f"must be >= 1, got {self.max_steps}")
+        _check(_finite(self.obstacle_radius) and self.obstacle_radius > 0, "obstacle_radius",
+               f"must be a radius > 0, got {self.obstacle_radius!r}")
+        ph = self.physics
+        _check(_finite(self.cruise_altitude) and 0 < self.cruise_altitude <= ph.max_altitude,
+               "cruise_altitude", f"must be in (0, max_altitude={ph.max_altitude}], got "
+               f"{self.cruise_altitude!r}")
+        _check(_finite(self.coverage_goal) and 0 < self.coverage_goal <= 1, "coverage_goal",
+               f"must be in (0, 1], got {self.coverage_goal!r}")
+        _check(_finite(self.home_radius) and self.home_radius > 0, "home_radius",
+               f"must be > 0, got {self.home_radius!r}")
+        _check(_finite(self.comms_latency_s) and self.comms_latency_s >= 0, "comms_latency_s",
+               f"must be >= 0, got {self.comms_latency_s!r}")
+        _check(_finite(self.comms_loss_prob) and 0 <= self.comms_loss_prob < 1,
+               "comms_loss_prob", f"must be in [0, 1), got {self.comms_loss_prob!r}")
+        _check(self.layout_seed is None or (isinstance(self.layout_seed, int)
+                                            and self.layout_seed >= 0),
+               "layout_seed", f"must be an int >= 0 or null, got {self.layout_seed!r}")
+        self._normalise_obstacles()
+        self._normalise_takeoff()
+        self._normalise_target()
+        faults = tuple(FaultSpec.from_dict(f) for f in (self.faults or ()))
+        for f in faults:
+            _check(f.agent is None or f.agent < self.n_agents, "faults.agent",
+                   f"drone index {f.agent} out of range for n_agents={self.n_agents}")
+        object.__setattr__(self, "faults", faults)
+        if self.random is not None and not isinstance(self.random, RandomRanges):
+            _check(isinstance(self.random, Mapping), "random", "must be a mapping or null")
+            object.__setattr__(self, "random", _build(RandomRanges, self.random, "random."))
+        # Geometric feasibility (takeoff points fit, explicit obstacles clear of them).
+        from swarmzoo.envs.layout import validate_static_geometry
+
+        validate_static_geometry(self)
+
+    def _normalise_obstacles(self) -> None:
+        if self.obstacles is None:
+            return
+        rows = []
+        for i, row in enumerate(self.obstacles):
+            r = tuple(row)
+            _check(len(r) == 3 and all(_finite(v) for v in r), "obstacles",
+                   f"row {i} must be [x, y, r], got {row!r}")
+            _check(r[2] > 0, "obstacles", f"row {i}: negative or zero radius {r[2]}")
+            rows.append((float(r[0]), float(r[1]), float(r[2])))
+        object.__setattr__(self, "obstacles", tuple(rows))
+
+    def _normalise_takeoff(self) -> None:
+        t = self.takeoff_layout
+        if isinstance(t, str):
+            _check(t in TAKEOFF_LAYOUTS, "takeoff_layout",
+                   f"{t!r} is not one of {TAKEOFF_LAYOUTS} or a list of [x, y]")
+            return
+        pts = []
+        for i, p in enumerate(t):
+            q = tuple(p)
+            _check(len(q) == 2 and all(_finite(v) for v in q), "takeoff_layout",
+                   f"point {i} must be [x, y], got {p!r}")
+            pts.append((float(q[0]), float(q[1])))
+        _check(len(pts) == self.n_agents, "takeoff_layout",
+               f"{len(pts)} points given for n_agents={self.n_agents}")
+        object.__setattr__(self, "takeoff_layout", tuple(pts))
+
+    def _normalise_target(self) -> None:
+        t = self.target
+        if t is None:
+            _check(self.mission != "find_target", "target",
+                   "find_target needs a target [x, y, z] or 'random'")
+            return
+        if isinstance(t, str):
+            _check(t == "random", "target", f"{t!r}: allowed are [x, y, z], 'random' or null")
+            return
+        q = tuple(t)
+        _check(len(q) == 3 and all(_finite(v) for v in q), "target",
+               f"must be [x, y, z], 'random' or null, got {t!r}")
+        W, H = self.zone
+        _check(0 < q[0] < W and 0 < q[1] < H and 0 <= q[2] <= self.physics.max_altitude,
+               "target", f"{q} lies outside the zone [0,{W}]x[0,{H}]x[0,max_altitude]")
+        object.__setattr__(self, "target", (float(q[0]), float(q[1]), float(q[2])))
+
+    # ---- construction from plain dicts (YAML, overrides) ------------------------------------
+
+    @classmethod
+    def allowed_keys(cls) -> tuple[str, ...]:
+        scen = [f.name for f in dataclasses.fields(cls) if f.name != "physics"]
+        phys = [f.name for f in dataclasses.fields(EnvConfig)]
+        return tuple(scen + phys)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "ScenarioConfig":
+        """Build from flat keys of `ScenarioConfig` and `EnvConfig`; unknown keys raise."""
+        _check(isinstance(d, Mapping), "scenario", f"must be a mapping, got {type(d).__name__}")
+        allowed = cls.allowed_keys()
+        unknown = [k for k in d if k not in allowed]
+        _check(not unknown, "scenario", f"unknown keys {unknown}; allowed keys: {list(allowed)}")
+        scen_names = {f.name for f in dataclasses.fields(cls)} - {"physics"}
+        phys_names = {f.name for f in dataclasses.fields(EnvConfig)}
+        phys = {k: v for k, v in d.items() if k in phys_names}
+        if "rewards" in phys and not isinstance(phys["rewards"], RewardWeights):
+            _check(isinstance(phys["rewards"], Mapping), "rewards", "must be a mapping")
+            phys["rewards"] = _build(RewardWeights, phys["rewards"], "rewards.")
+        if "camera" in phys and not isinstance(phys["camera"], CameraModel):
+            _check(isinstance(phys["camera"], Mapping), "camera", "must be a mapping")
+            cam = dict(phys["camera"])
+            for k in ("hfov_deg", "vfov_deg"):
+                if k in cam:
+                    cam[k.replace("_deg", "_rad")] = math.radians(cam.pop(k))
+            phys["camera"] = _build(CameraModel, cam, "camera.")
+        scen = {k: v for k, v in d.items() if k in scen_names}
+        for key in ("zone",):
+            if key in scen and isinstance(scen[key], list):
+                scen[key] = tuple(scen[key])
+        if isinstance(scen.get("takeoff_layout"), list):
+            scen["takeoff_layout"] = tuple(tuple(p) for p in scen["takeoff_layout"])
+        if isinstance(scen.get("obstacles"), list):
+            scen["obstacles"] = tuple(tuple(r) for r in scen["obstacles"])
+        if isinstance(scen.get("target"), list):
+            scen["target"] = tuple(scen["target"])
+        if "faults" in scen:
+            _check(isinstance(scen["faults"], (list, tuple)), "faults", "must be a list")
+            scen["faults"] = tuple(scen["faults"])
+        return cls(**scen, physics=_build(EnvConfig, phys, ""))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Flat dict accepted by `from_dict` (round trip)."""
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "physics"}
+        for f in dataclasses.fields(EnvConfig):
+            d[f.name] = getattr(self.physics, f.name)
+        return d
+
+    def with_overrides(self, **overrides: Any) -> "ScenarioConfig":
+        """A copy with flat-key overrides applied (validated like a fresh config)."""
+        if not overrides:
+            return self
+        d = self.to_dict()
+        unknown = [k for k in overrides if k not in d]
+        _check(not unknown, "overrides",
+               f"unknown keys {unknown}; allowed keys: {list(self.allowed_keys())}")
+        d.update(overrides)
+        return ScenarioConfig.from_dict(d)
+
+
+def _build(cls: type, d: Mapping[str, Any], prefix: str) -> Any:
+    allowed = [f.name for f in dataclasses.fields(cls) if f.init]
+    unknown = [k for k in d if k not in allowed]
+    _check(not unknown, f"{prefix}{cls.__name__}",
+           f"unknown keys {unknown}; allowed keys: {allowed}")
+    try:
+        return cls(**d)
+    except TypeError as e:
+        raise ValueError(f"{prefix}{cls.__name__}: {e}") from None

@@ -1,0 +1,12 @@
+# explore_20x30 over a lossy network: 30 % of GMP <-> AMP messages are dropped and each is
+# delayed 0.2 s (carried in brief.comms; the planners' channel applies it).
+id: explore_20x30_lossy
+mission: explore
+zone: [20.0, 30.0]
+n_agents: 6
+n_obstacles: 12
+takeoff_layout: edge
+n_mission_points: 36
+max_steps: 6000
+comms_latency_s: 0.2
+comms_loss_prob: 0.3

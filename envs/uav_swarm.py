@@ -1,0 +1,451 @@
+"""The PettingZoo parallel env of swarmzoo (`swarmzoo.envs.uav_swarm_v0`)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from swarmzoo.envs import layout as layout_mod
+from swarmzoo.envs.brief import CommsConfig, MissionBrief
+from swarmzoo.envs.config import ScenarioConfig
+from swarmzoo.envs.observation_layout import FLIGHT_STATES, ObsLayout
+from swarmzoo.envs.rewards import step_rewards
+from swarmzoo.envs.scenario_registry import load_scenario
+from swarmzoo.envs.sensors import SensorSuite
+from swarmzoo.envs.world import CRASHED, FAILED, FLYING, LANDED, STATE_NAMES, World
+
+_ONE_HOT = np.eye(len(FLIGHT_STATES), dtype=np.float32)
+
+
+class UavSwarmEnv(ParallelEnv):
+    """UAV swarm mission env (PettingZoo ``ParallelEnv``), ``uav_swarm_v0``.
+
+    A swarm of Parrot AR.Drone 2.0-like quadrotors flies a rectangular zone ``[0, W] x [0, H]``
+    with vertical cylindrical obstacles, on a *Find Target* or *Explore* mission (Sampedro et
+    al. 2016, Table I). Physics: pymunk (see `swarmzoo.envs.world`); sensors: lidar, forward
+    camera (target detection, coverage map) and nearest teammates (`swarmzoo.envs.sensors`).
+
+    **Arguments** — ``parallel_env(scenario="explore_20x30", render_mode=None, **overrides)``:
+    ``scenario`` is a registered id (`swarmzoo.envs.list_scenarios()`), a YAML path or a
+    `ScenarioConfig`; ``overrides`` are flat keys of `ScenarioConfig`/`EnvConfig`, e.g.
+    ``n_agents=3, collision_mode="penalty", mode="2d", max_steps=500, faults=[...]``. Unknown
+    keys and impossible values raise ValueError. ``render_mode``: None or ``"rgb_array"``.
+
+    **Agents**: ``uav_0 ... uav_{N-1}``; a crashed or failed agent terminates and leaves
+    ``env.agents``; success terminates all; the step limit truncates all.
+
+    **Action space**: ``Box(-1, 1, (4,), float32)`` = normalised world-frame
+    ``[vx, vy, vz, yaw_rate]`` scaled by ``max_speed`` (1 m/s), ``max_vz`` (0.7 m/s),
+    ``max_yaw_rate`` (pi/2 rad/s); in ``mode="2d"`` ``(3,)`` = ``[vx, vy, yaw_rate]``. The
+    horizontal command's norm is clipped to ``max_speed`` and tracked with ``max_accel``
+    (2 m/s^2). Out-of-range finite values are clipped to [-1, 1]; NaN/inf, a wrong shape, a
+    missing action of a live agent or an unknown agent name raise ValueError. A landed drone
+    takes off when commanded vz > 0 and ignores the other components; a flying drone lands when
+    it reaches z = 0 with horizontal speed <= ``land_speed`` (0.2 m/s).
+
+    **Observation space**: ``Box(float32)`` per agent, layout `ObsLayout` (``env.obs_layout``,
+    also ``brief.obs_layout``): pos(3), yaw(1), vel(3), yaw_rate(1), flight_state one-hot(4:
+    landed, flying, crashed, failed), lidar(16 ranges, m), teammates(4 x 3: dx, dy, dz, valid),
+    target(4: visible, dx, dy, dz), progress(3: t/max_steps, team coverage, target found).
+    SI units, world frame; values are clipped to the space bounds.
+
+    **Rewards** (`swarmzoo.envs.rewards`, weights ``rewards=RewardWeights(...)``): team term
+    ``10 x new coverage fraction + 10 on first detection + 10 on success``; individual
+    ``+1`` landing where the mission wants it after the goal, ``-1`` per collision, ``-5`` on a
+    crash, ``-0.01`` per step.
+
+    **Success** (terminates all): Find Target = target detected by someone and every surviving
+    agent landed within ``home_radius`` of its takeoff point; Explore = coverage of the free area
+    >= ``coverage_goal`` and every surviving agent landed. In 2D mode (no landing) "landed" reads
+    "stopped": horizontal speed <= ``land_speed``. Needs at least one surviving agent.
+
+    **Collisions** (``collision_mode``): ``"crash"`` (default) — any contact with an obstacle,
+    a wall or another drone at overlapping altitude (|dz| < 0.4 m) crashes the drone(s);
+    ``"penalty"`` — counted and penalised, the drone keeps flying.
+
+    **Infos** per agent: ``events`` (this step, from took_off, landed, collision, crashed,
+    failed, target_detected), ``flight_state``, ``path_length_m``, ``collisions`` and
+    ``metrics`` (team: time_s, coverage, target_found, time_to_find_s (nan if not found),
+    success, collisions, path_length_m). After reset: ``env.brief`` (`MissionBrief`) and
+    ``env.obs_layout``; ``env.episode_metrics()``; ``env.snapshot()`` (privileged state for
+    metrics and rendering only).
+
+    **Seeding**: ``reset(seed=s)`` seeds the env's one ``np.random.Generator`` (obstacle layout
+    unless the scenario fixes ``layout_seed``, random target and zone, fault times); ``reset()``
+    without a seed continues that generator (fresh OS entropy if never seeded), as in Gymnasium.
+
+    **Version history**: v0 — first release.
+    """
+
+    metadata = {"name": "uav_swarm_v0", "render_modes": ["rgb_array"], "render_fps": 10,
+                "is_parallelizable": True}
+
+    def __init__(self, scenario: str | ScenarioConfig = "explore_20x30",
+                 render_mode: str | None = None, **overrides: Any) -> None:
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode: {render_mode!r} is not one of [None, 'rgb_array']")
+        self.render_mode = render_mode
+        self.config = cfg = load_scenario(scenario, **overrides)
+        ph = cfg.physics
+        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / ph.dt)))
+        self.n = n = cfg.n_agents
+        self.possible_agents = [f"uav_{i}" for i in range(n)]
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self.agents: list[str] = []
+        self.obs_layout = ObsLayout(ph.lidar_rays, ph.n_teammates)
+        self._act_dim = 3 if ph.mode == "2d" else 4
+        self._obs_space, self._low, self._high = self._make_obs_space()
+        self._act_space = spaces.Box(-1.0, 1.0, (self._act_dim,), dtype=np.float32)
+        self._rng: np.random.Generator | None = None
+        self._sensor_key: tuple | None = None
+        self.brief: MissionBrief | None = None
+
+    # ---- spaces -----------------------------------------------------------------------------
+
+    def _make_obs_space(self) -> tuple[spaces.Box, np.ndarray, np.ndarray]:
+        cfg, ph, L = self.config, self.config.physics, self.obs_layout
+        W, H = cfg.zone
+        if cfg.random is not None:
+            W = H = max(W, H, cfg.random.zone_m[1])
+        zmax = ph.max_altitude
+        vmax = 2.0 * ph.max_speed
+        lo = np.zeros(L.size, dtype=np.float32)
+        hi = np.zeros(L.size, dtype=np.float32)
+
+        def put(name: str, low: list[float], high: list[float]) -> None:
+            s = L.slices[name]
+            k = s.stop - s.start
+            lo[s] = np.resize(np.asarray(low, dtype=np.float32), k)
+            hi[s] = np.resize(np.asarray(high, dtype=np.float32), k)
+
+        put("pos", [0, 0, 0], [W, H, zmax])
+        put("yaw", [-math.pi], [math.pi])
+        put("vel", [-vmax, -vmax, -2 * ph.max_vz], [vmax, vmax, 2 * ph.max_vz])
+        put("yaw_rate", [-ph.max_yaw_rate], [ph.max_yaw_rate])
+        put("flight_state", [0], [1])
+        put("lidar", [0], [ph.lidar_range])
+        put("teammates", [-W, -H, -zmax, 0], [W, H, zmax, 1])
+        put("target", [0, -W, -H, -zmax], [1, W, H, zmax])
+        put("progress", [0], [1])
+        return spaces.Box(lo, hi, dtype=np.float32), lo, hi
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._obs_space
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self._act_space
+
+    # ---- reset ------------------------------------------------------------------------------
+
+    def reset(self, seed: int | None = None,
+              options: dict | None = None) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        elif self._rng is None:
+            self._rng = np.random.default_rng()
+        rng = self._rng
+        cfg, ph = self.config, self.config.physics
+        lay_rng = rng if cfg.layout_seed is None else np.random.default_rng(cfg.layout_seed)
+        lay = layout_mod.generate(cfg, lay_rng)
+        self._layout = lay
+        self.world = World(lay.zone, lay.obstacles, lay.takeoff, ph, cfg.cruise_altitude)
+        key = (lay.zone, lay.obstacles.tobytes())
+        if key != self._sensor_key:
+            self.sensors = SensorSuite(lay.zone, lay.obstacles, ph.camera, ph.lidar_rays,
+                                       ph.lidar_range, ph.drone_radius, ph.coverage_cell,
+                                       ph.n_teammates)
+            self._sensor_key = key
+        self.sensors.reset()
+        self._target = lay.target
+        self._faults = self._draw_faults(rng)
+        k = cfg.n_mission_points
+        if cfg.random is not None:  # K rescaled to the drawn zone (16 m^2 per mission point)
+            k = max(1, int(round(lay.zone[0] * lay.zone[1] / 16.0)))
+        self.brief = MissionBrief(
+            mission=cfg.mission, zone_size=lay.zone, agents=tuple(self.possible_agents),
+            takeoff_points=lay.takeoff, obstacles=lay.obstacles,
+            cruise_altitude_m=cfg.cruise_altitude, camera=ph.camera, dt=ph.dt,
+            max_steps=cfg.max_steps, drone_radius_m=ph.drone_radius, max_speed_mps=ph.max_speed,
+            max_vz_mps=ph.max_vz, max_yaw_rate_rps=ph.max_yaw_rate, max_accel_mps2=ph.max_accel,
+            home_radius_m=cfg.home_radius, coverage_goal=cfg.coverage_goal, n_mission_points=k,
+            obs_layout=self.obs_layout, mode=ph.mode,
+            comms=CommsConfig(cfg.comms_latency_s, cfg.comms_loss_prob),
+            lidar_range_m=ph.lidar_range, scenario_id=cfg.id)
+        self.agents = list(self.possible_agents)
+        self._live = np.ones(self.n, dtype=bool)
+        self._steps = 0
+        self._target_found = False
+        self._time_to_find = math.nan
+        self._success = False
+        self._seen_target = np.zeros(self.n, dtype=bool)
+        self._goal_landed = np.zeros(self.n, dtype=bool)
+        self._end_step = np.full(self.n, -1)
+        self._traj = np.empty((256, self.n, 2), dtype=np.float32)
+        self._traj[0] = self.world.pos
+        self._traj_len = 1
+        self._cmd = np.zeros((self.n, 4))
+        obs = self._observe(first=True)
+        metrics = self._metrics()
+        infos = self._infos([[] for _ in range(self.n)], metrics)
+        return {a: obs[i] for i, a in enumerate(self.agents)}, infos
+
+    def _draw_faults(self, rng: np.random.Generator) -> list[tuple[float, int]]:
+        out = []
+        for f in self.config.faults:
+            t = f.time_s if f.time_s is not None else float(rng.uniform(*f.window_s))
+            i = f.agent if f.agent is not None else int(rng.integers(self.n))
+            out.append((t, i))
+        return sorted(out)
+
+    # ---- step -------------------------------------------------------------------------------
+
+    def _parse_actions(self, actions: dict[str, Any]) -> np.ndarray:
+        live = self.agents
+        try:
+            arr = np.array([actions[a] for a in live], dtype=np.float64)
+        except (KeyError, ValueError, TypeError):
+            arr = None
+        if arr is None or arr.shape != (len(live), self._act_dim):
+            for a in live:
+                if a not in actions:
+                    raise ValueError(f"actions: missing action for live agent {a!r}; every "
+                                     f"agent in env.agents needs one")
+                try:
+                    v = np.asarray(actions[a], dtype=np.float64)
+                except (ValueError, TypeError):
+                    raise ValueError(f"actions[{a!r}]: not numeric: {actions[a]!r}") from None
+                if v.shape != (self._act_dim,):
+                    raise ValueError(f"actions[{a!r}]: shape {v.shape}, expected "
+                                     f"({self._act_dim},) = {self._act_names()}")
+            raise ValueError("actions: could not be stacked")  # pragma: no cover
+        if len(actions) != len(live):
+            for a in actions:
+                if a not in self._index:
+                    raise ValueError(f"actions: unknown agent {a!r}; agents are "
+                                     f"{self.possible_agents}")
+        if not np.isfinite(arr).all():
+            bad = live[int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])]
+            raise ValueError(f"actions[{bad!r}]: NaN or inf in {actions[bad]!r}; actions must be "
+                             f"finite (values outside [-1, 1] are clipped)")
+        np.clip(arr, -1.0, 1.0, out=arr)
+        cmd = self._cmd
+        cmd.fill(0.0)
+        if self._act_dim == 4:
+            cmd[self._live] = arr
+        else:
+            cmd[self._live, 0:2] = arr[:, 0:2]
+            cmd[self._live, 3] = arr[:, 2]
+        return cmd
+
+    def _act_names(self) -> str:
+        return "[vx, vy, yaw_rate]" if self._act_dim == 3 else "[vx, vy, vz, yaw_rate]"
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        if not self.agents:
+            raise RuntimeError("step() called with no live agents; call reset()")
+        cmd = self._parse_actions(actions)
+        w = self.world
+        ev = w.step(cmd)
+        self._steps += 1
+        t = self._steps * self.config.physics.dt
+        failed = None
+        while self._faults and self._faults[0][0] <= t + 1e-9:
+            _, i = self._faults.pop(0)
+            if w.fail(i):
+                failed = np.zeros(self.n, dtype=bool) if failed is None else failed
+                failed[i] = True
+        n_seen_before = self.sensors.coverage_fraction
+        obs = self._observe()
+        new_cov = self.sensors.coverage_fraction - n_seen_before
+        first_det = False
+        vis = self._vis
+        if vis is not None and vis.any():
+            if not self._target_found:
+                self._target_found, first_det, self._time_to_find = True, True, t
+        newly_seen = None
+        if vis is not None:
+            newly_seen = vis & ~self._seen_target
+            self._seen_target |= vis
+        landed_goal = self._landed_goal(ev["landed"])
+        self._success = success = self._check_success()
+        rew = step_rewards(self.config.physics.rewards, new_cov, first_det, success,
+                           ev["collisions"], ev["crashed"], landed_goal)
+        self._record_traj()
+        # Events.
+        events: list[list[str]] = [[] for _ in range(self.n)]
+        for name, mask in (("took_off", ev["took_off"]), ("landed", ev["landed"]),
+                           ("collision", ev["collisions"] > 0), ("crashed", ev["crashed"]),
+                           ("failed", failed), ("target_detected", newly_seen)):
+            if mask is not None and mask.any():
+                for i in np.flatnonzero(mask):
+                    events[i].append(name)
+        out_now = (w.state >= CRASHED) & self._live
+        truncate = self._steps >= self.config.max_steps
+        live_names = self.agents
+        idx = [self._index[a] for a in live_names]
+        out_list = out_now.tolist()
+        terminations = {a: success or out_list[i] for a, i in zip(live_names, idx)}
+        truncations = {a: truncate and not terminations[a] for a in live_names}
+        rl = rew.tolist()
+        rewards = {a: rl[i] for a, i in zip(live_names, idx)}
+        observations = {a: obs[i] for a, i in zip(live_names, idx)}
+        metrics = self._metrics()
+        infos = self._infos(events, metrics, live_names)
+        done_all = success or truncate
+        if done_all:
+            self._end_step[self._live] = self._traj_len
+            self._live[:] = False
+            self.agents = []
+        elif out_now.any():
+            self._end_step[out_now] = self._traj_len
+            self._live &= ~out_now
+            self.agents = [a for a in live_names if not out_list[self._index[a]]]
+        return observations, rewards, terminations, truncations, infos
+
+    # ---- helpers ----------------------------------------------------------------------------
+
+    def _observe(self, first: bool = False) -> np.ndarray:
+        w, s, L = self.world, self.sensors, self.obs_layout
+        active = w.state == FLYING
+        pos3 = np.column_stack((w.pos, w.z))
+        lidar = s.lidar(w.pos, w.yaw, active)
+        if self._target is not None:
+            self._vis = vis = s.target_visible(pos3, w.yaw, self._target, active)
+        else:
+            self._vis = vis = None
+        if active.any():
+            s.update_coverage(w.pos, w.yaw, active)
+        mates = s.nearest_teammates(pos3, w.state <= FLYING)
+        o = np.empty((self.n, L.size), dtype=np.float32)
+        sl = L.slices
+        o[:, 0:3] = pos3
+        o[:, 3] = w.yaw
+        o[:, 4:6] = w.vel
+        o[:, 6] = w.vz
+        o[:, 7] = w.yaw_rate
+        o[:, sl["flight_state"]] = _ONE_HOT[w.state]
+        o[:, sl["lidar"]] = lidar
+        o[:, sl["teammates"]] = mates.reshape(self.n, -1)
+        tg = sl["target"]
+        if vis is not None and vis.any():
+            o[:, tg.start] = vis
+            rel = self._target[None, :] - pos3
+            rel[~vis] = 0.0
+            o[:, tg.start + 1:tg.stop] = rel
+        else:
+            o[:, tg] = 0.0
+        pg = sl["progress"].start
+        o[:, pg] = self._steps / self.config.max_steps
+        o[:, pg + 1] = s.coverage_fraction
+        o[:, pg + 2] = float(self._target_found or (vis is not None and vis.any()))
+        np.clip(o, self._low, self._high, out=o)
+        return o
+
+    def _landed_goal(self, landed: np.ndarray) -> np.ndarray:
+        """Agents that land (2D: stop) where the mission wants them, first time after the goal."""
+        w, cfg = self.world, self.config
+        goal = self._target_found if cfg.mission == "find_target" else (
+            self.sensors.coverage_fraction >= cfg.coverage_goal)
+        if not goal:
+            return np.zeros(self.n, dtype=bool)
+        if cfg.physics.mode == "2d":
+            landed = self._stopped()
+        if cfg.mission == "find_target":
+            landed = landed & self._at_home()
+        new = landed & ~self._goal_landed & self._live
+        self._goal_landed |= new
+        return new
+
+    def _stopped(self) -> np.ndarray:
+        w = self.world
+        return (w.state == FLYING) & (np.hypot(w.vel[:, 0], w.vel[:, 1])
+                                      <= self.config.physics.land_speed)
+
+    def _at_home(self) -> np.ndarray:
+        d = self.world.pos - self._layout.takeoff
+        return np.hypot(d[:, 0], d[:, 1]) <= self.config.home_radius
+
+    def _check_success(self) -> bool:
+        w, cfg = self.world, self.config
+        alive = w.state <= FLYING
+        if not alive.any():
+            return False
+        if cfg.mission == "find_target":
+            if not self._target_found:
+                return False
+        elif self.sensors.coverage_fraction < cfg.coverage_goal:
+            return False
+        parked = self._stopped() if cfg.physics.mode == "2d" else (w.state == LANDED)
+        if cfg.mission == "find_target":
+            parked = parked & self._at_home()
+        return bool(parked[alive].all())
+
+    def _record_traj(self) -> None:
+        if self._traj_len == len(self._traj):
+            self._traj = np.concatenate([self._traj, np.empty_like(self._traj)])
+        self._traj[self._traj_len] = self.world.pos
+        self._traj_len += 1
+
+    def _metrics(self) -> dict[str, Any]:
+        w = self.world
+        return {"time_s": self._steps * self.config.physics.dt,
+                "coverage": self.sensors.coverage_fraction,
+                "target_found": self._target_found, "time_to_find_s": self._time_to_find,
+                "success": self._success, "collisions": int(w.collisions.sum()),
+                "path_length_m": float(w.path_length.sum())}
+
+    def _infos(self, events: list[list[str]], metrics: dict,
+               names: list[str] | None = None) -> dict[str, dict]:
+        w = self.world
+        names = self.agents if names is None else names
+        states = w.state.tolist()
+        pl = w.path_length.tolist()
+        col = w.collisions.tolist()
+        out = {}
+        for a in names:
+            i = self._index[a]
+            out[a] = {"events": events[i], "flight_state": STATE_NAMES[states[i]],
+                      "path_length_m": pl[i], "collisions": col[i], "metrics": metrics}
+        return out
+
+    # ---- public extras ----------------------------------------------------------------------
+
+    def episode_metrics(self) -> dict[str, Any]:
+        """Team metrics so far plus ``path_length_per_agent`` (dict agent -> m)."""
+        m = self._metrics()
+        m["path_length_per_agent"] = dict(zip(self.possible_agents,
+                                              self.world.path_length.tolist()))
+        return m
+
+    def snapshot(self) -> dict[str, Any]:
+        """Privileged world state (metrics and rendering only, never for policies)."""
+        w, s = self.world, self.sensors
+        end = np.where(self._end_step < 0, self._traj_len, self._end_step)
+        return {
+            "zone_size": self._layout.zone, "obstacles": self._layout.obstacles.copy(),
+            "positions": np.column_stack((w.pos, w.z)), "yaws": w.yaw.copy(),
+            "flight_states": [STATE_NAMES[k] for k in w.state.tolist()],
+            "trajectories": [self._traj[:end[i], i].astype(np.float64) for i in range(self.n)],
+            "coverage": s.coverage.copy(), "free_mask": s.free_mask.copy(),
+            "cell_size": s.cell_size,
+            "target": None if self._target is None else self._target.copy(),
+            "target_found": self._target_found, "takeoff_points": self._layout.takeoff.copy(),
+            "camera_hfov": self.config.physics.camera.hfov_rad,
+            "camera_range": float(s.detection_range),
+            "drone_radius": self.config.physics.drone_radius,
+            "time_s": self._steps * self.config.physics.dt, "agents": list(self.possible_agents),
+        }
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            return None
+        from swarmzoo.envs.render import render_frame
+
+        return render_frame(self.snapshot())
+
+    def close(self) -> None:
+        pass

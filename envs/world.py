@@ -1,0 +1,256 @@
+"""The pymunk world: walls, obstacle cylinders and drones, with flight states.
+
+Horizontal motion is simulated by pymunk: drones are dynamic circles (infinite moment, no
+rotation) whose velocity is set each step by a tracker that follows the commanded velocity
+under an acceleration limit and a speed limit; pymunk integrates, resolves contacts and reports
+them through collision callbacks. Altitude and yaw are kinematic (commanded rate, clipped to the
+rate limits), so they live in numpy arrays.
+
+Flight states (2.5D): ``landed`` -> (vz command > 0) -> ``flying`` -> (descends to z = 0 while
+nearly still) -> ``landed``. A drone that touches z = 0 while still moving faster than
+``land_speed`` stays ``flying`` at z = 0 until it slows down. ``crashed`` and ``failed`` are
+final. Landed, crashed and failed drones get a shape filter that takes them out of all
+collisions and have zero velocity. In 2D mode every drone starts ``flying`` at the cruise
+altitude and stays there (no take-off or landing).
+
+Collisions: drone-obstacle and drone-wall contacts are counted when they begin (pymunk
+``begin``); drone-drone contacts are checked every step in ``pre_solve`` and only count (and
+are only resolved) while the two altitudes differ by less than ``drone_overlap_dz``. In
+``collision_mode="crash"`` every counted contact crashes the drones involved.
+
+Hot path: one batched read (`pymunk.batch`) of all positions and velocities and one batched
+write of all velocities per step; callbacks only run on contact.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+import pymunk.batch as pb
+
+from swarmzoo.envs.config import EnvConfig
+
+LANDED, FLYING, CRASHED, FAILED = 0, 1, 2, 3
+STATE_NAMES = ("landed", "flying", "crashed", "failed")
+
+CT_DRONE, CT_OBSTACLE, CT_WALL = 1, 2, 3
+_ACTIVE_FILTER = pymunk.ShapeFilter(categories=0b1, mask=pymunk.ShapeFilter.ALL_MASKS())
+_INACTIVE_FILTER = pymunk.ShapeFilter(categories=0, mask=0)
+_FIELDS = pb.BodyFields.BODY_ID | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
+_TWO_PI = 2.0 * math.pi
+
+
+class World:
+    """One episode's physical world. Build a new one at every reset (obstacles change)."""
+
+    def __init__(self, zone: tuple[float, float], obstacles: np.ndarray, takeoff: np.ndarray,
+                 cfg: EnvConfig, cruise_altitude: float) -> None:
+        self.cfg = cfg
+        self.zone = (float(zone[0]), float(zone[1]))
+        self.obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+        self.n = n = len(takeoff)
+        self.mode_2d = cfg.mode == "2d"
+        self.cruise_altitude = float(cruise_altitude)
+        self.space = space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.damping = 1.0
+        W, H = self.zone
+        sb = space.static_body
+        # Walls as thin segments on the boundary (their inner face is the zone edge).
+        wall_r = 0.05
+        corners = [(-wall_r, -wall_r), (W + wall_r, -wall_r), (W + wall_r, H + wall_r),
+                   (-wall_r, H + wall_r)]
+        for a, b in zip(corners, corners[1:] + corners[:1]):
+            seg = pymunk.Segment(sb, a, b, wall_r)
+            seg.collision_type = CT_WALL
+            seg.elasticity, seg.friction = 0.0, 0.0
+            space.add(seg)
+        for x, y, r in self.obstacles:
+            c = pymunk.Circle(sb, float(r), (float(x), float(y)))
+            c.collision_type = CT_OBSTACLE
+            c.elasticity, c.friction = 0.0, 0.0
+            space.add(c)
+        self.bodies: list[pymunk.Body] = []
+        self.shapes: list[pymunk.Circle] = []
+        for i, (x, y) in enumerate(np.asarray(takeoff, dtype=np.float64)):
+            body = pymunk.Body(1.0, math.inf)
+            body.position = (float(x), float(y))
+            shape = pymunk.Circle(body, cfg.drone_radius)
+            shape.collision_type = CT_DRONE
+            shape.elasticity, shape.friction = 0.0, 0.0
+            shape.drone_index = i
+            space.add(body, shape)
+            self.bodies.append(body)
+            self.shapes.append(shape)
+        # Body order of pymunk's batch API -> drone index (static body included, mapped to -1).
+        self._buf = pb.Buffer()
+        pb.get_space_bodies(space, _FIELDS, self._buf)
+        ids = np.frombuffer(self._buf.int_buf(), dtype=np.uintp)
+        id_to_drone = {b.id: i for i, b in enumerate(self.bodies)}
+        order = np.array([id_to_drone.get(int(k), -1) for k in ids])
+        self._nb = len(order)
+        drone_rows = np.flatnonzero(order >= 0)
+        self._rows = drone_rows[np.argsort(order[drone_rows])]  # batch row of drone i
+        self._vbuf = np.zeros(2 * self._nb)
+        self._vbuf_view = self._vbuf.reshape(-1, 2)
+        self._setbuf = pb.Buffer()
+        self._setbuf.set_float_buf(self._vbuf)
+        # State arrays (the env reads these directly).
+        self.pos = np.asarray(takeoff, dtype=np.float64).copy()
+        self.vel = np.zeros((n, 2))
+        self.z = np.zeros(n)
+        self.vz = np.zeros(n)
+        self.yaw = np.full(n, math.pi / 2)  # facing +y, into the zone from the bottom side
+        self.yaw_rate = np.zeros(n)
+        self.state = np.full(n, LANDED, dtype=np.int8)
+        self.collisions = np.zeros(n, dtype=np.int64)
+        self.path_length = np.zeros(n)
+        if self.mode_2d:
+            self.state[:] = FLYING
+            self.z[:] = self.cruise_altitude
+        else:
+            for s in self.shapes:
+                s.filter = _INACTIVE_FILTER
+        self._hits: list[int] = []
+        self._dd_now: set[tuple[int, int]] = set()
+        self._dd_prev: set[tuple[int, int]] = set()
+        space.on_collision(CT_DRONE, CT_OBSTACLE, begin=self._on_static_hit)
+        space.on_collision(CT_DRONE, CT_WALL, begin=self._on_static_hit)
+        space.on_collision(CT_DRONE, CT_DRONE, pre_solve=self._on_drone_drone)
+
+    # ---- collision callbacks ----------------------------------------------------------------
+
+    def _on_static_hit(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        a, b = arbiter.shapes
+        self._hits.append(a.drone_index if a.collision_type == CT_DRONE else b.drone_index)
+
+    def _on_drone_drone(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        a, b = arbiter.shapes
+        i, j = a.drone_index, b.drone_index
+        if abs(self.z[i] - self.z[j]) >= self.cfg.drone_overlap_dz:
+            arbiter.process_collision = False
+            return
+        self._dd_now.add((i, j) if i < j else (j, i))
+
+    # ---- state changes ----------------------------------------------------------------------
+
+    @property
+    def active(self) -> np.ndarray:
+        """(N,) bool: flying drones."""
+        return self.state == FLYING
+
+    def _deactivate(self, i: int, state: int) -> None:
+        self.state[i] = state
+        self.vel[i] = 0.0
+        self.vz[i] = 0.0
+        self.yaw_rate[i] = 0.0
+        self.shapes[i].filter = _INACTIVE_FILTER
+        if state in (CRASHED, FAILED):
+            self.z[i] = 0.0
+
+    def fail(self, i: int) -> bool:
+        """Drone ``i`` fails (fault injection). Returns False if it was already out."""
+        if self.state[i] in (CRASHED, FAILED):
+            return False
+        self._deactivate(i, FAILED)
+        return True
+
+    # ---- step -------------------------------------------------------------------------------
+
+    def step(self, cmd: np.ndarray) -> dict[str, np.ndarray]:
+        """Advance one ``dt`` under normalised commands ``cmd`` (N, 4) = vx, vy, vz, yaw rate.
+
+        ``cmd`` must already be finite and clipped to [-1, 1]; rows of out drones are ignored.
+        Returns per-drone event arrays: ``took_off``, ``landed`` (bool), ``collisions``
+        (int, counted contacts this step), ``crashed`` (bool).
+        """
+        cfg = self.cfg
+        dt = cfg.dt
+        n = self.n
+        state = self.state
+        took_off = np.zeros(n, dtype=bool)
+        if not self.mode_2d:
+            took_off = (state == LANDED) & (cmd[:, 2] > 0.0)
+            if took_off.any():
+                state[took_off] = FLYING
+                for i in np.flatnonzero(took_off):
+                    self.shapes[i].filter = _ACTIVE_FILTER
+        flying = state == FLYING
+        # Horizontal velocity tracker: speed-limited target, acceleration-limited change.
+        v_des = cmd[:, :2] * cfg.max_speed
+        sp = np.sqrt(v_des[:, 0] ** 2 + v_des[:, 1] ** 2)
+        over = sp > cfg.max_speed
+        if over.any():
+            v_des[over] *= (cfg.max_speed / sp[over])[:, None]
+        dv = v_des - self.vel
+        dn = np.sqrt(dv[:, 0] ** 2 + dv[:, 1] ** 2)
+        lim = cfg.max_accel * dt
+        big = dn > lim
+        if big.any():
+            dv[big] *= (lim / dn[big])[:, None]
+        vel = self.vel + dv
+        vel[~flying] = 0.0
+        self._vbuf_view[self._rows] = vel
+        pb.set_space_bodies(self.space, pb.BodyFields.VELOCITY, self._setbuf)
+        self._hits.clear()
+        self._dd_prev, self._dd_now = self._dd_now, self._dd_prev
+        self._dd_now.clear()
+        self.space.step(dt)
+        self._buf.clear()
+        pb.get_space_bodies(self.space, pb.BodyFields.POSITION | pb.BodyFields.VELOCITY,
+                            self._buf)
+        pv = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 4)[self._rows]
+        old_pos = self.pos
+        self.pos = pv[:, :2].copy()
+        new_vel = pv[:, 2:4].copy()
+        new_vel[~flying] = 0.0
+        self.vel = new_vel
+        # Altitude and yaw: kinematic, rate-limited.
+        old_z = self.z
+        if self.mode_2d:
+            vz = np.zeros(n)
+        else:
+            vz = np.where(flying, cmd[:, 2] * cfg.max_vz, 0.0)
+            z = np.minimum(old_z + vz * dt, cfg.max_altitude)
+            np.maximum(z, 0.0, out=z)
+            vz = (z - old_z) / dt
+            self.z = z
+        self.vz = vz
+        yr = np.where(flying, cmd[:, 3] * cfg.max_yaw_rate, 0.0)
+        self.yaw_rate = yr
+        self.yaw = (self.yaw + yr * dt + math.pi) % _TWO_PI - math.pi
+        d = self.pos - old_pos
+        self.path_length += np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2 + (self.z - old_z) ** 2)
+        # Collisions.
+        coll = np.zeros(n, dtype=np.int64)
+        if self._hits:
+            np.add.at(coll, self._hits, 1)
+        if self._dd_now:
+            for i, j in self._dd_now - self._dd_prev:
+                coll[i] += 1
+                coll[j] += 1
+        crashed = np.zeros(n, dtype=bool)
+        if self._hits or self._dd_now:
+            coll[~flying] = 0
+            self.collisions += coll
+            if cfg.collision_mode == "crash":
+                crashed = coll > 0
+                for i in np.flatnonzero(crashed):
+                    self._deactivate(int(i), CRASHED)
+        # Landing: at the ground and nearly still.
+        landed = np.zeros(n, dtype=bool)
+        if not self.mode_2d:
+            low = (state == FLYING) & (self.z <= 0.0) & ~took_off
+            if low.any():
+                spd = np.sqrt(self.vel[:, 0] ** 2 + self.vel[:, 1] ** 2)
+                landed = low & (spd <= cfg.land_speed)
+                for i in np.flatnonzero(landed):
+                    self._deactivate(int(i), LANDED)
+                    self._vbuf_view[self._rows[i]] = 0.0
+        return {"took_off": took_off, "landed": landed, "collisions": coll, "crashed": crashed}
+
+    def bare_step(self) -> None:
+        """Only ``space.step(dt)`` (for the benchmark's bare-physics rate)."""
+        self.space.step(self.cfg.dt)
