@@ -66,6 +66,7 @@ from typing import Any
 
 import numpy as np
 from scipy.sparse.csgraph import minimum_spanning_tree
+from scipy.spatial import cKDTree
 from scipy.spatial.distance import cdist
 
 
@@ -184,83 +185,120 @@ def required_cells(n_free: int, goal: float) -> int:
 
 
 def sweep_distance(
-    depots: np.ndarray, centres: np.ndarray, cell_size: float, r_cov: float, need: int
+    depots: np.ndarray,
+    centres: np.ndarray,
+    cell_size: float,
+    r_cov: float,
+    need: int,
+    resolution: float = 0.05,
 ) -> float:
     """Least per-drone path length ``s`` such that the reach + sweep count can reach ``need``.
 
-    Returned from the infeasible side of a bisection, so it never exceeds the true threshold.
+    Distances are binned at ``resolution`` metres, rounding counts *up* (a cell counts as
+    reachable at bin ``k`` if it is reachable before ``(k + 1) * resolution``), and the result is
+    the largest bin still short of ``need``: never above the exact threshold, at most two bins
+    below it.
     """
     if need <= 0:
         return 0.0
-    d = cdist(depots, centres) - r_cov  # (N, n): path length before cell j can be marked by i
-    d_sorted = np.sort(d, axis=1)
-    d_union = np.sort(d.min(axis=0))
+    depots = np.asarray(depots, dtype=np.float64).reshape(-1, 2)
+    # Union: path length before *some* drone can mark cell j.
+    d_union = cKDTree(depots).query(centres)[0] - r_cov
+    n_bins = int(math.floor(max(float(d_union.max()), 0.0) / resolution)) + 2
+    union_hist = np.bincount(_bins(d_union, resolution, n_bins), minlength=n_bins)
+    union_cum = np.cumsum(union_hist)
+    # Per drone: cells drone i alone can reach, as cumulative counts per bin (chunked).
+    max_d = float(np.hypot(np.ptp(centres[:, 0]), np.ptp(centres[:, 1]))) + float(
+        np.max(cdist(depots, centres[[0]]))
+    )
+    n_bins_i = int(math.floor(max(max_d, 0.0) / resolution)) + 2
+    per_cum = np.zeros((len(depots), n_bins_i), dtype=np.int64)
+    chunk = max(1, 4_000_000 // max(len(centres), 1))
+    for i0 in range(0, len(depots), chunk):
+        d = cdist(depots[i0 : i0 + chunk], centres) - r_cov
+        b = _bins(d, resolution, n_bins_i)
+        offs = (np.arange(len(b)) * n_bins_i)[:, None]
+        hist = np.bincount((b + offs).ravel(), minlength=len(b) * n_bins_i)
+        per_cum[i0 : i0 + chunk] = np.cumsum(hist.reshape(len(b), n_bins_i), axis=1)
     r_sweep = r_cov + cell_size / math.sqrt(2.0)
     cell_area = cell_size * cell_size
 
-    def count(s: float) -> int:
-        per = np.array([np.searchsorted(row, s, side="right") for row in d_sorted])
+    def count(k: int) -> int:
+        """Upper bound on the cells the swarm marks with paths of length ``k * resolution``."""
+        s = k * resolution
         cap = math.floor((2.0 * r_sweep * s + math.pi * r_sweep**2) / cell_area)
-        union = int(np.searchsorted(d_union, s, side="right"))
+        per = per_cum[:, min(k, n_bins_i - 1)]
+        union = int(union_cum[min(k, n_bins - 1)])
         return min(union, int(np.minimum(per, cap).sum()))
 
-    if count(0.0) >= need:
+    if count(0) >= need:
         return 0.0
-    lo, hi = 0.0, float(max(d_union[-1], 0.0)) + 1.0
+    lo, hi = 0, n_bins
     while count(hi) < need:  # the sweep cap can bind beyond the farthest cell
-        hi *= 2.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
+        lo, hi = hi, 2 * hi
+    while hi - lo > 1:  # invariant: count(lo) < need <= count(hi)
+        mid = (lo + hi) // 2
         if count(mid) >= need:
             hi = mid
         else:
             lo = mid
-        if hi - lo < 1e-6:
-            break
-    return lo
+    return lo * resolution
 
 
-def _greedy_patch_centres(centres: np.ndarray, depots: np.ndarray, sep: float) -> np.ndarray:
-    """Farthest-point-first centres (indices into ``centres``) pairwise more than ``sep`` apart."""
-    dist_to_set = cdist(centres, depots).min(axis=1)
+def _bins(d: np.ndarray, resolution: float, n_bins: int) -> np.ndarray:
+    """Bin index ``floor(d / resolution)``, clipped to ``[0, n_bins - 1]``."""
+    return np.clip(np.floor(d / resolution), 0, n_bins - 1).astype(np.intp)
+
+
+def _greedy_patch_centres(
+    candidates: np.ndarray, depots: np.ndarray, sep: float, max_patches: int
+) -> np.ndarray:
+    """Farthest-point-first picks from ``candidates`` pairwise more than ``sep`` apart."""
+    score = cKDTree(depots).query(candidates)[0]  # first pick: farthest from every depot
+    nearest = np.full(len(candidates), np.inf)
     chosen: list[int] = []
-    # The first pick is the cell farthest from every depot; later picks the farthest from all.
-    nearest = np.full(len(centres), np.inf)
-    score = dist_to_set.copy()
-    while True:
+    while len(chosen) < max_patches:
         j = int(np.argmax(score))
-        if chosen and nearest[j] <= sep:
+        if not np.isfinite(score[j]) or (chosen and nearest[j] <= sep):
             break
         chosen.append(j)
-        nearest = np.minimum(nearest, np.linalg.norm(centres - centres[j], axis=1))
+        nearest = np.minimum(nearest, np.linalg.norm(candidates - candidates[j], axis=1))
         score = np.where(nearest > sep, nearest, -np.inf)
-        if not np.isfinite(score).any():
-            break
-    return np.asarray(chosen, dtype=np.intp)
+    return candidates[np.asarray(chosen, dtype=np.intp)]
 
 
 def mst_distance(
-    depots: np.ndarray, centres: np.ndarray, r_cov: float, rho: float, n_skip: int
+    depots: np.ndarray,
+    centres: np.ndarray,
+    r_cov: float,
+    rho: float,
+    n_skip: int,
+    max_patches: int = 200,
+    max_candidates: int = 5000,
 ) -> float:
-    """Shared-tour bound on the *total* path length of the swarm for patch radius ``rho``."""
+    """Shared-tour bound on the *total* path length of the swarm for patch radius ``rho``.
+
+    Any set of patch centres gives a valid bound; for speed they are picked from at most
+    ``max_candidates`` free cells and at most ``max_patches`` are used.
+    """
     if len(centres) == 0:
         return 0.0
+    depots = np.asarray(depots, dtype=np.float64).reshape(-1, 2)
     reach = r_cov + rho
+    stride = max(1, int(math.ceil(len(centres) / max_candidates)))
     # Centres more than 2 * reach apart: disjoint patches and positive tour edges.
-    q = centres[_greedy_patch_centres(centres, depots, 2.0 * reach)]
+    q = _greedy_patch_centres(centres[::stride], depots, 2.0 * reach, max_patches)
     m = len(q)
     if m == 0:
         return 0.0
-    # Patch sizes (disjoint since centres are > 2 rho apart) decide how many may go unseen.
-    sizes = np.array(
-        [int((np.linalg.norm(centres - qj, axis=1) <= rho).sum()) for qj in q], dtype=np.int64
-    )
+    # Patch sizes decide how many patches may go unseen.
+    sizes = np.asarray(cKDTree(centres).query_ball_point(q, rho, return_length=True))
     k = int(np.searchsorted(np.cumsum(np.sort(sizes)), n_skip, side="right"))
     if k >= m:
         return 0.0
     w = np.zeros((m + 1, m + 1))
     w[1:, 1:] = np.maximum(cdist(q, q) - 2.0 * reach, 0.0)
-    dep = np.maximum(cdist(depots, q).min(axis=0) - reach, 0.0)
+    dep = np.maximum(cKDTree(depots).query(q)[0] - reach, 0.0)
     w[0, 1:] = dep
     w[1:, 0] = dep
     eps = 1e-9  # csgraph drops zero weights; shift all edges and undo the shift exactly
@@ -342,7 +380,7 @@ def lower_bound(
         may_fail: the scenario may fail drones (fault injection): no landing is required.
     """
     kin = Kinematics(float(brief.max_speed_mps), float(brief.max_accel_mps2), float(brief.dt))
-    if land_speed is not None and not may_fail and brief.mode != "2d":
+    if land_speed is not None and not may_fail:  # 2d mode: "landed" reads "stopped", same limit
         kin = kin.landing(land_speed)
     rng = float(brief.camera.detection_range_m)
     if brief.mission == "find_target":
@@ -363,12 +401,23 @@ def lower_bound(
 
 
 def lower_bound_from_env(env: Any) -> LowerBound:
-    """`lower_bound` of an env right after ``reset`` (target and grid from its snapshot)."""
+    """`lower_bound` of an env right after ``reset``.
+
+    Target and coverage grid come from its snapshot; the landing speed and whether faults are
+    injected from its scenario config (an env without a ``config`` gets the weaker defaults:
+    no landing limit, drones may fail).
+    """
     base = env.unwrapped
     snap = base.snapshot()
+    cfg = getattr(base, "config", None)
+    physics = getattr(cfg, "physics", None)
+    land = getattr(physics, "land_speed", None)
+    may_fail = True if cfg is None else bool(getattr(cfg, "faults", ()))
     return lower_bound(
         base.brief,
         target=snap.get("target"),
         free_mask=snap.get("free_mask"),
         cell_size=float(snap.get("cell_size", 0.25)),
+        land_speed=None if land is None else float(land),
+        may_fail=may_fail,
     )

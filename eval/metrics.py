@@ -13,6 +13,8 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+import numpy as np
+
 TIMING_FIELDS = ("plan_cpu_ms",)
 
 
@@ -76,3 +78,45 @@ class EpisodeRecord:
 
 
 FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in fields(EpisodeRecord))
+
+
+def aggregate(
+    records: list[EpisodeRecord], *, n_resamples: int = 2000, seed: int = 0
+) -> dict[str, Any]:
+    """Aggregates of a list of records (JSON-safe; DESIGN.md "Evaluation protocol").
+
+    Success: Wilson interval. Mission time, time to find and gap: mean and IQM with bootstrap
+    intervals over the *successful* episodes (time to find over episodes that found the target).
+    Coverage, path length, collisions: mean with a bootstrap interval over all episodes. Pooled
+    scenarios are bootstrap strata. ``plan_cpu_ms`` (a timing) is reported as a plain mean.
+    """
+    from swarmzoo.eval import stats
+
+    if not records:
+        raise ValueError("aggregate: no records")
+    strata = [r.scenario for r in records]
+    kw = dict(strata=strata, n_resamples=n_resamples, seed=seed)
+
+    def col(name: str) -> list[float]:
+        return [float(getattr(r, name)) for r in records]
+
+    def clean(d: dict[str, Any]) -> dict[str, Any]:
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in d.items()}
+
+    succ = stats.success_rate([r.success for r in records])
+    out: dict[str, Any] = {
+        "n_episodes": len(records),
+        "seeds": sorted({r.seed for r in records}),
+        "success": clean(succ.to_dict()),
+    }
+    for name in ("mission_time_s", "time_to_find_s"):
+        s = stats.summarize(col(name), **kw)
+        out[name] = {k: clean(v) for k, v in s.items()}
+    s = stats.summarize([r.gap for r in records], **kw)
+    out["gap"] = {k: clean(v) for k, v in s.items()}
+    for name in ("coverage", "path_length_m", "collisions", "lower_bound_s", "steps"):
+        out[name] = clean(stats.mean_ci(col(name), **kw).to_dict())
+    cpu = np.asarray(col("plan_cpu_ms"))
+    out["plan_cpu_ms"] = float(cpu.mean())
+    return out

@@ -70,7 +70,8 @@ def test_sweep_is_the_farthest_cell_in_a_strip():
     b = lb.explore_bound(np.array([[0.0, 0.5]]), free, CELL, 1.0, 1.0, kin)
     r_c = 1.0 + CELL * math.sqrt(2) / 2
     far = math.hypot(9.875, 0.375) - r_c
-    assert b.components["sweep"] == pytest.approx(far, abs=1e-4)
+    # Binned at 5 cm (at most two bins low), never above the exact value.
+    assert far - 0.1 - 1e-9 <= b.components["sweep"] <= far
     assert b.value_s >= b.components["mst"]
 
 
@@ -81,7 +82,7 @@ def test_sweep_is_the_swath_area_in_a_big_square():
     b = lb.explore_bound(np.array([[10.0, 10.0]]), free, CELL, 1.0, 1.0, kin)
     r_sweep = 1.0 + CELL * math.sqrt(2)
     area_bound = (400.0 - math.pi * r_sweep**2) / (2 * r_sweep)
-    assert b.value_s == pytest.approx(area_bound, rel=1e-3)
+    assert area_bound - 0.1 - 1e-9 <= b.value_s <= area_bound
     assert b.value_s > math.hypot(10, 10)
 
 

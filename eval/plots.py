@@ -1,0 +1,242 @@
+"""Figures written to files (matplotlib, Agg backend): episode map, coverage over time, leaderboard.
+
+* `plot_episode`: a figure like the paper's Fig. 4: the GMP's sampled points coloured by their
+  k-means (Voronoi) label, the mission points as X, the takeoff points as triangles, the
+  obstacles, the target, and each drone's flown trajectory in its own colour. Data come from an
+  `EpisodeTrace` (an observer for `swarmzoo.eval.runner.run_episode`) that keeps the policy's
+  ``debug_state()`` and the env's privileged ``snapshot()`` at the end of the episode.
+* `plot_coverage`: team coverage against simulated time for one or more traces.
+* `plot_leaderboard`: one panel per scenario, a bar per policy with its confidence interval.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only, never a window
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Circle  # noqa: E402
+
+from swarmzoo.eval.metrics import EpisodeRecord  # noqa: E402
+
+
+@dataclass
+class EpisodeTrace:
+    """Observer that keeps what the figures need (coverage per step, final state, plan)."""
+
+    times: list[float] = field(default_factory=list)
+    coverage: list[float] = field(default_factory=list)
+    events: list[tuple[float, str]] = field(default_factory=list)
+    plan: dict[str, Any] = field(default_factory=dict)
+    snapshot: dict[str, Any] = field(default_factory=dict)
+    record: EpisodeRecord | None = None
+    label: str = ""
+
+    def on_reset(self, env: Any, policy: Any) -> None:
+        self.times, self.coverage, self.events = [0.0], [0.0], []
+        self.snapshot = env.unwrapped.snapshot()
+        self.plan = _debug_state(policy)
+
+    def on_step(self, env: Any, policy: Any, infos: dict[str, Any]) -> None:
+        m = next((i["metrics"] for i in infos.values() if "metrics" in i), None)
+        if m is None:
+            return
+        t = float(m["time_s"])
+        self.times.append(t)
+        self.coverage.append(float(m["coverage"]))
+        for agent, info in infos.items():
+            for ev in info.get("events", ()):
+                self.events.append((t, f"{agent}: {ev}"))
+
+    def on_end(self, env: Any, policy: Any, record: EpisodeRecord) -> None:
+        self.snapshot = env.unwrapped.snapshot()
+        final = _debug_state(policy)
+        if final:
+            self.plan = final
+        self.record = record
+        if not self.label:
+            self.label = f"{record.policy} seed {record.seed}"
+
+
+def _debug_state(policy: Any) -> dict[str, Any]:
+    fn = getattr(policy, "debug_state", None)
+    if fn is None:
+        return {}
+    try:
+        return dict(fn() or {})
+    except Exception:  # a debugging hook must never break an evaluation
+        return {}
+
+
+def drone_colors(n: int) -> list[tuple[float, float, float, float]]:
+    """One distinct colour per drone (tab10, then tab20, then a hue wheel)."""
+    if n <= 10:
+        cmap = plt.get_cmap("tab10")
+        return [cmap(i) for i in range(n)]
+    if n <= 20:
+        cmap = plt.get_cmap("tab20")
+        return [cmap(i) for i in range(n)]
+    cmap = plt.get_cmap("hsv")
+    return [cmap(i / n) for i in range(n)]
+
+
+def _save(fig: Any, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def draw_episode(ax: Any, trace: EpisodeTrace) -> None:
+    """Draw the Fig. 4-style map of one episode on ``ax``."""
+    snap, plan = trace.snapshot, trace.plan
+    if not snap:
+        raise ValueError("draw_episode: the trace has no snapshot (was the episode run?)")
+    w, h = snap["zone_size"]
+    ax.add_patch(plt.Rectangle((0, 0), w, h, fill=False, lw=1.5, color="black"))
+    samples = np.asarray(plan.get("samples", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
+    labels = np.asarray(plan.get("labels", np.zeros(0)), dtype=int).ravel()
+    if len(samples) and len(labels) == len(samples):
+        ax.scatter(samples[:, 0], samples[:, 1], c=labels % 20, cmap="tab20", s=4, alpha=0.6,
+                   linewidths=0, label="sampled points (k-means label)")
+    for x, y, r in np.asarray(snap["obstacles"], dtype=float).reshape(-1, 3):
+        ax.add_patch(Circle((x, y), r, color="dimgray", zorder=3))
+    colors = drone_colors(len(snap["agents"]))
+    mp = np.asarray(plan.get("mission_points", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
+    routes = plan.get("routes") or []
+    if len(mp):
+        owner = np.full(len(mp), -1)
+        for i, r in enumerate(routes[: len(colors)]):
+            owner[np.asarray(r, dtype=int)] = i
+        for i in range(-1, len(colors)):
+            sel = owner == i
+            if sel.any():
+                c = "black" if i < 0 else colors[i]
+                ax.scatter(mp[sel, 0], mp[sel, 1], marker="x", s=60, color=c, zorder=5,
+                           linewidths=2)
+    for i, traj in enumerate(snap["trajectories"]):
+        traj = np.asarray(traj, dtype=float).reshape(-1, 2)
+        if len(traj) > 1:
+            ax.plot(traj[:, 0], traj[:, 1], color=colors[i], lw=1.4, zorder=4,
+                    label=snap["agents"][i])
+    tk = np.asarray(snap["takeoff_points"], dtype=float).reshape(-1, 2)
+    ax.scatter(tk[:, 0], tk[:, 1], marker="^", s=80, c=colors[: len(tk)], edgecolors="black",
+               zorder=6)
+    target = snap.get("target")
+    if target is not None:
+        ax.scatter([target[0]], [target[1]], marker="*", s=220, color="gold",
+                   edgecolors="black", zorder=7, label="target")
+    ax.set_xlim(-0.5, w + 0.5)
+    ax.set_ylim(-0.5, h + 0.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    rec = trace.record
+    if rec is not None:
+        t = "n/a" if math.isnan(rec.mission_time_s) else f"{rec.mission_time_s:.1f} s"
+        ax.set_title(f"{rec.scenario} — {rec.policy}, seed {rec.seed}: "
+                     f"{'success' if rec.success else 'failed'}, mission time {t}, "
+                     f"coverage {rec.coverage:.0%}", fontsize=9)
+
+
+def plot_episode(trace: EpisodeTrace, path: str | Path) -> Path:
+    """Write the Fig. 4-style map of one episode to ``path`` (PNG/SVG/PDF by suffix)."""
+    w, h = trace.snapshot.get("zone_size", (10.0, 10.0))
+    scale = 7.0 / max(w, h)
+    fig, ax = plt.subplots(figsize=(max(4.0, w * scale + 2.5), max(4.0, h * scale + 0.8)))
+    draw_episode(ax, trace)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, markerscale=1.5)
+    return _save(fig, path)
+
+
+def plot_coverage(traces: EpisodeTrace | Sequence[EpisodeTrace], path: str | Path,
+                  goal: float | None = None) -> Path:
+    """Write team coverage against simulated time (one line per trace) to ``path``."""
+    if isinstance(traces, EpisodeTrace):
+        traces = [traces]
+    if not traces:
+        raise ValueError("plot_coverage: no traces")
+    fig, ax = plt.subplots(figsize=(6.5, 3.8))
+    for tr in traces:
+        ax.plot(tr.times, np.asarray(tr.coverage) * 100.0, lw=1.5, label=tr.label or None)
+    if goal is not None:
+        ax.axhline(goal * 100.0, color="gray", ls="--", lw=1, label=f"goal {goal:.0%}")
+    ax.set_xlabel("simulated time (s)")
+    ax.set_ylabel("coverage of free area (%)")
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    if any(tr.label for tr in traces) or goal is not None:
+        ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def plot_leaderboard(rows: Sequence[dict[str, Any]], path: str | Path,
+                     metric: str = "mission_time_s", stat: str = "iqm") -> Path:
+    """Bar chart: one panel per scenario, one bar per policy with its interval.
+
+    ``rows``: leaderboard rows with ``policy``, ``scenario`` and ``aggregates`` (as written by
+    `swarmzoo.eval.leaderboard`); ``metric``: ``"success"`` or a key with mean/IQM intervals.
+    Rows without a value (errors, no successes) get no bar but keep their place.
+    """
+    if not rows:
+        raise ValueError("plot_leaderboard: no rows")
+    scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
+    policies = list(dict.fromkeys(r["policy"] for r in rows))
+    colors = dict(zip(policies, drone_colors(len(policies))))
+    ncol = min(3, len(scenarios))
+    nrow = math.ceil(len(scenarios) / ncol)
+    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 0.35 * len(policies) * nrow + 1.5 * nrow),
+                             squeeze=False)
+    for ax in axes.ravel()[len(scenarios):]:
+        ax.axis("off")
+    for ax, sc in zip(axes.ravel(), scenarios):
+        ys, vals, lo, hi, cs = [], [], [], [], []
+        for k, pol in enumerate(policies):
+            row = next((r for r in rows if r["scenario"] == sc and r["policy"] == pol), None)
+            iv = _interval(row, metric, stat)
+            ys.append(k)
+            cs.append(colors[pol])
+            if iv is None:
+                vals.append(0.0)
+                lo.append(0.0)
+                hi.append(0.0)
+            else:
+                vals.append(iv["estimate"])
+                lo.append(iv["estimate"] - iv["lo"])
+                hi.append(iv["hi"] - iv["estimate"])
+        ax.barh(ys, vals, xerr=[lo, hi], color=cs, capsize=3, ecolor="black")
+        ax.set_yticks(ys)
+        ax.set_yticklabels(policies, fontsize=7)
+        ax.invert_yaxis()
+        ax.set_title(sc, fontsize=9)
+        ax.grid(axis="x", alpha=0.3)
+        ax.set_xlabel(_metric_label(metric, stat), fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _interval(row: dict[str, Any] | None, metric: str, stat: str) -> dict[str, float] | None:
+    if row is None or not row.get("aggregates"):
+        return None
+    agg = row["aggregates"].get(metric)
+    if agg is None:
+        return None
+    iv = agg if "estimate" in agg else agg.get(stat)
+    if not iv or iv.get("estimate") is None or iv.get("lo") is None:
+        return None
+    return {k: float(iv[k]) for k in ("estimate", "lo", "hi")}
+
+
+def _metric_label(metric: str, stat: str) -> str:
+    names = {"mission_time_s": "mission time (s)", "success": "success rate",
+             "time_to_find_s": "time to find (s)", "gap": "gap to lower bound"}
+    base = names.get(metric, metric)
+    return base if metric == "success" else f"{base}, {stat.upper()} with 95% CI"
