@@ -66,12 +66,7 @@ class TargetCamera:
         key = (float(target_xy[0]), float(target_xy[1]))
         if key != self._cached_target:
             obs = self._obstacles
-            if obs.n == 0:
-                idx = np.zeros(0, dtype=np.intp)
-            elif obs.tree is None:
-                idx = np.arange(obs.n)
-            else:
-                idx = np.asarray(obs.tree.query_ball_point(target_xy, self.range + obs.max_r + 1e-9), dtype=np.intp)
+            idx = np.arange(obs.n) if obs.brute_force else obs.near(target_xy, self.range)
             self._blockers = (obs.x[idx], obs.y[idx], obs.r2[idx])
             self._cached_target = key
         return self._blockers

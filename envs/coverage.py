@@ -1,24 +1,31 @@
 """The coverage grid: which free cells of the zone some drone's camera has seen.
 
-The camera sees a horizontal sector (half-angle ``hfov/2``, radius ``range``) cut short by
-obstacles. Instead of testing every cell against every sector, each drone casts ``J`` camera rays
-across its field of view (adjacent rays at most ``ray_gap`` apart at full range), each ray's free
-length comes from the shared ray-circle kernel, and the cells under precomputed sample points along
-each ray (spacing at most ``sample_gap``) up to that length are marked with one fancy-index
-assignment. Cells behind an obstacle are therefore never marked.
+The camera sees a horizontal sector (half-angle ``hfov/2``, radius ``range``), cut short by
+obstacles. Testing every cell against every sector each step would be slow, so the sector is a
+precomputed *stencil*: for each of ``n_yaw`` heading bins and ``q x q`` sub-cell drone positions,
+the list of cell offsets whose centres lie in the sector, with each cell's distance and the camera
+ray (of ``J`` rays across the field of view) that passes closest to it. Per step a drone's pose is
+snapped to its bin (heading within ``pi / n_yaw``, position within ``cell / (2 q)`` per axis), its
+``J`` camera rays are cast against the obstacles (by the caller, see `SensorSuite`), and a cell is
+marked when its distance is within its ray's free length, so cells behind an obstacle stay unseen.
+Walls need no test: the grid has a border wider than the range that never counts.
 
-Accuracy, relative to the exact sector over cell centres: a marked cell's centre is within
-``range + cell * sqrt(2) / 2`` of the drone and within one cell's angle of the sector's edge; a cell
-whose centre is well inside the visible sector is always marked (see tests/test_env_sensors.py).
+Accuracy relative to the exact sector over cell centres (checked in tests/test_env_sensors.py):
+marked cells are within ``range + cell/(q sqrt 2)`` and ``pi/n_yaw`` plus one cell's angle of the
+exact sector; the rest are exactly the reference cells.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from typing import Callable
 
 import numpy as np
 
-from swarmzoo.envs.lidar import CircleIndex, ray_circle_distances, wall_distances
+# A function (origins (n, 2), yaw_bins (n,)) -> (n, J) free length of each camera ray, or None
+# when no obstacle is near any of the drones.
+Occlusion = Callable[[np.ndarray, np.ndarray], "np.ndarray | None"]
 
 
 def grid_shape(zone_size: tuple[float, float], cell_size: float) -> tuple[int, int]:
@@ -33,103 +40,168 @@ def free_cells(zone_size: tuple[float, float], obstacles: np.ndarray, cell_size:
     free = np.ones((ny, nx), dtype=bool)
     for x, y, r in np.asarray(obstacles, dtype=np.float64).reshape(-1, 3):
         # Only the cells of the obstacle's bounding box can have their centre inside it.
-        ix0 = max(int((x - r) / cell_size), 0)
-        ix1 = min(int((x + r) / cell_size) + 1, nx)
-        iy0 = max(int((y - r) / cell_size), 0)
-        iy1 = min(int((y + r) / cell_size) + 1, ny)
+        ix0, ix1 = max(int((x - r) / cell_size), 0), min(int((x + r) / cell_size) + 1, nx)
+        iy0, iy1 = max(int((y - r) / cell_size), 0), min(int((y + r) / cell_size) + 1, ny)
         if ix0 >= ix1 or iy0 >= iy1:
             continue
         cx = (np.arange(ix0, ix1) + 0.5) * cell_size - x
         cy = (np.arange(iy0, iy1) + 0.5) * cell_size - y
-        inside = cy[:, None] ** 2 + cx[None, :] ** 2 <= r * r
-        free[iy0:iy1, ix0:ix1] &= ~inside
+        free[iy0:iy1, ix0:ix1] &= cy[:, None] ** 2 + cx[None, :] ** 2 > r * r
     return free
 
 
+@functools.lru_cache(maxsize=8)
+def sector_stencils(
+    hfov: float, view_range: float, cell_size: float, n_rays: int, n_yaw: int, q: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(dy, dx, ray, dist)``, each ``(n_yaw * q * q, P)``, of the sector's cells per pose variant.
+
+    Variant ``(b * q + qy) * q + qx``: heading ``b * 2 pi / n_yaw``, drone at the sub-cell point
+    ``((qx + 0.5) / q, (qy + 0.5) / q)`` of its cell. ``dy, dx``: cell offsets from the drone's
+    cell; ``ray``: index of the camera ray nearest to the cell centre; ``dist``: centre distance
+    in metres. Variants with fewer than ``P`` cells repeat their first cell (harmless duplicates).
+    """
+    rc = int(math.ceil(view_range / cell_size)) + 1
+    off = np.arange(-rc, rc + 1)
+    ody, odx = (a.ravel() for a in np.meshgrid(off, off, indexing="ij"))
+    sub = (np.arange(q) + 0.5) / q
+    ray_step = hfov / (n_rays - 1)
+    yaws = 2.0 * np.pi * np.arange(n_yaw) / n_yaw
+    # (n_yaw, q, q, C) centre offsets in cells relative to the drone
+    ry = (ody[None, :] + 0.5) - sub[:, None]  # (q, C)
+    rx = (odx[None, :] + 0.5) - sub[:, None]
+    ry = np.broadcast_to(ry[None, :, None, :], (n_yaw, q, q, len(ody)))
+    rx = np.broadcast_to(rx[None, None, :, :], (n_yaw, q, q, len(odx)))
+    dist = np.hypot(rx, ry)
+    rel = np.arctan2(ry, rx) - yaws[:, None, None, None]
+    rel = (rel + np.pi) % (2.0 * np.pi) - np.pi
+    inside = (dist * cell_size <= view_range) & (np.abs(rel) <= hfov / 2.0)
+    inside = inside.reshape(n_yaw * q * q, -1)
+    dist = dist.reshape(inside.shape)
+    ray = np.clip(np.rint((rel.reshape(inside.shape) + hfov / 2.0) / ray_step), 0, n_rays - 1)
+    width = int(inside.sum(axis=1).max())
+    out = [np.empty((len(inside), width), dtype=t) for t in (np.intp, np.intp, np.intp, np.float64)]
+    for v, row in enumerate(inside):
+        sel = np.flatnonzero(row)
+        sel = np.concatenate((sel, np.full(width - len(sel), sel[0])))
+        out[0][v], out[1][v], out[2][v], out[3][v] = ody[sel], odx[sel], ray[v, sel], dist[v, sel] * cell_size
+    for a in out:
+        a.setflags(write=False)
+    return tuple(out)  # type: ignore[return-value]
+
+
+@functools.lru_cache(maxsize=8)
+def _flat_offsets(stencil_key: tuple, stride: int) -> np.ndarray:
+    """Stencil cell offsets as flat indices into a padded grid with ``stride`` columns."""
+    sdy, sdx, _, _ = sector_stencils(*stencil_key)
+    off = sdy * stride + sdx
+    off.setflags(write=False)
+    return off
+
+
 class CoverageGrid:
-    """Seen/free cells of the zone, updated from drone poses by camera ray casting."""
+    """Seen/free cells of the zone, updated from drone poses through sector stencils."""
 
     def __init__(
         self,
         zone_size: tuple[float, float],
-        obstacles: CircleIndex,
-        obstacle_array: np.ndarray,
+        obstacles: np.ndarray,
         hfov: float,
         view_range: float,
         cell_size: float = 0.25,
         ray_gap_cells: float = 0.5,
-        sample_gap_cells: float = 0.5,
+        n_yaw: int = 128,
+        q: int = 4,
     ) -> None:
         self.zone_size = (float(zone_size[0]), float(zone_size[1]))
         self.cell_size = float(cell_size)
         self.view_range = float(view_range)
-        self._obstacles = obstacles
+        self.hfov = float(hfov)
         ny, nx = grid_shape(self.zone_size, self.cell_size)
         self.shape = (ny, nx)
-        self.free_mask = free_cells(self.zone_size, obstacle_array, self.cell_size)
+        self.free_mask = free_cells(self.zone_size, obstacles, self.cell_size)
         self.free_mask.setflags(write=False)
         self.n_free = int(self.free_mask.sum())
-        # Padded flat grids with a one-cell border: a sample exactly on the far wall (x = W) lands
-        # in the border instead of wrapping into the next row. `_done` is True where nothing new
-        # can be seen: border, obstacle cells and already seen cells.
-        self._stride = nx + 2
-        self._seen_pad = np.zeros((ny + 2, nx + 2), dtype=bool)
-        self._done_init = np.ones((ny + 2, nx + 2), dtype=bool)
-        self._done_init[1:-1, 1:-1] = ~self.free_mask
+        # Camera rays: adjacent rays at most `ray_gap_cells` cells apart at full range.
+        self.n_rays = max(2, int(math.ceil(hfov * view_range / (ray_gap_cells * cell_size))) + 1)
+        self.ray_start = -hfov / 2.0
+        self.ray_step = hfov / (self.n_rays - 1)
+        self.n_yaw, self.q = int(n_yaw), int(q)
+        key = (self.hfov, self.view_range, self.cell_size, self.n_rays, self.n_yaw, self.q)
+        _, _, self._ray, self._dist = sector_stencils(*key)
+        # Padded grid: a border of `pad` cells that is always "done" stands in for the walls.
+        self._pad = int(math.ceil(view_range / cell_size)) + 3
+        self._stride = nx + 2 * self._pad
+        self._offsets = _flat_offsets(key, self._stride)
+        p = self._pad
+        self._seen = np.zeros((ny + 2 * p, nx + 2 * p), dtype=bool)
+        self._done_init = np.ones_like(self._seen)
+        self._done_init[p:-p, p:-p] = ~self.free_mask
         self._done = self._done_init.copy()
-        self._seen_flat = self._seen_pad.reshape(-1)
+        self._seen_flat = self._seen.reshape(-1)
         self._done_flat = self._done.reshape(-1)
         self.n_seen = 0
-        # Camera rays across the field of view and sample distances (in cells) along each.
-        gap = ray_gap_cells * self.cell_size
-        n_rays = max(2, int(math.ceil(hfov * self.view_range / gap)) + 1)
-        self.ray_angles = np.linspace(-hfov / 2.0, hfov / 2.0, n_rays)
-        n_samples = max(2, int(math.ceil(self.view_range / (sample_gap_cells * self.cell_size))) + 1)
-        self._samples = np.linspace(0.0, self.view_range / self.cell_size, n_samples)
+        yaw_bins = 2.0 * np.pi * np.arange(self.n_yaw) / self.n_yaw
+        angles = yaw_bins[:, None] + (self.ray_start + self.ray_step * np.arange(self.n_rays))[None, :]
+        self.ray_dx = np.cos(angles)  # (n_yaw, J) camera ray directions per heading bin
+        self.ray_dy = np.sin(angles)
+        self.yaw_bins = yaw_bins
+        self._sub_max = np.array([nx * self.q - 1, ny * self.q - 1])
+        self._sub_weights = np.array([1, self.q], dtype=np.intp)
+        self._cell_weights = np.array([1, self._stride], dtype=np.intp)
 
     @property
     def coverage(self) -> np.ndarray:
         """``(ny, nx)`` bool view of the seen cells (always a subset of ``free_mask``)."""
-        return self._seen_pad[1:-1, 1:-1]
+        p = self._pad
+        return self._seen[p:-p, p:-p]
 
     @property
     def fraction(self) -> float:
         return self.n_seen / self.n_free if self.n_free else 1.0
 
     def reset(self) -> None:
-        self._seen_pad[...] = False
-        self._done[...] = self._done_init
+        self._seen[...] = False
+        np.copyto(self._done, self._done_init)
         self.n_seen = 0
 
-    def update(self, pos: np.ndarray, yaw: np.ndarray) -> int:
-        """Mark the free cells the cameras at ``pos`` (``(n, 2)``, active drones only) see now.
+    def snap(self, pos: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Snap poses to stencil variants: ``(origins (n, 2) m, yaw_bin (n,), variant, base flat index)``.
 
+        A position outside the zone snaps to the nearest sub-cell inside it.
+        """
+        q = self.q
+        sub = (pos * (q / self.cell_size)).astype(np.intp)  # sub-cell grid index
+        np.clip(sub, 0, self._sub_max, out=sub)
+        cell = sub // q
+        yb = np.rint(yaw * (self.n_yaw / (2.0 * np.pi))).astype(np.intp)
+        yb %= self.n_yaw
+        variant = (sub - cell * q) @ self._sub_weights
+        variant += yb * (q * q)
+        origins = (sub + 0.5) * (self.cell_size / q)
+        base = cell @ self._cell_weights
+        base += self._pad * (self._stride + 1)
+        return origins, yb, variant, base
+
+    def update(self, pos: np.ndarray, yaw: np.ndarray, occlusion: Occlusion | None = None) -> int:
+        """Mark the free cells seen from ``pos`` ``(n, 2)`` / ``yaw`` ``(n,)`` (active drones only).
+
+        ``occlusion(origins, yaw_bins)`` gives each camera ray's free length (``(n, J)``) or None.
         Returns the number of newly seen free cells.
         """
-        if len(pos) == 0:
+        n = len(pos)
+        if n == 0:
             return 0
-        w, h = self.zone_size
-        pos = np.clip(pos, 0.0, (w, h))
-        ang = yaw[:, None] + self.ray_angles[None, :]
-        dx = np.cos(ang)
-        dy = np.sin(ang)
-        px = pos[:, 0:1]
-        py = pos[:, 1:2]
-        wx, wy, cc = self._obstacles.candidates(pos, self.view_range)
-        free_len = ray_circle_distances(wx, wy, cc, dx, dy)
-        np.minimum(free_len, wall_distances(px, py, dx, dy, w, h), out=free_len)
-        np.minimum(free_len, self.view_range, out=free_len)
-        free_len *= 1.0 / self.cell_size
-        # Samples past a ray's free length collapse onto its end point (a cell the ray reaches).
-        s = np.minimum(self._samples[None, None, :], free_len[:, :, None])
-        fx = dx[:, :, None] * s
-        fx += px[:, :, None] * (1.0 / self.cell_size) + 1.0
-        fy = dy[:, :, None] * s
-        fy += py[:, :, None] * (1.0 / self.cell_size) + 1.0
-        flat = fy.astype(np.intp)
-        flat *= self._stride
-        flat += fx.astype(np.intp)
-        flat = flat.reshape(-1)
+        origins, yb, variant, base = self.snap(pos, yaw)
+        flat = self._offsets[variant]
+        flat += base[:, None]
+        free_len = occlusion(origins, yb) if occlusion is not None else None
+        if free_len is not None:
+            ray = self._ray[variant]
+            ray += (np.arange(n) * self.n_rays)[:, None]
+            flat = flat[self._dist[variant] <= free_len.reshape(-1)[ray]]
+        else:
+            flat = flat.reshape(-1)
         new = flat[~self._done_flat[flat]]
         if new.size == 0:
             return 0

@@ -1,10 +1,15 @@
 """Vectorised 2D ray casting against circles and the zone walls.
 
-These kernels serve the lidar (rays all round a drone) and the camera (rays across its field of
-view, whose free length bounds what the coverage map marks as seen). Everything is batched over
-drones and rays with numpy broadcasting; candidate circles per drone come from `CircleIndex`
-(all circles when there are few, a static `cKDTree` query when there are many), so the cost per
-drone does not grow with the number of obstacles in the zone.
+These kernels serve the lidar (a fan of rays all round each drone) and the camera (a fan across
+its field of view, whose free length bounds what the coverage map marks as seen). Two kernels
+compute the same thing, for two regimes:
+
+- `dense_ray_hits`: every ray of every drone against every candidate circle, by broadcasting. Few
+  drones and few circles: numpy's per-call overhead dominates, so fewer, larger calls win.
+- `fan_pair_hits`: from a sparse list of (drone, circle) pairs (from KD-tree queries), only the
+  rays that actually hit each circle (those inside its tangent cone) are expanded and solved, then
+  scattered into the ranges with ``np.minimum.at``. Cost grows with the number of nearby pairs,
+  not with drones x circles x rays, which keeps large swarms in large zones cheap.
 """
 
 from __future__ import annotations
@@ -12,104 +17,154 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-# Above this many circles, candidates come from a KD-tree query instead of "all of them".
+# Up to this many circles, the "dense" path tests every circle; above it, a KD-tree selects them.
 BRUTE_FORCE_MAX_CIRCLES = 48
 
 
-def ray_circle_distances(
-    wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, dx: np.ndarray, dy: np.ndarray
-) -> np.ndarray:
+def dense_ray_hits(wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
     """Distance along each ray to the nearest circle it hits (``inf`` when none).
 
     Args:
-        wx, wy: ``(N, k)`` candidate circle centres relative to drone ``n``'s ray origin.
-        cc: ``(N, k)`` ``wx**2 + wy**2 - r**2``; ``+inf`` marks a padding slot (never hit).
-        dx, dy: ``(N, R)`` unit ray directions.
+        wx, wy: ``(k, n)`` centre of candidate circle ``j`` relative to drone ``n``'s ray origin.
+        cc: ``(k, n)`` ``wx**2 + wy**2 - r**2``; ``+inf`` marks a padding slot (never hit).
+        dx, dy: ``(n, R)`` unit ray directions.
 
     Returns:
-        ``(N, R)`` distances; 0 for a ray that starts inside a circle.
+        ``(n, R)``; every ray of a drone that starts inside a circle reads 0.
 
-    Along the ray ``p + t d`` the circle is hit where ``t**2 - 2 b t + cc = 0`` with ``b = w.d``:
-    ``t = b -/+ sqrt(b**2 - cc)``. No real root or both roots behind the origin is a miss.
+    Along the ray ``p + t d`` the circle is hit where ``t**2 - 2 b t + cc = 0``, ``b = w.d``, so
+    ``t = b - sqrt(b**2 - cc)``: no real root is a miss, ``b < 0`` is a circle behind the origin.
     """
-    if wx.shape[1] == 0:
+    if wx.shape[0] == 0:
         return np.full(dx.shape, np.inf)
-    b = wx[:, None, :] * dx[:, :, None]
-    b += wy[:, None, :] * dy[:, :, None]
+    b = wx[:, :, None] * dx
+    b += wy[:, :, None] * dy
     disc = b * b
-    disc -= cc[:, None, :]
-    miss = disc < 0.0
-    np.maximum(disc, 0.0, out=disc)
-    np.sqrt(disc, out=disc)
-    far = b + disc  # far root
-    miss |= far < 0.0
-    b -= disc  # near root
-    np.maximum(b, 0.0, out=b)
-    b[miss] = np.inf
-    return b.min(axis=2)
+    disc -= cc[:, :, None]
+    with np.errstate(invalid="ignore"):
+        np.sqrt(disc, out=disc)  # NaN where the ray misses; fmin below skips NaN
+    front = b >= 0.0
+    b -= disc
+    out = np.fmin.reduce(b, axis=0, where=front, initial=np.inf)
+    inside = (cc < 0.0).any(axis=0)
+    if inside.any():
+        out[inside] = 0.0
+    return out
 
 
-def wall_distances(
-    px: np.ndarray, py: np.ndarray, dx: np.ndarray, dy: np.ndarray, width: float, height: float
+def fan_pair_hits(
+    n: int,
+    i: np.ndarray,
+    wx: np.ndarray,
+    wy: np.ndarray,
+    r2: np.ndarray,
+    yaw: np.ndarray,
+    start: float,
+    step: float,
+    n_rays: int,
+    wrap: bool,
 ) -> np.ndarray:
-    """Distance from ``(px, py)`` (``(N, 1)``) along ``(dx, dy)`` (``(N, R)``) to the zone boundary."""
+    """Nearest hit per ray for ray fans ``yaw[n] + start + step * k`` (``k < n_rays``).
+
+    Args:
+        n: number of fans (drones); the result has ``n`` rows.
+        i: ``(P,)`` fan of each (fan, circle) pair.
+        wx, wy: ``(P,)`` circle centre relative to the fan's origin; ``r2``: ``(P,)`` squared radius.
+        yaw: ``(n,)`` heading of each fan.
+        wrap: the fan is a full circle (``step * n_rays == 2 pi``): ray indices wrap around.
+
+    Returns:
+        ``(n, n_rays)`` distances, ``inf`` when a ray hits nothing; 0 for a fan inside a circle.
+
+    A circle at distance ``D > r`` is hit exactly by the rays within ``asin(r / D)`` of its
+    bearing (its tangent cone); only those rays are solved.
+    """
+    out = np.full(n * n_rays, np.inf)
+    if len(i) == 0:
+        return out.reshape(n, n_rays)
+    d2 = wx * wx + wy * wy
+    inside = d2 <= r2
+    inside_rows = i[inside] if inside.any() else None
+    if inside_rows is not None:
+        keep = ~inside
+        i, wx, wy, r2, d2 = i[keep], wx[keep], wy[keep], r2[keep], d2[keep]
+    rel = np.arctan2(wy, wx) - yaw[i]
+    if not wrap:
+        rel = (rel + np.pi) % (2.0 * np.pi) - np.pi
+    u = (rel - start) / step
+    half = np.arcsin(np.sqrt(r2 / d2)) / step
+    lo = np.ceil(u - half).astype(np.intp)
+    hi = np.floor(u + half).astype(np.intp)
+    if not wrap:
+        np.maximum(lo, 0, out=lo)
+        np.minimum(hi, n_rays - 1, out=hi)
+    cnt = hi - lo + 1
+    np.clip(cnt, 0, n_rays, out=cnt)
+    total = int(cnt.sum())
+    if total:
+        rep = np.repeat(np.arange(len(i)), cnt)
+        k = lo[rep] + (np.arange(total) - (np.cumsum(cnt) - cnt)[rep])
+        fan = i[rep]
+        theta = yaw[fan] + (start + step * k)
+        b = wx[rep] * np.cos(theta) + wy[rep] * np.sin(theta)
+        disc = b * b - (d2 - r2)[rep]
+        np.maximum(disc, 0.0, out=disc)  # rays on the tangent itself: rounding may go negative
+        t = b - np.sqrt(disc)
+        if wrap:
+            k %= n_rays
+        np.minimum.at(out, fan * n_rays + k, t)
+    out = out.reshape(n, n_rays)
+    if inside_rows is not None:
+        out[inside_rows] = 0.0
+    return out
+
+
+def wall_distances(pos: np.ndarray, d: np.ndarray, half_size: np.ndarray) -> np.ndarray:
+    """Distance from each origin along each ray to the boundary of the zone ``[0, W] x [0, H]``.
+
+    Args:
+        pos: ``(n, 2)`` ray origins; d: ``(2, n, R)`` unit directions (``d[0]`` x, ``d[1]`` y);
+        half_size: ``(W / 2, H / 2)``.
+
+    Per axis the distance is ``h / |d| - (p - h) / d`` (the zone is ``h +/- h``). A component that
+    is exactly 0 gives +inf or NaN (never a hit; ``fmin`` skips NaN). An origin outside the zone
+    reads 0.
+    """
     with np.errstate(divide="ignore", invalid="ignore"):
-        tx = np.where(dx > 0.0, width - px, px) / np.abs(dx)
-        ty = np.where(dy > 0.0, height - py, py) / np.abs(dy)
-    # A ray parallel to a wall gives +inf (or NaN for 0/0 on the wall, which fmin skips); a
-    # negative distance means the origin is outside the zone and is clamped to 0.
-    t = np.fmin(tx, ty)
+        inv = 1.0 / d
+        t = np.abs(inv)
+        t *= half_size[:, None, None]
+        inv *= (pos - half_size).T[:, :, None]
+        t -= inv
+    t = np.fmin(t[0], t[1])
     np.maximum(t, 0.0, out=t)
     return t
 
 
 class CircleIndex:
-    """Static circles (obstacles) with a fast "which circles can a ray of length L reach" query.
+    """Static circles (obstacles): arrays for the dense path and a `cKDTree` for the sparse one."""
 
-    Circles are stored with one padding slot at index ``M`` (``r**2 = -inf``, so ``cc = +inf``) that
-    KD-tree queries return for "no more neighbours".
-    """
-
-    def __init__(self, circles: np.ndarray, brute_force_max: int = BRUTE_FORCE_MAX_CIRCLES) -> None:
+    def __init__(self, circles: np.ndarray) -> None:
         circles = np.asarray(circles, dtype=np.float64).reshape(-1, 3)
         self.n = len(circles)
-        self.x = np.append(circles[:, 0], 0.0)
-        self.y = np.append(circles[:, 1], 0.0)
-        self.r2 = np.append(circles[:, 2] ** 2, -np.inf)
+        self.x = np.ascontiguousarray(circles[:, 0])
+        self.y = np.ascontiguousarray(circles[:, 1])
+        self.r2 = circles[:, 2] ** 2
         self.max_r = float(circles[:, 2].max()) if self.n else 0.0
-        self.tree = cKDTree(circles[:, :2]) if self.n > brute_force_max else None
-        self._k = min(self.n, 8)
+        self.tree = cKDTree(circles[:, :2]) if self.n else None
+        self.brute_force = self.n <= BRUTE_FORCE_MAX_CIRCLES
 
-    def candidates(self, pos: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(wx, wy, cc)`` each ``(N, k)``: circles that may lie within ``reach`` of each point.
-
-        Every circle whose boundary comes within ``reach`` of ``pos[n]`` is included (others may be
-        too, which costs time but never changes a result).
-        """
-        px = pos[:, 0:1]
-        py = pos[:, 1:2]
+    def pairs(self, drone_tree: cKDTree, reach: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(i, j)``: drone ``i`` (index into the tree's points) and circle ``j`` whose boundary
+        may come within ``reach`` of it (centre within ``reach + max_r``)."""
         if self.tree is None:
-            wx = self.x[None, :-1] - px
-            wy = self.y[None, :-1] - py
-            cc = wx * wx + wy * wy - self.r2[None, :-1]
-            return wx, wy, cc
-        idx = self._query(pos, reach + self.max_r + 1e-9)
-        wx = self.x[idx] - px
-        wy = self.y[idx] - py
-        cc = wx * wx + wy * wy - self.r2[idx]
-        return wx, wy, cc
+            e = np.zeros(0, dtype=np.intp)
+            return e, e
+        sdm = drone_tree.sparse_distance_matrix(self.tree, reach + self.max_r + 1e-9, output_type="ndarray")
+        return sdm["i"].astype(np.intp), sdm["j"].astype(np.intp)
 
-    def _query(self, pos: np.ndarray, bound: float) -> np.ndarray:
-        """``(N, k)`` indices of the nearest circles within ``bound``, padded with ``M``.
-
-        ``k`` starts small and doubles (and stays grown) whenever some point has ``k`` circles
-        within the bound, so no circle in range is ever dropped.
-        """
-        while True:
-            k = self._k
-            d, idx = self.tree.query(pos, k=k, distance_upper_bound=bound)
-            if k == 1:
-                d, idx = d[:, None], idx[:, None]
-            if k >= self.n or not np.isfinite(d[:, -1]).any():
-                return idx
-            self._k = min(self.n, 2 * k)
+    def near(self, point: np.ndarray, reach: float) -> np.ndarray:
+        """Indices of circles whose boundary may come within ``reach`` of one ``point``."""
+        if self.tree is None:
+            return np.zeros(0, dtype=np.intp)
+        return np.asarray(self.tree.query_ball_point(point, reach + self.max_r + 1e-9), dtype=np.intp)

@@ -18,12 +18,14 @@ from scipy.spatial import cKDTree
 from swarmzoo.envs.brief import CameraModel
 from swarmzoo.envs.camera import TargetCamera, detection_range
 from swarmzoo.envs.coverage import CoverageGrid
-from swarmzoo.envs.lidar import CircleIndex, ray_circle_distances, wall_distances
+from swarmzoo.envs.lidar import CircleIndex, dense_ray_hits, fan_pair_hits, wall_distances
 
 __all__ = ["SensorSuite", "detection_range", "DRONE_TREE_MIN_N"]
 
-# With more drones than this, drone-drone queries go through a per-step cKDTree.
-DRONE_TREE_MIN_N = 48
+# With more drones than this (or more obstacles than `lidar.BRUTE_FORCE_MAX_CIRCLES`), neighbour
+# queries go through KD-trees and sparse (drone, circle) pairs; below, all-pairs broadcasting is
+# faster (measured: numpy call overhead dominates for small arrays).
+DRONE_TREE_MIN_N = 32
 
 
 def _as_array(name: str, value: object, shape_tail: tuple[int, ...], n: int | None = None) -> np.ndarray:
@@ -47,6 +49,9 @@ class SensorSuite:
         drone_radius: hull radius (m) of a drone as seen by the others' lidar.
         cell_size: coverage grid cell (m).
         n_teammates: rows returned by `nearest_teammates`.
+
+    All per-step methods take arrays over all ``N`` drones plus an ``active`` mask; inactive
+    drones are invisible to the others and see nothing (their lidar rows are still computed).
     """
 
     def __init__(
@@ -73,23 +78,51 @@ class SensorSuite:
             raise ValueError(f"SensorSuite: cell_size must be > 0, got {cell_size}")
         if int(n_teammates) < 0:
             raise ValueError(f"SensorSuite: n_teammates must be >= 0, got {n_teammates}")
-        obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+        obstacles = np.asarray(obstacles, dtype=np.float64)
+        if obstacles.size == 0:
+            obstacles = np.zeros((0, 3))
+        if obstacles.ndim != 2 or obstacles.shape[1] != 3:
+            raise ValueError(f"SensorSuite: obstacles has shape {obstacles.shape}, expected (M, 3)")
         if (obstacles[:, 2] < 0).any():
-            raise ValueError("SensorSuite: obstacles radii must be >= 0")
+            raise ValueError("SensorSuite: obstacle radii must be >= 0")
         self.zone_size = (w, h)
         self.obstacles = obstacles
         self.n_rays = int(n_rays)
         self.lidar_range = float(lidar_range)
         self.drone_radius = float(drone_radius)
         self.n_teammates = int(n_teammates)
-        self._ray_offsets = 2.0 * np.pi * np.arange(self.n_rays) / self.n_rays
+        offsets = 2.0 * np.pi * np.arange(self.n_rays) / self.n_rays
+        self._ray_phase = np.stack((offsets, offsets - np.pi / 2.0))[:, None, :]  # (2, 1, R)
+        self._half_size = np.array([w / 2.0, h / 2.0])
         self._circles = CircleIndex(obstacles)
         self._camera = TargetCamera(camera, self._circles)
+        # The camera's recognition range (derived from the marker size in CameraModel, see
+        # camera.detection_range) is also how far the coverage map counts ground as seen.
         self.detection_range = self._camera.range
-        self._grid = CoverageGrid((w, h), self._circles, obstacles, camera.hfov_rad, self.detection_range, cell_size)
+        self._grid = CoverageGrid((w, h), obstacles, camera.hfov_rad, self.detection_range, cell_size)
         self.cell_size = self._grid.cell_size
         self.free_mask = self._grid.free_mask
-        self._drone_k = 8  # starting k of drone-tree lidar queries; grows on overflow
+        # cc = D**2 - r**2 <= R**2 + 2 R r_max  <=>  D - r <= R for every r <= r_max (conservative)
+        r_max = max(self._circles.max_r, self.drone_radius)
+        self._lidar_reach_cc = self.lidar_range**2 + 2.0 * self.lidar_range * r_max
+        self._cam_reach_cc = (self.detection_range + self.cell_size) ** 2 + 2.0 * (
+            self.detection_range + self.cell_size
+        ) * self._circles.max_r
+        self._tree_key: np.ndarray | None = None
+        self._tree: cKDTree | None = None
+        self._self_slots: dict[int, np.ndarray] = {}
+
+    # --- shared helpers -------------------------------------------------------------------
+    def _dense(self, n: int) -> bool:
+        """All-pairs broadcasting (True) or KD-tree pairs (False) for ``n`` drones."""
+        return n <= DRONE_TREE_MIN_N and self._circles.brute_force
+
+    def _drone_tree(self, pos: np.ndarray) -> cKDTree:
+        """2D KD-tree of all drones, reused while the positions do not change (one per step)."""
+        if self._tree is None or self._tree_key is None or not np.array_equal(self._tree_key, pos):
+            self._tree_key = pos.copy()
+            self._tree = cKDTree(self._tree_key)
+        return self._tree
 
     # --- coverage -------------------------------------------------------------------------
     @property
@@ -109,67 +142,101 @@ class SensorSuite:
     def update_coverage(self, pos: np.ndarray, yaw: np.ndarray, active: np.ndarray) -> int:
         """Mark the free cells the active drones' cameras see; returns how many are new."""
         pos = np.asarray(pos, dtype=np.float64)[:, :2]
+        yaw = np.asarray(yaw, dtype=np.float64)
         active = np.asarray(active, dtype=bool)
-        if active.all():
-            return self._grid.update(pos, np.asarray(yaw, dtype=np.float64))
-        return self._grid.update(pos[active], np.asarray(yaw, dtype=np.float64)[active])
+        idx = np.flatnonzero(active)
+        if idx.size == 0 or self._circles.n == 0:
+            return self._grid.update(pos[idx], yaw[idx], None)
+        grid = self._grid
+        if self._dense(len(pos)):
+            cx, cy, cr2 = self._circles.x, self._circles.y, self._circles.r2
+
+            def occlusion(origins: np.ndarray, yb: np.ndarray) -> np.ndarray:
+                wx = cx[:, None] - origins[None, :, 0]
+                wy = cy[:, None] - origins[None, :, 1]
+                cc = wx * wx + wy * wy - cr2[:, None]
+                rows = np.flatnonzero((cc <= self._cam_reach_cc).any(axis=1))
+                if len(rows) == 0:
+                    return None
+                if len(rows) < len(cc):
+                    wx, wy, cc = wx[rows], wy[rows], cc[rows]
+                return dense_ray_hits(wx, wy, cc, grid.ray_dx[yb], grid.ray_dy[yb])
+
+        else:
+            # Pairs from the true positions, with a margin for the snap to the stencil origin.
+            pi, pj = self._circles.pairs(self._drone_tree(pos), self.detection_range + grid.cell_size)
+            local = np.cumsum(active) - 1
+            keep = active[pi]
+            pi, pj = local[pi[keep]], pj[keep]
+
+            def occlusion(origins: np.ndarray, yb: np.ndarray) -> np.ndarray | None:
+                if len(pi) == 0:
+                    return None
+                wx = self._circles.x[pj] - origins[pi, 0]
+                wy = self._circles.y[pj] - origins[pi, 1]
+                return fan_pair_hits(
+                    len(origins), pi, wx, wy, self._circles.r2[pj], grid.yaw_bins[yb],
+                    grid.ray_start, grid.ray_step, grid.n_rays, wrap=False,
+                )
+
+        return grid.update(pos[idx], yaw[idx], occlusion)
 
     # --- lidar ----------------------------------------------------------------------------
     def lidar(self, pos: np.ndarray, yaw: np.ndarray, active: np.ndarray) -> np.ndarray:
         """``(N, n_rays)`` ranges against obstacles, walls and the other active drones."""
-        pos = np.asarray(pos, dtype=np.float64)[:, :2]
+        pos = np.ascontiguousarray(np.asarray(pos, dtype=np.float64)[:, :2])
         yaw = np.asarray(yaw, dtype=np.float64)
         active = np.asarray(active, dtype=bool)
         n = len(pos)
         if n == 0:
             return np.zeros((0, self.n_rays))
-        ang = yaw[:, None] + self._ray_offsets[None, :]
-        dx = np.cos(ang)
-        dy = np.sin(ang)
-        ox, oy, oc = self._circles.candidates(pos, self.lidar_range)
-        qx, qy, qc = self._drone_candidates(pos, active)
-        wx = np.concatenate((ox, qx), axis=1)
-        wy = np.concatenate((oy, qy), axis=1)
-        cc = np.concatenate((oc, qc), axis=1)
-        ranges = ray_circle_distances(wx, wy, cc, dx, dy)
-        w, h = self.zone_size
-        np.minimum(ranges, wall_distances(pos[:, 0:1], pos[:, 1:2], dx, dy, w, h), out=ranges)
+        # cos of (angle, angle - pi/2) = (dx, dy) in one call
+        d = np.cos(yaw[None, :, None] + self._ray_phase)
+        if self._dense(n):
+            ranges = self._lidar_dense(pos, active, d[0], d[1])
+        else:
+            ranges = self._lidar_pairs(pos, yaw, active)
+        np.minimum(ranges, wall_distances(pos, d, self._half_size), out=ranges)
         np.minimum(ranges, self.lidar_range, out=ranges)
         return ranges
 
-    def _drone_candidates(self, pos: np.ndarray, active: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(wx, wy, cc)`` of the other active drones as circles, per drone (``+inf`` cc = none)."""
+    def _lidar_dense(self, pos: np.ndarray, active: np.ndarray, dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+        """Every ray against every obstacle and every other active drone."""
+        c = self._circles
         n = len(pos)
-        r2 = self.drone_radius * self.drone_radius
-        if n <= DRONE_TREE_MIN_N:
-            wx = pos[None, :, 0] - pos[:, 0:1]
-            wy = pos[None, :, 1] - pos[:, 1:2]
-            cc = wx * wx + wy * wy - r2
-            cc[:, ~active] = np.inf
-            np.fill_diagonal(cc, np.inf)
-            return wx, wy, cc
-        act = np.flatnonzero(active)
-        if act.size == 0:
-            return np.zeros((n, 0)), np.zeros((n, 0)), np.zeros((n, 0))
-        tree = cKDTree(pos[act])
-        bound = self.lidar_range + self.drone_radius + 1e-9
-        while True:
-            k = min(self._drone_k, act.size)
-            d, idx = tree.query(pos, k=k, distance_upper_bound=bound)
-            if k == 1:
-                d, idx = d[:, None], idx[:, None]
-            # k neighbours within range (one of them may be the drone itself): maybe more; grow.
-            if k >= act.size or not np.isfinite(d[:, -1]).any():
-                break
-            self._drone_k = 2 * self._drone_k
-        gid = np.append(act, -1)[idx]  # global id, -1 = padding
-        ax = np.append(pos[act, 0], 0.0)
-        ay = np.append(pos[act, 1], 0.0)
-        wx = ax[idx] - pos[:, 0:1]
-        wy = ay[idx] - pos[:, 1:2]
-        cc = wx * wx + wy * wy - r2
-        cc[(gid < 0) | (gid == np.arange(n)[:, None])] = np.inf
-        return wx, wy, cc
+        rd2 = np.where(active, self.drone_radius * self.drone_radius, -np.inf)  # inactive: never hit
+        cx = np.concatenate((c.x, pos[:, 0]))
+        cy = np.concatenate((c.y, pos[:, 1]))
+        r2 = np.concatenate((c.r2, rd2))
+        wx = cx[:, None] - pos[None, :, 0]
+        wy = cy[:, None] - pos[None, :, 1]
+        cc = wx * wx + wy * wy - r2[:, None]
+        slots = self._self_slots.get(n)
+        if slots is None:  # flat index of (row M + j, column j): drone j against itself
+            slots = self._self_slots[n] = (c.n + np.arange(n)) * n + np.arange(n)
+        cc.reshape(-1)[slots] = np.inf
+        # Drop circles out of every drone's reach (D - r > range): fewer rows for the kernel.
+        rows = np.flatnonzero((cc <= self._lidar_reach_cc).any(axis=1))
+        if len(rows) < len(cc):
+            wx, wy, cc = wx[rows], wy[rows], cc[rows]
+        return dense_ray_hits(wx, wy, cc, dx, dy)
+
+    def _lidar_pairs(self, pos: np.ndarray, yaw: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """Rays against the obstacles and active drones found near each drone by KD-trees."""
+        c = self._circles
+        tree = self._drone_tree(pos)
+        oi, oj = c.pairs(tree, self.lidar_range)
+        dp = tree.query_pairs(self.lidar_range + self.drone_radius + 1e-9, output_type="ndarray")
+        di = np.concatenate((dp[:, 0], dp[:, 1]))
+        dj = np.concatenate((dp[:, 1], dp[:, 0]))
+        keep = active[dj]
+        di, dj = di[keep], dj[keep]
+        i = np.concatenate((oi, di))
+        wx = np.concatenate((c.x[oj], pos[dj, 0])) - pos[i, 0]
+        wy = np.concatenate((c.y[oj], pos[dj, 1])) - pos[i, 1]
+        r2 = np.concatenate((c.r2[oj], np.full(len(dj), self.drone_radius * self.drone_radius)))
+        step = 2.0 * np.pi / self.n_rays
+        return fan_pair_hits(len(pos), i, wx, wy, r2, yaw, 0.0, step, self.n_rays, wrap=True)
 
     # --- camera ---------------------------------------------------------------------------
     def target_visible(
@@ -190,17 +257,15 @@ class SensorSuite:
         active = np.asarray(active, dtype=bool)
         n, m = len(pos3), self.n_teammates
         out = np.zeros((n, m, 4))
-        if n == 0 or m == 0:
+        if n <= 1 or m == 0:
             return out
         rows = np.arange(n)[:, None]
         if n <= DRONE_TREE_MIN_N:
             diff = pos3[None, :, :] - pos3[:, None, :]
             d2 = np.einsum("ijk,ijk->ij", diff, diff)
             d2[:, ~active] = np.inf
-            np.fill_diagonal(d2, np.inf)
+            d2.reshape(-1)[:: n + 1] = np.inf
             k = min(m, n - 1)
-            if k <= 0:
-                return out
             order = np.argsort(d2, axis=1, kind="stable")[:, :k]
             valid = np.isfinite(d2[rows, order])
             rel = diff[rows, order]
@@ -209,16 +274,14 @@ class SensorSuite:
             if act.size == 0:
                 return out
             kq = min(m + 1, act.size)
-            d, idx = cKDTree(pos3[act]).query(pos3, k=kq)
-            if kq == 1:
-                d, idx = d[:, None], idx[:, None]
-            gid = act[idx]
+            _, idx = cKDTree(pos3[act]).query(pos3, k=kq)
+            gid = act[idx.reshape(n, kq)]
             keep = gid != rows  # drop the drone itself (at most one slot per row)
             order = np.argsort(~keep, axis=1, kind="stable")[:, : min(m, kq)]
             gid = gid[rows, order]
             valid = keep[rows, order]
             rel = pos3[gid] - pos3[:, None, :]
             k = gid.shape[1]
-        out[:, :k, :3] = np.where(valid[:, :, None], rel, 0.0)
+        out[:, :k, :3] = rel * valid[:, :, None]
         out[:, :k, 3] = valid
         return out
