@@ -45,10 +45,12 @@ from swarmzoo.planners.tasks import (
 @dataclass(frozen=True)
 class GmpParams:
     """Knobs of the plan. ``clearance_margin_m`` is added to the drone radius for paths and
-    mission points; ``samples_per_point`` sets the sample count S = max(min_samples, K * it)."""
+    mission points; the sample count is S = clip(K * samples_per_point, min_samples, max_samples)
+    (the cap keeps k-means on 10,000 clusters within the planning-time budget)."""
 
-    samples_per_point: int = 30
-    min_samples: int = 300
+    samples_per_point: int = 20
+    min_samples: int = 400
+    max_samples: int = 100_000
     kmeans_max_iter: int = 100
     clearance_margin_m: float = 0.2
     hover_s: float = 0.5
@@ -74,9 +76,42 @@ def cluster_mission_zone(samples: np.ndarray, k: int, rng: np.random.Generator,
 
 def generate_mission_points(centroids: np.ndarray, brief: MissionBrief,
                             clearance: float) -> np.ndarray:
-    """Step 3: the centroids are the mission points, moved out of inflated obstacles/walls."""
-    return sampling.project_to_free(centroids, brief.obstacles, clearance, brief.zone_size,
-                                    brief.drone_radius_m)
+    """Step 3: the centroids are the mission points, moved out of inflated obstacles/walls.
+
+    Only the centroids that violate the clearance (found with a k-d tree) are handed to
+    ``sampling.project_to_free``; on a 10,000-point plan that is a handful, not all of them.
+    """
+    pts = np.array(centroids, dtype=np.float64)
+    gap = max(float(clearance), float(brief.drone_radius_m))
+    w, h = brief.zone_size
+    bad = np.any(pts < gap, axis=1) | (pts[:, 0] > w - gap) | (pts[:, 1] > h - gap)
+    obs = brief.obstacles
+    if len(obs) and len(pts):
+        near = cKDTree(obs[:, :2]).query_ball_point(pts, float(obs[:, 2].max()) + gap)
+        for i, idx in enumerate(near):
+            if idx and not bad[i]:
+                d = np.hypot(*(obs[idx, :2] - pts[i]).T)
+                bad[i] = bool(np.any(d < obs[idx, 2] + gap))
+    if not bad.any():
+        return pts
+    if len(obs) <= 64:
+        pts[bad] = sampling.project_to_free(pts[bad], obs, clearance, brief.zone_size,
+                                            brief.drone_radius_m)
+        return pts
+    # Many obstacles: project each bad point against its neighbourhood only, and keep the
+    # result when it is free of *all* obstacles (else fall back to the full map).
+    tree = cKDTree(obs[:, :2])
+    reach = 4.0 * (float(obs[:, 2].max()) + gap)
+    for i in np.flatnonzero(bad):
+        local = obs[tree.query_ball_point(pts[i], reach)]
+        q = sampling.project_to_free(pts[i:i + 1], local, clearance, brief.zone_size,
+                                     brief.drone_radius_m)[0]
+        idx = tree.query_ball_point(q, float(obs[:, 2].max()) + gap)
+        if idx and np.any(np.hypot(*(obs[idx, :2] - q).T) < obs[idx, 2] + gap - 1e-9):
+            q = sampling.project_to_free(pts[i:i + 1], obs, clearance, brief.zone_size,
+                                         brief.drone_radius_m)[0]
+        pts[i] = q
+    return pts
 
 
 def distribute_mission_points(points: np.ndarray, depots: np.ndarray) -> np.ndarray:
@@ -165,7 +200,8 @@ def plan_mission(brief: MissionBrief, strategy: RouteStrategy, rng: np.random.Ge
 
     k = int(brief.n_mission_points)
     clearance = brief.drone_radius_m + params.clearance_margin_m
-    n_samples = max(params.min_samples, params.samples_per_point * k)
+    n_samples = int(np.clip(params.samples_per_point * k, params.min_samples,
+                            max(params.max_samples, params.min_samples)))
     t = t0
     samples = sample_mission_zone(brief, n_samples, rng, clearance)
     t = lap("sample", t)

@@ -1,0 +1,198 @@
+"""Scripted policies: the random floor and the GMP/AMP family.
+
+Every GMP-family policy is the same machinery: one `GlobalMissionPlanner`, one
+`AgentMissionPlanner` per agent and a `Channel` between them (latency and loss from
+``brief.comms``, seeded from the policy seed). They differ only in the route strategy, in
+lost-agent re-planning, and (``lawnmower``) in where the waypoints come from:
+
+=================  ================================  ===================
+name               strategy                          lost-agent re-plan
+=================  ================================  ===================
+gmp_paper          PaperStrategy (Eq. 4 + NN chain)  no (the paper)
+gmp_paper_replan   PaperStrategy                     yes
+gmp_2opt           TwoOptStrategy                    no
+gmp_balanced       BalancedStrategy                  no
+gmp_minmax         MinMaxStrategy                    no
+auction_minmax     AuctionMinMaxStrategy             yes (re-auction)
+lawnmower          boustrophedon strips, no scans    no
+=================  ================================  ===================
+
+Agents missing from the observations are gone: their AMP stops (no actions, no heartbeats). An
+agent whose own observation or info says it failed or crashed sends one last `AgentLost` report.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from swarmzoo.baselines.protocol import action_dim
+from swarmzoo.envs.brief import MissionBrief
+from swarmzoo.planners import strategies
+from swarmzoo.planners.amp import STOPPED, AgentMissionPlanner, AmpParams
+from swarmzoo.planners.comms import Channel
+from swarmzoo.planners.gmp import GlobalMissionPlanner, GmpParams, Plan, generate_mission, \
+    generate_tasks
+from swarmzoo.planners.lawnmower import lawnmower_routes
+from swarmzoo.planners.messages import GMP_ADDRESS, AgentLost
+from swarmzoo.planners.paths import PathPlanner
+
+
+class RandomPolicy:
+    """Uniform random actions in [-1, 1] from the policy's own seeded generator (the floor)."""
+
+    name = "random"
+
+    def __init__(self, seed: int = 0) -> None:
+        self.seed = int(seed)
+        self._rng = np.random.default_rng(self.seed)
+        self._dim = 4
+
+    def reset(self, brief: MissionBrief, observations: dict, infos: dict) -> None:
+        self._rng = np.random.default_rng(self.seed)
+        self._dim = action_dim(brief)
+
+    def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
+        return {a: self._rng.uniform(-1.0, 1.0, self._dim).astype(np.float32)
+                for a in observations}
+
+
+def lawnmower_plan(brief: MissionBrief, params: GmpParams, sweep_spacing: float) -> Plan:
+    """A `Plan` of boustrophedon sweeps: every lane end is a waypoint, flown without scans."""
+    t0 = time.perf_counter()
+    margin = brief.drone_radius_m + params.clearance_margin_m
+    routes_xy = lawnmower_routes(brief.zone_size, brief.takeoff_points, brief.obstacles,
+                                 sweep_spacing, margin)
+    points = np.vstack([r.reshape(-1, 2) for r in routes_xy])
+    bounds = np.cumsum([0] + [len(r) for r in routes_xy])
+    routes = [np.arange(bounds[i], bounds[i + 1]) for i in range(len(routes_xy))]
+    missions = {a: generate_mission(0, generate_tasks(points[r], r, brief, params, scan=False),
+                                    brief) for a, r in zip(brief.agents, routes)}
+    return Plan(np.zeros((0, 2)), np.zeros(0, dtype=np.intp), points, routes, missions,
+                time.perf_counter() - t0)
+
+
+class GmpPolicy:
+    """The GMP/AMP architecture as a policy.
+
+    Args:
+        seed: seeds the GMP's sampling/k-means and the channel.
+        strategy: a `RouteStrategy` instance (default `PaperStrategy`).
+        replan_lost_agents: beyond the paper: re-assign a lost agent's points.
+        gmp_params, amp_params: knobs of the planner and of task execution.
+        move_controller_factory: ``brief -> MoveController`` for MoveToPoint/ReturnHome (the
+            hook for a learned controller); default: the scripted `PathFollower`.
+        sweep_spacing: lawnmower lanes instead of k-means mission points (None = k-means).
+        name: the registry name (for logs).
+    """
+
+    def __init__(self, seed: int = 0, strategy=None, replan_lost_agents: bool = False,
+                 gmp_params: GmpParams | None = None, amp_params: AmpParams | None = None,
+                 move_controller_factory: Callable[[MissionBrief], Any] | None = None,
+                 sweep_spacing: float | None = None, name: str = "gmp") -> None:
+        self.seed = int(seed)
+        self.strategy = strategy if strategy is not None else strategies.PaperStrategy()
+        self.replan_lost_agents = bool(replan_lost_agents)
+        self.gmp_params = gmp_params or GmpParams()
+        self.amp_params = amp_params or AmpParams()
+        self.move_controller_factory = move_controller_factory
+        self.sweep_spacing = sweep_spacing
+        self.name = name
+        self.gmp: GlobalMissionPlanner | None = None
+        self.amps: dict[str, AgentMissionPlanner] = {}
+
+    def reset(self, brief: MissionBrief, observations: dict, infos: dict) -> None:
+        self.brief = brief
+        self._dim = action_dim(brief)
+        self.now = 0.0
+        self._steps = 0
+        ss = np.random.SeedSequence(self.seed)
+        chan_seed, _ = ss.spawn(2)
+        self.channel = Channel(brief.comms.latency_s, brief.comms.loss_prob,
+                               np.random.default_rng(chan_seed))
+        plan = None
+        if self.sweep_spacing is not None:
+            plan = lawnmower_plan(brief, self.gmp_params, self.sweep_spacing)
+        self.gmp = GlobalMissionPlanner(brief, self.channel, self.strategy, self.seed,
+                                        self.gmp_params, self.replan_lost_agents, plan=plan)
+        clearance = brief.drone_radius_m + self.gmp_params.clearance_margin_m
+        planner = PathPlanner(brief.obstacles, brief.zone_size, clearance)  # shared map cache
+        self.amps = {}
+        for a in brief.agents:
+            mc = self.move_controller_factory(brief) if self.move_controller_factory else None
+            self.amps[a] = AgentMissionPlanner(a, brief, self.channel, planner, mc,
+                                               self.amp_params)
+        self.gmp.send_missions(self.now)
+
+    def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
+        if self.gmp is None:
+            raise RuntimeError(f"{self.name}: act() before reset()")
+        now = self.now
+        layout = self.brief.obs_layout
+        for a, amp in self.amps.items():
+            if amp.state == STOPPED:
+                continue
+            gone = a not in observations
+            ev = (infos.get(a) or {}).get("events", ()) if not gone else ()
+            if not gone and (layout.flight_state(observations[a]) in ("failed", "crashed")
+                             or "failed" in ev or "crashed" in ev):
+                self.channel.send(AgentLost(a, GMP_ADDRESS, now, a), now)  # last report
+                gone = True
+            if gone:
+                amp.stop(now)
+        self.gmp.step(now)
+        out = {}
+        for a, obs in observations.items():
+            act = self.amps[a].step(obs, now) if a in self.amps else np.zeros(4, np.float32)
+            out[a] = act if self._dim == 4 else act[[0, 1, 3]]
+        self._steps += 1
+        self.now = self._steps * self.brief.dt
+        return out
+
+    def debug_state(self) -> dict[str, Any]:
+        """Plan and event log for plots and recordings."""
+        if self.gmp is None:
+            return {}
+        p = self.gmp.plan
+        events = list(self.gmp.events)
+        for amp in self.amps.values():
+            events += amp.events
+        events.sort(key=lambda e: e[0])
+        current = [np.asarray(self.gmp.assigned[a].point_ids(), dtype=np.intp)
+                   for a in self.brief.agents]
+        return {
+            "samples": p.samples, "labels": p.labels, "mission_points": p.mission_points,
+            "routes": p.routes, "current_routes": current, "events": events,
+            "visited": sorted(self.gmp.visited), "lost": sorted(self.gmp.lost),
+            "plan_cpu_ms": 1000.0 * p.cpu_s, "replan_cpu_ms": 1000.0 * self.gmp.replan_cpu_s,
+            "amp_states": {a: amp.state for a, amp in self.amps.items()},
+        }
+
+
+def _gmp(name: str, strategy_cls=None, replan: bool = False, **fixed) -> Callable[..., GmpPolicy]:
+    def factory(seed: int = 0, **kwargs: Any) -> GmpPolicy:
+        kw = dict(replan_lost_agents=replan, name=name, **fixed)
+        if strategy_cls is not None:
+            kw["strategy"] = strategy_cls()
+        kw.update(kwargs)
+        return GmpPolicy(seed=seed, **kw)
+
+    factory.__name__ = f"make_{name}"
+    return factory
+
+
+#: Lawnmower lanes: the forward camera sees ~2 m to each side at full range (3.05 m x sin 42°).
+LAWNMOWER_SPACING_M = 3.5
+
+SCRIPTED_POLICIES: dict[str, Callable[..., Any]] = {
+    "random": lambda seed=0, **kw: RandomPolicy(seed=seed, **kw),
+    "gmp_paper": _gmp("gmp_paper", strategies.PaperStrategy),
+    "gmp_paper_replan": _gmp("gmp_paper_replan", strategies.PaperStrategy, replan=True),
+    "gmp_2opt": _gmp("gmp_2opt", strategies.TwoOptStrategy),
+    "gmp_balanced": _gmp("gmp_balanced", strategies.BalancedStrategy),
+    "gmp_minmax": _gmp("gmp_minmax", strategies.MinMaxStrategy),
+    "auction_minmax": _gmp("auction_minmax", strategies.AuctionMinMaxStrategy, replan=True),
+    "lawnmower": _gmp("lawnmower", sweep_spacing=LAWNMOWER_SPACING_M),
+}
