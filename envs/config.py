@@ -81,6 +81,9 @@ class EnvConfig:
             drone crashes and is terminated, as a real quadrotor would) or ``"penalty"`` (the
             contact is counted and penalised, physics keeps the drone out, it keeps flying).
         drone_overlap_dz: two drones only touch when their altitudes differ by less than this.
+        substeps: pymunk steps per env step. Contacts are detected once shapes overlap, so a
+            drone at full speed first sinks ``max_speed * dt / substeps`` into what it hits;
+            4 keeps that at 2.5 cm.
         mode: ``"2.5d"`` (take-off, landing, altitude) or ``"2d"`` (fixed cruise altitude).
         camera: camera model (field of view, marker-based detection range).
         rewards: reward weights.
@@ -100,6 +103,7 @@ class EnvConfig:
     coverage_cell: float = 0.25
     collision_mode: str = "crash"
     drone_overlap_dz: float = 0.4
+    substeps: int = 4
     mode: str = "2.5d"
     camera: CameraModel = field(default_factory=CameraModel)
     rewards: RewardWeights = field(default_factory=RewardWeights)
@@ -114,11 +118,12 @@ class EnvConfig:
         _check(self.max_speed * self.dt < self.drone_radius, "max_speed",
                f"max_speed * dt must stay below drone_radius (no tunnelling), got "
                f"{self.max_speed} * {self.dt}")
-        for name in ("lidar_rays", "n_teammates"):
+        for name in ("lidar_rays", "n_teammates", "substeps"):
             v = getattr(self, name)
             _check(isinstance(v, int) and not isinstance(v, bool), name,
                    f"must be an int, got {v!r}")
         _check(self.lidar_rays >= 1, "lidar_rays", f"must be >= 1, got {self.lidar_rays}")
+        _check(1 <= self.substeps <= 64, "substeps", f"must be in [1, 64], got {self.substeps}")
         _check(self.n_teammates >= 0, "n_teammates", f"must be >= 0, got {self.n_teammates}")
         _check(self.collision_mode in COLLISION_MODES, "collision_mode",
                f"{self.collision_mode!r} is not one of {COLLISION_MODES}")

@@ -56,6 +56,10 @@ class World:
         self.space = space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.damping = 1.0
+        space.collision_slop = 0.005  # metres (pymunk's default 0.1 assumes pixel units)
+        space.collision_bias = 1e-6   # push overlapping shapes apart within a few substeps
+        self._sub_dt = cfg.dt / cfg.substeps
+        self._substeps = range(cfg.substeps)
         W, H = self.zone
         sb = space.static_body
         # Walls as thin segments on the boundary (their inner face is the zone edge).
@@ -197,7 +201,9 @@ class World:
         self._hits.clear()
         self._dd_prev, self._dd_now = self._dd_now, self._dd_prev
         self._dd_now.clear()
-        self.space.step(dt)
+        space, sub_dt = self.space, self._sub_dt
+        for _ in self._substeps:
+            space.step(sub_dt)
         self._buf.clear()
         pb.get_space_bodies(self.space, pb.BodyFields.POSITION | pb.BodyFields.VELOCITY,
                             self._buf)
@@ -252,5 +258,6 @@ class World:
         return {"took_off": took_off, "landed": landed, "collisions": coll, "crashed": crashed}
 
     def bare_step(self) -> None:
-        """Only ``space.step(dt)`` (for the benchmark's bare-physics rate)."""
-        self.space.step(self.cfg.dt)
+        """Only the pymunk substeps of one env step (for the benchmark's bare-physics rate)."""
+        for _ in self._substeps:
+            self.space.step(self._sub_dt)

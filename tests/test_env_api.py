@@ -1,0 +1,160 @@
+"""PettingZoo API conformance, spaces, infos contract and bit-exact determinism."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pettingzoo.test import api_test, parallel_api_test
+
+from swarmzoo.envs import MissionBrief, list_scenarios, uav_swarm_v0
+
+SCENARIOS = [s for s in list_scenarios() if s != "explore_swarm_256"]
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_parallel_api(scenario):
+    cycles = 40 if scenario == "explore_swarm_64" else 300
+    parallel_api_test(uav_swarm_v0.parallel_env(scenario), num_cycles=cycles)
+
+
+@pytest.mark.parametrize("kw", [{"collision_mode": "penalty"}, {"mode": "2d"},
+                                {"mode": "2d", "collision_mode": "penalty", "max_steps": 200}])
+def test_parallel_api_modes(kw):
+    parallel_api_test(uav_swarm_v0.parallel_env("explore_20x30", **kw), num_cycles=400)
+
+
+def test_parallel_api_256_drones_few_cycles():
+    parallel_api_test(uav_swarm_v0.parallel_env("explore_swarm_256"), num_cycles=5)
+
+
+@pytest.mark.parametrize("scenario", ["find_target_9x10", "explore_20x30", "random"])
+def test_aec_api(scenario):
+    api_test(uav_swarm_v0.env(scenario), num_cycles=30)
+
+
+def test_metadata_spaces_and_brief():
+    env = uav_swarm_v0.parallel_env("find_target_20x20")
+    assert env.metadata["name"] == "uav_swarm_v0" and env.metadata["is_parallelizable"]
+    assert env.metadata["render_modes"] == ["rgb_array"] and env.metadata["render_fps"] == 10
+    assert env.possible_agents == ["uav_0", "uav_1", "uav_2", "uav_3"]
+    assert env.observation_space("uav_0") is env.observation_space("uav_3")
+    assert env.action_space("uav_0") is env.action_space("uav_1")
+    assert env.action_space("uav_0").shape == (4,)
+    obs, infos = env.reset(seed=4)
+    b = env.brief
+    assert isinstance(b, MissionBrief) and b.mission == "find_target"
+    assert b.zone_size == (20.0, 20.0) and b.agents == tuple(env.possible_agents)
+    assert b.obstacles.shape == (11, 3) and b.takeoff_points.shape == (4, 2)
+    assert b.obs_layout is env.obs_layout and b.obs_layout.size == obs["uav_0"].shape[0]
+    assert b.n_mission_points == 25 and b.scenario_id == "find_target_20x20"
+    assert not hasattr(b, "target")
+    L = env.obs_layout
+    for i, a in enumerate(env.agents):
+        assert obs[a].dtype == np.float32 and env.observation_space(a).contains(obs[a])
+        assert np.allclose(L.get(obs[a], "pos")[:2], b.takeoff_point(a))
+        assert L.flight_state(obs[a]) == "landed"
+    assert set(infos["uav_0"]) == {"events", "flight_state", "path_length_m", "collisions",
+                                   "metrics"}
+    assert set(infos["uav_0"]["metrics"]) == {"time_s", "coverage", "target_found",
+                                              "time_to_find_s", "success", "collisions",
+                                              "path_length_m"}
+    snap = env.snapshot()
+    assert snap["target"].tolist() == [3.0, 15.0, 1.3]
+    assert snap["coverage"].shape == snap["free_mask"].shape == (80, 80)
+    assert len(snap["trajectories"]) == 4 and snap["trajectories"][0].shape == (1, 2)
+    m = env.episode_metrics()
+    assert set(m["path_length_per_agent"]) == set(env.possible_agents)
+
+
+def test_lidar_in_obs_sees_wall():
+    """A drone at (2, 5) facing +y in a 20 x 10 zone: ray 0 (along yaw) reads 5 m -> range 4."""
+    env = uav_swarm_v0.parallel_env("find_target_9x10", mode="2d")
+    obs, _ = env.reset(seed=0)
+    L = env.obs_layout
+    lid = L.get(obs["uav_0"], "lidar")
+    pos = L.get(obs["uav_0"], "pos")
+    # Ray 8 of 16 points along yaw + pi = -y: distance to the bottom wall is y.
+    assert lid[8] == pytest.approx(min(pos[1], 4.0), abs=1e-4)
+    assert (lid <= 4.0).all() and (lid > 0).all()
+
+
+def _equal(a, b) -> bool:
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
+    if isinstance(a, (list, tuple)):
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b))
+    if isinstance(a, np.ndarray):
+        return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    if isinstance(a, float) and math.isnan(a):
+        return isinstance(b, float) and math.isnan(b)
+    return type(a) is type(b) and a == b
+
+
+@pytest.mark.parametrize("scenario, kw", [("explore_20x30", {"collision_mode": "penalty"}),
+                                          ("find_target_9x10_random_target", {}),
+                                          ("random", {"collision_mode": "penalty"})])
+def test_determinism_500_steps(scenario, kw):
+    envs = [uav_swarm_v0.parallel_env(scenario, **kw) for _ in range(2)]
+    rngs = [np.random.default_rng(123) for _ in range(2)]
+    traces = [[], []]
+    for env, rng, tr in zip(envs, rngs, traces):
+        tr.append(env.reset(seed=77))
+        for _ in range(500):
+            if not env.agents:
+                tr.append(env.reset())  # continues the seeded generator
+            act = {a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents}
+            tr.append(env.step(act))
+    assert _equal(traces[0], traces[1])
+    assert _equal(envs[0].snapshot(), envs[1].snapshot())
+    # And a different seed gives a different world.
+    other = uav_swarm_v0.parallel_env(scenario, **kw)
+    obs, _ = other.reset(seed=78)
+    assert not _equal(obs, traces[0][0][0]) or not _equal(other.snapshot()["obstacles"],
+                                                          envs[0].snapshot()["obstacles"])
+
+
+def test_reset_without_seed_continues_generator():
+    a = uav_swarm_v0.parallel_env("explore_20x30")
+    b = uav_swarm_v0.parallel_env("explore_20x30")
+    a.reset(seed=5)
+    b.reset(seed=5)
+    a.reset()
+    b.reset()
+    assert np.array_equal(a.brief.obstacles, b.brief.obstacles)
+    first = uav_swarm_v0.parallel_env("explore_20x30")
+    first.reset(seed=5)
+    assert not np.array_equal(a.brief.obstacles, first.brief.obstacles)
+
+
+def test_terminated_agent_leaves_and_rewards_only_for_live():
+    env = uav_swarm_v0.parallel_env("explore_20x30", faults=[{"agent": 2, "time_s": 0.1}])
+    env.reset(seed=0)
+    obs, rew, term, trunc, inf = env.step({a: np.zeros(4) for a in env.agents})
+    assert term["uav_2"] and "uav_2" in obs and "uav_2" in rew
+    assert "uav_2" not in env.agents and len(env.agents) == 5
+    obs, rew, term, trunc, inf = env.step({a: np.zeros(4) for a in env.agents})
+    assert set(obs) == set(rew) == set(term) == set(inf) == set(env.agents)
+
+
+def test_truncation_at_step_limit():
+    env = uav_swarm_v0.parallel_env("find_target_9x10", max_steps=7)
+    env.reset(seed=0)
+    for k in range(7):
+        obs, rew, term, trunc, inf = env.step({a: np.zeros(4) for a in env.agents})
+        assert all(trunc.values()) == (k == 6)
+    assert env.agents == [] and not any(term.values())
+    assert env.obs_layout.get(obs["uav_0"], "progress")[0] == pytest.approx(1.0)
+
+
+def test_render_rgb_array():
+    pytest.importorskip("swarmzoo.envs.render")
+    env = uav_swarm_v0.parallel_env("find_target_9x10", render_mode="rgb_array")
+    assert env.render_mode == "rgb_array"
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    assert uav_swarm_v0.parallel_env("find_target_9x10").render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        uav_swarm_v0.parallel_env("find_target_9x10", render_mode="human")

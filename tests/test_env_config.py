@@ -1,0 +1,158 @@
+"""Config validation: errors name the field; strict YAML; action validation and clipping."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from swarmzoo.envs import ScenarioConfig, list_scenarios, load_scenario, uav_swarm_v0
+from swarmzoo.envs.config import EnvConfig, FaultSpec, RewardWeights
+from swarmzoo.envs.scenario_registry import read_scenario_file
+
+
+def _base(**kw):
+    d = dict(id="t", mission="explore", zone=(10.0, 10.0), n_agents=2, n_obstacles=2)
+    d.update(kw)
+    return ScenarioConfig.from_dict(d)
+
+
+@pytest.mark.parametrize("kw, field", [
+    (dict(zone=(2.0, 10.0)), "zone"),
+    (dict(n_agents=0), "n_agents"),
+    (dict(obstacle_radius=-0.2), "obstacle_radius"),
+    (dict(mission="patrol"), "mission"),
+    (dict(coverage_goal=1.5), "coverage_goal"),
+    (dict(max_steps=0), "max_steps"),
+    (dict(takeoff_layout="spiral"), "takeoff_layout"),
+    (dict(comms_loss_prob=1.0), "comms_loss_prob"),
+    (dict(collision_mode="bounce"), "collision_mode"),
+    (dict(mode="3d"), "mode"),
+    (dict(drone_radius=-0.3), "drone_radius"),
+    (dict(max_speed=float("nan")), "max_speed"),
+    (dict(n_agents=40), "n_agents"),                      # 40 drones do not fit a 10 m edge
+    (dict(n_obstacles=500), "n_obstacles"),               # impossible density
+    (dict(mission="find_target"), "target"),              # find_target without a target
+    (dict(target=(20.0, 5.0, 1.3)), "target"),            # outside the zone
+    (dict(obstacles=[[5.0, 5.0, -0.2]]), "obstacles"),    # negative radius
+    (dict(faults=[{"time_s": 3.0, "window_s": [1, 2]}]), "faults"),
+    (dict(faults=[{"agent": 7, "time_s": 3.0}]), "faults.agent"),
+    (dict(rewards={"coverage": "lots"}), "rewards.coverage"),
+])
+def test_invalid_values_name_the_field(kw, field):
+    with pytest.raises(ValueError, match=field):
+        _base(**kw)
+
+
+def test_obstacle_on_takeoff_point_is_rejected():
+    ok = _base()
+    from swarmzoo.envs.layout import takeoff_points
+
+    tk = takeoff_points("edge", 2, (10.0, 10.0))
+    with pytest.raises(ValueError, match=r"obstacles: row 0 .* on takeoff point 0"):
+        _base(obstacles=[[tk[0, 0] + 0.1, tk[0, 1], 0.2]])
+    assert ok.n_agents == 2
+
+
+def test_unknown_keys_list_allowed_ones():
+    with pytest.raises(ValueError, match="unknown keys \\['speed'\\].*max_speed"):
+        _base(speed=3.0)
+    with pytest.raises(ValueError, match="unknown keys"):
+        load_scenario("explore_20x30", n_drones=3)
+    with pytest.raises(ValueError, match="unknown keys"):
+        uav_swarm_v0.parallel_env("explore_20x30", flying=True)
+
+
+def test_overrides_apply_and_revalidate():
+    cfg = load_scenario("explore_20x30", n_agents=3, collision_mode="penalty", max_speed=0.5)
+    assert (cfg.n_agents, cfg.physics.collision_mode, cfg.physics.max_speed) == (3, "penalty", 0.5)
+    assert load_scenario("explore_20x30").n_agents == 6  # cached base untouched
+    with pytest.raises(ValueError, match="n_agents"):
+        load_scenario("find_target_9x10", n_agents=50)
+
+
+def test_dataclasses_are_frozen_and_round_trip():
+    cfg = load_scenario("explore_20x30_failure")
+    with pytest.raises(Exception):
+        cfg.n_agents = 3  # type: ignore[misc]
+    assert ScenarioConfig.from_dict(cfg.to_dict()) == cfg
+    assert isinstance(cfg.faults[0], FaultSpec) and cfg.faults[0].window_s == (40.0, 120.0)
+    assert isinstance(cfg.physics, EnvConfig) and isinstance(cfg.physics.rewards, RewardWeights)
+
+
+def test_unknown_scenario_lists_ids():
+    with pytest.raises(ValueError) as e:
+        load_scenario("find_target_99x99")
+    for sid in ("find_target_9x10", "explore_20x30", "random", "explore_swarm_256"):
+        assert sid in str(e.value)
+    assert "find_target_99x99" not in list_scenarios()
+
+
+@pytest.mark.parametrize("text, match", [
+    ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: 2\nwings: 4\n", "unknown keys"),
+    ("id: bad\nmission: explore\nzone: [10, 10\n", "not valid YAML"),
+    ("- just\n- a list\n", "top level must be a mapping"),
+    ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: two\n", "n_agents"),
+    ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: 2\nfaults: [{agent: 0}]\n", "faults"),
+    ("id: bad\nmission: explore\nzone: !!python/tuple [10, 10]\nn_agents: 2\n", "YAML"),
+])
+def test_malformed_yaml_is_rejected(tmp_path, text, match):
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    with pytest.raises(ValueError, match=match):
+        read_scenario_file(p)
+
+
+def test_yaml_path_loads(tmp_path):
+    p = tmp_path / "mine.yaml"
+    p.write_text("mission: explore\nzone: [12, 8]\nn_agents: 3\nn_obstacles: 2\nmax_steps: 50\n")
+    env = uav_swarm_v0.parallel_env(str(p))
+    env.reset(seed=1)
+    assert env.brief.zone_size == (12.0, 8.0) and env.brief.scenario_id == "mine"
+    assert len(env.possible_agents) == 3 and len(env.brief.obstacles) == 2
+
+
+@pytest.fixture()
+def env():
+    e = uav_swarm_v0.parallel_env("find_target_9x10")
+    e.reset(seed=0)
+    return e
+
+
+def test_nan_and_inf_actions_raise(env):
+    for bad in (np.nan, np.inf):
+        a = {ag: np.zeros(4, np.float32) for ag in env.agents}
+        a["uav_1"] = np.array([0, bad, 0, 0], np.float32)
+        with pytest.raises(ValueError, match="uav_1.*NaN or inf"):
+            env.step(a)
+
+
+def test_wrong_shape_missing_and_unknown_actions_raise(env):
+    a = {ag: np.zeros(4, np.float32) for ag in env.agents}
+    with pytest.raises(ValueError, match=r"uav_0.*shape \(3,\)"):
+        env.step({**a, "uav_0": np.zeros(3)})
+    with pytest.raises(ValueError, match="missing action.*uav_1"):
+        env.step({"uav_0": np.zeros(4)})
+    with pytest.raises(ValueError, match="unknown agent 'uav_9'"):
+        env.step({**a, "uav_9": np.zeros(4)})
+    with pytest.raises(ValueError, match="not numeric"):
+        env.step({**a, "uav_0": ["up", 0, 0, 0]})
+
+
+def test_out_of_range_actions_are_clipped():
+    runs = []
+    for scale in (1.0, 50.0):
+        e = uav_swarm_v0.parallel_env("find_target_9x10", collision_mode="penalty")
+        e.reset(seed=3)
+        for _ in range(15):
+            obs, *_ = e.step({a: np.array([0.6, 1.0, 1.0, -1.0]) * scale for a in e.agents})
+        runs.append(np.stack([obs[a] for a in e.possible_agents]))
+    clipped = runs[1]
+    lay = e.obs_layout
+    assert np.isfinite(clipped).all()
+    # a x 50 clips to [1, 1, 1, -1]: horizontal command norm clipped to max_speed (1 m/s).
+    v = lay.get(clipped, "vel")
+    assert np.allclose(np.hypot(v[:, 0], v[:, 1]), 1.0, atol=1e-5)
+    assert np.allclose(lay.get(clipped, "yaw_rate"), -math.pi / 2)
+    assert not np.allclose(runs[0], clipped)
