@@ -1,0 +1,99 @@
+"""Learned policies as baselines: the GMP/AMP with a learned controller, and learned reassignment.
+
+* ``gmp_learned_controller``: the paper's GMP plan and the AMP's task logic (`GmpPolicy` with
+  `PaperStrategy`), with `LearnedMoveController` flying every MoveToPoint and ReturnHome through
+  the AMP's ``move_controller`` hook. It still gets the path planner's waypoints and flies them
+  waypoint to waypoint (`swarmzoo.baselines.learned_features`); Takeoff, Hover, TurnInYaw, Land
+  and the Find Target manoeuvres stay scripted, as the AMP's other tasks.
+* ``learned_reassign``: see `swarmzoo.baselines.learned_reassign`.
+
+Both run the shipped checkpoints (``training/checkpoints/*.zip``) in plain torch on CPU with
+deterministic actions (`swarmzoo.baselines.learned_actor.TorchActor`); pass ``checkpoint=PATH``
+to use another one.
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from swarmzoo.baselines.learned_actor import TorchActor
+from swarmzoo.baselines.learned_features import (
+    WaypointTracker,
+    controller_features,
+    heading_to_world,
+    n_features,
+)
+from swarmzoo.baselines.scripted import GmpPolicy
+from swarmzoo.envs.brief import MissionBrief
+from swarmzoo.envs.observation_layout import ObsLayout
+from swarmzoo.planners import strategies
+
+CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "training" / "checkpoints"
+CONTROLLER_CHECKPOINT = CHECKPOINT_DIR / "controller.zip"
+REASSIGN_CHECKPOINT = CHECKPOINT_DIR / "reassign.zip"
+
+
+@functools.lru_cache(maxsize=8)
+def _actor(path: str, obs_dim: int, kind: str, act_dim: int) -> TorchActor:
+    return TorchActor.load(path, obs_dim, kind, act_dim)
+
+
+class LearnedMoveController:
+    """`MoveController` (the AMP's hook) backed by the learned controller.
+
+    ``command`` follows the polyline ``path`` the AMP planned (a new path object restarts the
+    waypoint tracker) to ``target_xyz``; ``yaw_target`` and ``speed_scale`` are not used: the
+    policy chooses its own heading and speed.
+    """
+
+    def __init__(self, brief: MissionBrief, checkpoint: str | Path | None = None,
+                 advance_radius_m: float = 0.4) -> None:
+        self.brief = brief
+        layout = brief.obs_layout
+        path = str(checkpoint or CONTROLLER_CHECKPOINT)
+        self.actor = _actor(path, n_features(layout), "box", 4)
+        self.advance_radius_m = float(advance_radius_m)
+        self._scale = (brief.max_speed_mps, brief.max_vz_mps, brief.max_yaw_rate_rps,
+                       brief.lidar_range_m)
+        self._tracker: WaypointTracker | None = None
+        self._path_id: int | None = None
+
+    def reset(self) -> None:
+        self._tracker = None
+        self._path_id = None
+
+    def command(self, obs: np.ndarray, layout: ObsLayout, target_xyz: np.ndarray,
+                yaw_target: float | None = None, path: np.ndarray | None = None,
+                speed_scale: float = 1.0) -> np.ndarray:
+        target = np.asarray(target_xyz, dtype=np.float64)
+        if path is None or len(path) < 2:
+            path = np.array([layout.get(obs, "pos")[:2], target[:2]], dtype=np.float64)
+        if self._tracker is None or self._path_id != id(path):
+            self._tracker = WaypointTracker(path, float(target[2]), self.advance_radius_m)
+            self._path_id = id(path)
+        self._tracker.update(layout.get(obs, "pos")[:2].astype(np.float64))
+        f = controller_features(obs, layout, self._tracker, *self._scale)
+        act = self.actor.act(f)
+        return heading_to_world(act, float(layout.get(obs, "yaw")[0]))
+
+
+def make_gmp_learned_controller(seed: int = 0, checkpoint: str | Path | None = None,
+                                **kwargs: Any) -> GmpPolicy:
+    """``gmp_learned_controller``: `GmpPolicy` (paper strategy) + `LearnedMoveController`."""
+    kw = dict(strategy=strategies.PaperStrategy(), name="gmp_learned_controller")
+    kw.update(kwargs)
+    return GmpPolicy(seed=seed, move_controller_factory=lambda brief: LearnedMoveController(
+        brief, checkpoint), **kw)
+
+
+def make_learned_reassign(seed: int = 0, checkpoint: str | Path | None = None,
+                          **kwargs: Any):
+    """``learned_reassign``: see `swarmzoo.baselines.learned_reassign.LearnedReassignPolicy`."""
+    from swarmzoo.baselines.learned_reassign import LearnedReassignPolicy
+
+    return LearnedReassignPolicy(seed=seed, checkpoint=checkpoint or REASSIGN_CHECKPOINT,
+                                 **kwargs)

@@ -1,0 +1,164 @@
+"""What the learned controller sees and does, shared by its training env and its baseline.
+
+Lives in ``baselines`` (not ``training``) because the layers let ``training`` import
+``baselines`` but not the reverse, and both sides must compute bit-identical features.
+
+**Waypoints** (`WaypointTracker`): the AMP hands the controller the path planner's polyline;
+the tracker keeps the index of the current waypoint and advances past an intermediate waypoint
+once the drone is within ``advance_radius_m`` of it, so the controller flies waypoint to
+waypoint and only has to stop on the last one.
+
+**Features** (`controller_features`, all in the drone's *heading frame*, i.e. rotated by -yaw,
+so the policy is rotation-equivariant; bounded to [-1, 1]):
+
+=============  ====  ==========================================================================
+name           size  meaning
+=============  ====  ==========================================================================
+wp_dir         2     unit vector to the current waypoint
+wp_far         1     min(distance, 5 m) / 5 m
+wp_near        2     offset to the waypoint clipped to +-1 m (fine resolution for stopping)
+wp_dz          1     goal altitude - altitude, clipped to +-1 m
+wp_final       1     1 if the current waypoint is the goal (the controller must stop there)
+next_dir       2     unit vector of the next path leg (zeros at the goal)
+next_len       1     min(next leg length, 5 m) / 5 m
+remaining      1     min(path length after the current waypoint, 10 m) / 10 m
+vel            3     vx, vy (heading frame) / max speed; vz / max vz
+yaw_rate       1     / max yaw rate
+altitude       1     z / 3 m
+lidar          K     range / lidar range (rays are already relative to the heading)
+teammates      4*M   dx, dy (heading frame) / 4 m, dz / 1 m (clipped), valid
+flying         1     1 if flying
+=============  ====  ==========================================================================
+
+The env's absolute position, target and mission-progress fields are left out on purpose: a
+flight controller should not depend on where in the zone it is, and leaving them out is what lets
+it carry over to zone sizes and layouts it was not trained on.
+
+**Action**: ``[v_forward, v_left, vz, yaw_rate]`` in [-1, 1], the env's velocity command in the
+heading frame; `heading_to_world` rotates it into the env's world-frame command.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from swarmzoo.envs.observation_layout import ObsLayout
+
+N_WAYPOINT_FEATURES = 16  # waypoint, own motion and altitude features before the lidar
+#: Arrival test of the AMP's MoveToPoint (`swarmzoo.planners.amp.AmpParams` defaults).
+ARRIVE_POS_M, ARRIVE_SPEED_MPS, ARRIVE_DZ_M = 0.2, 0.3, 0.12
+
+
+def n_features(layout: ObsLayout) -> int:
+    """Length of the controller's feature vector for an env observation layout."""
+    return N_WAYPOINT_FEATURES + layout.n_lidar_rays + 4 * layout.n_teammates + 1
+
+
+class WaypointTracker:
+    """Current waypoint along a polyline; advances past intermediate waypoints.
+
+    Args:
+        path: ``(L, 2)`` waypoints (the first is normally the start position).
+        altitude_m: goal altitude of the whole move.
+        advance_radius_m: distance at which an intermediate waypoint counts as passed.
+    """
+
+    def __init__(self, path: np.ndarray, altitude_m: float, advance_radius_m: float = 0.4):
+        p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
+        if len(p) == 0:
+            raise ValueError("WaypointTracker.path: needs at least one waypoint")
+        self.path = p
+        self.altitude_m = float(altitude_m)
+        self.advance_radius_m = float(advance_radius_m)
+        self.index = 1 if len(p) > 1 else 0
+        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        # tail[i] = path length from waypoint i to the goal
+        self._tail = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
+
+    @property
+    def goal(self) -> np.ndarray:
+        return self.path[-1]
+
+    @property
+    def is_final(self) -> bool:
+        return self.index == len(self.path) - 1
+
+    def update(self, pos_xy: np.ndarray) -> None:
+        """Advance past every intermediate waypoint within the advance radius."""
+        while not self.is_final and (
+            float(np.hypot(*(self.path[self.index] - pos_xy))) < self.advance_radius_m
+        ):
+            self.index += 1
+
+    @property
+    def tail_length(self) -> float:
+        """Path length from the current waypoint to the goal."""
+        return float(self._tail[self.index])
+
+    def distance_to_goal(self, pos_xy: np.ndarray) -> float:
+        """Distance to the current waypoint plus the path length after it."""
+        return float(np.hypot(*(self.path[self.index] - pos_xy))) + self.tail_length
+
+
+def _rot(x: float, y: float, c: float, s: float) -> tuple[float, float]:
+    """World vector -> heading frame (rotation by -yaw, with c = cos yaw, s = sin yaw)."""
+    return c * x + s * y, -s * x + c * y
+
+
+def controller_features(obs: np.ndarray, layout: ObsLayout, tracker: WaypointTracker,
+                        max_speed: float, max_vz: float, max_yaw_rate: float,
+                        lidar_range: float) -> np.ndarray:
+    """The controller's feature vector (see the module docstring) for one agent."""
+    pos = layout.get(obs, "pos")
+    yaw = float(layout.get(obs, "yaw")[0])
+    c, s = math.cos(yaw), math.sin(yaw)
+    f = np.zeros(n_features(layout), dtype=np.float32)
+    wp = tracker.path[tracker.index]
+    dx, dy = _rot(float(wp[0] - pos[0]), float(wp[1] - pos[1]), c, s)
+    d = math.hypot(dx, dy)
+    if d > 1e-9:
+        f[0], f[1] = dx / d, dy / d
+    f[2] = min(d, 5.0) / 5.0
+    f[3], f[4] = np.clip(dx, -1.0, 1.0), np.clip(dy, -1.0, 1.0)
+    f[5] = np.clip(tracker.altitude_m - float(pos[2]), -1.0, 1.0)
+    f[6] = 1.0 if tracker.is_final else 0.0
+    if not tracker.is_final:
+        nxt = tracker.path[tracker.index + 1] - wp
+        nx, ny = _rot(float(nxt[0]), float(nxt[1]), c, s)
+        n = math.hypot(nx, ny)
+        if n > 1e-9:
+            f[7], f[8] = nx / n, ny / n
+        f[9] = min(n, 5.0) / 5.0
+    f[10] = min(tracker.tail_length, 10.0) / 10.0
+    vel = layout.get(obs, "vel")
+    vx, vy = _rot(float(vel[0]), float(vel[1]), c, s)
+    f[11], f[12] = vx / max_speed, vy / max_speed
+    f[13] = float(vel[2]) / max_vz
+    f[14] = float(layout.get(obs, "yaw_rate")[0]) / max_yaw_rate
+    f[15] = float(pos[2]) / 3.0
+    lid = layout.get(obs, "lidar")
+    j = N_WAYPOINT_FEATURES
+    f[j:j + len(lid)] = np.minimum(lid, lidar_range) / lidar_range
+    j += len(lid)
+    for m_dx, m_dy, m_dz, valid in layout.teammates(obs):
+        if valid > 0.5:
+            tx, ty = _rot(float(m_dx), float(m_dy), c, s)
+            f[j:j + 4] = (np.clip(tx / 4.0, -1, 1), np.clip(ty / 4.0, -1, 1),
+                          np.clip(m_dz, -1, 1), 1.0)
+        j += 4
+    f[j] = 1.0 if layout.flight_state(obs) == "flying" else 0.0
+    np.clip(f, -1.0, 1.0, out=f)
+    return f
+
+
+def heading_to_world(action: np.ndarray, yaw: float) -> np.ndarray:
+    """``[v_fwd, v_left, vz, yaw_rate]`` (heading frame) -> the env's world-frame command."""
+    a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+    c, s = math.cos(yaw), math.sin(yaw)
+    vx, vy = c * a[0] - s * a[1], s * a[0] + c * a[1]
+    n = math.hypot(vx, vy)
+    if n > 1.0:
+        vx, vy = vx / n, vy / n
+    return np.array([vx, vy, a[2], a[3]], dtype=np.float32)

@@ -1,0 +1,279 @@
+"""Goal-conditioned low-level controller task on the real env (``swarmzoo-train controller``).
+
+`ControllerEnv` is a PettingZoo ``ParallelEnv`` over ``uav_swarm_v0``: a few drones take off
+(scripted, to the cruise altitude, as the AMP's Takeoff task does), then each one is given a goal
+and the path planner's waypoints to it (`swarmzoo.planners.paths.PathPlanner`, the AMP's own
+trajectory planner with the same clearance), and must fly them; on arrival it gets a new goal.
+Goals are drawn from the reset seed: its own takeoff point (the AMP's ReturnHome), a point a few
+metres away (consecutive mission points) or anywhere free in the zone. Obstacle layouts are drawn
+from the reset seed too (the scenarios' ``layout_seed`` is unset), so the controller is trained
+on many layouts and evaluated on unseen ones.
+
+* **Observation**: `swarmzoo.baselines.learned_features.controller_features` — the env's own
+  observation fields a flight controller needs (velocity, altitude, yaw rate, flight state,
+  lidar, nearest teammates) plus the relative waypoint features the AMP supplies (current and
+  next waypoint, distance, is-goal flag, remaining path length), in the heading frame.
+* **Action**: the env's velocity command ``[v_fwd, v_left, vz, yaw_rate]`` in the heading frame
+  (`heading_to_world` turns it into the env's world-frame command).
+* **Reward** (`ControllerRewards`): progress along the path (m gained), an arrival bonus when the
+  drone stops on the goal as the AMP's MoveToPoint requires (within 0.2 m, slower than 0.3 m/s,
+  altitude within 0.12 m), a time penalty, altitude-error and proximity penalties (lidar range
+  under ``proximity_m`` to an obstacle, wall or drone), a small reward for facing the waypoint
+  (the camera looks ahead, as with the scripted controller), collision and crash penalties.
+* **Collisions**: ``collision_mode`` is the env's (default ``"crash"``, as in evaluation).
+  With ``end_on_crash`` a crash ends the episode for the whole copy (the crashed drone is
+  terminated, the others truncated, so PPO bootstraps them), which keeps dead rows out of the
+  vectorised batch. ``"penalty"`` mode is available (contacts penalised, no termination).
+* **Episode**: ``episode_steps`` control steps after the take-off, then truncation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from swarmzoo.baselines.learned_features import (
+    ARRIVE_DZ_M,
+    ARRIVE_POS_M,
+    ARRIVE_SPEED_MPS,
+    WaypointTracker,
+    controller_features,
+    heading_to_world,
+    n_features,
+)
+from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.planners.paths import PathPlanner
+from swarmzoo.planners.sampling import project_to_free, sample_zone
+
+_SEED_HIGH = 2**31 - 1
+
+
+@dataclass(frozen=True)
+class ControllerRewards:
+    """Reward weights of the controller task (see the module docstring)."""
+
+    progress: float = 1.0
+    arrival: float = 3.0
+    time: float = -0.005
+    altitude: float = -0.05
+    heading: float = 0.005
+    proximity: float = -0.1
+    collision: float = -5.0
+    crash: float = -5.0
+
+
+class ControllerEnv(ParallelEnv):
+    """Waypoint flight on ``uav_swarm_v0`` for training the learned controller.
+
+    Args:
+        scenario: env scenario id (layouts are drawn from the reset seed).
+        n_agents: drones per episode.
+        episode_steps: control steps per episode (after the scripted take-off).
+        collision_mode: the env's ``"crash"`` or ``"penalty"``.
+        end_on_crash: a crash ends the episode of every drone of this copy.
+        random_obstacle_density: ``(lo, hi)`` obstacles per 100 m^2 for the ``random`` scenario.
+        rewards: reward weights.
+        home_goal_prob, near_goal_prob: goal mix (the rest: anywhere free).
+        clearance_margin_m: path clearance beyond the drone radius (the GMP's default 0.2 m).
+        advance_radius_m: intermediate waypoints count as passed within this distance.
+        proximity_m: lidar range below which the proximity penalty ramps up (contact at the
+            drone radius).
+    """
+
+    metadata = {"name": "swarmzoo_controller_v0", "render_modes": []}
+
+    def __init__(self, scenario: str = "random", n_agents: int = 4, episode_steps: int = 500,
+                 collision_mode: str = "crash", end_on_crash: bool = True,
+                 random_obstacle_density: tuple[float, float] | None = None,
+                 rewards: ControllerRewards | dict | None = None, home_goal_prob: float = 0.25,
+                 near_goal_prob: float = 0.25, clearance_margin_m: float = 0.2,
+                 advance_radius_m: float = 0.4, proximity_m: float = 0.55,
+                 render_mode: str | None = None) -> None:
+        if episode_steps < 1:
+            raise ValueError(f"ControllerEnv.episode_steps: must be >= 1, got {episode_steps}")
+        if not (0 <= home_goal_prob and 0 <= near_goal_prob and home_goal_prob + near_goal_prob <= 1):
+            raise ValueError("ControllerEnv: home_goal_prob, near_goal_prob >= 0 with sum <= 1")
+        overrides: dict[str, Any] = {"n_agents": int(n_agents), "collision_mode": collision_mode}
+        if random_obstacle_density is not None:
+            if scenario != "random":
+                raise ValueError("ControllerEnv.random_obstacle_density: only for scenario 'random'")
+            overrides["random"] = {"zone_m": [8.0, 30.0],
+                                   "obstacles_per_100m2": list(random_obstacle_density)}
+        self.env = uav_swarm_v0.parallel_env(scenario, **overrides)
+        if self.env.config.physics.mode != "2.5d":
+            raise ValueError("ControllerEnv: only mode '2.5d' (4-d velocity commands)")
+        self.scenario = scenario
+        self.render_mode = render_mode
+        self.possible_agents = list(self.env.possible_agents)
+        self.agents: list[str] = []
+        self.layout = self.env.obs_layout
+        self.episode_steps = int(episode_steps)
+        self.end_on_crash = bool(end_on_crash)
+        if isinstance(rewards, dict):
+            rewards = ControllerRewards(**rewards)
+        self.rewards = rewards or ControllerRewards()
+        self.home_goal_prob, self.near_goal_prob = float(home_goal_prob), float(near_goal_prob)
+        self.clearance_margin_m = float(clearance_margin_m)
+        self.advance_radius_m = float(advance_radius_m)
+        self.proximity_m = float(proximity_m)
+        self._obs_space = spaces.Box(-1.0, 1.0, (n_features(self.layout),), np.float32)
+        self._act_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+        self._rng: np.random.Generator | None = None
+
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._obs_space
+
+    def action_space(self, agent: str) -> spaces.Box:
+        return self._act_space
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        elif self._rng is None:
+            self._rng = np.random.default_rng()
+        raw, infos = self.env.reset(seed=int(self._rng.integers(0, _SEED_HIGH)))
+        b = self.brief = self.env.brief
+        self._scale = (b.max_speed_mps, b.max_vz_mps, b.max_yaw_rate_rps, b.lidar_range_m)
+        raw = self._take_off(raw)
+        self.planner = PathPlanner(b.obstacles, b.zone_size,
+                                   b.drone_radius_m + self.clearance_margin_m)
+        self._raw = raw
+        self._trackers: dict[str, WaypointTracker] = {}
+        self._dist: dict[str, float] = {}
+        self._t = 0
+        self.agents = [a for a in self.possible_agents if a in raw]
+        for a in self.agents:
+            self._new_goal(a)
+        return {a: self._features(a) for a in self.agents}, {a: {} for a in self.agents}
+
+    def _take_off(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Scripted climb to the cruise altitude (the AMP's Takeoff task is not learned)."""
+        alt, L = self.brief.cruise_altitude_m, self.layout
+        for _ in range(200):
+            z = {a: float(L.get(o, "pos")[2]) for a, o in raw.items()}
+            if all(abs(alt - v) < 0.05 for v in z.values()) or not self.env.agents:
+                break
+            act = {a: np.array([0.0, 0.0, np.clip(3.0 * (alt - z[a]) / self.brief.max_vz_mps,
+                                                  -1, 1), 0.0], np.float32)
+                   for a in self.env.agents}
+            raw, *_ = self.env.step(act)
+        return raw
+
+    def _new_goal(self, agent: str) -> None:
+        b, rng = self.brief, self._rng
+        pos = self.layout.get(self._raw[agent], "pos")[:2].astype(np.float64)
+        clearance = b.drone_radius_m + self.clearance_margin_m
+        u = rng.random()
+        if u < self.home_goal_prob:
+            goal = np.asarray(b.takeoff_point(agent), dtype=np.float64)
+        elif u < self.home_goal_prob + self.near_goal_prob:
+            ang, r = rng.uniform(0, 2 * math.pi), rng.uniform(0.5, 5.0)
+            goal = pos + r * np.array([math.cos(ang), math.sin(ang)])
+            goal = np.clip(goal, 0.0, np.asarray(b.zone_size))
+        else:
+            goal = sample_zone(b.zone_size, 1, rng, b.obstacles, clearance)[0]
+        goal = project_to_free(goal[None, :], b.obstacles, clearance, b.zone_size,
+                               b.drone_radius_m)[0]
+        path = self.planner.plan(pos, goal)
+        self._trackers[agent] = tr = WaypointTracker(path, b.cruise_altitude_m,
+                                                     self.advance_radius_m)
+        self._dist[agent] = tr.distance_to_goal(pos)
+
+    def _features(self, agent: str) -> np.ndarray:
+        return controller_features(self._raw[agent], self.layout, self._trackers[agent],
+                                   *self._scale)
+
+    # ------------------------------------------------------------------ step
+    def step(self, actions: dict[str, np.ndarray]):
+        if not self.agents:
+            raise RuntimeError("ControllerEnv.step() with no live agents; call reset()")
+        L, w = self.layout, self.rewards
+        cmd = {}
+        for a in self.env.agents:
+            yaw = float(L.get(self._raw[a], "yaw")[0])
+            act = actions.get(a) if a in self.agents else None
+            cmd[a] = heading_to_world(act, yaw) if act is not None else np.zeros(4, np.float32)
+        raw, _, term, trunc, env_infos = self.env.step(cmd)
+        self._t += 1
+        obs, rew, terms, truncs, infos = {}, {}, {}, {}, {}
+        crashed_any = False
+        for a in self.agents:
+            o = raw[a]
+            self._raw[a] = o
+            ev = env_infos.get(a, {}).get("events", [])
+            r, arrived = self._reward(a, o, ev)
+            crashed = "crashed" in ev or L.flight_state(o) in ("crashed", "failed")
+            crashed_any |= crashed
+            rew[a] = r
+            terms[a] = bool(term.get(a, False)) or crashed
+            truncs[a] = bool(trunc.get(a, False)) and not terms[a]
+            infos[a] = {"events": ev, "arrived": arrived, "crashed": crashed}
+            if arrived:
+                self._new_goal(a)
+            obs[a] = self._features(a)
+        end = self._t >= self.episode_steps or (crashed_any and self.end_on_crash)
+        for a in self.agents:
+            if end and not terms[a]:
+                truncs[a] = True
+        self.agents = [a for a in self.agents if not (terms[a] or truncs[a])]
+        if not self.agents:
+            self.agents = []
+        return obs, rew, terms, truncs, infos
+
+    def _reward(self, agent: str, o: np.ndarray, events: list[str]) -> tuple[float, bool]:
+        L, w, b = self.layout, self.rewards, self.brief
+        tr = self._trackers[agent]
+        pos = L.get(o, "pos").astype(np.float64)
+        tr.update(pos[:2])
+        d = tr.distance_to_goal(pos[:2])
+        r = w.progress * (self._dist[agent] - d) + w.time
+        self._dist[agent] = d
+        dz = abs(b.cruise_altitude_m - pos[2])
+        r += w.altitude * min(dz, 1.0)
+        wp = tr.path[tr.index] - pos[:2]
+        if float(np.hypot(*wp)) > 0.5:
+            yaw = float(L.get(o, "yaw")[0])
+            r += w.heading * math.cos(math.atan2(wp[1], wp[0]) - yaw)
+        near = float(np.min(L.get(o, "lidar")))
+        r += w.proximity * float(np.clip((self.proximity_m - near) /
+                                         (self.proximity_m - b.drone_radius_m), 0.0, 1.0))
+        if "collision" in events:
+            r += w.collision
+        if "crashed" in events:
+            r += w.crash
+        speed = float(np.hypot(*L.get(o, "vel")[:2]))
+        arrived = (tr.is_final and float(np.hypot(*(tr.goal - pos[:2]))) < ARRIVE_POS_M
+                   and speed < ARRIVE_SPEED_MPS and dz < ARRIVE_DZ_M)
+        if arrived:
+            r += w.arrival
+        return float(r), arrived
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def make_env(env_cfg: dict[str, Any], scenario: str) -> ControllerEnv:
+    """One `ControllerEnv` from the YAML ``env`` section and a scenario id."""
+    kw = {k: v for k, v in env_cfg.items() if k != "scenarios"}
+    if scenario != "random":
+        kw.pop("random_obstacle_density", None)
+    return ControllerEnv(scenario=scenario, **kw)
+
+
+def make_vec_env(env_cfg: dict[str, Any], n_envs: int, seed: int):
+    """``n_envs`` copies (scenarios cycled from ``env_cfg['scenarios']``) in a `ParallelVecEnv`."""
+    from swarmzoo.training.vec_adapter import ParallelVecEnv
+
+    scen = list(env_cfg.get("scenarios", ["random"]))
+    if not scen:
+        raise ValueError("controller env: 'scenarios' must list at least one scenario id")
+    fns = [lambda s=scen[i % len(scen)]: make_env(env_cfg, s) for i in range(int(n_envs))]
+    venv = ParallelVecEnv(fns)
+    venv.seed(seed)
+    return venv

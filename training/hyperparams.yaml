@@ -1,0 +1,56 @@
+# Hyperparameters of the learned policies, keyed by policy (read with yaml.safe_load by
+# swarmzoo.training.runs.load_hyperparams). Sections:
+#   algo             ppo | maskable_ppo
+#   total_timesteps  default --timesteps (agent steps for the controller, decisions for reassign)
+#   checkpoint_every save a checkpoint into the run directory every N (total) steps
+#   n_envs           controller: env copies (rows = copies x drones); reassign: parallel envs
+#   env              keyword arguments of the training env (see its module docstring)
+#   ppo              keyword arguments of the SB3 algorithm
+#   policy_kwargs    network; plain JSON values only (the checkpoint loader refuses pickles)
+
+controller:
+  algo: ppo
+  total_timesteps: 2000000
+  checkpoint_every: 250000
+  n_envs: 6
+  env:
+    scenarios: [find_target_9x10, find_target_20x20, explore_20x30, random, random, random]
+    n_agents: 4
+    episode_steps: 500
+    collision_mode: crash
+    end_on_crash: true
+    random_obstacle_density: [1.0, 7.0]
+  ppo:
+    n_steps: 256
+    batch_size: 1536
+    n_epochs: 5
+    learning_rate: 0.0003
+    gamma: 0.99
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: {pi: [64, 64], vf: [64, 64]}
+
+reassign:
+  algo: maskable_ppo
+  total_timesteps: 30000
+  checkpoint_every: 5000
+  n_envs: 2
+  env:
+    scenarios: [find_target_20x20_random_target, explore_20x30_failure]
+  ppo:
+    n_steps: 256
+    batch_size: 128
+    n_epochs: 8
+    learning_rate: 0.0003
+    gamma: 1.0
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.01
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: {pi: [64, 64], vf: [64, 64]}

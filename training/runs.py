@@ -1,0 +1,220 @@
+"""Training runs: hyperparameters, a run directory per run, checkpoints, resume, learning curves.
+
+A run directory (default ``runs/<policy>-<YYYYmmdd-HHMMSS>-s<seed>/``) holds
+
+* ``config.json``: the resolved hyperparameters, seed, timesteps, command and versions;
+* ``tb/``: TensorBoard event files (SB3's logger, ``tensorboard`` format);
+* ``progress.csv``: the same scalars as CSV (learning curves without TensorBoard);
+* ``checkpoints/step_<N>.zip``: every ``checkpoint_every`` steps; ``final.zip`` at the end.
+
+``--resume PATH`` loads a checkpoint (validated, see `swarmzoo.training.checkpoints`), attaches
+a fresh env and continues counting steps (``reset_num_timesteps=False``). ``--out PATH`` copies
+the final checkpoint there and writes ``PATH`` with ``.json`` suffix: the exact command,
+timesteps, wall time, seed and hyperparameters (the provenance of a shipped checkpoint).
+
+Seeding: the algorithm's ``seed`` is SB3's, which seeds Python's, NumPy's and torch's global
+generators (SB3 has no other way to seed network initialisation and action sampling); the envs
+get their seeds through ``VecEnv.seed`` and their own Generators.
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib
+import json
+import platform
+import shutil
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from swarmzoo.training.checkpoints import algo_class, load_checkpoint, save_checkpoint
+
+HYPERPARAMS_PATH = Path(__file__).resolve().parent / "hyperparams.yaml"
+TRAINERS = {
+    "controller": "swarmzoo.training.controller_env",
+    "reassign": "swarmzoo.training.reassign_env",
+}
+_SECTIONS = ("algo", "total_timesteps", "checkpoint_every", "n_envs", "env", "ppo", "policy_kwargs")
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any], where: str) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if k not in out:
+            raise ValueError(f"hyperparameter override {where}{k!r}: unknown key; "
+                             f"allowed: {sorted(out)}")
+        if isinstance(v, dict) and isinstance(out[k], dict) and k != "net_arch":
+            out[k] = _merge(out[k], v, f"{where}{k}.")
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def load_hyperparams(
+    policy: str, path: str | Path | None = None, overrides: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """The hyperparameters of ``policy`` from the YAML file, with ``overrides`` merged in."""
+    if policy not in TRAINERS:
+        raise ValueError(f"policy {policy!r} is not one of {sorted(TRAINERS)}")
+    p = Path(path) if path is not None else HYPERPARAMS_PATH
+    with open(p, encoding="utf-8") as f:
+        table = yaml.safe_load(f)
+    if not isinstance(table, dict) or policy not in table:
+        raise ValueError(f"hyperparameter file {p}: no section {policy!r}")
+    hp = table[policy]
+    missing = [s for s in _SECTIONS if s not in hp]
+    unknown = [s for s in hp if s not in _SECTIONS]
+    if missing or unknown:
+        raise ValueError(f"hyperparameter file {p}, section {policy!r}: missing {missing}, "
+                         f"unknown {unknown}; sections are {list(_SECTIONS)}")
+    return _merge(hp, overrides or {}, "") if overrides else copy.deepcopy(hp)
+
+
+def make_run_dir(policy: str, seed: int, run_dir: str | Path | None = None,
+                 root: str | Path = "runs") -> Path:
+    """Create (or reuse) the run directory and its ``checkpoints`` folder."""
+    if run_dir is None:
+        run_dir = Path(root) / f"{policy}-{time.strftime('%Y%m%d-%H%M%S')}-s{seed}"
+    path = Path(run_dir)
+    (path / "checkpoints").mkdir(parents=True, exist_ok=True)
+    return path
+
+
+@dataclass
+class TrainResult:
+    """What `train` produced."""
+
+    model: Any
+    run_dir: Path
+    final_path: Path
+    wall_time_s: float
+    timesteps: int
+
+
+def _versions() -> dict[str, str]:
+    import stable_baselines3
+    import torch
+
+    return {"python": platform.python_version(), "torch": torch.__version__,
+            "stable_baselines3": stable_baselines3.__version__}
+
+
+def _callback(run_dir: Path, every: int, total: int, progress: bool):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class RunCallback(BaseCallback):
+        """Checkpoints every ``every`` steps and a tqdm progress bar."""
+
+        def _on_training_start(self) -> None:
+            self._next = (self.model.num_timesteps // every + 1) * every
+            self._bar = None
+            if progress:
+                from tqdm import tqdm
+
+                self._bar = tqdm(total=total, unit="step", desc=run_dir.name, file=sys.stderr,
+                                 mininterval=5.0)
+            self._start = self.model.num_timesteps
+
+        def _on_step(self) -> bool:
+            n = self.model.num_timesteps
+            if self._bar is not None:
+                self._bar.update(min(n - self._start, total) - self._bar.n)
+            if n >= self._next:
+                save_checkpoint(self.model, run_dir / "checkpoints" / f"step_{n}.zip")
+                self._next = (n // every + 1) * every
+            return True
+
+        def _on_training_end(self) -> None:
+            if self._bar is not None:
+                self._bar.close()
+
+    return RunCallback()
+
+
+def train(
+    policy: str,
+    timesteps: int | None = None,
+    run_dir: str | Path | None = None,
+    resume: str | Path | None = None,
+    seed: int = 0,
+    out: str | Path | None = None,
+    overrides: dict[str, Any] | None = None,
+    hyperparams_path: str | Path | None = None,
+    progress: bool = True,
+    command: str | None = None,
+) -> TrainResult:
+    """Train ``policy`` (``controller`` or ``reassign``); see the module docstring."""
+    from stable_baselines3.common.logger import CSVOutputFormat, Logger, TensorBoardOutputFormat
+
+    hp = load_hyperparams(policy, hyperparams_path, overrides)
+    steps = int(timesteps if timesteps is not None else hp["total_timesteps"])
+    if steps < 1:
+        raise ValueError(f"timesteps must be >= 1, got {steps}")
+    rdir = make_run_dir(policy, seed, run_dir)
+    config = {"policy": policy, "seed": seed, "timesteps": steps, "resume": str(resume or ""),
+              "command": command or "", "hyperparams": hp, "versions": _versions()}
+    (rdir / "config.json").write_text(json.dumps(config, indent=2))
+    trainer = importlib.import_module(TRAINERS[policy])
+    venv = trainer.make_vec_env(hp["env"], int(hp["n_envs"]), seed)
+    if resume is not None:
+        model = load_checkpoint(resume, hp["algo"], venv.observation_space, venv.action_space,
+                                env=venv)
+    else:
+        cls = algo_class(hp["algo"])
+        model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
+                    policy_kwargs=hp["policy_kwargs"], **hp["ppo"])
+    model.set_logger(Logger(str(rdir), [CSVOutputFormat(str(rdir / "progress.csv")),
+                                        TensorBoardOutputFormat(str(rdir / "tb"))]))
+    t0 = time.perf_counter()
+    model.learn(steps, callback=_callback(rdir, int(hp["checkpoint_every"]), steps, progress),
+                reset_num_timesteps=resume is None)
+    wall = time.perf_counter() - t0
+    final = save_checkpoint(model, rdir / "final.zip")
+    if out is not None:
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(final, out)
+        meta = {"command": command or "", "policy": policy, "timesteps": steps,
+                "total_timesteps": int(model.num_timesteps), "wall_time_s": round(wall, 1),
+                "seed": seed, "resumed_from": str(resume or ""), "hyperparams": hp,
+                "versions": _versions(), "machine": f"{platform.machine()}, "
+                f"{_cpu_count()} cores"}
+        out.with_suffix(".json").write_text(json.dumps(meta, indent=2))
+    venv.close()
+    return TrainResult(model, rdir, final, wall, steps)
+
+
+def _cpu_count() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+
+
+def plot_learning_curve(run_dir: str | Path, png: str | Path,
+                        keys: tuple[str, ...] = ("rollout/ep_rew_mean",)) -> Path:
+    """Plot columns of a run's ``progress.csv`` against ``time/total_timesteps`` to ``png``."""
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = list(csv.DictReader(open(Path(run_dir) / "progress.csv", encoding="utf-8")))
+    fig, axes = plt.subplots(len(keys), 1, figsize=(6, 2.5 * len(keys)), squeeze=False)
+    for ax, key in zip(axes[:, 0], keys):
+        pts = [(float(r["time/total_timesteps"]), float(r[key])) for r in rows
+               if r.get(key) not in (None, "")]
+        if pts:
+            ax.plot(*zip(*pts))
+        ax.set_xlabel("timesteps")
+        ax.set_ylabel(key)
+    fig.tight_layout()
+    fig.savefig(png, dpi=100)
+    plt.close(fig)
+    return Path(png)
