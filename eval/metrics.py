@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-TIMING_FIELDS = ("plan_cpu_ms",)
+TIMING_FIELDS = ("plan_cpu_ms", "wall_s")
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,7 @@ class EpisodeRecord:
     n_agents: int
     lower_bound_s: float = math.nan
     sim_time_s: float = math.nan
+    wall_s: float = math.nan
 
     @property
     def gap(self) -> float:
@@ -60,7 +61,7 @@ class EpisodeRecord:
         kwargs: dict[str, Any] = {}
         for f in fields(cls):
             if f.name not in d:
-                if f.name in ("lower_bound_s", "sim_time_s"):
+                if f.name in ("lower_bound_s", "sim_time_s", "wall_s"):
                     continue
                 raise ValueError(f"EpisodeRecord.from_dict: missing field {f.name!r}")
             v = d[f.name]

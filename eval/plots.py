@@ -38,11 +38,14 @@ class EpisodeTrace:
     snapshot: dict[str, Any] = field(default_factory=dict)
     record: EpisodeRecord | None = None
     label: str = ""
+    goal: float | None = None  # the Explore coverage goal (None on Find Target)
 
     def on_reset(self, env: Any, policy: Any) -> None:
         self.times, self.coverage, self.events = [0.0], [0.0], []
         self.snapshot = env.unwrapped.snapshot()
         self.plan = _debug_state(policy)
+        brief = env.unwrapped.brief
+        self.goal = float(brief.coverage_goal) if brief.mission == "explore" else None
 
     def on_step(self, env: Any, policy: Any, infos: dict[str, Any]) -> None:
         m = next((i["metrics"] for i in infos.values() if "metrics" in i), None)
@@ -73,6 +76,37 @@ def _debug_state(policy: Any) -> dict[str, Any]:
         return dict(fn() or {})
     except Exception:  # a debugging hook must never break an evaluation
         return {}
+
+
+def voronoi_cells(points: np.ndarray, zone_size: tuple[float, float]) -> list[np.ndarray]:
+    """Voronoi cell of each point clipped to the zone ``[0, W] x [0, H]`` (closed polygons).
+
+    Mirroring the points across the four zone edges makes every original cell bounded and
+    exactly the clipped cell (the edges are the bisectors with the mirror images).
+    """
+    from scipy.spatial import QhullError, Voronoi
+
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    w, h = float(zone_size[0]), float(zone_size[1])
+    if len(pts) == 0:
+        return []
+    if len(pts) == 1:
+        return [np.array([[0, 0], [w, 0], [w, h], [0, h], [0, 0]], dtype=np.float64)]
+    mirrors = [pts * [-1, 1], pts * [1, -1], np.column_stack([2 * w - pts[:, 0], pts[:, 1]]),
+               np.column_stack([pts[:, 0], 2 * h - pts[:, 1]])]
+    try:
+        vor = Voronoi(np.vstack([pts, *mirrors]))
+    except QhullError:
+        return []
+    cells = []
+    for i in range(len(pts)):
+        region = vor.regions[vor.point_region[i]]
+        if not region or -1 in region:
+            cells.append(np.zeros((0, 2)))
+            continue
+        poly = np.clip(vor.vertices[region], [0.0, 0.0], [w, h])
+        cells.append(np.vstack([poly, poly[:1]]))
+    return cells
 
 
 def drone_colors(n: int) -> list[tuple[float, float, float, float]]:
@@ -107,6 +141,10 @@ def draw_episode(ax: Any, trace: EpisodeTrace) -> None:
     if len(samples) and len(labels) == len(samples):
         ax.scatter(samples[:, 0], samples[:, 1], c=labels % 20, cmap="tab20", s=4, alpha=0.6,
                    linewidths=0, label="sampled points (k-means label)")
+    mp_all = np.asarray(plan.get("mission_points", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
+    for cell in voronoi_cells(mp_all, (w, h)):
+        if len(cell):
+            ax.plot(cell[:, 0], cell[:, 1], color="lightgray", lw=0.8, zorder=1)
     for x, y, r in np.asarray(snap["obstacles"], dtype=float).reshape(-1, 3):
         ax.add_patch(Circle((x, y), r, color="dimgray", zorder=3))
     colors = drone_colors(len(snap["agents"]))

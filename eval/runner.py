@@ -104,6 +104,7 @@ def run_episode(
         observers = list(record)
     else:
         observers = [record]
+    wall0 = time.perf_counter()
     env = (env_factory or default_env_factory)(scenario)
     try:
         obs, infos = env.reset(seed=int(seed))
@@ -146,6 +147,7 @@ def run_episode(
             n_agents=int(len(brief.agents)),
             lower_bound_s=bound,
             sim_time_s=sim_time,
+            wall_s=time.perf_counter() - wall0,
         )
         for ob in observers:
             ob.on_end(env, policy, rec)
@@ -157,26 +159,45 @@ def run_episode(
 
 
 @dataclass(frozen=True)
-class _Job:
+class EpisodeSpec:
+    """One episode to run: policy name, scenario id, seed (and runner options)."""
+
     policy: str
     scenario: str
     seed: int
-    max_steps: int | None
-    env_factory: EnvFactory | None
-    policy_factory: PolicyFactory | None
-    compute_bound: bool
+    max_steps: int | None = None
+    env_factory: EnvFactory | None = None
+    policy_factory: PolicyFactory | None = None
+    compute_bound: bool = True
 
 
-def _run_job(job: _Job) -> EpisodeRecord:
+@dataclass(frozen=True)
+class EpisodeError:
+    """An episode that raised instead of finishing (``message``: exception type and text)."""
+
+    policy: str
+    scenario: str
+    seed: int
+    message: str
+
+
+def _run_spec(spec: EpisodeSpec) -> EpisodeRecord:
     return run_episode(
-        job.policy,
-        job.scenario,
-        job.seed,
-        max_steps=job.max_steps,
-        env_factory=job.env_factory,
-        policy_factory=job.policy_factory,
-        compute_bound=job.compute_bound,
+        spec.policy,
+        spec.scenario,
+        spec.seed,
+        max_steps=spec.max_steps,
+        env_factory=spec.env_factory,
+        policy_factory=spec.policy_factory,
+        compute_bound=spec.compute_bound,
     )
+
+
+def _run_spec_safe(spec: EpisodeSpec) -> EpisodeRecord | EpisodeError:
+    try:
+        return _run_spec(spec)
+    except Exception as exc:  # reported per episode, the batch goes on
+        return EpisodeError(spec.policy, spec.scenario, spec.seed, f"{type(exc).__name__}: {exc}")
 
 
 def _progress(total: int, desc: str, enabled: bool) -> Any:
@@ -193,7 +214,8 @@ def _resolve_workers(workers: int | None, n_jobs: int) -> int:
     return max(1, min(int(workers), n_jobs))
 
 
-def _run_ray(jobs: list[_Job], address: str, bar: Any) -> list[EpisodeRecord]:
+def _ray_map(fn: Callable[[EpisodeSpec], Any], specs: list[EpisodeSpec], address: str,
+             bar: Any) -> list[Any]:
     try:
         import ray
     except ImportError as exc:  # pragma: no cover - depends on the optional extra
@@ -205,14 +227,51 @@ def _run_ray(jobs: list[_Job], address: str, bar: Any) -> list[EpisodeRecord]:
             ray.init(include_dashboard=False, log_to_driver=False)
         else:
             ray.init(address=address, log_to_driver=False)
-    remote = ray.remote(_run_job)
-    pending = [remote.remote(j) for j in jobs]
-    out: list[EpisodeRecord] = []
-    while pending:
+    remote = ray.remote(fn)
+    refs = [remote.remote(s) for s in specs]
+    pending = list(refs)
+    while pending:  # wait in completion order for the progress bar
         done, pending = ray.wait(pending, num_returns=1)
-        out.extend(ray.get(done))
         bar.update(len(done))
-    return out
+    return ray.get(refs)  # results in the order of specs
+
+
+def run_batch(
+    specs: Sequence[EpisodeSpec],
+    *,
+    workers: int | None = None,
+    ray: str | None = None,
+    progress: bool = True,
+    desc: str = "episodes",
+    errors: str = "raise",
+    mp_context: str = "spawn",
+) -> list[EpisodeRecord | EpisodeError]:
+    """Run many episodes (any mix of policies and scenarios) on one pool or Ray.
+
+    Returns results in the order of ``specs``. ``errors="raise"`` re-raises the first failing
+    episode's exception; ``"return"`` puts an `EpisodeError` in its place.
+    """
+    if errors not in ("raise", "return"):
+        raise ValueError(f"errors must be 'raise' or 'return', got {errors!r}")
+    specs = list(specs)
+    fn: Callable[[EpisodeSpec], Any] = _run_spec if errors == "raise" else _run_spec_safe
+    results: list[Any] = [None] * len(specs)
+    with _progress(len(specs), desc, progress) as bar:
+        if ray is not None:
+            return _ray_map(fn, specs, str(ray), bar)
+        n = _resolve_workers(workers, max(len(specs), 1))
+        if n == 1:
+            for i, s in enumerate(specs):
+                results[i] = fn(s)
+                bar.update(1)
+            return results
+        ctx = mp.get_context(mp_context)
+        with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+            futures = {pool.submit(fn, s): i for i, s in enumerate(specs)}
+            for fut in as_completed(futures):
+                results[futures[fut]] = fut.result()
+                bar.update(1)
+    return results
 
 
 def run_many(
@@ -241,27 +300,11 @@ def run_many(
     seed_list = sorted({int(s) for s in seeds})
     if not seed_list:
         raise ValueError("seeds must contain at least one seed")
-    jobs = [
-        _Job(policy, scenario, s, max_steps, env_factory, policy_factory, compute_bound)
+    _resolve_workers(workers, 1)  # validate before starting anything
+    specs = [
+        EpisodeSpec(policy, scenario, s, max_steps, env_factory, policy_factory, compute_bound)
         for s in seed_list
     ]
-    desc = f"{policy} on {scenario}"
-    with _progress(len(jobs), desc, progress) as bar:
-        if ray is not None:
-            results = _run_ray(jobs, str(ray), bar)
-        else:
-            n = _resolve_workers(workers, len(jobs))
-            if n == 1:
-                results = []
-                for j in jobs:
-                    results.append(_run_job(j))
-                    bar.update(1)
-            else:
-                ctx = mp.get_context(mp_context)
-                with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
-                    futures = [pool.submit(_run_job, j) for j in jobs]
-                    results = []
-                    for fut in as_completed(futures):
-                        results.append(fut.result())
-                        bar.update(1)
-    return sorted(results, key=lambda r: r.seed)
+    out = run_batch(specs, workers=workers, ray=ray, progress=progress,
+                    desc=f"{policy} on {scenario}", mp_context=mp_context)
+    return sorted(out, key=lambda r: r.seed)  # type: ignore[union-attr]

@@ -125,3 +125,47 @@ def test_serial_equals_process_pool_and_is_sorted():
         runner.run_many("fake", "line", seeds, workers=0, progress=False, **FAKE)
     with pytest.raises(ValueError, match="seeds"):
         runner.run_many("fake", "line", [], progress=False, **FAKE)
+
+
+# ---- the real env and registry -----------------------------------------------------------------
+
+REAL_SEEDS = [11, 12]
+REAL = dict(max_steps=60, progress=False)
+
+
+def _real_serial():
+    return runner.run_many("random", "find_target_9x10", REAL_SEEDS, workers=1, **REAL)
+
+
+def test_real_env_serial_equals_two_spawned_workers():
+    serial = _real_serial()
+    pooled = runner.run_many("random", "find_target_9x10", REAL_SEEDS, workers=2, **REAL)
+    assert [r.identity() for r in serial] == [r.identity() for r in pooled]
+    assert all(r.steps <= 60 and r.n_agents == 2 for r in serial)
+    # Lower bound computed for Find Target and positive (target outside everyone's range).
+    assert all(r.lower_bound_s > 0 for r in serial)
+
+
+def test_real_env_ray_local_matches_serial():
+    ray = pytest.importorskip("ray")
+    serial = _real_serial()
+    started = False
+    if not ray.is_initialized():
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        started = True
+    try:
+        remote = runner.run_many("random", "find_target_9x10", REAL_SEEDS, ray="auto", **REAL)
+    finally:
+        if started:
+            ray.shutdown()
+    assert [r.identity() for r in remote] == [r.identity() for r in serial]
+
+
+def test_batch_reports_errors_per_episode():
+    specs = [runner.EpisodeSpec("random", "find_target_9x10", 1, max_steps=5),
+             runner.EpisodeSpec("no_such_policy", "find_target_9x10", 1, max_steps=5)]
+    out = runner.run_batch(specs, workers=1, progress=False, errors="return")
+    assert isinstance(out[0], EpisodeRecord)
+    assert isinstance(out[1], runner.EpisodeError) and "no_such_policy" in out[1].message
+    with pytest.raises(ValueError, match="no_such_policy"):
+        runner.run_batch(specs, workers=1, progress=False)

@@ -1,0 +1,205 @@
+"""``swarmzoo-eval``: run a registered policy on a scenario over a range of seeds.
+
+    swarmzoo-eval --policy gmp_paper --scenario explore_20x30 --seeds 20 [--seed-start 0]
+                  [--json out.json] [--rerun ep.rrd] [--plot ep.png] [--workers N] [--ray auto]
+
+Prints a summary table (success with its Wilson interval, mission time IQM with its bootstrap
+interval, time to find, coverage, path length, collisions, planner CPU time, gap to the lower
+bound) and optionally writes a JSON file with one record per episode plus the aggregates. The
+first seed can also be recorded to a rerun ``.rrd`` file and drawn as a Fig. 4-style map (plus
+``<plot>_coverage.png``). Unknown policy or scenario names are a usage error (exit code 2) that
+lists the valid names.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from swarmzoo.eval.metrics import EpisodeRecord, aggregate
+from swarmzoo.eval.runner import run_episode, run_many
+
+#: Development seeds (free to use); the leaderboard's held-out test seeds start at 1_000_000.
+DEV_SEED_START = 0
+
+
+def available_policies() -> list[str]:
+    """Registered policy names (empty if the registry cannot be imported)."""
+    try:
+        from swarmzoo.baselines.registry import list_policies
+    except ImportError:
+        return []
+    return list(list_policies())
+
+
+def available_scenarios() -> list[str]:
+    """Registered scenario ids (empty if the env cannot be imported)."""
+    try:
+        from swarmzoo.envs import list_scenarios
+    except ImportError:
+        return []
+    return list(list_scenarios())
+
+
+def _fmt_iv(iv: dict[str, Any] | None, fmt: str = "{:.1f}") -> str:
+    if not iv or iv.get("estimate") is None or not iv.get("n"):
+        return "n/a"
+    lo = iv.get("lo")
+    hi = iv.get("hi")
+    est = fmt.format(iv["estimate"])
+    if lo is None or hi is None:
+        return est
+    return f"{est} [{fmt.format(lo)}, {fmt.format(hi)}]"
+
+
+def summary_rows(agg: dict[str, Any]) -> list[tuple[str, str]]:
+    """``(metric, value)`` rows of the summary table of one aggregate."""
+    succ = agg["success"]
+    n_succ = round(succ["estimate"] * succ["n"]) if succ["n"] else 0
+    return [
+        ("episodes", str(agg["n_episodes"])),
+        ("success", f"{_fmt_iv(succ, '{:.0%}')}  ({n_succ}/{succ['n']})"),
+        ("mission time IQM (s)", _fmt_iv(agg["mission_time_s"]["iqm"])),
+        ("mission time mean (s)", _fmt_iv(agg["mission_time_s"]["mean"])),
+        ("time to find IQM (s)", _fmt_iv(agg["time_to_find_s"]["iqm"])),
+        ("coverage", _fmt_iv(agg["coverage"], "{:.1%}")),
+        ("path length (m)", _fmt_iv(agg["path_length_m"])),
+        ("collisions", _fmt_iv(agg["collisions"], "{:.2f}")),
+        ("lower bound mean (s)", _fmt_iv(agg["lower_bound_s"])),
+        ("gap to bound IQM", _fmt_iv(agg["gap"]["iqm"], "{:.2f}")),
+        ("planner CPU (ms/episode)", f"{agg['plan_cpu_ms']:.1f}"),
+    ]
+
+
+def format_summary(agg: dict[str, Any], title: str = "") -> str:
+    """The summary table as aligned text (95% intervals in brackets)."""
+    rows = summary_rows(agg)
+    width = max(len(k) for k, _ in rows)
+    lines = [title] if title else []
+    lines += [f"  {k:<{width}}  {v}" for k, v in rows]
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="swarmzoo-eval",
+        description="Evaluate a registered policy on a scenario over several seeds.",
+    )
+    p.add_argument("--policy", required=True, help="registered policy name")
+    p.add_argument("--scenario", required=True, help="scenario id")
+    p.add_argument("--seeds", type=int, default=10, help="number of seeds (default 10)")
+    p.add_argument("--seed-start", type=int, default=DEV_SEED_START,
+                   help="first seed (default 0; development seeds are 0..9999)")
+    p.add_argument("--json", type=Path, help="write records and aggregates to this JSON file")
+    p.add_argument("--rerun", type=Path, help="record the first seed to this .rrd file")
+    p.add_argument("--plot", type=Path, help="draw the first seed's map to this PNG "
+                   "(and <name>_coverage.png)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: the machine's cores)")
+    p.add_argument("--ray", default=None, metavar="auto|ADDR|local",
+                   help="run episodes on a Ray cluster ('auto', an address, or 'local')")
+    p.add_argument("--max-steps", type=int, default=None, help="cut episodes at this many steps")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def validate_names(parser: argparse.ArgumentParser, policy: str, scenario: str) -> None:
+    """Usage error (exit 2) naming the valid policies/scenarios when a name is unknown."""
+    policies = available_policies()
+    if policy not in policies:
+        parser.error(f"unknown policy {policy!r}; valid policies: "
+                     f"{', '.join(policies) or '(registry not available)'}")
+    scenarios = available_scenarios()
+    if scenario not in scenarios:
+        parser.error(f"unknown scenario {scenario!r}; valid scenarios: "
+                     f"{', '.join(scenarios) or '(env not available)'}")
+
+
+def record_first(policy: str, scenario: str, seed: int, rerun: Path | None, plot: Path | None,
+                 max_steps: int | None) -> EpisodeRecord:
+    """Run ``seed`` in this process with the rerun recorder and/or plot trace attached."""
+    observers: list[Any] = []
+    trace = None
+    if plot is not None:
+        from swarmzoo.eval.plots import EpisodeTrace
+
+        trace = EpisodeTrace()
+        observers.append(trace)
+    if rerun is not None:
+        from swarmzoo.eval.rerun_log import RerunRecorder
+
+        observers.append(RerunRecorder(rerun))
+    rec = run_episode(policy, scenario, seed, record=observers, max_steps=max_steps)
+    if trace is not None and plot is not None:
+        from swarmzoo.eval import plots
+
+        plots.plot_episode(trace, plot)
+        plots.plot_coverage(trace, plot.with_name(plot.stem + "_coverage" + plot.suffix),
+                            trace.goal)
+    return rec
+
+
+def evaluate(args: argparse.Namespace) -> dict[str, Any]:
+    """Run the episodes of parsed ``args`` and return the JSON document."""
+    seeds = list(range(args.seed_start, args.seed_start + args.seeds))
+    first: EpisodeRecord | None = None
+    if args.rerun is not None or args.plot is not None:
+        first = record_first(args.policy, args.scenario, seeds[0], args.rerun, args.plot,
+                             args.max_steps)
+    rest = seeds[1:] if first is not None else seeds
+    records = [first] if first is not None else []
+    if rest:
+        records += run_many(args.policy, args.scenario, rest, workers=args.workers,
+                            ray=args.ray, progress=not args.no_progress,
+                            max_steps=args.max_steps)
+    records.sort(key=lambda r: r.seed)
+    return {
+        "policy": args.policy,
+        "scenario": args.scenario,
+        "seeds": {"start": args.seed_start, "count": args.seeds},
+        "aggregates": aggregate(records),
+        "records": [r.to_dict() for r in records],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.seeds < 1:
+        parser.error(f"--seeds must be >= 1, got {args.seeds}")
+    if args.workers is not None and args.workers < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
+    if args.max_steps is not None and args.max_steps < 1:
+        parser.error(f"--max-steps must be >= 1, got {args.max_steps}")
+    validate_names(parser, args.policy, args.scenario)
+    doc = evaluate(args)
+    print(format_summary(doc["aggregates"],
+                         f"{args.policy} on {args.scenario}, seeds {args.seed_start}.."
+                         f"{args.seed_start + args.seeds - 1} (95% intervals)"))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(_json_safe(doc), indent=1, allow_nan=False) + "\n")
+        print(f"wrote {args.json}")
+    for p in (args.rerun, args.plot):
+        if p is not None:
+            print(f"wrote {p}")
+    return 0
+
+
+def _json_safe(x: Any) -> Any:
+    """NaN/inf -> None, recursively (standard JSON)."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_safe(v) for v in x]
+    return x
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
