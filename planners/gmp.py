@@ -231,13 +231,16 @@ class GlobalMissionPlanner:
         params: plan knobs.
         replan_lost_agents: beyond the paper: re-assign a lost agent's unvisited points.
         heartbeat_timeout_s: silence after which an agent counts as lost (with re-planning on).
+            Heartbeats come every 0.5 s, so at 30 % loss a false alarm needs 10 losses in a row
+            (p ~ 6e-6); an agent heard from again after a timeout is taken back (its old points
+            stay with their new owners: visited twice, never missed).
         resend_s: a mission not yet confirmed by a heartbeat is re-sent this often.
         plan: a ready-made `Plan` (e.g. lawnmower sweeps) instead of steps 1-7.
     """
 
     def __init__(self, brief: MissionBrief, channel, strategy: RouteStrategy | None = None,
                  seed: int = 0, params: GmpParams | None = None,
-                 replan_lost_agents: bool = False, heartbeat_timeout_s: float = 3.0,
+                 replan_lost_agents: bool = False, heartbeat_timeout_s: float = 5.0,
                  resend_s: float = 1.0, plan: Plan | None = None) -> None:
         self.brief, self.channel = brief, channel
         self.strategy = strategy if strategy is not None else PaperStrategy()
@@ -258,6 +261,7 @@ class GlobalMissionPlanner:
             a: np.asarray(brief.takeoff_point(a), dtype=np.float64) for a in brief.agents}
         self.visited: set[int] = set()
         self.lost: set[str] = set()
+        self.reported_lost: set[str] = set()
         self.finished: set[str] = set()
         self.target_estimate: tuple[float, float, float] | None = None
         self.finder: str | None = None
@@ -306,11 +310,16 @@ class GlobalMissionPlanner:
         for msg in self.channel.receive(m.GMP_ADDRESS, now):
             a = msg.src
             if isinstance(msg, m.AgentLost):
-                if self.replan_lost_agents and msg.agent not in self.lost:
-                    self.replan_lost_agent(msg.agent, now, "reported lost")
+                if self.replan_lost_agents and msg.agent in self.assigned:
+                    self.reported_lost.add(msg.agent)
+                    if msg.agent not in self.lost:
+                        self.replan_lost_agent(msg.agent, now, "reported lost")
                 continue
             if a not in self.assigned:
                 continue
+            if a in self.lost and a not in self.reported_lost:
+                self.lost.discard(a)
+                self.log(now, f"{a} heard from again: no longer lost")
             self.last_seen[a] = max(self.last_seen[a], msg.time_s)
             if isinstance(msg, m.Heartbeat):
                 self.position[a] = np.asarray(msg.position[:2], dtype=np.float64)

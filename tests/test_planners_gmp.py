@@ -153,7 +153,7 @@ def test_lost_agent_points_go_to_survivors_when_replanning():
     assert lost_route, "the seed should give uav_2 some points"
     # uav_2 visits its first point, then falls silent; the others keep heartbeating.
     _heartbeat(gmp, ch, "uav_2", 1.0, 4)
-    for t in np.arange(0.5, 6.0, 0.5):
+    for t in np.arange(0.5, 8.0, 0.5):
         for a in ("uav_0", "uav_1"):
             _heartbeat(gmp, ch, a, float(t), 2)
         gmp.step(float(t))
@@ -165,6 +165,19 @@ def test_lost_agent_points_go_to_survivors_when_replanning():
     new = [a for a in ("uav_0", "uav_1") if gmp.assigned[a].mission_id == 1]
     assert new and all(isinstance(gmp.assigned[a].tasks[0], Takeoff) for a in new)
     assert all(isinstance(gmp.assigned[a].tasks[-1], Land) for a in new)
+
+
+def test_silent_agent_heard_again_is_taken_back():
+    b, ch, gmp = _gmp(replan=True)
+    gmp.send_missions(0.0)
+    _heartbeat(gmp, ch, "uav_0", 0.5, 2)
+    for t in np.arange(0.5, 7.0, 0.5):
+        _heartbeat(gmp, ch, "uav_1", float(t), 2)
+        gmp.step(float(t))
+    assert "uav_0" in gmp.lost
+    _heartbeat(gmp, ch, "uav_0", 7.0, 2)
+    gmp.step(7.0)
+    assert "uav_0" not in gmp.lost
 
 
 def test_agent_lost_report_triggers_replan_and_paper_gmp_ignores_it():
@@ -189,3 +202,17 @@ def test_moves_target_mission_point_ids():
         moves = [t for t in m.tasks if isinstance(t, MoveToPoint)]
         for t in moves:
             np.testing.assert_allclose(t.point[:2], gmp.plan.mission_points[t.point_id])
+
+
+def test_generate_mission_points_local_projection_matches_full_map():
+    # > 64 obstacles takes the neighbourhood path; it must agree with projecting on the full map.
+    rng = np.random.default_rng(5)
+    obs = np.column_stack([rng.uniform(1, 39, 150), rng.uniform(1, 39, 150), np.full(150, 0.2)])
+    b = make_brief(zone_size=(40.0, 40.0), obstacles=obs)
+    cent = np.vstack([obs[:20, :2] + 0.05, rng.uniform(0, 40, (50, 2))])
+    pts = generate_mission_points(cent, b, clearance=0.5)
+    from swarmzoo.planners.sampling import project_to_free
+
+    np.testing.assert_allclose(pts, project_to_free(cent, obs, 0.5, (40.0, 40.0), 0.3), atol=1e-9)
+    d = np.hypot(pts[:, None, 0] - obs[None, :, 0], pts[:, None, 1] - obs[None, :, 1])
+    assert np.all(d >= 0.7 - 1e-9)
