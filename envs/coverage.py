@@ -23,9 +23,9 @@ from typing import Callable
 
 import numpy as np
 
-# A function (origins (n, 2), yaw_bins (n,)) -> (n, J) free length of each camera ray, or None
-# when no obstacle is near any of the drones.
-Occlusion = Callable[[np.ndarray, np.ndarray], "np.ndarray | None"]
+# A function (origins (n, 2), yaw_bins (n,)) -> None when no obstacle is near any of the drones,
+# else (rows, free_len): drones with an obstacle near (None = all) and their rays' free lengths.
+Occlusion = Callable[[np.ndarray, np.ndarray], "tuple[np.ndarray | None, np.ndarray] | None"]
 
 
 def grid_shape(zone_size: tuple[float, float], cell_size: float) -> tuple[int, int]:
@@ -172,7 +172,8 @@ class CoverageGrid:
         """
         q = self.q
         sub = (pos * (q / self.cell_size)).astype(np.intp)  # sub-cell grid index
-        np.clip(sub, 0, self._sub_max, out=sub)
+        np.maximum(sub, 0, out=sub)
+        np.minimum(sub, self._sub_max, out=sub)
         cell = sub // q
         yb = np.rint(yaw * (self.n_yaw / (2.0 * np.pi))).astype(np.intp)
         yb %= self.n_yaw
@@ -186,8 +187,10 @@ class CoverageGrid:
     def update(self, pos: np.ndarray, yaw: np.ndarray, occlusion: Occlusion | None = None) -> int:
         """Mark the free cells seen from ``pos`` ``(n, 2)`` / ``yaw`` ``(n,)`` (active drones only).
 
-        ``occlusion(origins, yaw_bins)`` gives each camera ray's free length (``(n, J)``) or None.
-        Returns the number of newly seen free cells.
+        ``occlusion(origins, yaw_bins)`` returns None (nothing near any camera) or ``(rows,
+        free_len)``: the drones that have an obstacle near (``rows``, None = all) and the free
+        length of each of their camera rays (``(len(rows), J)``). Returns the number of newly seen
+        free cells.
         """
         n = len(pos)
         if n == 0:
@@ -195,18 +198,31 @@ class CoverageGrid:
         origins, yb, variant, base = self.snap(pos, yaw)
         flat = self._offsets[variant]
         flat += base[:, None]
-        free_len = occlusion(origins, yb) if occlusion is not None else None
-        if free_len is not None:
-            ray = self._ray[variant]
-            ray += (np.arange(n) * self.n_rays)[:, None]
-            flat = flat[self._dist[variant] <= free_len.reshape(-1)[ray]]
-        else:
+        occ = occlusion(origins, yb) if occlusion is not None else None
+        if occ is None:
             flat = flat.reshape(-1)
+        else:
+            rows, free_len = occ
+            if rows is None:
+                flat = flat[self._visible(variant, free_len)]
+            else:
+                plain = np.ones(n, dtype=bool)
+                plain[rows] = False
+                flat = np.concatenate((flat[plain].reshape(-1), flat[rows][self._visible(variant[rows], free_len)]))
         new = flat[~self._done_flat[flat]]
         if new.size == 0:
             return 0
-        new = np.unique(new)
         self._done_flat[new] = True
         self._seen_flat[new] = True
-        self.n_seen += new.size
-        return int(new.size)
+        if new.size * 64 < self._seen_flat.size:
+            n_new = np.unique(new).size  # hashing a few indices beats counting the grid
+        else:
+            n_new = int(np.count_nonzero(self._seen_flat)) - self.n_seen
+        self.n_seen += n_new
+        return int(n_new)
+
+    def _visible(self, variant: np.ndarray, free_len: np.ndarray) -> np.ndarray:
+        """``(r, P)`` bool: stencil cell closer than the free length of its camera ray."""
+        ray = self._ray[variant]
+        ray += (np.arange(len(variant)) * self.n_rays)[:, None]
+        return self._dist[variant] <= free_len.reshape(-1)[ray]

@@ -46,9 +46,8 @@ def dense_ray_hits(wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, dx: np.ndarra
     front = b >= 0.0
     b -= disc
     out = np.fmin.reduce(b, axis=0, where=front, initial=np.inf)
-    inside = (cc < 0.0).any(axis=0)
-    if inside.any():
-        out[inside] = 0.0
+    if np.minimum.reduce(cc, axis=None) < 0.0:  # some drone starts inside a circle (rare)
+        out[np.logical_or.reduce(cc < 0.0, axis=0)] = 0.0
     return out
 
 
@@ -154,14 +153,13 @@ class CircleIndex:
         self.tree = cKDTree(circles[:, :2]) if self.n else None
         self.brute_force = self.n <= BRUTE_FORCE_MAX_CIRCLES
 
-    def pairs(self, drone_tree: cKDTree, reach: float) -> tuple[np.ndarray, np.ndarray]:
-        """``(i, j)``: drone ``i`` (index into the tree's points) and circle ``j`` whose boundary
-        may come within ``reach`` of it (centre within ``reach + max_r``)."""
+    def pairs(self, drone_tree: cKDTree, reach: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(i, j, d)``: drone ``i`` (index into the tree's points), circle ``j`` whose boundary
+        may come within ``reach`` of it (centre within ``reach + max_r``), centre distance ``d``."""
         if self.tree is None:
-            e = np.zeros(0, dtype=np.intp)
-            return e, e
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0)
         sdm = drone_tree.sparse_distance_matrix(self.tree, reach + self.max_r + 1e-9, output_type="ndarray")
-        return sdm["i"].astype(np.intp), sdm["j"].astype(np.intp)
+        return sdm["i"].astype(np.intp), sdm["j"].astype(np.intp), sdm["v"]
 
     def near(self, point: np.ndarray, reach: float) -> np.ndarray:
         """Indices of circles whose boundary may come within ``reach`` of one ``point``."""

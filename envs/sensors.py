@@ -108,6 +108,8 @@ class SensorSuite:
         self._cam_reach_cc = (self.detection_range + self.cell_size) ** 2 + 2.0 * (
             self.detection_range + self.cell_size
         ) * self._circles.max_r
+        self._pair_reach = max(self.lidar_range, self.detection_range + self.cell_size)
+        self._pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._tree_key: np.ndarray | None = None
         self._tree: cKDTree | None = None
         self._self_slots: dict[int, np.ndarray] = {}
@@ -122,7 +124,19 @@ class SensorSuite:
         if self._tree is None or self._tree_key is None or not np.array_equal(self._tree_key, pos):
             self._tree_key = pos.copy()
             self._tree = cKDTree(self._tree_key)
+            self._pairs = None
         return self._tree
+
+    def _obstacle_pairs(self, pos: np.ndarray, reach: float) -> tuple[np.ndarray, np.ndarray]:
+        """(drone, obstacle) pairs within ``reach`` (+ radius), one tree query per step for all uses."""
+        tree = self._drone_tree(pos)
+        if self._pairs is None:
+            self._pairs = self._circles.pairs(tree, self._pair_reach)
+        i, j, d = self._pairs
+        if reach >= self._pair_reach:
+            return i, j
+        keep = d <= reach + self._circles.max_r + 1e-9
+        return i[keep], j[keep]
 
     # --- coverage -------------------------------------------------------------------------
     @property
@@ -144,42 +158,47 @@ class SensorSuite:
         pos = np.asarray(pos, dtype=np.float64)[:, :2]
         yaw = np.asarray(yaw, dtype=np.float64)
         active = np.asarray(active, dtype=bool)
-        idx = np.flatnonzero(active)
-        if idx.size == 0 or self._circles.n == 0:
-            return self._grid.update(pos[idx], yaw[idx], None)
+        all_pos = pos
+        if not np.logical_and.reduce(active):
+            pos, yaw = pos[active], yaw[active]
+        if len(pos) == 0 or self._circles.n == 0:
+            return self._grid.update(pos, yaw, None)
         grid = self._grid
-        if self._dense(len(pos)):
+        if self._dense(len(all_pos)):
             cx, cy, cr2 = self._circles.x, self._circles.y, self._circles.r2
 
             def occlusion(origins: np.ndarray, yb: np.ndarray) -> np.ndarray:
                 wx = cx[:, None] - origins[None, :, 0]
                 wy = cy[:, None] - origins[None, :, 1]
                 cc = wx * wx + wy * wy - cr2[:, None]
-                rows = np.flatnonzero((cc <= self._cam_reach_cc).any(axis=1))
+                rows = np.logical_or.reduce(cc <= self._cam_reach_cc, axis=1).nonzero()[0]
                 if len(rows) == 0:
                     return None
                 if len(rows) < len(cc):
                     wx, wy, cc = wx[rows], wy[rows], cc[rows]
-                return dense_ray_hits(wx, wy, cc, grid.ray_dx[yb], grid.ray_dy[yb])
+                return None, dense_ray_hits(wx, wy, cc, grid.ray_dx[yb], grid.ray_dy[yb])
 
         else:
             # Pairs from the true positions, with a margin for the snap to the stencil origin.
-            pi, pj = self._circles.pairs(self._drone_tree(pos), self.detection_range + grid.cell_size)
+            pi, pj = self._obstacle_pairs(all_pos, self.detection_range + grid.cell_size)
             local = np.cumsum(active) - 1
             keep = active[pi]
             pi, pj = local[pi[keep]], pj[keep]
 
-            def occlusion(origins: np.ndarray, yb: np.ndarray) -> np.ndarray | None:
+            def occlusion(origins: np.ndarray, yb: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
                 if len(pi) == 0:
                     return None
-                wx = self._circles.x[pj] - origins[pi, 0]
-                wy = self._circles.y[pj] - origins[pi, 1]
-                return fan_pair_hits(
-                    len(origins), pi, wx, wy, self._circles.r2[pj], grid.yaw_bins[yb],
+                c = self._circles
+                wx = c.x[pj] - origins[pi, 0]
+                wy = c.y[pj] - origins[pi, 1]
+                free_len = fan_pair_hits(
+                    len(origins), pi, wx, wy, c.r2[pj], grid.yaw_bins[yb],
                     grid.ray_start, grid.ray_step, grid.n_rays, wrap=False,
                 )
+                rows = np.unique(pi)
+                return rows, free_len[rows]
 
-        return grid.update(pos[idx], yaw[idx], occlusion)
+        return grid.update(pos, yaw, occlusion)
 
     # --- lidar ----------------------------------------------------------------------------
     def lidar(self, pos: np.ndarray, yaw: np.ndarray, active: np.ndarray) -> np.ndarray:
@@ -216,7 +235,7 @@ class SensorSuite:
             slots = self._self_slots[n] = (c.n + np.arange(n)) * n + np.arange(n)
         cc.reshape(-1)[slots] = np.inf
         # Drop circles out of every drone's reach (D - r > range): fewer rows for the kernel.
-        rows = np.flatnonzero((cc <= self._lidar_reach_cc).any(axis=1))
+        rows = np.logical_or.reduce(cc <= self._lidar_reach_cc, axis=1).nonzero()[0]
         if len(rows) < len(cc):
             wx, wy, cc = wx[rows], wy[rows], cc[rows]
         return dense_ray_hits(wx, wy, cc, dx, dy)
@@ -225,7 +244,7 @@ class SensorSuite:
         """Rays against the obstacles and active drones found near each drone by KD-trees."""
         c = self._circles
         tree = self._drone_tree(pos)
-        oi, oj = c.pairs(tree, self.lidar_range)
+        oi, oj = self._obstacle_pairs(pos, self.lidar_range)
         dp = tree.query_pairs(self.lidar_range + self.drone_radius + 1e-9, output_type="ndarray")
         di = np.concatenate((dp[:, 0], dp[:, 1]))
         dj = np.concatenate((dp[:, 1], dp[:, 0]))
@@ -276,12 +295,16 @@ class SensorSuite:
             kq = min(m + 1, act.size)
             _, idx = cKDTree(pos3[act]).query(pos3, k=kq)
             gid = act[idx.reshape(n, kq)]
-            keep = gid != rows  # drop the drone itself (at most one slot per row)
-            order = np.argsort(~keep, axis=1, kind="stable")[:, : min(m, kq)]
-            gid = gid[rows, order]
-            valid = keep[rows, order]
+            # Drop the drone itself (at most one slot per row): slot c is taken from column
+            # c + (number of self slots in columns <= c).
+            k = min(m, kq)
+            is_self = gid == rows
+            cols = np.arange(k) + np.cumsum(is_self, axis=1)[:, :k]
+            valid = cols < kq  # fewer active drones than slots: the last one may run out
+            np.minimum(cols, kq - 1, out=cols)
+            gid = gid[rows, cols]
+            valid &= gid != rows
             rel = pos3[gid] - pos3[:, None, :]
-            k = gid.shape[1]
         out[:, :k, :3] = rel * valid[:, :, None]
         out[:, :k, 3] = valid
         return out

@@ -301,19 +301,23 @@ def test_nearest_teammates_order_values_and_padding():
     assert suite(n_teammates=3).nearest_teammates(pos[:1], ones(1)).sum() == 0
 
 
-def test_nearest_teammates_tree_path_matches_brute_force():
+@pytest.mark.parametrize("p_active", [0.7, 0.03])
+def test_nearest_teammates_tree_path_matches_brute_force(p_active):
     rng = np.random.default_rng(11)
     n = DRONE_TREE_MIN_N + 40
     pos = np.c_[rng.uniform(0, 50, (n, 2)), rng.uniform(0, 3, n)]
-    active = rng.random(n) < 0.7
+    active = rng.random(n) < p_active
+    active[:2] = True, False
     t = suite(n_teammates=4).nearest_teammates(pos, active)
     for i in range(n):
         d = np.linalg.norm(pos - pos[i], axis=1)
         d[i] = np.inf
         d[~active] = np.inf
         order = np.argsort(d)[:4]
-        np.testing.assert_allclose(t[i, :, :3], pos[order] - pos[i])
-        np.testing.assert_array_equal(t[i, :, 3], 1.0)
+        valid = np.isfinite(d[order])
+        np.testing.assert_allclose(t[i, :, :3], (pos[order] - pos[i]) * valid[:, None])
+        np.testing.assert_array_equal(t[i, :, 3], valid)
+    assert (t[:, :, 3] == 0).any() == (p_active < 0.5)  # the sparse case exercises the padding
 
 
 # --- validation ------------------------------------------------------------------------------
