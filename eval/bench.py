@@ -1,0 +1,70 @@
+"""``swarmzoo-bench``: the env throughput bench and, with ``--planners``, the GMP planner bench.
+
+    swarmzoo-bench [--planners] [--quick] [--json PATH]
+
+The benches live in `swarmzoo.eval.bench_env` (``run_env_bench`` / ``format_env_bench``) and
+`swarmzoo.eval.bench_planners` (``run_planner_bench`` / ``format_planner_bench``); they are
+imported only when run, so a missing one is reported clearly instead of breaking the command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+
+def _load(module: str, *names: str) -> tuple[Callable[..., Any], ...]:
+    """The named functions of ``module``; a clear error when the bench is not there."""
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise RuntimeError(f"{module} is not available ({exc}); that bench cannot run") from exc
+    missing = [n for n in names if not hasattr(mod, n)]
+    if missing:
+        raise RuntimeError(f"{module} has no {', '.join(missing)}; that bench cannot run")
+    return tuple(getattr(mod, n) for n in names)
+
+
+def run(planners: bool, quick: bool) -> tuple[dict[str, Any], list[str]]:
+    """Run the selected benches; returns (results, text blocks)."""
+    results: dict[str, Any] = {}
+    texts: list[str] = []
+    run_env, fmt_env = _load("swarmzoo.eval.bench_env", "run_env_bench", "format_env_bench")
+    env_kw: dict[str, Any] = {"seconds_per_case": 0.5, "sizes": (6, 64)} if quick else {}
+    results["env"] = run_env(**env_kw)
+    texts.append(fmt_env(results["env"]))
+    if planners:
+        run_pl, fmt_pl = _load("swarmzoo.eval.bench_planners", "run_planner_bench",
+                               "format_planner_bench")
+        pl_kw: dict[str, Any] = {"repeats_small": 3, "repeats_large": 1} if quick else {}
+        results["planners"] = run_pl(**pl_kw)
+        texts.append(fmt_pl(results["planners"]))
+    return results, texts
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="swarmzoo-bench",
+                                description="Env throughput bench (and the planner bench).")
+    p.add_argument("--planners", action="store_true", help="also run the GMP planner bench")
+    p.add_argument("--quick", action="store_true", help="short runs (smoke test)")
+    p.add_argument("--json", type=Path, default=None, help="write the results to this file")
+    args = p.parse_args(argv)
+    try:
+        results, texts = run(args.planners, args.quick)
+    except RuntimeError as exc:
+        print(f"swarmzoo-bench: {exc}", file=sys.stderr)
+        return 1
+    print("\n\n".join(texts))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2, default=str) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,338 @@
+"""``swarmzoo-leaderboard``: every registered policy on the benchmark suite, held-out test seeds.
+
+    swarmzoo-leaderboard [--seeds N] [--out DIR] [--workers N] [--ray ADDR]
+                         [--policies a b ...] [--scenarios x y ...] [--exact-timings]
+
+Writes ``leaderboard.md``, ``leaderboard.json`` and ``leaderboard.png`` (bar chart) to ``--out``
+(default ``eval/results/``), plus ``leaderboard_timings.json`` (machine-dependent timings).
+
+Protocol (DESIGN.md, "Evaluation protocol"): policies come from the registry only; seeds are the
+held-out **test** range starting at `TEST_SEED_START` (development uses `DEV_SEEDS`); every row
+states its seed count (the large swarm runs fewer seeds, `SUITE`); success has a Wilson interval,
+times a bootstrap interval of the IQM over successful episodes. A policy that fails to construct
+or crashes on a scenario gets a row saying so.
+
+Reproducibility: ``leaderboard.md`` and ``leaderboard.json`` are bit-identical for the same
+seeds, policies and code, because they hold no timestamps and no raw timings. Planner CPU time
+*is* a timing, so those files show it as a decade bucket (``"10–100 ms"``); exact CPU and wall
+times go to ``leaderboard_timings.json`` (``--exact-timings`` puts exact CPU values in the table
+too, giving up bit-identity).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from swarmzoo.eval.cli import _fmt_iv, _json_safe, available_policies, available_scenarios
+from swarmzoo.eval.metrics import EpisodeRecord, aggregate
+from swarmzoo.eval.runner import EpisodeError, EpisodeSpec, run_batch
+
+DEV_SEEDS = range(0, 10_000)
+TEST_SEED_START = 1_000_000
+DEFAULT_SEEDS = 20
+DEFAULT_OUT = Path("eval/results")
+GAP_TARGET = 1.5
+
+
+@dataclass(frozen=True)
+class SuiteEntry:
+    """A leaderboard scenario; ``max_seeds`` caps the seed count (large swarms)."""
+
+    scenario: str
+    note: str
+    max_seeds: int | None = None
+
+
+SUITE: tuple[SuiteEntry, ...] = (
+    SuiteEntry("find_target_9x10", "Table I, paper target"),
+    SuiteEntry("find_target_20x20", "Table I, paper target"),
+    SuiteEntry("explore_20x30", "Table I"),
+    SuiteEntry("find_target_20x20_random_target", "random target position"),
+    SuiteEntry("find_target_20x20_clustered", "clustered takeoff"),
+    SuiteEntry("explore_20x30_clustered", "clustered takeoff"),
+    SuiteEntry("explore_20x30_failure", "one drone fails mid-mission"),
+    SuiteEntry("explore_20x30_lossy", "30% message loss"),
+    SuiteEntry("explore_swarm_64", "large swarm (64 drones)", max_seeds=5),
+)
+
+COLUMNS = ("policy", "success [95% CI]", "mission time IQM (s) [CI]", "time to find IQM (s) [CI]",
+           "coverage", "path length (m)", "collisions", "gap to bound (IQM)",
+           "planner CPU / episode", "seeds")
+
+
+def cpu_bucket(ms: float) -> str:
+    """Decade bucket of a CPU time in ms (coarse, so regeneration stays bit-identical)."""
+    if not math.isfinite(ms):
+        return "n/a"
+    edges = [(1.0, "<1 ms"), (10.0, "1–10 ms"), (100.0, "10–100 ms"), (1000.0, "0.1–1 s"),
+             (10_000.0, "1–10 s"), (100_000.0, "10–100 s")]
+    for edge, label in edges:
+        if ms < edge:
+            return label
+    return "≥100 s"
+
+
+def seeds_for(entry: SuiteEntry, n: int) -> list[int]:
+    """The held-out test seeds of a suite entry."""
+    count = n if entry.max_seeds is None else min(n, entry.max_seeds)
+    return list(range(TEST_SEED_START, TEST_SEED_START + count))
+
+
+def _row(policy: str, entry: SuiteEntry, seeds: list[int],
+         results: list[EpisodeRecord | EpisodeError]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(deterministic row, timing row) of one policy on one scenario."""
+    errors = [r for r in results if isinstance(r, EpisodeError)]
+    records = [r for r in results if isinstance(r, EpisodeRecord)]
+    row: dict[str, Any] = {"policy": policy, "scenario": entry.scenario,
+                           "seeds": {"start": seeds[0], "count": len(seeds)}}
+    timing = {"policy": policy, "scenario": entry.scenario,
+              "plan_cpu_ms": None, "episode_wall_s": None}
+    if errors:
+        first = min(errors, key=lambda e: e.seed)
+        row["error"] = f"{len(errors)}/{len(seeds)} episodes raised; seed {first.seed}: " \
+                       f"{first.message}"
+        row["aggregates"] = None
+        return row, timing
+    agg = aggregate(records)
+    cpu = agg.pop("plan_cpu_ms")
+    row["aggregates"] = agg
+    row["cpu_bucket"] = cpu_bucket(cpu)
+    timing["plan_cpu_ms"] = cpu
+    timing["episode_wall_s"] = sum(r.wall_s for r in records) / len(records)
+    return row, timing
+
+
+def run_leaderboard(policies: list[str], suite: tuple[SuiteEntry, ...], n_seeds: int, *,
+                    workers: int | None = None, ray: str | None = None,
+                    progress: bool = True, max_steps: int | None = None
+                    ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Run every policy on every suite entry (one shared pool); rows in suite x policy order."""
+    specs: list[EpisodeSpec] = []
+    for entry in suite:
+        for pol in policies:
+            specs += [EpisodeSpec(pol, entry.scenario, s, max_steps=max_steps)
+                      for s in seeds_for(entry, n_seeds)]
+    results = run_batch(specs, workers=workers, ray=ray, progress=progress,
+                        desc="leaderboard", errors="return")
+    by_key: dict[tuple[str, str], list[Any]] = {}
+    for spec, res in zip(specs, results):
+        by_key.setdefault((spec.policy, spec.scenario), []).append(res)
+    rows, timings = [], []
+    for entry in suite:
+        for pol in policies:
+            row, timing = _row(pol, entry, seeds_for(entry, n_seeds),
+                               by_key[(pol, entry.scenario)])
+            rows.append(row)
+            timings.append(timing)
+    return rows, timings
+
+
+def _est(row: dict[str, Any], *path: str) -> float:
+    x: Any = row.get("aggregates")
+    for p in path:
+        if not isinstance(x, dict):
+            return math.nan
+        x = x.get(p)
+    return math.nan if x is None else float(x)
+
+
+def _sort_key(row: dict[str, Any]) -> tuple:
+    """Errors last; then higher success, then lower mission time IQM, then name."""
+    if row.get("aggregates") is None:
+        return (1, 0.0, math.inf, row["policy"])
+    t = _est(row, "mission_time_s", "iqm", "estimate")
+    return (0, -_est(row, "success", "estimate"), t if math.isfinite(t) else math.inf,
+            row["policy"])
+
+
+def _table_line(row: dict[str, Any], cpu: str) -> str:
+    n = row["seeds"]["count"]
+    if row.get("aggregates") is None:
+        return f"| {row['policy']} | error: {row['error']} |" + " |" * (len(COLUMNS) - 3) \
+            + f" {n} |"
+    a = row["aggregates"]
+    cells = [row["policy"], _fmt_iv(a["success"], "{:.0%}"),
+             _fmt_iv(a["mission_time_s"]["iqm"]), _fmt_iv(a["time_to_find_s"]["iqm"]),
+             _fmt_iv({**a["coverage"], "lo": None}, "{:.1%}"),
+             _fmt_iv({**a["path_length_m"], "lo": None}, "{:.0f}"),
+             _fmt_iv({**a["collisions"], "lo": None}, "{:.2f}"),
+             _fmt_iv({**a["gap"]["iqm"], "lo": None}, "{:.2f}"), cpu, str(n)]
+    return "| " + " | ".join(c.replace("|", "/") for c in cells) + " |"
+
+
+def scenario_note(mission: str, rows: list[dict[str, Any]]) -> str:
+    """Says whether some policy is within `GAP_TARGET` of the bound, and why not if none is."""
+    gaps = [(_est(r, "gap", "iqm", "estimate"), r["policy"]) for r in rows]
+    gaps = [g for g in gaps if math.isfinite(g[0])]
+    if not gaps:
+        return "No policy succeeded, so no gap to the lower bound."
+    best, who = min(gaps)
+    if best <= GAP_TARGET:
+        return f"Best gap to the lower bound: {who} at {best:.2f}x (within {GAP_TARGET}x)."
+    why = ("the bound sends the nearest drone straight to the true target, which no policy "
+           "knows, and ignores the camera cone and yaw scans"
+           if mission == "find_target" else
+           "the bound only needs every required cell within camera range of some path (farthest "
+           "cell, swath area and a shared tour); it ignores the camera's 84° cone, the yaw "
+           "scans and obstacle detours that every real sweep pays")
+    return (f"Best gap to the lower bound: {who} at {best:.2f}x, above {GAP_TARGET}x because "
+            f"{why}.")
+
+
+def compare(rows: list[dict[str, Any]], baseline: str = "gmp_paper") -> str | None:
+    """Best policy's mission time IQM against ``baseline`` with an interval-overlap verdict."""
+    base = next((r for r in rows if r["policy"] == baseline), None)
+    ok = [r for r in rows if math.isfinite(_est(r, "mission_time_s", "iqm", "estimate"))]
+    if base is None or base not in ok:
+        return None
+    best = min(ok, key=lambda r: (_est(r, "mission_time_s", "iqm", "estimate"), r["policy"]))
+    if best is base:
+        return f"{baseline} has the lowest mission time IQM."
+    b = base["aggregates"]["mission_time_s"]["iqm"]
+    x = best["aggregates"]["mission_time_s"]["iqm"]
+    cut = 1.0 - x["estimate"] / b["estimate"]
+    overlap = not (x["hi"] < b["lo"] or b["hi"] < x["lo"])
+    return (f"{best['policy']} vs {baseline}: mission time IQM {x['estimate']:.1f} s vs "
+            f"{b['estimate']:.1f} s ({cut:+.0%} cut); intervals "
+            f"{'overlap' if overlap else 'do not overlap'}.")
+
+
+def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n_seeds: int,
+                    policies: list[str], cpu_cells: dict[tuple[str, str], str]) -> str:
+    lines = [
+        "# swarmzoo leaderboard",
+        "",
+        "Generated by `swarmzoo-leaderboard` from the policy registry; do not edit by hand.",
+        f"Held-out test seeds start at {TEST_SEED_START:,}; up to {n_seeds} seeds per row "
+        "(the seed count of each row is in its last column).",
+        "Success: Wilson 95% interval. Times: interquartile mean over the successful episodes "
+        "with a 95% percentile-bootstrap interval. Coverage, path length (team total) and "
+        "collisions: means over all episodes. Gap: mission time / provable lower bound "
+        "(`swarmzoo.eval.lower_bound`), IQM over successful episodes. Planner CPU: process CPU "
+        "time inside the policy per episode, as a decade bucket (exact values in "
+        "`leaderboard_timings.json`; they depend on the machine). A claim that one policy beats "
+        "another needs non-overlapping intervals.",
+        "",
+        f"Policies: {', '.join(policies)}.",
+    ]
+    header = "| " + " | ".join(COLUMNS) + " |"
+    sep = "|" + "|".join("---" for _ in COLUMNS) + "|"
+    for entry in suite:
+        srows = sorted((r for r in rows if r["scenario"] == entry.scenario), key=_sort_key)
+        bounds = [_est(r, "lower_bound_s", "estimate") for r in srows]
+        bounds = [b for b in bounds if math.isfinite(b)]
+        bound_txt = f"; mean lower bound {bounds[0]:.1f} s" if bounds else ""
+        lines += ["", f"## {entry.scenario}", "", f"{entry.note}{bound_txt}.", "", header, sep]
+        lines += [_table_line(r, cpu_cells[(r["policy"], r["scenario"])]) for r in srows]
+        mission = "find_target" if entry.scenario.startswith("find_target") else "explore"
+        lines += ["", scenario_note(mission, srows)]
+        cmp_txt = compare(srows)
+        if cmp_txt:
+            lines += ["", cmp_txt]
+    return "\n".join(lines) + "\n"
+
+
+def write_leaderboard(out: Path, rows: list[dict[str, Any]], timings: list[dict[str, Any]],
+                      suite: tuple[SuiteEntry, ...], n_seeds: int, policies: list[str],
+                      exact_timings: bool = False, chart: bool = True) -> dict[str, Path]:
+    """Write the md/json/png/timings files; returns their paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    tmap = {(t["policy"], t["scenario"]): t for t in timings}
+    cpu_cells: dict[tuple[str, str], str] = {}
+    for r in rows:
+        key = (r["policy"], r["scenario"])
+        if exact_timings and tmap[key]["plan_cpu_ms"] is not None:
+            cpu_cells[key] = f"{tmap[key]['plan_cpu_ms']:.1f} ms"
+        else:
+            cpu_cells[key] = r.get("cpu_bucket", "n/a")
+    doc = {
+        "generator": "swarmzoo-leaderboard",
+        "test_seed_start": TEST_SEED_START,
+        "seeds_per_row": n_seeds,
+        "suite": [{"scenario": e.scenario, "note": e.note, "max_seeds": e.max_seeds}
+                  for e in suite],
+        "policies": policies,
+        "rows": rows,
+    }
+    if exact_timings:
+        doc["timings"] = timings
+    paths = {"md": out / "leaderboard.md", "json": out / "leaderboard.json",
+             "timings": out / "leaderboard_timings.json"}
+    paths["md"].write_text(render_markdown(rows, suite, n_seeds, policies, cpu_cells),
+                           encoding="utf-8")
+    paths["json"].write_text(json.dumps(_json_safe(doc), indent=1, allow_nan=False,
+                                        ensure_ascii=False) + "\n", encoding="utf-8")
+    paths["timings"].write_text(json.dumps(_json_safe({"rows": timings}), indent=1) + "\n")
+    if chart:
+        from swarmzoo.eval.plots import plot_leaderboard
+
+        ok = [r for r in rows if r.get("aggregates")]
+        if ok:
+            paths["png"] = plot_leaderboard(rows, out / "leaderboard.png")
+    return paths
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="swarmzoo-leaderboard",
+                                description="Every registered policy on the benchmark suite "
+                                            "over the held-out test seeds.")
+    p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
+                   help=f"seeds per row (default {DEFAULT_SEEDS}; large swarms fewer)")
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes")
+    p.add_argument("--ray", default=None, metavar="auto|ADDR|local", help="run on Ray")
+    p.add_argument("--policies", nargs="+", default=None,
+                   help="registered policies to include (default: all)")
+    p.add_argument("--scenarios", nargs="+", default=None,
+                   help="suite scenarios to include (default: the whole suite)")
+    p.add_argument("--max-steps", type=int, default=None, help="cut episodes at this many steps")
+    p.add_argument("--exact-timings", action="store_true",
+                   help="exact CPU times in the table and JSON (not bit-reproducible)")
+    p.add_argument("--no-chart", action="store_true", help="skip leaderboard.png")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.seeds < 1:
+        parser.error(f"--seeds must be >= 1, got {args.seeds}")
+    registered = available_policies()
+    if not registered:
+        parser.error("the policy registry (swarmzoo.baselines.registry) is not available")
+    policies = registered if args.policies is None else list(args.policies)
+    unknown = [p for p in policies if p not in registered]
+    if unknown:
+        parser.error(f"unknown policies {unknown}; valid policies: {', '.join(registered)}")
+    suite = SUITE
+    if args.scenarios is not None:
+        names = [e.scenario for e in SUITE]
+        bad = [s for s in args.scenarios if s not in names]
+        if bad:
+            parser.error(f"unknown suite scenarios {bad}; the suite is: {', '.join(names)}")
+        suite = tuple(e for e in SUITE if e.scenario in args.scenarios)
+    missing = [e.scenario for e in suite if e.scenario not in available_scenarios()]
+    if missing:
+        parser.error(f"scenarios {missing} are not registered in swarmzoo.envs")
+    t0 = time.perf_counter()
+    rows, timings = run_leaderboard(policies, suite, args.seeds, workers=args.workers,
+                                    ray=args.ray, progress=not args.no_progress,
+                                    max_steps=args.max_steps)
+    paths = write_leaderboard(args.out, rows, timings, suite, args.seeds, policies,
+                              exact_timings=args.exact_timings, chart=not args.no_chart)
+    for p in paths.values():
+        print(f"wrote {p}")
+    print(f"{len(rows)} rows in {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,57 @@
+"""swarmzoo-eval: name validation, summary, JSON consistent with the records."""
+
+import json
+import math
+
+import pytest
+
+from swarmzoo.eval import cli
+from swarmzoo.eval.metrics import EpisodeRecord
+
+
+def test_unknown_policy_is_a_usage_error_listing_valid_names(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--policy", "no_such_policy", "--scenario", "find_target_9x10"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "unknown policy 'no_such_policy'" in err
+    assert "gmp_paper" in err and "random" in err
+    assert "Traceback" not in err
+
+
+def test_unknown_scenario_is_a_usage_error_listing_valid_names(capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--policy", "random", "--scenario", "moon_base"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "unknown scenario 'moon_base'" in err and "explore_20x30" in err
+
+
+def test_json_records_and_aggregates(tmp_path, capsys):
+    out = tmp_path / "res.json"
+    rc = cli.main(["--policy", "gmp_paper", "--scenario", "find_target_9x10", "--seeds", "2",
+                   "--seed-start", "5", "--json", str(out), "--workers", "1", "--no-progress"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "success" in text and "mission time IQM" in text and "gap to bound" in text
+    doc = json.loads(out.read_text())
+    assert set(doc) == {"policy", "scenario", "seeds", "aggregates", "records"}
+    assert doc["policy"] == "gmp_paper" and doc["scenario"] == "find_target_9x10"
+    recs = [EpisodeRecord.from_dict(r) for r in doc["records"]]
+    assert [r.seed for r in recs] == [5, 6]
+    keys = {"policy", "scenario", "seed", "success", "mission_time_s", "time_to_find_s",
+            "coverage", "path_length_m", "collisions", "plan_cpu_ms"}
+    assert keys <= set(doc["records"][0])
+    agg = doc["aggregates"]
+    assert agg["n_episodes"] == 2
+    assert agg["success"]["estimate"] == pytest.approx(sum(r.success for r in recs) / 2)
+    times = [r.mission_time_s for r in recs if r.success]
+    if times:
+        assert agg["mission_time_s"]["mean"]["estimate"] == pytest.approx(sum(times) / len(times))
+    assert agg["coverage"]["estimate"] == pytest.approx(sum(r.coverage for r in recs) / 2)
+    assert agg["plan_cpu_ms"] == pytest.approx(sum(r.plan_cpu_ms for r in recs) / 2)
+    for r in recs:
+        if r.success:
+            assert r.mission_time_s >= r.lower_bound_s > 0
+        else:
+            assert math.isnan(r.mission_time_s)

@@ -1,0 +1,70 @@
+"""A tiny leaderboard: md + json written, rows per policy, bit-identical regeneration."""
+
+import json
+
+import pytest
+
+from swarmzoo.eval import leaderboard as lbm
+
+ARGS = ["--seeds", "2", "--policies", "random", "gmp_paper", "--scenarios", "find_target_9x10",
+        "--workers", "1", "--no-progress", "--no-chart"]
+
+
+@pytest.fixture(scope="module")
+def two_runs(tmp_path_factory):
+    a = tmp_path_factory.mktemp("a")
+    b = tmp_path_factory.mktemp("b")
+    assert lbm.main(ARGS + ["--out", str(a)]) == 0
+    assert lbm.main(ARGS + ["--out", str(b)]) == 0
+    return a, b
+
+
+def test_tiny_leaderboard_is_bit_identical(two_runs):
+    a, b = two_runs
+    for name in ("leaderboard.md", "leaderboard.json"):
+        assert (a / name).read_bytes() == (b / name).read_bytes(), name
+
+
+def test_tiny_leaderboard_content(two_runs):
+    a, _ = two_runs
+    doc = json.loads((a / "leaderboard.json").read_text())
+    assert doc["test_seed_start"] == lbm.TEST_SEED_START == 1_000_000
+    rows = {r["policy"]: r for r in doc["rows"]}
+    assert set(rows) == {"random", "gmp_paper"}
+    for r in rows.values():
+        assert r["scenario"] == "find_target_9x10"
+        assert r["seeds"] == {"start": 1_000_000, "count": 2}
+        assert r["aggregates"]["seeds"] == [1_000_000, 1_000_001]
+        assert "plan_cpu_ms" not in r["aggregates"]  # timings live in the timings file
+    md = (a / "leaderboard.md").read_text()
+    assert "## find_target_9x10" in md and "| gmp_paper |" in md and "| random |" in md
+    # gmp_paper outranks random (sorted by success, then time).
+    assert md.index("| gmp_paper |") < md.index("| random |")
+    timings = json.loads((a / "leaderboard_timings.json").read_text())
+    assert all(t["plan_cpu_ms"] > 0 for t in timings["rows"])
+
+
+def test_crashing_policy_gets_an_error_row(monkeypatch, tmp_path):
+    from swarmzoo.baselines import registry
+
+    def broken(seed=0, **kw):
+        raise RuntimeError("cannot build")
+
+    monkeypatch.setitem(registry.POLICIES, "broken_policy", broken)
+    suite = (lbm.SuiteEntry("find_target_9x10", "t"),)
+    rows, timings = lbm.run_leaderboard(["broken_policy", "random"], suite, 1, workers=1,
+                                        progress=False, max_steps=20)
+    assert rows[0]["aggregates"] is None and "cannot build" in rows[0]["error"]
+    assert rows[1]["aggregates"]["n_episodes"] == 1
+    paths = lbm.write_leaderboard(tmp_path, rows, timings, suite, 1,
+                                  ["broken_policy", "random"], chart=False)
+    assert "error: 1/1 episodes raised" in paths["md"].read_text()
+
+
+def test_cpu_bucket_and_seeds():
+    assert lbm.cpu_bucket(0.5) == "<1 ms" and lbm.cpu_bucket(42.0) == "10–100 ms"
+    assert lbm.cpu_bucket(2e5) == "≥100 s"
+    big = next(e for e in lbm.SUITE if e.scenario == "explore_swarm_64")
+    assert len(lbm.seeds_for(big, 20)) == big.max_seeds < 20
+    assert all(s >= lbm.TEST_SEED_START for s in lbm.seeds_for(big, 20))
+    assert max(lbm.DEV_SEEDS) < lbm.TEST_SEED_START
