@@ -42,8 +42,8 @@ def step_rewards(w: RewardWeights, new_coverage_frac: float, first_detection: bo
         team += w.success
     r = w.collision * collisions.astype(np.float64)
     r += team + w.time
-    if crashed.any():
+    if np.count_nonzero(crashed):
         r += w.crash * crashed
-    if landed_goal.any():
+    if np.count_nonzero(landed_goal):
         r += w.landed_home * landed_goal
     return r

@@ -18,7 +18,7 @@ from swarmzoo.envs.scenario_registry import load_scenario
 from swarmzoo.envs.sensors import SensorSuite
 from swarmzoo.envs.world import CRASHED, FAILED, FLYING, LANDED, STATE_NAMES, World
 
-_ONE_HOT = np.eye(len(FLIGHT_STATES), dtype=np.float32)
+_ONE_HOT = np.eye(len(FLIGHT_STATES))
 
 
 class UavSwarmEnv(ParallelEnv):
@@ -188,9 +188,13 @@ class UavSwarmEnv(ParallelEnv):
         self._traj[0] = self.world.pos
         self._traj_len = 1
         self._cmd = np.zeros((self.n, 4))
-        obs = self._observe(first=True)
-        metrics = self._metrics()
-        infos = self._infos([[] for _ in range(self.n)], metrics)
+        self._dt = ph.dt
+        self._max_steps = cfg.max_steps
+        self._weights = ph.rewards
+        self._no_target = np.zeros((self.n, 4))
+        self._prog = np.zeros((self.n, 3))
+        obs = self._observe()
+        infos = self._infos([[] for _ in range(self.n)], self.agents)
         return {a: obs[i] for i, a in enumerate(self.agents)}, infos
 
     def _draw_faults(self, rng: np.random.Generator) -> list[tuple[float, int]]:
@@ -210,28 +214,20 @@ class UavSwarmEnv(ParallelEnv):
         except (KeyError, ValueError, TypeError):
             arr = None
         if arr is None or arr.shape != (len(live), self._act_dim):
-            for a in live:
-                if a not in actions:
-                    raise ValueError(f"actions: missing action for live agent {a!r}; every "
-                                     f"agent in env.agents needs one")
-                try:
-                    v = np.asarray(actions[a], dtype=np.float64)
-                except (ValueError, TypeError):
-                    raise ValueError(f"actions[{a!r}]: not numeric: {actions[a]!r}") from None
-                if v.shape != (self._act_dim,):
-                    raise ValueError(f"actions[{a!r}]: shape {v.shape}, expected "
-                                     f"({self._act_dim},) = {self._act_names()}")
-            raise ValueError("actions: could not be stacked")  # pragma: no cover
+            self._explain_bad_actions(actions)
         if len(actions) != len(live):
             for a in actions:
                 if a not in self._index:
                     raise ValueError(f"actions: unknown agent {a!r}; agents are "
                                      f"{self.possible_agents}")
-        if not np.isfinite(arr).all():
+        if np.count_nonzero(np.isfinite(arr)) != arr.size:
             bad = live[int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])]
             raise ValueError(f"actions[{bad!r}]: NaN or inf in {actions[bad]!r}; actions must be "
                              f"finite (values outside [-1, 1] are clipped)")
-        np.clip(arr, -1.0, 1.0, out=arr)
+        np.minimum(arr, 1.0, out=arr)
+        np.maximum(arr, -1.0, out=arr)
+        if len(live) == self.n and self._act_dim == 4:
+            return arr
         cmd = self._cmd
         cmd.fill(0.0)
         if self._act_dim == 4:
@@ -241,66 +237,90 @@ class UavSwarmEnv(ParallelEnv):
             cmd[self._live, 3] = arr[:, 2]
         return cmd
 
-    def _act_names(self) -> str:
-        return "[vx, vy, yaw_rate]" if self._act_dim == 3 else "[vx, vy, vz, yaw_rate]"
+    def _explain_bad_actions(self, actions: dict[str, Any]) -> None:
+        for a in self.agents:
+            if a not in actions:
+                raise ValueError(f"actions: missing action for live agent {a!r}; every agent in "
+                                 f"env.agents needs one")
+            try:
+                v = np.asarray(actions[a], dtype=np.float64)
+            except (ValueError, TypeError):
+                raise ValueError(f"actions[{a!r}]: not numeric: {actions[a]!r}") from None
+            if v.shape != (self._act_dim,):
+                names = "[vx, vy, yaw_rate]" if self._act_dim == 3 else "[vx, vy, vz, yaw_rate]"
+                raise ValueError(f"actions[{a!r}]: shape {v.shape}, expected "
+                                 f"({self._act_dim},) = {names}")
+        raise ValueError("actions: could not be stacked into an array")  # pragma: no cover
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         if not self.agents:
             raise RuntimeError("step() called with no live agents; call reset()")
         cmd = self._parse_actions(actions)
         w = self.world
-        ev = w.step(cmd)
+        took_off, landed, coll, crashed = w.step(cmd)
         self._steps += 1
-        t = self._steps * self.config.physics.dt
+        t = self._steps * self._dt
         failed = None
         while self._faults and self._faults[0][0] <= t + 1e-9:
             _, i = self._faults.pop(0)
             if w.fail(i):
                 failed = np.zeros(self.n, dtype=bool) if failed is None else failed
                 failed[i] = True
-        n_seen_before = self.sensors.coverage_fraction
+        cov_before = self.sensors.coverage_fraction
         obs = self._observe()
-        new_cov = self.sensors.coverage_fraction - n_seen_before
+        new_cov = self.sensors.coverage_fraction - cov_before
         first_det = False
         vis = self._vis
-        if vis is not None and vis.any():
+        newly_seen = None
+        if vis is not None and np.count_nonzero(vis):
             if not self._target_found:
                 self._target_found, first_det, self._time_to_find = True, True, t
-        newly_seen = None
-        if vis is not None:
             newly_seen = vis & ~self._seen_target
             self._seen_target |= vis
-        landed_goal = self._landed_goal(ev["landed"])
-        self._success = success = self._check_success()
-        rew = step_rewards(self.config.physics.rewards, new_cov, first_det, success,
-                           ev["collisions"], ev["crashed"], landed_goal)
+        no = w.no_events
+        goal_landed, success = no, False
+        if self._goal_met():
+            goal_landed = self._landed_goal(landed)
+            success = self._check_success()
+        self._success = success
+        rew = step_rewards(self._weights, new_cov, first_det, success, coll, crashed,
+                           goal_landed)
         self._record_traj()
-        # Events.
+        # Events (lists built only for agents that have some).
         events: list[list[str]] = [[] for _ in range(self.n)]
-        for name, mask in (("took_off", ev["took_off"]), ("landed", ev["landed"]),
-                           ("collision", ev["collisions"] > 0), ("crashed", ev["crashed"]),
-                           ("failed", failed), ("target_detected", newly_seen)):
-            if mask is not None and mask.any():
-                for i in np.flatnonzero(mask):
-                    events[i].append(name)
-        out_now = (w.state >= CRASHED) & self._live
-        truncate = self._steps >= self.config.max_steps
+        if (took_off is not no or landed is not no or coll is not w.no_collisions
+                or failed is not None or newly_seen is not None):
+            for name, mask in (("took_off", took_off), ("landed", landed),
+                               ("collision", coll if coll is w.no_collisions else coll > 0),
+                               ("crashed", crashed), ("failed", failed),
+                               ("target_detected", newly_seen)):
+                if mask is not None and mask is not no and np.count_nonzero(mask):
+                    for i in np.flatnonzero(mask).tolist():
+                        events[i].append(name)
         live_names = self.agents
-        idx = [self._index[a] for a in live_names]
-        out_list = out_now.tolist()
-        terminations = {a: success or out_list[i] for a, i in zip(live_names, idx)}
-        truncations = {a: truncate and not terminations[a] for a in live_names}
+        truncate = self._steps >= self._max_steps
+        out_now = None
+        if crashed is not no or failed is not None:
+            out_now = (w.state >= CRASHED) & self._live
         rl = rew.tolist()
-        rewards = {a: rl[i] for a, i in zip(live_names, idx)}
-        observations = {a: obs[i] for a, i in zip(live_names, idx)}
-        metrics = self._metrics()
-        infos = self._infos(events, metrics, live_names)
-        done_all = success or truncate
-        if done_all:
+        if out_now is None and len(live_names) == self.n:
+            terminations = dict.fromkeys(live_names, success)
+            truncations = dict.fromkeys(live_names, truncate and not success)
+            rewards = dict(zip(live_names, rl))
+            observations = dict(zip(live_names, obs))
+        else:
+            idx = [self._index[a] for a in live_names]
+            out_list = out_now.tolist() if out_now is not None else [False] * self.n
+            terminations = {a: success or out_list[i] for a, i in zip(live_names, idx)}
+            truncations = {a: truncate and not terminations[a] for a in live_names}
+            rewards = {a: rl[i] for a, i in zip(live_names, idx)}
+            observations = {a: obs[i] for a, i in zip(live_names, idx)}
+        infos = self._infos(events, live_names)
+        if success or truncate:
             self._end_step[self._live] = self._traj_len
             self._live[:] = False
             self.agents = []
-        elif out_now.any():
+        elif out_now is not None and out_now.any():
             self._end_step[out_now] = self._traj_len
             self._live &= ~out_now
             self.agents = [a for a in live_names if not out_list[self._index[a]]]
@@ -308,50 +328,48 @@ class UavSwarmEnv(ParallelEnv):
 
     # ---- helpers ----------------------------------------------------------------------------
 
-    def _observe(self, first: bool = False) -> np.ndarray:
-        w, s, L = self.world, self.sensors, self.obs_layout
-        active = w.state == FLYING
-        pos3 = np.column_stack((w.pos, w.z))
+    def _observe(self) -> np.ndarray:
+        w, s = self.world, self.sensors
+        active = w.flying
+        pos3 = np.concatenate((w.pos, w.z[:, None]), axis=1)
         lidar = s.lidar(w.pos, w.yaw, active)
+        vis = None
         if self._target is not None:
-            self._vis = vis = s.target_visible(pos3, w.yaw, self._target, active)
-        else:
-            self._vis = vis = None
-        if active.any():
+            vis = s.target_visible(pos3, w.yaw, self._target, active)
+        self._vis = vis
+        if w.n_landed < self.n:
             s.update_coverage(w.pos, w.yaw, active)
         mates = s.nearest_teammates(pos3, w.state <= FLYING)
-        o = np.empty((self.n, L.size), dtype=np.float32)
-        sl = L.slices
-        o[:, 0:3] = pos3
-        o[:, 3] = w.yaw
-        o[:, 4:6] = w.vel
-        o[:, 6] = w.vz
-        o[:, 7] = w.yaw_rate
-        o[:, sl["flight_state"]] = _ONE_HOT[w.state]
-        o[:, sl["lidar"]] = lidar
-        o[:, sl["teammates"]] = mates.reshape(self.n, -1)
-        tg = sl["target"]
-        if vis is not None and vis.any():
-            o[:, tg.start] = vis
+        seen = vis is not None and np.count_nonzero(vis) > 0
+        if seen:
+            tgt = np.zeros((self.n, 4))
+            tgt[:, 0] = vis
             rel = self._target[None, :] - pos3
             rel[~vis] = 0.0
-            o[:, tg.start + 1:tg.stop] = rel
+            tgt[:, 1:] = rel
         else:
-            o[:, tg] = 0.0
-        pg = sl["progress"].start
-        o[:, pg] = self._steps / self.config.max_steps
-        o[:, pg + 1] = s.coverage_fraction
-        o[:, pg + 2] = float(self._target_found or (vis is not None and vis.any()))
-        np.clip(o, self._low, self._high, out=o)
+            tgt = self._no_target
+        prog = self._prog
+        prog[:, 0] = self._steps / self._max_steps
+        prog[:, 1] = s.coverage_fraction
+        prog[:, 2] = 1.0 if (self._target_found or seen) else 0.0
+        o = np.concatenate((pos3, w.yaw[:, None], w.vel, w.vz[:, None], w.yaw_rate[:, None],
+                            _ONE_HOT[w.state], lidar, mates.reshape(self.n, -1), tgt, prog),
+                           axis=1, dtype=np.float32)
+        np.minimum(o, self._high, out=o)
+        np.maximum(o, self._low, out=o)
         return o
 
+    def _goal_met(self) -> bool:
+        """Find Target: target found; Explore: coverage goal reached."""
+        if self.config.mission == "find_target":
+            return self._target_found
+        return self.sensors.coverage_fraction >= self.config.coverage_goal
+
     def _landed_goal(self, landed: np.ndarray) -> np.ndarray:
-        """Agents that land (2D: stop) where the mission wants them, first time after the goal."""
-        w, cfg = self.world, self.config
-        goal = self._target_found if cfg.mission == "find_target" else (
-            self.sensors.coverage_fraction >= cfg.coverage_goal)
-        if not goal:
-            return np.zeros(self.n, dtype=bool)
+        """Agents that land (2D: stop) where the mission wants them, first time after the goal
+        (call only once the goal is met)."""
+        cfg = self.config
         if cfg.physics.mode == "2d":
             landed = self._stopped()
         if cfg.mission == "find_target":
@@ -370,14 +388,12 @@ class UavSwarmEnv(ParallelEnv):
         return np.hypot(d[:, 0], d[:, 1]) <= self.config.home_radius
 
     def _check_success(self) -> bool:
+        """Mission success (call only once the goal is met): every survivor parked."""
         w, cfg = self.world, self.config
+        if cfg.physics.mode != "2d" and w.n_landed == 0:
+            return False
         alive = w.state <= FLYING
         if not alive.any():
-            return False
-        if cfg.mission == "find_target":
-            if not self._target_found:
-                return False
-        elif self.sensors.coverage_fraction < cfg.coverage_goal:
             return False
         parked = self._stopped() if cfg.physics.mode == "2d" else (w.state == LANDED)
         if cfg.mission == "find_target":
@@ -390,24 +406,25 @@ class UavSwarmEnv(ParallelEnv):
         self._traj[self._traj_len] = self.world.pos
         self._traj_len += 1
 
-    def _metrics(self) -> dict[str, Any]:
+    def _metrics(self, path_lengths: list[float] | None = None) -> dict[str, Any]:
         w = self.world
-        return {"time_s": self._steps * self.config.physics.dt,
+        pl = w.path_length.tolist() if path_lengths is None else path_lengths
+        return {"time_s": self._steps * self._dt,
                 "coverage": self.sensors.coverage_fraction,
                 "target_found": self._target_found, "time_to_find_s": self._time_to_find,
-                "success": self._success, "collisions": int(w.collisions.sum()),
-                "path_length_m": float(w.path_length.sum())}
+                "success": self._success, "collisions": w.total_collisions,
+                "path_length_m": sum(pl)}
 
-    def _infos(self, events: list[list[str]], metrics: dict,
-               names: list[str] | None = None) -> dict[str, dict]:
+    def _infos(self, events: list[list[str]], names: list[str]) -> dict[str, dict]:
         w = self.world
-        names = self.agents if names is None else names
         states = w.state.tolist()
         pl = w.path_length.tolist()
         col = w.collisions.tolist()
+        metrics = self._metrics(pl)
+        index = self._index
         out = {}
         for a in names:
-            i = self._index[a]
+            i = index[a]
             out[a] = {"events": events[i], "flight_state": STATE_NAMES[states[i]],
                       "path_length_m": pl[i], "collisions": col[i], "metrics": metrics}
         return out

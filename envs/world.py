@@ -39,6 +39,8 @@ CT_DRONE, CT_OBSTACLE, CT_WALL = 1, 2, 3
 _ACTIVE_FILTER = pymunk.ShapeFilter(categories=0b1, mask=pymunk.ShapeFilter.ALL_MASKS())
 _INACTIVE_FILTER = pymunk.ShapeFilter(categories=0, mask=0)
 _FIELDS = pb.BodyFields.BODY_ID | pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
+_POS_VEL = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
+_VEL = pb.BodyFields.VELOCITY
 _TWO_PI = 2.0 * math.pi
 
 
@@ -96,7 +98,9 @@ class World:
         order = np.array([id_to_drone.get(int(k), -1) for k in ids])
         self._nb = len(order)
         drone_rows = np.flatnonzero(order >= 0)
-        self._rows = drone_rows[np.argsort(order[drone_rows])]  # batch row of drone i
+        rows = drone_rows[np.argsort(order[drone_rows])]  # batch row of drone i
+        # pymunk lists bodies in insertion order: then a slice avoids a gather per step.
+        self._rows = slice(0, n) if np.array_equal(rows, np.arange(n)) else rows
         self._vbuf = np.zeros(2 * self._nb)
         self._vbuf_view = self._vbuf.reshape(-1, 2)
         self._setbuf = pb.Buffer()
@@ -111,12 +115,24 @@ class World:
         self.state = np.full(n, LANDED, dtype=np.int8)
         self.collisions = np.zeros(n, dtype=np.int64)
         self.path_length = np.zeros(n)
+        self.total_collisions = 0
         if self.mode_2d:
             self.state[:] = FLYING
             self.z[:] = self.cruise_altitude
         else:
             for s in self.shapes:
                 s.filter = _INACTIVE_FILTER
+        # Cached masks, updated only on state transitions (rare) instead of every step.
+        self.flying = self.state == FLYING
+        self._fly_f = self.flying[:, None].astype(np.float64)
+        self.n_landed = int((self.state == LANDED).sum())
+        self._rate_scale = np.array([cfg.max_speed, cfg.max_speed,
+                                     0.0 if self.mode_2d else cfg.max_vz, cfg.max_yaw_rate])
+        self.no_events = self._no = np.zeros(n, dtype=bool)
+        self._no.setflags(write=False)
+        self.no_collisions = self._zero_int = np.zeros(n, dtype=np.int64)
+        self._zero_int.setflags(write=False)
+        self._dv_lim = cfg.max_accel * cfg.dt
         self._hits: list[int] = []
         self._dd_now: set[tuple[int, int]] = set()
         self._dd_prev: set[tuple[int, int]] = set()
@@ -145,8 +161,21 @@ class World:
         """(N,) bool: flying drones."""
         return self.state == FLYING
 
+    def _take_off(self, i: int) -> None:
+        self.state[i] = FLYING
+        self.flying[i] = True
+        self._fly_f[i] = 1.0
+        self.n_landed -= 1
+        self.shapes[i].filter = _ACTIVE_FILTER
+
     def _deactivate(self, i: int, state: int) -> None:
+        if self.state[i] == LANDED:
+            self.n_landed -= 1
         self.state[i] = state
+        self.flying[i] = False
+        self._fly_f[i] = 0.0
+        if state == LANDED:
+            self.n_landed += 1
         self.vel[i] = 0.0
         self.vz[i] = 0.0
         self.yaw_rate[i] = 0.0
@@ -163,99 +192,113 @@ class World:
 
     # ---- step -------------------------------------------------------------------------------
 
-    def step(self, cmd: np.ndarray) -> dict[str, np.ndarray]:
+    def step(self, cmd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Advance one ``dt`` under normalised commands ``cmd`` (N, 4) = vx, vy, vz, yaw rate.
 
         ``cmd`` must already be finite and clipped to [-1, 1]; rows of out drones are ignored.
-        Returns per-drone event arrays: ``took_off``, ``landed`` (bool), ``collisions``
-        (int, counted contacts this step), ``crashed`` (bool).
+        Returns per-drone event arrays ``(took_off, landed, collisions, crashed)``: bool, bool,
+        int (counted contacts this step), bool. An array without events is the shared
+        read-only ``self.no_events`` / ``self.no_collisions`` (test with ``is``).
         """
         cfg = self.cfg
         dt = cfg.dt
-        n = self.n
-        state = self.state
-        took_off = np.zeros(n, dtype=bool)
-        if not self.mode_2d:
-            took_off = (state == LANDED) & (cmd[:, 2] > 0.0)
-            if took_off.any():
-                state[took_off] = FLYING
-                for i in np.flatnonzero(took_off):
-                    self.shapes[i].filter = _ACTIVE_FILTER
-        flying = state == FLYING
-        # Horizontal velocity tracker: speed-limited target, acceleration-limited change.
-        v_des = cmd[:, :2] * cfg.max_speed
-        sp = np.sqrt(v_des[:, 0] ** 2 + v_des[:, 1] ** 2)
-        over = sp > cfg.max_speed
-        if over.any():
-            v_des[over] *= (cfg.max_speed / sp[over])[:, None]
-        dv = v_des - self.vel
-        dn = np.sqrt(dv[:, 0] ** 2 + dv[:, 1] ** 2)
-        lim = cfg.max_accel * dt
-        big = dn > lim
-        if big.any():
-            dv[big] *= (lim / dn[big])[:, None]
-        vel = self.vel + dv
-        vel[~flying] = 0.0
-        self._vbuf_view[self._rows] = vel
-        pb.set_space_bodies(self.space, pb.BodyFields.VELOCITY, self._setbuf)
-        self._hits.clear()
+        took_off = self._no
+        if self.n_landed:
+            to = self.state == LANDED
+            to &= cmd[:, 2] > 0.0
+            if np.count_nonzero(to):
+                took_off = to
+                for i in np.flatnonzero(to).tolist():
+                    self._take_off(i)
+        flying = self.flying
+        # Commanded rates (m/s, rad/s); zero for drones that are not flying.
+        rates = cmd * self._rate_scale
+        rates *= self._fly_f
+        # Horizontal tracker: target speed clipped to max_speed, change to max_accel * dt.
+        ms = cfg.max_speed
+        v = rates[:, :2]
+        sp = np.hypot(v[:, 0], v[:, 1])
+        np.maximum(sp, ms, out=sp)
+        np.divide(ms, sp, out=sp)
+        v *= sp[:, None]
+        vel0 = self.vel
+        v -= vel0
+        dn = np.hypot(v[:, 0], v[:, 1])
+        lim = self._dv_lim
+        np.maximum(dn, lim, out=dn)
+        np.divide(lim, dn, out=dn)
+        v *= dn[:, None]
+        v += vel0  # non-flying rows: rates and vel are both 0
+        self._vbuf_view[self._rows] = v
+        space = self.space
+        pb.set_space_bodies(space, _VEL, self._setbuf)
+        hits = self._hits
+        hits.clear()
         self._dd_prev, self._dd_now = self._dd_now, self._dd_prev
-        self._dd_now.clear()
-        space, sub_dt = self.space, self._sub_dt
+        dd = self._dd_now
+        dd.clear()
+        sub_dt = self._sub_dt
         for _ in self._substeps:
             space.step(sub_dt)
-        self._buf.clear()
-        pb.get_space_bodies(self.space, pb.BodyFields.POSITION | pb.BodyFields.VELOCITY,
-                            self._buf)
-        pv = np.frombuffer(self._buf.float_buf(), dtype=np.float64).reshape(-1, 4)[self._rows]
+        buf = self._buf
+        buf.clear()
+        pb.get_space_bodies(space, _POS_VEL, buf)
+        # A copy: the batch buffer's memory is reused by the next read.
+        pv = np.array(np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 4)[self._rows])
         old_pos = self.pos
-        self.pos = pv[:, :2].copy()
-        new_vel = pv[:, 2:4].copy()
-        new_vel[~flying] = 0.0
-        self.vel = new_vel
+        self.pos = pos = pv[:, :2]
+        self.vel = vel = pv[:, 2:4]  # non-flying drones have no contacts: they stay at 0
         # Altitude and yaw: kinematic, rate-limited.
-        old_z = self.z
-        if self.mode_2d:
-            vz = np.zeros(n)
-        else:
-            vz = np.where(flying, cmd[:, 2] * cfg.max_vz, 0.0)
-            z = np.minimum(old_z + vz * dt, cfg.max_altitude)
+        d = pos - old_pos
+        step_len = np.hypot(d[:, 0], d[:, 1])
+        if not self.mode_2d:
+            old_z = self.z
+            z = rates[:, 2] * dt
+            z += old_z
+            np.minimum(z, cfg.max_altitude, out=z)
             np.maximum(z, 0.0, out=z)
-            vz = (z - old_z) / dt
+            dz = z - old_z
             self.z = z
-        self.vz = vz
-        yr = np.where(flying, cmd[:, 3] * cfg.max_yaw_rate, 0.0)
+            self.vz = dz * (1.0 / dt)
+            step_len = np.hypot(step_len, dz)
+        self.path_length += step_len
+        yr = rates[:, 3]
         self.yaw_rate = yr
-        self.yaw = (self.yaw + yr * dt + math.pi) % _TWO_PI - math.pi
-        d = self.pos - old_pos
-        self.path_length += np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2 + (self.z - old_z) ** 2)
+        yaw = yr * dt
+        yaw += self.yaw
+        yaw += math.pi
+        np.remainder(yaw, _TWO_PI, out=yaw)
+        yaw -= math.pi
+        self.yaw = yaw
         # Collisions.
-        coll = np.zeros(n, dtype=np.int64)
-        if self._hits:
-            np.add.at(coll, self._hits, 1)
-        if self._dd_now:
-            for i, j in self._dd_now - self._dd_prev:
+        coll = self._zero_int
+        crashed = self._no
+        if hits or dd:
+            coll = np.zeros(self.n, dtype=np.int64)
+            if hits:
+                np.add.at(coll, hits, 1)
+            for i, j in dd - self._dd_prev:
                 coll[i] += 1
                 coll[j] += 1
-        crashed = np.zeros(n, dtype=bool)
-        if self._hits or self._dd_now:
             coll[~flying] = 0
             self.collisions += coll
-            if cfg.collision_mode == "crash":
+            self.total_collisions += int(coll.sum())
+            if cfg.collision_mode == "crash" and np.count_nonzero(coll):
                 crashed = coll > 0
-                for i in np.flatnonzero(crashed):
-                    self._deactivate(int(i), CRASHED)
+                for i in np.flatnonzero(crashed).tolist():
+                    self._deactivate(i, CRASHED)
         # Landing: at the ground and nearly still.
-        landed = np.zeros(n, dtype=bool)
+        landed = self._no
         if not self.mode_2d:
-            low = (state == FLYING) & (self.z <= 0.0) & ~took_off
-            if low.any():
-                spd = np.sqrt(self.vel[:, 0] ** 2 + self.vel[:, 1] ** 2)
-                landed = low & (spd <= cfg.land_speed)
-                for i in np.flatnonzero(landed):
-                    self._deactivate(int(i), LANDED)
-                    self._vbuf_view[self._rows[i]] = 0.0
-        return {"took_off": took_off, "landed": landed, "collisions": coll, "crashed": crashed}
+            low = self.z <= 0.0
+            low &= flying
+            if np.count_nonzero(low):
+                low &= np.hypot(vel[:, 0], vel[:, 1]) <= cfg.land_speed
+                if np.count_nonzero(low):
+                    landed = low
+                    for i in np.flatnonzero(low).tolist():
+                        self._deactivate(i, LANDED)
+        return took_off, landed, coll, crashed
 
     def bare_step(self) -> None:
         """Only the pymunk substeps of one env step (for the benchmark's bare-physics rate)."""

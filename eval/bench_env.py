@@ -1,0 +1,199 @@
+"""Env-speed benchmark: env-steps/s and agent-steps/s of `uav_swarm_v0`, single process.
+
+Cases: the three Table I scenarios and a series of swarm sizes (default 6, 16, 64, 256 drones;
+6 is ``explore_20x30``, 64 and 256 the ``explore_swarm_*`` presets, other sizes an Explore zone
+scaled to the same density: 100 m^2 per drone, 2 obstacles per 100 m^2). Every case runs seeded
+uniform random actions (a pre-drawn pool of 64 joint actions, so action sampling is not timed)
+with all sensors on (lidar, camera detection, coverage, teammates) in ``collision_mode="penalty"``
+so the swarm keeps its size during the measurement. Besides the wall-clock rate it reports the
+process CPU-time rate (robust when other jobs share the machine), the rate of the bare pymunk
+step of the same world (all substeps of one env step), and a per-step breakdown (µs) of the
+physics, each sensor and the rest (action parsing, observation assembly, rewards, infos).
+
+Targets (issue #2): >= 5,000 env-steps/s on ``explore_20x30``; agent-steps/s at the largest size
+>= 1/3 of that at 6 drones.
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from swarmzoo.envs import uav_swarm_v0
+
+TARGET_EXPLORE_STEPS_PER_S = 5000.0
+TARGET_SCALING_RATIO = 1.0 / 3.0
+TABLE_I = ("find_target_9x10", "find_target_20x20", "explore_20x30")
+PRESETS = {6: "explore_20x30", 64: "explore_swarm_64", 256: "explore_swarm_256"}
+
+
+def swarm_case(n: int) -> tuple[str, dict[str, Any]]:
+    """(scenario id, overrides) of the swarm-size case with ``n`` drones."""
+    if n in PRESETS:
+        return PRESETS[n], {}
+    side = float(round(math.sqrt(100.0 * n), 1))
+    area = side * side
+    return "explore_20x30", {"zone": (side, side), "n_agents": n,
+                             "n_obstacles": int(round(0.02 * area)),
+                             "n_mission_points": max(1, int(round(area / 16.0)))}
+
+
+def _timed(fn: Callable[[], Any], reps: int) -> float:
+    """Best-of-3 mean seconds per call of ``fn`` over ``reps`` calls (process CPU time)."""
+    best = math.inf
+    for _ in range(3):
+        t0 = time.process_time()
+        for _ in range(reps):
+            fn()
+        best = min(best, (time.process_time() - t0) / reps)
+    return best
+
+
+def bench_case(scenario: str, overrides: dict[str, Any], seconds: float,
+               seed: int = 0) -> dict[str, Any]:
+    """Measure one case (see the module docstring)."""
+    env = uav_swarm_v0.parallel_env(scenario, collision_mode="penalty", max_steps=10**7,
+                                    **overrides)
+    env.reset(seed=seed)
+    n = env.n
+    dim = env.action_space("uav_0").shape[0]
+    rng = np.random.default_rng(seed)
+    pool = [{a: rng.uniform(-1.0, 1.0, dim).astype(np.float32) for a in env.possible_agents}
+            for _ in range(64)]
+    for k in range(50):  # warm-up: drones take off and spread
+        env.step(pool[k % 64])
+    steps = agent_steps = 0
+    t_wall, t_cpu = time.perf_counter(), time.process_time()
+    deadline = t_wall + seconds
+    while True:
+        for k in range(32):
+            agent_steps += len(env.agents)
+            env.step(pool[(steps + k) % 64])
+            if not env.agents:
+                env.reset()
+        steps += 32
+        if time.perf_counter() >= deadline:
+            break
+    wall = time.perf_counter() - t_wall
+    cpu = time.process_time() - t_cpu
+    # Per-component breakdown on the current state.
+    w, s = env.world, env.sensors
+    reps = max(5, int(2000 / max(1, n)))
+    flying = w.state == 1
+    alive = w.state <= 1
+    pos3 = np.column_stack((w.pos, w.z))
+    target = np.array([w.zone[0] / 2, w.zone[1] / 2, 1.3])
+    parts = {
+        "lidar": _timed(lambda: s.lidar(w.pos, w.yaw, flying), reps),
+        "coverage": _timed(lambda: s.update_coverage(w.pos, w.yaw, flying), reps),
+        "target": _timed(lambda: s.target_visible(pos3, w.yaw, target, flying), reps),
+        "teammates": _timed(lambda: s.nearest_teammates(pos3, alive), reps),
+    }
+    bare = _timed(w.bare_step, reps)
+    per_step_cpu = cpu / steps
+    sensors = sum(parts.values())
+    breakdown = {k: v * 1e6 for k, v in parts.items()}
+    breakdown["sensors_total"] = sensors * 1e6
+    breakdown["pymunk_step"] = bare * 1e6
+    breakdown["rest"] = max(0.0, per_step_cpu - sensors - bare) * 1e6
+    breakdown["total"] = per_step_cpu * 1e6
+    return {
+        "scenario": scenario, "overrides": {k: v for k, v in overrides.items()},
+        "n_agents": n, "steps": steps, "wall_s": wall,
+        "env_steps_per_s": steps / wall, "agent_steps_per_s": agent_steps / wall,
+        "cpu_env_steps_per_s": steps / cpu, "cpu_agent_steps_per_s": agent_steps / cpu,
+        "bare_pymunk_steps_per_s": 1.0 / bare, "substeps": env.config.physics.substeps,
+        "breakdown_us": breakdown,
+    }
+
+
+def run_env_bench(seconds_per_case: float = 3.0,
+                  sizes: tuple[int, ...] = (6, 16, 64, 256), seed: int = 0) -> dict[str, Any]:
+    """Run every case; returns a JSON-serialisable dict with ``cases``, ``scaling``, ``targets``."""
+    cases = {}
+    for sid in TABLE_I:
+        cases[sid] = bench_case(sid, {}, seconds_per_case, seed)
+    scaling = {}
+    for n in sizes:
+        sid, ov = swarm_case(n)
+        key = sid if not ov and sid in cases else f"swarm_{n}"
+        if key not in cases:
+            cases[key] = bench_case(sid, ov, seconds_per_case, seed)
+        scaling[n] = key
+    explore = cases["explore_20x30"]
+    ns = sorted(scaling)
+    ratio = ratio_cpu = None
+    if 6 in scaling and len(ns) > 1:
+        big, small = cases[scaling[ns[-1]]], cases[scaling[6]]
+        ratio = big["agent_steps_per_s"] / small["agent_steps_per_s"]
+        ratio_cpu = big["cpu_agent_steps_per_s"] / small["cpu_agent_steps_per_s"]
+    return {
+        "machine": {"python": platform.python_version(), "platform": platform.platform(),
+                    "processor": platform.processor() or platform.machine(),
+                    "numpy": np.__version__},
+        "seconds_per_case": seconds_per_case,
+        "cases": cases,
+        "scaling": {"sizes": ns, "cases": [scaling[k] for k in ns], "ratio_largest_vs_6": ratio,
+                    "cpu_ratio_largest_vs_6": ratio_cpu},
+        "targets": {
+            "explore_20x30_env_steps_per_s": TARGET_EXPLORE_STEPS_PER_S,
+            "explore_ok": explore["env_steps_per_s"] >= TARGET_EXPLORE_STEPS_PER_S,
+            "explore_cpu_ok": explore["cpu_env_steps_per_s"] >= TARGET_EXPLORE_STEPS_PER_S,
+            "scaling_ratio": TARGET_SCALING_RATIO,
+            "scaling_ok": None if ratio is None else ratio >= TARGET_SCALING_RATIO,
+        },
+    }
+
+
+def format_env_bench(result: dict[str, Any]) -> str:
+    """A plain-text table of `run_env_bench`'s result."""
+    lines = [f"env bench ({result['seconds_per_case']} s per case, random actions, all sensors, "
+             f"collision_mode=penalty; wall clock, CPU time in brackets)",
+             f"{'case':<22}{'N':>5}{'env-steps/s':>20}{'agent-steps/s':>22}{'pymunk/s':>10}"
+             f"  breakdown us/step (lidar cov tgt mates | pymunk rest = total)"]
+    for name, c in result["cases"].items():
+        b = c["breakdown_us"]
+        lines.append(
+            f"{name:<22}{c['n_agents']:>5}"
+            f"{c['env_steps_per_s']:>11.0f} [{c['cpu_env_steps_per_s']:>6.0f}]"
+            f"{c['agent_steps_per_s']:>13.0f} [{c['cpu_agent_steps_per_s']:>6.0f}]"
+            f"{c['bare_pymunk_steps_per_s']:>10.0f}"
+            f"  {b['lidar']:.0f} {b['coverage']:.0f} {b['target']:.0f} {b['teammates']:.0f}"
+            f" | {b['pymunk_step']:.0f} {b['rest']:.0f} = {b['total']:.0f}")
+    sc, tg = result["scaling"], result["targets"]
+    if sc["ratio_largest_vs_6"] is not None:
+        lines.append(f"agent-steps/s at {sc['sizes'][-1]} / at 6 drones: "
+                     f"{sc['ratio_largest_vs_6']:.2f} wall, {sc['cpu_ratio_largest_vs_6']:.2f} CPU "
+                     f"(target >= {tg['scaling_ratio']:.2f}: "
+                     f"{'ok' if tg['scaling_ok'] else 'MISSED'})")
+    ex = result["cases"]["explore_20x30"]
+    lines.append(f"explore_20x30: {ex['env_steps_per_s']:.0f} env-steps/s wall, "
+                 f"{ex['cpu_env_steps_per_s']:.0f} CPU (target >= "
+                 f"{tg['explore_20x30_env_steps_per_s']:.0f}: "
+                 f"{'ok' if tg['explore_ok'] else 'MISSED'})")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m swarmzoo.eval.bench_env [--seconds S] [--json PATH]``."""
+    import argparse
+    import json
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seconds", type=float, default=3.0)
+    p.add_argument("--sizes", type=int, nargs="+", default=[6, 16, 64, 256])
+    p.add_argument("--json", default=None)
+    a = p.parse_args(argv)
+    res = run_env_bench(a.seconds, tuple(a.sizes))
+    print(format_env_bench(res))
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(res, f, indent=2, default=str)
+
+
+if __name__ == "__main__":
+    main()
