@@ -177,7 +177,7 @@ class CoverageGrid:
         cell = sub // q
         yb = np.rint(yaw * (self.n_yaw / (2.0 * np.pi))).astype(np.intp)
         yb %= self.n_yaw
-        variant = (sub - cell * q) @ self._sub_weights
+        variant = (sub % q) @ self._sub_weights
         variant += yb * (q * q)
         origins = (sub + 0.5) * (self.cell_size / q)
         base = cell @ self._cell_weights

@@ -112,7 +112,7 @@ class SensorSuite:
         self._pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._tree_key: np.ndarray | None = None
         self._tree: cKDTree | None = None
-        self._self_slots: dict[int, np.ndarray] = {}
+        self._dense_bufs: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]] = {}
 
     # --- shared helpers -------------------------------------------------------------------
     def _dense(self, n: int) -> bool:
@@ -221,24 +221,34 @@ class SensorSuite:
 
     def _lidar_dense(self, pos: np.ndarray, active: np.ndarray, dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
         """Every ray against every obstacle and every other active drone."""
-        c = self._circles
         n = len(pos)
-        rd2 = np.where(active, self.drone_radius * self.drone_radius, -np.inf)  # inactive: never hit
-        cx = np.concatenate((c.x, pos[:, 0]))
-        cy = np.concatenate((c.y, pos[:, 1]))
-        r2 = np.concatenate((c.r2, rd2))
-        wx = cx[:, None] - pos[None, :, 0]
-        wy = cy[:, None] - pos[None, :, 1]
-        cc = wx * wx + wy * wy - r2[:, None]
-        slots = self._self_slots.get(n)
-        if slots is None:  # flat index of (row M + j, column j): drone j against itself
-            slots = self._self_slots[n] = (c.n + np.arange(n)) * n + np.arange(n)
+        buf = self._dense_bufs.get(n)
+        if buf is None:
+            buf = self._dense_bufs[n] = self._make_dense_buf(n)
+        cx, cy, r2, slots, m = buf
+        cx[m:] = pos[:, 0]
+        cy[m:] = pos[:, 1]
+        np.copyto(r2[m:], np.where(active, self.drone_radius * self.drone_radius, -np.inf))  # inactive: never hit
+        wx = cx[:, None] - pos[:, 0]
+        wy = cy[:, None] - pos[:, 1]
+        cc = wx * wx
+        cc += wy * wy
+        cc -= r2[:, None]
         cc.reshape(-1)[slots] = np.inf
         # Drop circles out of every drone's reach (D - r > range): fewer rows for the kernel.
         rows = np.logical_or.reduce(cc <= self._lidar_reach_cc, axis=1).nonzero()[0]
         if len(rows) < len(cc):
             wx, wy, cc = wx[rows], wy[rows], cc[rows]
         return dense_ray_hits(wx, wy, cc, dx, dy)
+
+    def _make_dense_buf(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """Candidate-circle buffers for ``n`` drones: obstacles first, then the drones."""
+        c = self._circles
+        cx = np.concatenate((c.x, np.zeros(n)))
+        cy = np.concatenate((c.y, np.zeros(n)))
+        r2 = np.concatenate((c.r2, np.zeros(n)))
+        slots = (c.n + np.arange(n)) * n + np.arange(n)  # flat index of (row M + j, column j): drone j itself
+        return cx, cy, r2, slots, c.n
 
     def _lidar_pairs(self, pos: np.ndarray, yaw: np.ndarray, active: np.ndarray) -> np.ndarray:
         """Rays against the obstacles and active drones found near each drone by KD-trees."""
