@@ -10,9 +10,11 @@ snapped to its bin (heading within ``pi / n_yaw``, position within ``cell / (2 q
 marked when its distance is within its ray's free length, so cells behind an obstacle stay unseen.
 Walls need no test: the grid has a border wider than the range that never counts.
 
-Accuracy relative to the exact sector over cell centres (checked in tests/test_env_sensors.py):
-marked cells are within ``range + cell/(q sqrt 2)`` and ``pi/n_yaw`` plus one cell's angle of the
-exact sector; the rest are exactly the reference cells.
+Accuracy relative to the exact sector over cell centres seen from the true pose (checked in
+tests/test_env_sensors.py): every marked cell's centre is within ``range + cell`` of the drone and
+outside the field of view by at most one cell's angle; at least 95% (typically 98-100%) of the
+reference cells are marked. The differences are boundary cells, from the pose snap (heading
+``pi / n_yaw`` = 1.4°, position ``cell / (2 q)`` = 3 cm per axis by default) and the ray spacing.
 """
 
 from __future__ import annotations
@@ -68,26 +70,24 @@ def sector_stencils(
     ray_step = hfov / (n_rays - 1)
     yaws = 2.0 * np.pi * np.arange(n_yaw) / n_yaw
     # (n_yaw, q, q, C) centre offsets in cells relative to the drone
-    ry = (ody[None, :] + 0.5) - sub[:, None]  # (q, C)
-    rx = (odx[None, :] + 0.5) - sub[:, None]
-    ry = np.broadcast_to(ry[None, :, None, :], (n_yaw, q, q, len(ody)))
-    rx = np.broadcast_to(rx[None, None, :, :], (n_yaw, q, q, len(odx)))
-    dist = np.hypot(rx, ry)
-    rel = np.arctan2(ry, rx) - yaws[:, None, None, None]
+    ry = ((ody[None, :] + 0.5) - sub[:, None])[:, None, :]  # (q, 1, C): varies with qy
+    rx = ((odx[None, :] + 0.5) - sub[:, None])[None, :, :]  # (1, q, C): varies with qx
+    dist = np.broadcast_to(np.hypot(rx, ry)[None], (n_yaw, q, q, len(ody)))
+    rel = np.arctan2(ry, rx)[None] - yaws[:, None, None, None]
     rel = (rel + np.pi) % (2.0 * np.pi) - np.pi
     inside = (dist * cell_size <= view_range) & (np.abs(rel) <= hfov / 2.0)
     inside = inside.reshape(n_yaw * q * q, -1)
     dist = dist.reshape(inside.shape)
     ray = np.clip(np.rint((rel.reshape(inside.shape) + hfov / 2.0) / ray_step), 0, n_rays - 1)
-    width = int(inside.sum(axis=1).max())
-    out = [np.empty((len(inside), width), dtype=t) for t in (np.intp, np.intp, np.intp, np.float64)]
-    for v, row in enumerate(inside):
-        sel = np.flatnonzero(row)
-        sel = np.concatenate((sel, np.full(width - len(sel), sel[0])))
-        out[0][v], out[1][v], out[2][v], out[3][v] = ody[sel], odx[sel], ray[v, sel], dist[v, sel] * cell_size
+    count = inside.sum(axis=1)
+    width = int(count.max())
+    sel = np.argsort(~inside, axis=1, kind="stable")[:, :width]  # the sector's cells first
+    sel = np.where(np.arange(width)[None, :] < count[:, None], sel, sel[:, :1])
+    rows = np.arange(len(sel))[:, None]
+    out = (ody[sel], odx[sel], ray[rows, sel].astype(np.intp), dist[rows, sel] * cell_size)
     for a in out:
         a.setflags(write=False)
-    return tuple(out)  # type: ignore[return-value]
+    return out
 
 
 @functools.lru_cache(maxsize=8)
