@@ -14,8 +14,11 @@ collisions and have zero velocity. In 2D mode every drone starts ``flying`` at t
 altitude and stays there (no take-off or landing).
 
 Collisions: drone-obstacle and drone-wall contacts are counted when they begin (pymunk
-``begin``); drone-drone contacts are checked every step in ``pre_solve`` and only count (and
-are only resolved) while the two altitudes differ by less than ``drone_overlap_dz``. In
+``begin``). Drone-drone contacts count when two hulls start to overlap in xy (pymunk ``begin``)
+while their altitudes differ by less than ``drone_overlap_dz``; pairs that overlap in xy at
+different altitudes are ignored by pymunk until they separate, and count as a contact if one
+drone climbs or descends into the other meanwhile (checked in numpy each step, no per-substep
+callbacks). A resolved contact keeps being resolved until the hulls separate in xy. In
 ``collision_mode="crash"`` every counted contact crashes the drones involved.
 
 Hot path: one batched read (`pymunk.batch`) of all positions and velocities and one batched
@@ -134,11 +137,12 @@ class World:
         self._zero_int.setflags(write=False)
         self._dv_lim = cfg.max_accel * cfg.dt
         self._hits: list[int] = []
-        self._dd_now: set[tuple[int, int]] = set()
-        self._dd_prev: set[tuple[int, int]] = set()
+        self._dd_new: list[tuple[int, int]] = []       # drone pairs that started touching
+        self._dd_ignored: set[tuple[int, int]] = set()  # overlapping in xy, apart in z
         space.on_collision(CT_DRONE, CT_OBSTACLE, begin=self._on_static_hit)
         space.on_collision(CT_DRONE, CT_WALL, begin=self._on_static_hit)
-        space.on_collision(CT_DRONE, CT_DRONE, pre_solve=self._on_drone_drone)
+        space.on_collision(CT_DRONE, CT_DRONE, begin=self._on_drone_begin,
+                           separate=self._on_drone_separate)
 
     # ---- collision callbacks ----------------------------------------------------------------
 
@@ -146,13 +150,38 @@ class World:
         a, b = arbiter.shapes
         self._hits.append(a.drone_index if a.collision_type == CT_DRONE else b.drone_index)
 
-    def _on_drone_drone(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+    def _on_drone_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        # Two hulls start to overlap in xy. At overlapping altitudes it is a contact (counted,
+        # resolved by pymunk); otherwise pymunk ignores the pair until it separates, and
+        # `step` watches it in case one drone climbs or descends into the other.
         a, b = arbiter.shapes
         i, j = a.drone_index, b.drone_index
-        if abs(self.z[i] - self.z[j]) >= self.cfg.drone_overlap_dz:
+        key = (i, j) if i < j else (j, i)
+        if abs(self.z[i] - self.z[j]) < self.cfg.drone_overlap_dz:
+            self._dd_new.append(key)
+        else:
             arbiter.process_collision = False
-            return
-        self._dd_now.add((i, j) if i < j else (j, i))
+            self._dd_ignored.add(key)
+
+    def _on_drone_separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space,
+                           data: object) -> None:
+        a, b = arbiter.shapes
+        i, j = a.drone_index, b.drone_index
+        self._dd_ignored.discard((i, j) if i < j else (j, i))
+
+    def _vertical_contacts(self) -> None:
+        """Pairs overlapping in xy (ignored by pymunk) whose altitudes now overlap: contacts.
+
+        Counted once; the pair stays ignored by pymunk (no horizontal push) until it separates.
+        """
+        pairs = np.array(sorted(self._dd_ignored))
+        i, j = pairs[:, 0], pairs[:, 1]
+        hit = (np.abs(self.z[i] - self.z[j]) < self.cfg.drone_overlap_dz) & self.flying[i]
+        hit &= self.flying[j]
+        for k in np.flatnonzero(hit).tolist():
+            key = (int(i[k]), int(j[k]))
+            self._dd_ignored.discard(key)
+            self._dd_new.append(key)
 
     # ---- state changes ----------------------------------------------------------------------
 
@@ -234,8 +263,7 @@ class World:
         pb.set_space_bodies(space, _VEL, self._setbuf)
         hits = self._hits
         hits.clear()
-        self._dd_prev, self._dd_now = self._dd_now, self._dd_prev
-        dd = self._dd_now
+        dd = self._dd_new
         dd.clear()
         sub_dt = self._sub_dt
         for _ in self._substeps:
@@ -271,13 +299,15 @@ class World:
         yaw -= math.pi
         self.yaw = yaw
         # Collisions.
+        if self._dd_ignored:
+            self._vertical_contacts()
         coll = self._zero_int
         crashed = self._no
         if hits or dd:
             coll = np.zeros(self.n, dtype=np.int64)
             if hits:
                 np.add.at(coll, hits, 1)
-            for i, j in dd - self._dd_prev:
+            for i, j in dd:
                 coll[i] += 1
                 coll[j] += 1
             coll[~flying] = 0

@@ -217,3 +217,39 @@ def test_explore_success_when_coverage_goal_met_and_landed():
         if term["uav_0"]:
             break
     assert term["uav_0"] and inf["uav_0"]["metrics"]["success"]
+
+
+def test_vertical_contact_when_climbing_into_a_drone_above():
+    env, obs, _ = make(n=2, takeoff=((4.0, 5.0), (6.0, 5.0)), collision_mode="penalty")
+    L = env.obs_layout
+    for k in range(20):  # uav_0 to 1.4 m, uav_1 to 0.7 m
+        obs, *_ = env.step({"uav_0": np.array([0, 0, 1, 0]),
+                            "uav_1": np.array([0, 0, 1 if k < 10 else 0, 0])})
+    events = []
+    for _ in range(60):  # uav_1 slides under uav_0 (different altitudes: no contact)
+        x = L.get(obs["uav_1"], "pos")[0]
+        vx = L.get(obs["uav_1"], "vel")[0]
+        obs, _, _, _, inf = env.step({"uav_0": np.zeros(4),
+                                      "uav_1": np.array([np.clip(2 * (4.0 - x) - vx, -1, 1),
+                                                         0, 0, 0])})
+        events += inf["uav_1"]["events"]
+    p0, p1 = L.get(obs["uav_0"], "pos"), L.get(obs["uav_1"], "pos")
+    assert np.hypot(*(p0[:2] - p1[:2])) < 0.3 and "collision" not in events
+    for _ in range(10):  # uav_1 climbs into uav_0: one contact, counted for both
+        obs, rew, _, _, inf = env.step({"uav_0": np.zeros(4), "uav_1": np.array([0, 0, 1, 0])})
+        events += inf["uav_1"]["events"]
+    assert events.count("collision") == 1
+    assert inf["uav_0"]["collisions"] == inf["uav_1"]["collisions"] == 1
+
+
+def test_drone_drone_penalty_contact_counted_once_and_resolved():
+    env, *_ = make(n=2, takeoff=((4.0, 5.0), (6.0, 5.0)), mode="2d", collision_mode="penalty")
+    L = env.obs_layout
+    gaps = []
+    for _ in range(40):
+        obs, _, term, _, inf = env.step({"uav_0": np.array([1, 0, 0]),
+                                         "uav_1": np.array([-1, 0, 0])})
+        gaps.append(np.hypot(*(L.get(obs["uav_0"], "pos")[:2] - L.get(obs["uav_1"], "pos")[:2])))
+        assert not any(term.values())
+    assert inf["uav_0"]["collisions"] == inf["uav_1"]["collisions"] == 1
+    assert min(gaps) >= 0.6 - 0.05  # pymunk keeps the hulls (2 x 0.3 m) apart
