@@ -139,7 +139,7 @@ def test_large_paper_plan_is_fast():
 def test_lawnmower_strips_by_depot_x_and_boustrophedon():
     from swarmzoo.planners.lawnmower import lawnmower_routes
 
-    depots = np.array([[15.0, 1.0], [1.0, 1.0]])
+    depots = np.array([[17.0, 1.0], [1.0, 1.0]])
     routes = lawnmower_routes((20.0, 30.0), depots, np.zeros((0, 3)), 2.5, 0.5)
     left, right = routes[1], routes[0]  # depot 1 is leftmost, so it gets strip [0, 10]
     assert np.all((left[:, 0] >= 0) & (left[:, 0] <= 10)) and np.all(right[:, 0] >= 10)
