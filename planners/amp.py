@@ -73,6 +73,7 @@ class AmpParams:
     speed_tol_mps: float = 0.3
     alt_tol_m: float = 0.12
     yaw_tol_rad: float = 0.12
+    scan_step_tol_rad: float = 0.3  # a scan step counts when this close (camera hfov/2 is 0.73)
     heartbeat_s: float = 0.5
     retry_s: float = 1.0
     stuck_s: float = 8.0
@@ -92,6 +93,7 @@ class _Exec:
         self.path: np.ndarray | None = None
         self.best = math.inf
         self.best_t = now
+        self.turned, self.last_yaw = 0.0, self.yaw0
         t = task
         if isinstance(t, (MoveToPoint, ReturnHome)):
             goal = t.point if isinstance(t, MoveToPoint) else (*t.home, t.altitude_m)
@@ -128,10 +130,13 @@ class _Exec:
         if isinstance(t, (MoveToPoint, ReturnHome)):
             return self._move(obs, now, pos, still)
         if isinstance(t, TurnInYaw):
-            step_rad = t.angle_rad / t.steps
-            target = wrap_angle(self.yaw0 + step_rad * (self.stage + 1))
-            act = self._hold(obs, self.hold, target)
-            if abs(wrap_angle(target - yaw)) < p.yaw_tol_rad:
+            # Track the unwrapped angle turned so far, so any angle (even > 360°) works.
+            self.turned += wrap_angle(yaw - self.last_yaw)
+            self.last_yaw = yaw
+            left = t.angle_rad / t.steps * (self.stage + 1) - self.turned
+            act = self._hold(obs, self.hold, yaw + float(np.clip(left, -2.5, 2.5)))
+            tol = p.scan_step_tol_rad if self.stage < t.steps - 1 else p.yaw_tol_rad
+            if abs(left) < tol:
                 if now - self.stage_t >= t.dwell_s:
                     self.stage += 1
                     self.stage_t = now

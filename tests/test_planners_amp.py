@@ -228,3 +228,21 @@ def test_follower_ramps_down_and_separates():
     assert blocked[0] < 0  # backs off instead of flying into it
     d.mates = [(0.7, 0.0, 1.0)]  # far below/above: ignored
     assert pf.command(d.obs(), LAYOUT, np.array([6.0, 1.0, 1.3]))[0] > 0.95
+
+
+def test_turn_in_yaw_turns_the_full_angle_in_any_step_size():
+    for angle, steps in ((2 * math.pi, 1), (-2 * math.pi, 3), (math.pi, 2)):
+        m = Mission(0, (Takeoff(1.3), TurnInYaw(angle, steps), Land()))
+        b, ch, amp, drone = setup(m)
+        t = run(amp, drone, 0.0, 20.0, until=lambda: amp.task_index >= 1)
+        turned = 0.0
+        last = drone.yaw
+        t0 = t
+        while amp.task_index == 1 and t < t0 + 20.0:
+            drone.apply(amp.step(drone.obs(), t))
+            turned += (drone.yaw - last + math.pi) % (2 * math.pi) - math.pi
+            last = drone.yaw
+            t = round(t + 0.1, 6)
+        assert amp.task_index == 2
+        assert abs(turned - angle) < 0.25  # the whole angle, in its direction
+        assert t - t0 >= abs(angle) / b.max_yaw_rate_rps - 0.3
