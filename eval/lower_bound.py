@@ -180,7 +180,7 @@ def required_cells(n_free: int, goal: float) -> int:
     """Least number of marked cells with ``marked / n_free >= goal``."""
     if not (0.0 <= goal <= 1.0):
         raise ValueError(f"coverage goal must be in [0, 1], got {goal!r}")
-    need = math.ceil(goal * n_free - 1e-9)
+    need = math.ceil(goal * n_free - 1e-6)  # float slack: never ask for one cell too many
     return int(min(max(need, 0), n_free))
 
 

@@ -158,3 +158,32 @@ def test_bound_never_exceeds_a_direct_find():
         out = max(d - 3.0, 0.0)
         assert b.value_s <= kin.time_for(2 * out) + 1e-9
         assert b.time_to_find_s <= b.value_s
+
+
+# ---- validity against the scripted policies' achieved mission times -----------------------------
+
+# The tightest policies seen per scenario family (lawnmower on Explore is within ~1.4x).
+VALIDITY_CASES = [
+    ("lawnmower", "find_target_9x10"),
+    ("lawnmower", "find_target_20x20"),
+    ("lawnmower", "explore_20x30"),
+    ("lawnmower", "explore_20x30_failure"),
+    ("gmp_minmax", "find_target_20x20_random_target"),
+    ("gmp_minmax", "explore_20x30_clustered"),
+    ("auction_minmax", "find_target_20x20_clustered"),
+    ("gmp_paper", "find_target_9x10_random_target"),
+]
+
+
+@pytest.mark.parametrize("policy,scenario", VALIDITY_CASES)
+def test_bound_never_exceeds_a_scripted_policy(policy, scenario):
+    from swarmzoo.eval.runner import run_many
+
+    recs = run_many(policy, scenario, [7, 8], workers=1, progress=False)
+    ok = [r for r in recs if r.success]
+    assert ok, f"{policy} did not succeed on {scenario}; nothing to compare"
+    for r in ok:
+        assert r.lower_bound_s >= 0.0
+        assert r.lower_bound_s <= r.mission_time_s + 1e-9, r
+        if math.isfinite(r.time_to_find_s):
+            assert r.time_to_find_s <= r.mission_time_s
