@@ -1,4 +1,16 @@
-"""Per-step rewards of `uav_swarm_v0` (weights: `swarmzoo.envs.config.RewardWeights`).
+"""Mission judgement and per-step rewards of `uav_swarm_v0`.
+
+Success (terminates all agents), judged without knowing any planner's mission points:
+
+* Find Target: the target has been detected by someone and every surviving agent is landed
+  within ``home_radius`` of its takeoff point;
+* Explore: camera coverage of the free area >= ``coverage_goal`` and every surviving agent is
+  landed (anywhere).
+
+In 2D mode (no landing) "landed" reads "parked": flying with horizontal speed <= ``land_speed``.
+Success needs at least one surviving agent.
+
+Rewards (weights: `swarmzoo.envs.config.RewardWeights`).
 
 Every agent that acted this step receives
 
@@ -29,6 +41,40 @@ from __future__ import annotations
 import numpy as np
 
 from swarmzoo.envs.config import RewardWeights
+from swarmzoo.envs.world import FLYING, LANDED, World
+
+
+def goal_met(mission: str, target_found: bool, coverage: float, coverage_goal: float) -> bool:
+    """Find Target: target found; Explore: coverage goal reached."""
+    return target_found if mission == "find_target" else coverage >= coverage_goal
+
+
+def parked(world: World, mode_2d: bool) -> np.ndarray:
+    """(N,) bool: landed (2.5D) or flying with horizontal speed <= land_speed (2D)."""
+    if not mode_2d:
+        return world.state == LANDED
+    v = world.vel
+    return (world.state == FLYING) & (np.hypot(v[:, 0], v[:, 1]) <= world.cfg.land_speed)
+
+
+def at_home(pos: np.ndarray, takeoff: np.ndarray, home_radius: float) -> np.ndarray:
+    """(N,) bool: within ``home_radius`` of the own takeoff point."""
+    d = pos - takeoff
+    return np.hypot(d[:, 0], d[:, 1]) <= home_radius
+
+
+def success(world: World, mission: str, mode_2d: bool, takeoff: np.ndarray,
+            home_radius: float) -> bool:
+    """Every surviving agent parked (at home for Find Target); call once the goal is met."""
+    if not mode_2d and world.n_landed == 0:
+        return False
+    alive = world.state <= FLYING
+    if not alive.any():
+        return False
+    ok = parked(world, mode_2d)
+    if mission == "find_target":
+        ok &= at_home(world.pos, takeoff, home_radius)
+    return bool(ok[alive].all())
 
 
 def step_rewards(w: RewardWeights, new_coverage_frac: float, first_detection: bool,

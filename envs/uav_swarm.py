@@ -13,10 +13,11 @@ from swarmzoo.envs import layout as layout_mod
 from swarmzoo.envs.brief import CommsConfig, MissionBrief
 from swarmzoo.envs.config import ScenarioConfig
 from swarmzoo.envs.observation_layout import FLIGHT_STATES, ObsLayout
+from swarmzoo.envs import rewards as mission
 from swarmzoo.envs.rewards import step_rewards
 from swarmzoo.envs.scenario_registry import load_scenario
 from swarmzoo.envs.sensors import SensorSuite
-from swarmzoo.envs.world import CRASHED, FAILED, FLYING, LANDED, STATE_NAMES, World
+from swarmzoo.envs.world import CRASHED, FLYING, STATE_NAMES, World
 
 _ONE_HOT = np.eye(len(FLIGHT_STATES))
 
@@ -49,9 +50,11 @@ class UavSwarmEnv(ParallelEnv):
 
     **Observation space**: ``Box(float32)`` per agent, layout `ObsLayout` (``env.obs_layout``,
     also ``brief.obs_layout``): pos(3), yaw(1), vel(3), yaw_rate(1), flight_state one-hot(4:
-    landed, flying, crashed, failed), lidar(16 ranges, m), teammates(4 x 3: dx, dy, dz, valid),
+    landed, flying, crashed, failed), lidar(16 ranges, m, against obstacles, walls and flying
+    drones), teammates(4 x 3: dx, dy, dz, valid of the nearest alive (landed or flying) drones),
     target(4: visible, dx, dy, dz), progress(3: t/max_steps, team coverage, target found).
-    SI units, world frame; values are clipped to the space bounds.
+    SI units, world frame; values are clipped to the space bounds. Drones start landed on their
+    takeoff points facing +y (yaw pi/2); in 2D mode flying at ``cruise_altitude``.
 
     **Rewards** (`swarmzoo.envs.rewards`, weights ``rewards=RewardWeights(...)``): team term
     ``10 x new coverage fraction + 10 on first detection + 10 on success``; individual
@@ -68,7 +71,7 @@ class UavSwarmEnv(ParallelEnv):
     ``"penalty"`` — counted and penalised, the drone keeps flying.
 
     **Infos** per agent: ``events`` (this step, from took_off, landed, collision, crashed,
-    failed, target_detected), ``flight_state``, ``path_length_m``, ``collisions`` and
+    failed, target_detected -- the first step this agent sees the target), ``flight_state``, ``path_length_m``, ``collisions`` and
     ``metrics`` (team: time_s, coverage, target_found, time_to_find_s (nan if not found),
     success, collisions, path_length_m). After reset: ``env.brief`` (`MissionBrief`) and
     ``env.obs_layout``; ``env.episode_metrics()``; ``env.snapshot()`` (privileged state for
@@ -77,6 +80,9 @@ class UavSwarmEnv(ParallelEnv):
     **Seeding**: ``reset(seed=s)`` seeds the env's one ``np.random.Generator`` (obstacle layout
     unless the scenario fixes ``layout_seed``, random target and zone, fault times); ``reset()``
     without a seed continues that generator (fresh OS entropy if never seeded), as in Gymnasium.
+
+    **Performance**: one pymunk world (4 substeps per step), every sensor batched over drones
+    in numpy; ``python -m swarmzoo.eval.bench_env`` measures env- and agent-steps/s.
 
     **Version history**: v0 — first release.
     """
@@ -361,44 +367,24 @@ class UavSwarmEnv(ParallelEnv):
         return o
 
     def _goal_met(self) -> bool:
-        """Find Target: target found; Explore: coverage goal reached."""
-        if self.config.mission == "find_target":
-            return self._target_found
-        return self.sensors.coverage_fraction >= self.config.coverage_goal
+        return mission.goal_met(self.config.mission, self._target_found,
+                                self.sensors.coverage_fraction, self.config.coverage_goal)
 
     def _landed_goal(self, landed: np.ndarray) -> np.ndarray:
-        """Agents that land (2D: stop) where the mission wants them, first time after the goal
-        (call only once the goal is met)."""
-        cfg = self.config
+        """Agents parked where the mission wants them for the first time (goal already met)."""
+        w, cfg = self.world, self.config
         if cfg.physics.mode == "2d":
-            landed = self._stopped()
+            landed = mission.parked(w, True)
         if cfg.mission == "find_target":
-            landed = landed & self._at_home()
+            landed = landed & mission.at_home(w.pos, self._layout.takeoff, cfg.home_radius)
         new = landed & ~self._goal_landed & self._live
         self._goal_landed |= new
         return new
 
-    def _stopped(self) -> np.ndarray:
-        w = self.world
-        return (w.state == FLYING) & (np.hypot(w.vel[:, 0], w.vel[:, 1])
-                                      <= self.config.physics.land_speed)
-
-    def _at_home(self) -> np.ndarray:
-        d = self.world.pos - self._layout.takeoff
-        return np.hypot(d[:, 0], d[:, 1]) <= self.config.home_radius
-
     def _check_success(self) -> bool:
-        """Mission success (call only once the goal is met): every survivor parked."""
-        w, cfg = self.world, self.config
-        if cfg.physics.mode != "2d" and w.n_landed == 0:
-            return False
-        alive = w.state <= FLYING
-        if not alive.any():
-            return False
-        parked = self._stopped() if cfg.physics.mode == "2d" else (w.state == LANDED)
-        if cfg.mission == "find_target":
-            parked = parked & self._at_home()
-        return bool(parked[alive].all())
+        cfg = self.config
+        return mission.success(self.world, cfg.mission, cfg.physics.mode == "2d",
+                               self._layout.takeoff, cfg.home_radius)
 
     def _record_traj(self) -> None:
         if self._traj_len == len(self._traj):

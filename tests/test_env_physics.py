@@ -253,3 +253,15 @@ def test_drone_drone_penalty_contact_counted_once_and_resolved():
         assert not any(term.values())
     assert inf["uav_0"]["collisions"] == inf["uav_1"]["collisions"] == 1
     assert min(gaps) >= 0.6 - 0.05  # pymunk keeps the hulls (2 x 0.3 m) apart
+
+
+def test_2d_success_means_parked_at_home():
+    # In 2D a drone facing +y at (2, 5) sees a target 2 m ahead; stopped at home -> success.
+    env, obs, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d")
+    obs, rew, term, _, inf = env.step(act(env, [0, 0, 0]))
+    assert term["uav_0"] and inf["uav_0"]["metrics"]["success"]
+    assert inf["uav_0"]["metrics"]["time_to_find_s"] == pytest.approx(0.1)
+    # Moving away first: found but not parked at home -> no success until it comes back.
+    env, obs, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d")
+    _, _, term, _, inf = env.step(act(env, [1, 0, 0]))
+    assert inf["uav_0"]["metrics"]["target_found"] and not term["uav_0"]
