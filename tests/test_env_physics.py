@@ -261,7 +261,10 @@ def test_2d_success_means_parked_at_home():
     obs, rew, term, _, inf = env.step(act(env, [0, 0, 0]))
     assert term["uav_0"] and inf["uav_0"]["metrics"]["success"]
     assert inf["uav_0"]["metrics"]["time_to_find_s"] == pytest.approx(0.1)
-    # Moving away first: found but not parked at home -> no success until it comes back.
-    env, obs, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d")
+    # Moving (1 m/s with a 10 m/s^2 tracker): found but not parked -> no success; stopping
+    # on the next step (still within home_radius) succeeds.
+    env, obs, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d", max_accel=10.0)
     _, _, term, _, inf = env.step(act(env, [1, 0, 0]))
     assert inf["uav_0"]["metrics"]["target_found"] and not term["uav_0"]
+    _, _, term, _, inf = env.step(act(env, [-1, 0, 0]))
+    assert term["uav_0"] and inf["uav_0"]["metrics"]["success"]
