@@ -189,3 +189,51 @@ def improve_minmax(
             routes[i] = polish(coords, starts[i : i + 1], [routes[i]])[0]
             times[i] = route_time(coords, starts[i], routes[i], speed, scan)
     return routes
+
+
+def makespan(coords: np.ndarray, starts: np.ndarray, routes: list[list[int]], speed: float,
+             scan: float) -> float:
+    """Largest route time of a route set."""
+    return max(route_time(coords, starts[i], r, speed, scan) for i, r in enumerate(routes))
+
+
+def ruin_and_recreate(
+    coords: np.ndarray,
+    starts: np.ndarray,
+    routes: list[list[int]],
+    speed: float,
+    scan: float,
+    rng: np.random.Generator,
+    rounds: int = 50,
+    max_moves: int = 100_000,
+    time_budget_s: float = 5.0,
+) -> list[list[int]]:
+    """Iterated local search: remove a random spatial cluster of points, re-auction it, improve.
+
+    Each round removes the ``q`` points nearest to a random point (``q`` between 2 and ~20% of
+    the points), inserts them back with the MiniMax auction and runs ``improve_minmax``; the
+    result replaces the incumbent only if its makespan is strictly lower. ``rng`` makes it
+    deterministic; ``time_budget_s`` is a safety net over all rounds.
+    """
+    deadline = time.perf_counter() + time_budget_s
+    best = improve_minmax(coords, starts, routes, speed, scan, max_moves, time_budget_s)
+    best_ms = makespan(coords, starts, best, speed, scan)
+    ids = sorted(i for r in best for i in r)
+    if len(ids) < 3 or len(starts) < 2:
+        return best
+    all_ids = np.array(ids)
+    for _ in range(rounds):
+        left = deadline - time.perf_counter()
+        if left <= 0:
+            break
+        centre = coords[all_ids[rng.integers(len(all_ids))]]
+        q = int(rng.integers(2, max(3, len(all_ids) // 5) + 1))
+        near = all_ids[np.argsort(np.linalg.norm(coords[all_ids] - centre, axis=1), kind="stable")[:q]]
+        drop = set(near.tolist())
+        kept = [[i for i in r if i not in drop] for r in best]
+        cand = auction(coords, starts, kept, sorted(drop), speed, scan)
+        cand = improve_minmax(coords, starts, cand, speed, scan, max_moves, left)
+        ms = makespan(coords, starts, cand, speed, scan)
+        if ms < best_ms - _EPS:
+            best, best_ms = cand, ms
+    return best

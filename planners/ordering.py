@@ -20,8 +20,13 @@ import numpy as np
 # Above this many points the nearest-neighbour chain computes distances per step instead of
 # holding the full distance matrix in memory.
 _NN_MATRIX_MAX = 2000
-# Largest route two_opt accepts (it holds an (n+2)^2 distance matrix).
-_TWO_OPT_MAX = 4000
+# Up to this many points two_opt applies the single best move of all per step (one (n x n)
+# evaluation); above it, sweeps that apply the best move per segment start (n vector ops of
+# size n per sweep), which converge in far fewer evaluations on long routes.
+_BEST_MOVE_MAX = 100
+# Longer routes are improved in consecutive windows of this many points with fixed ends, so the
+# distance matrix stays small.
+_WINDOW = 1000
 
 
 def _pts(points: np.ndarray) -> np.ndarray:
@@ -115,8 +120,16 @@ def two_opt(
     n = len(idx)
     if n < 2:
         return idx.copy()
-    if n > _TWO_OPT_MAX:
-        raise ValueError(f"order: {n} points, two_opt handles at most {_TWO_OPT_MAX}")
+    deadline = time.perf_counter() + time_budget_s
+    if n > _WINDOW * 3 // 2:
+        out = idx.copy()
+        for w0 in range(0, n, _WINDOW):
+            w1 = min(n, w0 + _WINDOW)
+            w_start = s if w0 == 0 else pts[out[w0 - 1]]
+            w_end = end if w1 == n else pts[out[w1]]
+            left = max(deadline - time.perf_counter(), 0.0)
+            out[w0:w1] = two_opt(pts, w_start, out[w0:w1], w_end, max_iter, left)
+        return out
     # Route nodes: 0 = start, 1..n = points[idx], n+1 = end (or a free end with zero cost).
     coords = np.vstack([s[None, :], pts[idx], (_xy(end, "end") if end is not None else s)[None, :]])
     dmat = np.linalg.norm(coords[:, None, :] - coords[None, :, :], axis=2)
@@ -124,13 +137,68 @@ def two_opt(
         dmat[n + 1, :] = 0.0
         dmat[:, n + 1] = 0.0
     seq = np.arange(n + 2)
-    deadline = time.perf_counter() + time_budget_s
     eps = 1e-10
     for _ in range(max_iter):
-        improved = _best_two_opt(dmat, seq, n, eps) or _best_or_opt(dmat, seq, n, eps)
+        if n <= _BEST_MOVE_MAX:
+            improved = _best_two_opt(dmat, seq, n, eps) or _best_or_opt(dmat, seq, n, eps)
+        else:
+            improved = _sweep_two_opt(dmat, seq, n, eps, deadline)
+            improved = _sweep_or_opt(dmat, seq, n, eps, deadline) or improved
         if not improved or time.perf_counter() > deadline:
             break
     return idx[seq[1 : n + 1] - 1]
+
+
+def _sweep_two_opt(dmat: np.ndarray, seq: np.ndarray, n: int, eps: float, deadline: float) -> bool:
+    """For each i, apply the best reversal seq[i..j] (j > i) if it shortens the path."""
+    improved = False
+    for i in range(1, n):
+        a, b = seq[i - 1], seq[i]
+        c, e = seq[i + 1 : n + 1], seq[i + 2 : n + 2]
+        delta = dmat[a, c] + dmat[b, e] - dmat[a, b] - dmat[c, e]
+        j = int(np.argmin(delta))
+        if delta[j] < -eps:
+            j += i + 1
+            seq[i : j + 1] = seq[i : j + 1][::-1].copy()
+            improved = True
+        if i % 64 == 0 and time.perf_counter() > deadline:
+            break
+    return improved
+
+
+def _sweep_or_opt(dmat: np.ndarray, seq: np.ndarray, n: int, eps: float, deadline: float) -> bool:
+    """For each run seq[i..i+L-1] (L = 1..3), move it to its best other edge if that helps."""
+    improved = False
+    k_all = np.arange(n + 1)
+    for length in (1, 2, 3):
+        for i in range(1, n - length + 2):
+            first, last = seq[i], seq[i + length - 1]
+            prev, nxt = seq[i - 1], seq[i + length]
+            gain = dmat[prev, first] + dmat[last, nxt] - dmat[prev, nxt]
+            ef, et = seq[:-1], seq[1:]
+            base = dmat[ef, et]
+            fwd = dmat[ef, first] + dmat[last, et] - base
+            rev = dmat[ef, last] + dmat[first, et] - base
+            ins = np.minimum(fwd, rev)
+            ins[(k_all >= i - 1) & (k_all <= i + length - 1)] = np.inf
+            kk = int(np.argmin(ins))
+            if ins[kk] - gain < -eps:
+                _move_run(seq, i, length, kk, bool(rev[kk] < fwd[kk]))
+                improved = True
+            if i % 64 == 0 and time.perf_counter() > deadline:
+                return improved
+    return improved
+
+
+def _move_run(seq: np.ndarray, i: int, length: int, kk: int, reverse: bool) -> None:
+    """Move seq[i .. i+length-1] onto edge kk (seq[kk] -> seq[kk+1]), in place."""
+    run = seq[i : i + length].copy()
+    if reverse:
+        run = run[::-1]
+    rest = np.concatenate([seq[:i], seq[i + length :]])
+    # Edge kk joined seq[kk] -> seq[kk+1]; in ``rest`` seq[kk] sits at kk (kk < i) or kk-length.
+    pos = kk + 1 if kk < i else kk + 1 - length
+    seq[:] = np.concatenate([rest[:pos], run, rest[pos:]])
 
 
 def _best_two_opt(dmat: np.ndarray, seq: np.ndarray, n: int, eps: float) -> bool:
@@ -175,12 +243,5 @@ def _best_or_opt(dmat: np.ndarray, seq: np.ndarray, n: int, eps: float) -> bool:
             best = (delta.flat[flat], (int(starts[r]), length, kk, bool(rev[r, kk] < fwd[r, kk])))
     if best[1] is None:
         return False
-    i, length, kk, reverse = best[1]
-    run = seq[i : i + length].copy()
-    if reverse:
-        run = run[::-1]
-    rest = np.concatenate([seq[:i], seq[i + length :]])
-    # Edge kk joined seq[kk] -> seq[kk+1]; in ``rest`` seq[kk] sits at kk (kk < i) or kk-length.
-    pos = kk + 1 if kk < i else kk + 1 - length
-    seq[:] = np.concatenate([rest[:pos], run, rest[pos:]])
+    _move_run(seq, *best[1])
     return True

@@ -30,7 +30,7 @@ from scipy.spatial import cKDTree
 from swarmzoo.planners.sampling import project_to_free
 
 _APSP_MAX = 1500  # nodes; above this, per-query Dijkstra on the sparse graph
-_DENSE_PAIRS_MAX = 20_000_000  # pair x disc tests for the unlimited (exact) graph
+_DENSE_PAIRS_MAX = 2_000_000  # pair x disc tests for the unlimited (exact) graph
 _SHRINK = 1.0 - 1e-6
 
 
@@ -101,6 +101,8 @@ class PathPlanner:
             max_edge_m = 3.0 * float(np.sqrt(w * h / max(m, 1)))
         self.max_edge_m = max_edge_m
         self._graph = self._make_graph()
+        self._coo = self._graph.tocoo()
+        self._vtree = cKDTree(self.vertices) if len(self.vertices) else None
         self._dist = self._pred = None
         if nv <= _APSP_MAX:
             self._dist, self._pred = shortest_path(
@@ -182,17 +184,26 @@ class PathPlanner:
         return bool(segments_clear(a, b, self.centres, self._test_radii)[0])
 
     def _visible_from(self, p: np.ndarray) -> np.ndarray:
+        """Indices of the graph nodes that ``p`` sees (on big maps: those within max_edge_m)."""
         v = self.vertices
         if len(v) == 0:
-            return np.zeros(0, dtype=bool)
-        return segments_clear(np.broadcast_to(p, v.shape), v, self.centres, self._test_radii)
+            return np.zeros(0, dtype=np.intp)
+        if self.max_edge_m is not None:
+            near = np.asarray(self._vtree.query_ball_point(p, self.max_edge_m), dtype=np.intp)
+            if len(near):
+                a = np.broadcast_to(p, (len(near), 2))
+                seen = near[self._pairs_clear_culled(a, v[near])]
+                if len(seen):
+                    return np.sort(seen)
+        ok = segments_clear(np.broadcast_to(p, v.shape), v, self.centres, self._test_radii)
+        return np.flatnonzero(ok)
 
     def _solve(self, start: np.ndarray, goal: np.ndarray) -> tuple[list[np.ndarray], float]:
         s = self._free_point(start, "start")
         g = self._free_point(goal, "goal")
         if segments_clear(s, g, self.centres, self._test_radii)[0]:
             return [s, g], float(np.hypot(*(g - s)))
-        vs, vg = np.flatnonzero(self._visible_from(s)), np.flatnonzero(self._visible_from(g))
+        vs, vg = self._visible_from(s), self._visible_from(g)
         if len(vs) == 0 or len(vg) == 0:
             return [s, g], np.inf
         ds = np.hypot(*(self.vertices[vs] - s).T)
@@ -222,7 +233,7 @@ class PathPlanner:
     def _dijkstra(self, vs, ds, vg, dg) -> tuple[float, list[int]]:
         nv = len(self.vertices)
         s_node, g_node = nv, nv + 1
-        g = self._graph.tocoo()
+        g = self._coo
         rows = np.concatenate([g.row, np.full(len(vs), s_node), vg])
         cols = np.concatenate([g.col, vs, np.full(len(vg), g_node)])
         vals = np.concatenate([g.data, ds + 1e-12, dg + 1e-12])

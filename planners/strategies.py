@@ -19,7 +19,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from swarmzoo.planners.allocation import assign_balanced, assign_nearest
-from swarmzoo.planners.minmax import auction, improve_minmax, polish
+from swarmzoo.planners.minmax import auction, polish, ruin_and_recreate
 from swarmzoo.planners.ordering import order_progressive_nearest, two_opt
 from swarmzoo.planners.routing_api import RouteContext
 
@@ -182,26 +182,37 @@ class MinMaxStrategy:
 
     Warm start: the balanced plan (balanced assignment, chain, 2-opt); then the local search of
     ``swarmzoo.planners.minmax.improve_minmax`` (relocate / swap out of the longest route, 2-opt
-    inside changed routes). Own local search rather than OR-Tools routing: OR-Tools is not
+    inside changed routes), iterated ``rounds`` times by ruin-and-recreate (a random spatial
+    cluster of points removed, re-auctioned, re-improved; kept only if the makespan drops),
+    seeded by ``ctx.seed``. Own local search rather than OR-Tools routing: OR-Tools is not
     installed and would be a heavy extra dependency, and at the benchmark's sizes the search
     reaches its local optimum in milliseconds. ``reassign`` auctions the lost points into the
     survivors' remaining routes (starting from their positions) and runs the same search.
 
     Args:
-        max_moves: deterministic cap on accepted moves.
+        rounds: ruin-and-recreate rounds; ``None`` means 30 up to 300 points, else 0 (on big
+            instances one local search already takes a good part of a second).
+        max_moves: deterministic cap on accepted moves per local search.
         time_budget_s: safety net on wall time (only when it binds does the result depend on the
             machine).
     """
 
     name = "minmax"
 
-    def __init__(self, max_moves: int = 100_000, time_budget_s: float = 5.0) -> None:
+    def __init__(
+        self, rounds: int | None = None, max_moves: int = 100_000, time_budget_s: float = 5.0
+    ) -> None:
+        self.rounds = rounds
         self.max_moves = int(max_moves)
         self.time_budget_s = float(time_budget_s)
 
     def _search(self, coords, starts, routes, ctx: RouteContext) -> list[list[int]]:
-        return improve_minmax(
-            coords, starts, routes, _speed(ctx), ctx.scan_time_s, self.max_moves, self.time_budget_s
+        n_pts = sum(len(r) for r in routes)
+        rounds = self.rounds if self.rounds is not None else (30 if n_pts <= 300 else 0)
+        rng = np.random.default_rng(ctx.seed)
+        return ruin_and_recreate(
+            coords, starts, routes, _speed(ctx), ctx.scan_time_s, rng, rounds,
+            self.max_moves, self.time_budget_s,
         )
 
     def plan_routes(

@@ -83,3 +83,15 @@ def test_two_opt_never_longer_and_respects_fixed_end():
 def test_two_opt_rejects_repeats():
     with pytest.raises(ValueError, match="order"):
         two_opt(np.zeros((3, 2)), np.zeros(2), np.array([0, 0, 1]))
+
+
+@pytest.mark.parametrize("n,budget", [(150, 2.0), (1700, 0.5)])
+def test_two_opt_long_routes_sweeps_and_windows(n, budget):
+    # n=150 uses per-segment sweeps, n=1700 consecutive windows with fixed ends.
+    rng = np.random.default_rng(n)
+    pts = rng.uniform(0, 100, (n, 2))
+    start = np.zeros(2)
+    init = order_progressive_nearest(pts, start)
+    out = two_opt(pts, start, init, time_budget_s=budget)
+    assert sorted(out.tolist()) == list(range(n))
+    assert route_length(pts, start, out) < 0.97 * route_length(pts, start, init)
