@@ -114,7 +114,8 @@ class PathFollower:
         self.separation_m = float(separation_m) if separation_m is not None else 2.0 * r + 0.9
         self.min_sep_m = 2.0 * r + 0.15
         self.separation_dz_m = float(separation_dz_m)
-        self.safety_m = float(safety_m) if safety_m is not None else r + 0.12
+        self.radius_m = r
+        self.safety_m = float(safety_m) if safety_m is not None else r + 0.25
         self.k_pos, self.k_z, self.k_yaw = float(k_pos), float(k_z), float(k_yaw)
         self._path_id: int | None = None
         self._s = 0.0
@@ -169,13 +170,17 @@ class PathFollower:
         if close.size == 0:
             return v
         yaw = float(layout.get(obs, "yaw")[0])
+        # Weight 0 at safety_m, 1 at 0.1 m from the hull: the approaching velocity is removed
+        # progressively and a push away grows as the hull nears the hit.
+        span = max(self.safety_m - (self.radius_m + 0.1), 1e-6)
         for i in close:
             a = yaw + 2.0 * math.pi * i / len(ranges)
             u = np.array([math.cos(a), math.sin(a)])
+            w = float(np.clip((self.safety_m - ranges[i]) / span, 0.0, 1.0))
             toward = float(v @ u)
             if toward > 0:
-                v = v - toward * u
-            v = v - u * 0.2 * self.v_max * (self.safety_m - ranges[i]) / self.safety_m
+                v = v - w * toward * u
+            v = v - u * 0.3 * self.v_max * w
         return v
 
     # --- the interface ---------------------------------------------------------------------

@@ -246,3 +246,19 @@ def test_turn_in_yaw_turns_the_full_angle_in_any_step_size():
         assert amp.task_index == 2
         assert abs(turned - angle) < 0.25  # the whole angle, in its direction
         assert t - t0 >= abs(angle) / b.max_yaw_rate_rps - 0.3
+
+
+def test_follower_lidar_safety_stops_motion_into_a_close_hit():
+    b = make_brief()
+    pf = PathFollower(b)
+    d = Drone(b, (1.0, 1.0))
+    d.pos[2], d.state = 1.3, "flying"
+    goal = np.array([6.0, 1.0, 1.3])
+    free = pf.command(d.obs(), LAYOUT, goal)
+    o = d.obs()
+    o[LAYOUT.slices["lidar"].start] = 0.42  # ray 0 looks along yaw = +x: a hit 0.12 m off the hull
+    close = pf.command(o, LAYOUT, goal)
+    assert free[0] > 0.95 and close[0] <= 0.0  # no more motion toward the hit
+    o[LAYOUT.slices["lidar"].start + 8] = 0.42  # a hit behind instead does not stop it
+    o[LAYOUT.slices["lidar"].start] = 4.0
+    assert pf.command(o, LAYOUT, goal)[0] > 0.95
