@@ -78,8 +78,8 @@ class TargetCamera:
             return out
         target3 = np.asarray(target3, dtype=np.float64)
         rel = target3[None, :] - pos3
-        d2 = np.einsum("ij,ij->i", rel, rel)
-        cand = np.flatnonzero(active & (d2 <= self.range * self.range))
+        d2 = np.add.reduce(rel * rel, axis=1)
+        cand = (active & (d2 <= self.range * self.range)).nonzero()[0]
         if cand.size == 0:
             return out
         rel = rel[cand]

@@ -166,7 +166,7 @@ class CoverageGrid:
         self.n_seen = 0
 
     def snap(self, pos: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Snap poses to stencil variants: ``(origins (n, 2) m, yaw_bin (n,), variant, base flat index)``.
+        """Snap poses to stencil variants: ``(sub-cell index (n, 2), yaw_bin (n,), variant, base flat index)``.
 
         A position outside the zone snaps to the nearest sub-cell inside it.
         """
@@ -179,10 +179,9 @@ class CoverageGrid:
         yb %= self.n_yaw
         variant = (sub % q) @ self._sub_weights
         variant += yb * (q * q)
-        origins = (sub + 0.5) * (self.cell_size / q)
         base = cell @ self._cell_weights
         base += self._pad * (self._stride + 1)
-        return origins, yb, variant, base
+        return sub, yb, variant, base
 
     def update(self, pos: np.ndarray, yaw: np.ndarray, occlusion: Occlusion | None = None) -> int:
         """Mark the free cells seen from ``pos`` ``(n, 2)`` / ``yaw`` ``(n,)`` (active drones only).
@@ -195,27 +194,27 @@ class CoverageGrid:
         n = len(pos)
         if n == 0:
             return 0
-        origins, yb, variant, base = self.snap(pos, yaw)
+        sub, yb, variant, base = self.snap(pos, yaw)
         flat = self._offsets[variant]
         flat += base[:, None]
-        occ = occlusion(origins, yb) if occlusion is not None else None
-        if occ is None:
-            flat = flat.reshape(-1)
-        else:
+        fresh = ~self._done_flat[flat]
+        if not np.logical_or.reduce(fresh, axis=None):
+            return 0  # every cell in view is already seen (or blocked): no need to cast rays
+        # Rays start at the snapped point the stencil was computed from.
+        occ = occlusion((sub + 0.5) * (self.cell_size / self.q), yb) if occlusion is not None else None
+        if occ is not None:
             rows, free_len = occ
             if rows is None:
-                flat = flat[self._visible(variant, free_len)]
+                fresh &= self._visible(variant, free_len)
             else:
-                plain = np.ones(n, dtype=bool)
-                plain[rows] = False
-                flat = np.concatenate((flat[plain].reshape(-1), flat[rows][self._visible(variant[rows], free_len)]))
-        new = flat[~self._done_flat[flat]]
+                fresh[rows] &= self._visible(variant[rows], free_len)
+        new = flat[fresh]
         if new.size == 0:
             return 0
         self._done_flat[new] = True
         self._seen_flat[new] = True
-        if new.size * 64 < self._seen_flat.size:
-            n_new = np.unique(new).size  # hashing a few indices beats counting the grid
+        if self._seen_flat.size > max(65536, 64 * new.size):
+            n_new = np.unique(new).size  # big grid, few cells: hashing them beats counting the grid
         else:
             n_new = int(np.count_nonzero(self._seen_flat)) - self.n_seen
         self.n_seen += n_new

@@ -112,6 +112,7 @@ class SensorSuite:
         self._pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._tree_key: np.ndarray | None = None
         self._tree: cKDTree | None = None
+        self._rows: dict[int, np.ndarray] = {}
         self._dense_bufs: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]] = {}
 
     # --- shared helpers -------------------------------------------------------------------
@@ -288,14 +289,22 @@ class SensorSuite:
         out = np.zeros((n, m, 4))
         if n <= 1 or m == 0:
             return out
-        rows = np.arange(n)[:, None]
+        rows = self._rows.get(n)
+        if rows is None:
+            rows = self._rows[n] = np.arange(n)[:, None]
         if n <= DRONE_TREE_MIN_N:
             diff = pos3[None, :, :] - pos3[:, None, :]
-            d2 = np.einsum("ijk,ijk->ij", diff, diff)
-            d2[:, ~active] = np.inf
+            d2 = np.add.reduce(diff * diff, axis=2)
+            all_active = np.logical_and.reduce(active)
+            if not all_active:
+                d2[:, ~active] = np.inf
             d2.reshape(-1)[:: n + 1] = np.inf
             k = min(m, n - 1)
             order = np.argsort(d2, axis=1, kind="stable")[:, :k]
+            if all_active:  # every slot holds a teammate: skip the validity mask
+                out[:, :k, :3] = diff[rows, order]
+                out[:, :k, 3] = 1.0
+                return out
             valid = np.isfinite(d2[rows, order])
             rel = diff[rows, order]
         else:
