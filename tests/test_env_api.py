@@ -29,9 +29,16 @@ def test_parallel_api_256_drones_few_cycles():
     parallel_api_test(uav_swarm_v0.parallel_env("explore_swarm_256"), num_cycles=5)
 
 
-@pytest.mark.parametrize("scenario", ["find_target_9x10", "explore_20x30", "random"])
+@pytest.mark.parametrize("scenario", SCENARIOS)
 def test_aec_api(scenario):
-    api_test(uav_swarm_v0.env(scenario), num_cycles=30)
+    api_test(uav_swarm_v0.env(scenario), num_cycles=5 if scenario == "explore_swarm_64" else 30)
+
+
+def test_raw_env_is_aec_of_the_same_env():
+    raw = uav_swarm_v0.raw_env("find_target_9x10")
+    raw.reset(seed=0)
+    assert raw.possible_agents == ["uav_0", "uav_1"] and raw.agent_selection == "uav_0"
+    assert raw.unwrapped.metadata["name"] == "uav_swarm_v0"
 
 
 def test_metadata_spaces_and_brief():
