@@ -11,7 +11,6 @@ from __future__ import annotations
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-
 from swarmzoo.envs.brief import MissionBrief
 
 

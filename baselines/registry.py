@@ -6,10 +6,10 @@
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
-
 from swarmzoo.baselines import scripted
 from swarmzoo.baselines.protocol import Policy
 

@@ -24,17 +24,22 @@ agent whose own observation or info says it failed or crashed sends one last `Ag
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
-
 from swarmzoo.baselines.protocol import action_dim
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.planners import strategies
 from swarmzoo.planners.amp import STOPPED, AgentMissionPlanner, AmpParams
 from swarmzoo.planners.comms import Channel
-from swarmzoo.planners.gmp import GlobalMissionPlanner, GmpParams, Plan, generate_mission, \
-    generate_tasks
+from swarmzoo.planners.gmp import (
+    GlobalMissionPlanner,
+    GmpParams,
+    Plan,
+    generate_mission,
+    generate_tasks,
+)
 from swarmzoo.planners.lawnmower import lawnmower_routes
 from swarmzoo.planners.messages import GMP_ADDRESS, AgentLost
 from swarmzoo.planners.paths import PathPlanner

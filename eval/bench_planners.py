@@ -18,7 +18,6 @@ import time
 from typing import Any
 
 import numpy as np
-
 from swarmzoo.envs.brief import CameraModel, MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners.gmp import GmpParams, plan_mission

@@ -36,7 +36,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners.comms import Channel
@@ -185,7 +184,8 @@ class _Exec:
         if now - self.t0 > p.give_up_s:
             self.amp.log(now, f"gave up {type(self.task).__name__} at {d:.2f} m")
             return self._hold(obs, pos), True
-        act = self.amp.move_controller.command(obs, self.amp.layout, self.goal, None, path=self.path)
+        act = self.amp.move_controller.command(obs, self.amp.layout, self.goal, None,
+                                               path=self.path)
         return act, False
 
 
@@ -216,7 +216,8 @@ class AgentMissionPlanner:
         self.layout: ObsLayout = brief.obs_layout
         self.path_planner = path_planner
         self.hold_controller = PathFollower(brief)
-        self.move_controller = move_controller if move_controller is not None else PathFollower(brief)
+        self.move_controller = (move_controller if move_controller is not None
+                                else PathFollower(brief))
         self.params = params or AmpParams()
         self.mission: Mission | None = None
         self.task_index = 0

@@ -24,7 +24,6 @@ import math
 from typing import Protocol
 
 import numpy as np
-
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
 
@@ -104,7 +103,8 @@ class PathFollower:
         k_yaw: float = 3.0,
     ) -> None:
         if lookahead_m <= 0 or not 0 < cruise_speed_frac <= 1:
-            raise ValueError("PathFollower: lookahead_m > 0 and 0 < cruise_speed_frac <= 1 required")
+            raise ValueError(
+                "PathFollower: lookahead_m > 0 and 0 < cruise_speed_frac <= 1 required")
         self.brief = brief
         self.lookahead_m = float(lookahead_m)
         self.v_max = float(brief.max_speed_mps)

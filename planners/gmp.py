@@ -28,7 +28,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
-
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.planners import messages as m
 from swarmzoo.planners import sampling
@@ -38,7 +37,16 @@ from swarmzoo.planners.ordering import order_progressive_nearest
 from swarmzoo.planners.routing_api import RouteContext, RouteStrategy
 from swarmzoo.planners.strategies import PaperStrategy
 from swarmzoo.planners.tasks import (
-    Hover, Inspect, Land, Mission, MoveToPoint, ReturnHome, Show, Takeoff, Task, TurnInYaw,
+    Hover,
+    Inspect,
+    Land,
+    Mission,
+    MoveToPoint,
+    ReturnHome,
+    Show,
+    Takeoff,
+    Task,
+    TurnInYaw,
 )
 
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from swarmzoo.baselines.protocol import Policy
 from swarmzoo.baselines.registry import POLICIES, list_policies, make_policy
 from swarmzoo.envs import uav_swarm_v0

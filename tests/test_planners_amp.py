@@ -4,18 +4,29 @@ the retry protocol, and the path follower's separation and ramp-down."""
 import math
 
 import numpy as np
-
 from swarmzoo.envs.brief import CameraModel, MissionBrief
 from swarmzoo.envs.observation_layout import FLIGHT_STATES, ObsLayout
 from swarmzoo.planners.amp import BROKEN, EXECUTING, FINISHED, IDLE, AgentMissionPlanner
 from swarmzoo.planners.comms import Channel
 from swarmzoo.planners.flight_controller import PathFollower
 from swarmzoo.planners.messages import (
-    Heartbeat, MissionAssigned, MissionRequest, ObjectFound, TaskCompleted,
+    Heartbeat,
+    MissionAssigned,
+    MissionRequest,
+    ObjectFound,
+    TaskCompleted,
 )
 from swarmzoo.planners.paths import PathPlanner
 from swarmzoo.planners.tasks import (
-    Hover, Inspect, Land, Mission, MoveToPoint, ReturnHome, Show, Takeoff, TurnInYaw,
+    Hover,
+    Inspect,
+    Land,
+    Mission,
+    MoveToPoint,
+    ReturnHome,
+    Show,
+    Takeoff,
+    TurnInYaw,
 )
 
 LAYOUT = ObsLayout(16, 3)

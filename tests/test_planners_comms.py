@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from swarmzoo.planners.comms import Channel
 from swarmzoo.planners.messages import Heartbeat, MissionRequest
 

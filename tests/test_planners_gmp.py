@@ -5,13 +5,17 @@ import math
 
 import numpy as np
 import pytest
-
 from swarmzoo.envs.brief import CameraModel, MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners.comms import Channel
 from swarmzoo.planners.gmp import (
-    GlobalMissionPlanner, arrange_mission_points, cluster_mission_zone, distribute_mission_points,
-    generate_mission_points, plan_mission, sample_mission_zone,
+    GlobalMissionPlanner,
+    arrange_mission_points,
+    cluster_mission_zone,
+    distribute_mission_points,
+    generate_mission_points,
+    plan_mission,
+    sample_mission_zone,
 )
 from swarmzoo.planners.messages import AgentLost, Heartbeat, MissionAssigned, ObjectFound
 from swarmzoo.planners.strategies import PaperStrategy
@@ -198,7 +202,7 @@ def test_agent_lost_report_triggers_replan_and_paper_gmp_ignores_it():
 
 def test_moves_target_mission_point_ids():
     b, ch, gmp = _gmp()
-    for agent, m in gmp.assigned.items():
+    for m in gmp.assigned.values():
         moves = [t for t in m.tasks if isinstance(t, MoveToPoint)]
         for t in moves:
             np.testing.assert_allclose(t.point[:2], gmp.plan.mission_points[t.point_id])

@@ -4,14 +4,24 @@ import math
 
 import numpy as np
 import pytest
-
 from swarmzoo.envs.brief import CameraModel, MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners.gmp import (
-    GmpParams, find_target_replan_tasks, generate_mission, generate_tasks,
+    GmpParams,
+    find_target_replan_tasks,
+    generate_mission,
+    generate_tasks,
 )
 from swarmzoo.planners.tasks import (
-    Hover, Inspect, Land, Mission, MoveToPoint, ReturnHome, Show, Takeoff, TurnInYaw,
+    Hover,
+    Inspect,
+    Land,
+    Mission,
+    MoveToPoint,
+    ReturnHome,
+    Show,
+    Takeoff,
+    TurnInYaw,
 )
 
 
@@ -72,7 +82,8 @@ def test_replan_others_return_home_and_land():
 @pytest.mark.parametrize("bad", [
     lambda: Takeoff(0.0), lambda: Hover(-1.0), lambda: MoveToPoint((1.0, 2.0)),
     lambda: MoveToPoint((1.0, float("nan"), 1.0)), lambda: TurnInYaw(steps=0),
-    lambda: Inspect((0, 0, 0), -1.0), lambda: Show(height_m=0.0), lambda: ReturnHome((1, 2, 3), 1.0),
+    lambda: Inspect((0, 0, 0), -1.0), lambda: Show(height_m=0.0),
+    lambda: ReturnHome((1, 2, 3), 1.0),
 ])
 def test_invalid_tasks_raise(bad):
     with pytest.raises(ValueError):
