@@ -80,7 +80,7 @@ def sample_zone(
     obs = _as_obstacles(obstacles)
     if obs.shape[0] == 0:
         return rng.uniform((0.0, 0.0), (w, h), size=(int(n_samples), 2))
-    tree = cKDTree(obs[:, :2])
+    otree = cKDTree(obs[:, :2])
     inflated = obs[:, 2] + clearance
     rmax = float(inflated.max())
     out: list[np.ndarray] = []
@@ -89,11 +89,12 @@ def sample_zone(
         if have >= n_samples:
             break
         batch = rng.uniform((0.0, 0.0), (w, h), size=(max(2 * (n_samples - have), 64), 2))
+        # All (obstacle, sample) pairs closer than the largest inflated radius, then the exact
+        # per-obstacle test on those pairs only.
+        pairs = otree.sparse_distance_matrix(cKDTree(batch), rmax, output_type="ndarray")
+        hit = pairs["v"] < inflated[pairs["i"]]
         keep = np.ones(len(batch), dtype=bool)
-        for i, near in enumerate(tree.query_ball_point(batch, rmax)):
-            if near:
-                d = np.hypot(*(batch[i] - obs[near, :2]).T)
-                keep[i] = bool(np.all(d >= inflated[near]))
+        keep[pairs["j"][hit]] = False
         out.append(batch[keep])
         have += int(keep.sum())
     else:  # pragma: no cover - only when obstacles cover (almost) the whole zone
@@ -106,18 +107,20 @@ def _init_centroids(points: np.ndarray, k: int, rng: np.random.Generator) -> np.
     s = len(points)
     if s * k > _KMEANSPP_MAX_WORK:
         return points[rng.choice(s, size=k, replace=False)].copy()
-    centres = np.empty((k, 2))
-    centres[0] = points[rng.integers(s)]
-    d2 = np.sum((points - centres[0]) ** 2, axis=1)
+    x, y = points[:, 0].copy(), points[:, 1].copy()  # 1-D arrays: much faster than (S, 2)
+    chosen = np.empty(k, dtype=np.intp)
+    chosen[0] = rng.integers(s)
+    d2 = (x - x[chosen[0]]) ** 2 + (y - y[chosen[0]]) ** 2
     for i in range(1, k):
-        total = d2.sum()
+        cum = np.cumsum(d2)
+        total = cum[-1]
         if total <= 0.0:  # fewer distinct samples than k: the rest are duplicates
             j = int(rng.integers(s))
         else:
-            j = int(np.searchsorted(np.cumsum(d2), rng.uniform(0.0, total)))
-            j = min(j, s - 1)
-        centres[i] = points[j]
-        np.minimum(d2, np.sum((points - centres[i]) ** 2, axis=1), out=d2)
+            j = min(int(np.searchsorted(cum, rng.uniform(0.0, total))), s - 1)
+        chosen[i] = j
+        np.minimum(d2, (x - x[j]) ** 2 + (y - y[j]) ** 2, out=d2)
+    centres = points[chosen].copy()
     return centres
 
 
@@ -155,29 +158,60 @@ def kmeans(
     k = int(k)
     s = len(pts)
     centroids = _init_centroids(pts, k, rng)
-    labels = np.full(s, -1, dtype=np.intp)
+    # Eq. 1 (assignment): each sample joins the cluster of its nearest centroid. We keep, per
+    # sample, the distance to its centroid (``upper``) and to the second-nearest (``lower``).
+    # When centroids move by ``shift``, ``upper + shift[own]`` and ``lower - max(shift)`` stay
+    # valid bounds, and a sample whose upper bound is below its lower bound cannot have changed
+    # cluster (Hamerly's bounds), so only the others are re-queried. The assignment is still the
+    # exact Eq. 1; late iterations just skip the samples that provably keep their cluster.
+    dist, idx = cKDTree(centroids).query(pts, k=2 if k > 1 else 1)
+    dist, idx = dist.reshape(s, -1), idx.reshape(s, -1)
+    labels = idx[:, 0].astype(np.intp)
+    upper = dist[:, 0].copy()
+    lower = dist[:, 1].copy() if k > 1 else np.full(s, np.inf)
     for _ in range(max_iter):
-        # Eq. 1 (assignment): each sample joins the cluster of its nearest centroid.
-        dist, new_labels = cKDTree(centroids).query(pts, k=1)
-        changed = int(np.count_nonzero(new_labels != labels))
-        labels = new_labels
         # Eq. 2 (update): each centroid becomes the mean of its members.
         counts = np.bincount(labels, minlength=k)
         sx = np.bincount(labels, weights=pts[:, 0], minlength=k)
         sy = np.bincount(labels, weights=pts[:, 1], minlength=k)
-        empty = counts == 0
-        nonempty = ~empty
-        centroids[nonempty, 0] = sx[nonempty] / counts[nonempty]
-        centroids[nonempty, 1] = sy[nonempty] / counts[nonempty]
-        if empty.any():
-            # An empty cluster takes over the samples farthest from their centroids, one each
+        new = centroids.copy()
+        full = counts > 0
+        new[full, 0] = sx[full] / counts[full]
+        new[full, 1] = sy[full] / counts[full]
+        changed = 0
+        empty = np.flatnonzero(~full)
+        if len(empty):
+            # An empty cluster takes over the sample farthest from its centroid, one each
             # (deterministic: ties broken by sample index), so every cluster stays in use.
-            far = np.argsort(-dist, kind="stable")[: int(empty.sum())]
-            centroids[np.flatnonzero(empty)] = pts[far]
-            labels[far] = np.flatnonzero(empty)
-            changed = max(changed, 1)
-        # Eq. 3: converged when the assignments no longer change (the objective is stationary).
+            far = np.argsort(-upper, kind="stable")[: len(empty)]
+            new[empty] = pts[far]
+            labels[far] = empty
+            upper[far] = 0.0
+            lower[far] = -np.inf  # unknown: force a re-query
+            changed = len(empty)
+        shift = np.hypot(*(new - centroids).T)
+        centroids = new
+        upper += shift[labels]
+        lower -= shift.max()
+        check = np.flatnonzero(upper > lower)
+        if len(check):
+            upper[check] = np.hypot(*(pts[check] - centroids[labels[check]]).T)
+            check = check[upper[check] > lower[check]]
+        if len(check):
+            d, i = cKDTree(centroids).query(pts[check], k=2 if k > 1 else 1)
+            d, i = d.reshape(len(check), -1), i.reshape(len(check), -1)
+            changed += int(np.count_nonzero(i[:, 0] != labels[check]))
+            labels[check] = i[:, 0]
+            upper[check] = d[:, 0]
+            lower[check] = d[:, 1] if k > 1 else np.inf
+        # Eq. 3: converged when the assignments no longer change (the objective is stationary);
+        # the centroids are then the means of the final clusters.
         if changed <= tol * s:
+            if changed:  # tol > 0: refresh the means of the last assignment
+                counts = np.bincount(labels, minlength=k)
+                ok = counts > 0
+                centroids[ok, 0] = np.bincount(labels, pts[:, 0], k)[ok] / counts[ok]
+                centroids[ok, 1] = np.bincount(labels, pts[:, 1], k)[ok] / counts[ok]
             break
     return centroids, labels
 
