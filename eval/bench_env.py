@@ -7,8 +7,10 @@ uniform random actions (a pre-drawn pool of 64 joint actions, so action sampling
 with all sensors on (lidar, camera detection, coverage, teammates) in ``collision_mode="penalty"``
 so the swarm keeps its size during the measurement. Besides the wall-clock rate it reports the
 process CPU-time rate (robust when other jobs share the machine), the rate of the bare pymunk
-step of the same world (all substeps of one env step), and a per-step breakdown (µs) of the
-physics, each sensor and the rest (action parsing, observation assembly, rewards, infos).
+step of the same world (all substeps of one env step), and a per-step CPU breakdown (µs) from
+an instrumented extra run: each sensor, ``world.step`` (pymunk plus the velocity tracker,
+altitude/yaw kinematics and collision bookkeeping) and the rest of ``env.step`` (action
+parsing, observation assembly, rewards, infos).
 
 Targets (issue #2): >= 5,000 env-steps/s on ``explore_20x30``; agent-steps/s at the largest size
 >= 1/3 of that at 6 drones.
@@ -53,6 +55,50 @@ def _timed(fn: Callable[[], Any], reps: int) -> float:
     return best
 
 
+def _breakdown(env: Any, pool: list[dict], k0: int, n_steps: int) -> dict[str, float]:
+    """CPU µs per step of each sensor, the world step and the rest, from an instrumented run.
+
+    The sensor methods and ``world.step`` of this env instance are wrapped with thread-CPU-time
+    timers for ``n_steps`` more steps of the same action pool (wrapper cost ~0.3 µs per call).
+    """
+    acc: dict[str, float] = {}
+    clock = time.thread_time
+
+    def wrap(obj: Any, name: str, key: str) -> None:
+        fn = getattr(obj, name)
+        acc[key] = 0.0
+
+        def timed(*a: Any, **k: Any) -> Any:
+            t0 = clock()
+            r = fn(*a, **k)
+            acc[key] += clock() - t0
+            return r
+
+        setattr(obj, name, timed)
+
+    s = env.sensors
+    for name, key in (("lidar", "lidar"), ("update_coverage", "coverage"),
+                      ("target_visible", "target"), ("nearest_teammates", "teammates")):
+        wrap(s, name, key)
+    wrap(env.world, "step", "world_step")
+    t0 = clock()
+    for k in range(n_steps):
+        env.step(pool[(k0 + k) % 64])
+        if not env.agents:
+            env.reset()
+    total = clock() - t0
+    for obj, names in ((s, ("lidar", "update_coverage", "target_visible", "nearest_teammates")),
+                       (env.world, ("step",))):
+        for name in names:
+            if name in vars(obj):
+                delattr(obj, name)
+    out = {k: v / n_steps * 1e6 for k, v in acc.items()}
+    out["sensors_total"] = sum(out[k] for k in ("lidar", "coverage", "target", "teammates"))
+    out["rest"] = total / n_steps * 1e6 - out["sensors_total"] - out["world_step"]
+    out["total"] = total / n_steps * 1e6
+    return out
+
+
 def bench_case(scenario: str, overrides: dict[str, Any], seconds: float,
                seed: int = 0) -> dict[str, Any]:
     """Measure one case (see the module docstring)."""
@@ -80,27 +126,9 @@ def bench_case(scenario: str, overrides: dict[str, Any], seconds: float,
             break
     wall = time.perf_counter() - t_wall
     cpu = time.process_time() - t_cpu
-    # Per-component breakdown on the current state.
-    w, s = env.world, env.sensors
-    reps = max(5, int(2000 / max(1, n)))
-    flying = w.state == 1
-    alive = w.state <= 1
-    pos3 = np.column_stack((w.pos, w.z))
-    target = np.array([w.zone[0] / 2, w.zone[1] / 2, 1.3])
-    parts = {
-        "lidar": _timed(lambda: s.lidar(w.pos, w.yaw, flying), reps),
-        "coverage": _timed(lambda: s.update_coverage(w.pos, w.yaw, flying), reps),
-        "target": _timed(lambda: s.target_visible(pos3, w.yaw, target, flying), reps),
-        "teammates": _timed(lambda: s.nearest_teammates(pos3, alive), reps),
-    }
-    bare = _timed(w.bare_step, reps)
-    per_step_cpu = cpu / steps
-    sensors = sum(parts.values())
-    breakdown = {k: v * 1e6 for k, v in parts.items()}
-    breakdown["sensors_total"] = sensors * 1e6
+    breakdown = _breakdown(env, pool, steps, max(50, min(steps // 4, 20000 // n)))
+    bare = _timed(env.world.bare_step, max(5, int(2000 / n)))
     breakdown["pymunk_step"] = bare * 1e6
-    breakdown["rest"] = max(0.0, per_step_cpu - sensors - bare) * 1e6
-    breakdown["total"] = per_step_cpu * 1e6
     return {
         "scenario": scenario, "overrides": {k: v for k, v in overrides.items()},
         "n_agents": n, "steps": steps, "wall_s": wall,
@@ -154,7 +182,7 @@ def format_env_bench(result: dict[str, Any]) -> str:
     lines = [f"env bench ({result['seconds_per_case']} s per case, random actions, all sensors, "
              f"collision_mode=penalty; wall clock, CPU time in brackets)",
              f"{'case':<22}{'N':>5}{'env-steps/s':>20}{'agent-steps/s':>22}{'pymunk/s':>10}"
-             f"  breakdown us/step (lidar cov tgt mates | pymunk rest = total)"]
+             f"  CPU us/step: lidar cov tgt mates | world (pymunk) | rest = total"]
     for name, c in result["cases"].items():
         b = c["breakdown_us"]
         lines.append(
@@ -163,7 +191,8 @@ def format_env_bench(result: dict[str, Any]) -> str:
             f"{c['agent_steps_per_s']:>13.0f} [{c['cpu_agent_steps_per_s']:>6.0f}]"
             f"{c['bare_pymunk_steps_per_s']:>10.0f}"
             f"  {b['lidar']:.0f} {b['coverage']:.0f} {b['target']:.0f} {b['teammates']:.0f}"
-            f" | {b['pymunk_step']:.0f} {b['rest']:.0f} = {b['total']:.0f}")
+            f" | {b['world_step']:.0f} ({b['pymunk_step']:.0f}) | {b['rest']:.0f}"
+            f" = {b['total']:.0f}")
     sc, tg = result["scaling"], result["targets"]
     if sc["ratio_largest_vs_6"] is not None:
         lines.append(f"agent-steps/s at {sc['sizes'][-1]} / at 6 drones: "
@@ -171,10 +200,12 @@ def format_env_bench(result: dict[str, Any]) -> str:
                      f"(target >= {tg['scaling_ratio']:.2f}: "
                      f"{'ok' if tg['scaling_ok'] else 'MISSED'})")
     ex = result["cases"]["explore_20x30"]
-    lines.append(f"explore_20x30: {ex['env_steps_per_s']:.0f} env-steps/s wall, "
-                 f"{ex['cpu_env_steps_per_s']:.0f} CPU (target >= "
-                 f"{tg['explore_20x30_env_steps_per_s']:.0f}: "
-                 f"{'ok' if tg['explore_ok'] else 'MISSED'})")
+    lines.append(f"explore_20x30: {ex['env_steps_per_s']:.0f} env-steps/s wall "
+                 f"({'ok' if tg['explore_ok'] else 'MISSED'}), "
+                 f"{ex['cpu_env_steps_per_s']:.0f} per CPU-second "
+                 f"({'ok' if tg['explore_cpu_ok'] else 'MISSED'}); target >= "
+                 f"{tg['explore_20x30_env_steps_per_s']:.0f} (wall < CPU rate means other jobs "
+                 f"shared the cores)")
     return "\n".join(lines)
 
 
