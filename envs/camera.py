@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from swarmzoo.envs.brief import CameraModel
 from swarmzoo.envs.lidar import CircleIndex
 

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -33,7 +33,7 @@ Occlusion = Callable[[np.ndarray, np.ndarray], "tuple[np.ndarray | None, np.ndar
 def grid_shape(zone_size: tuple[float, float], cell_size: float) -> tuple[int, int]:
     """``(ny, nx)`` cells covering ``[0, W] x [0, H]`` (the last row/column may stick out)."""
     w, h = zone_size
-    return int(math.ceil(h / cell_size - 1e-9)), int(math.ceil(w / cell_size - 1e-9))
+    return math.ceil(h / cell_size - 1e-9), math.ceil(w / cell_size - 1e-9)
 
 
 def free_cells(zone_size: tuple[float, float], obstacles: np.ndarray, cell_size: float) -> np.ndarray:
@@ -63,7 +63,7 @@ def sector_stencils(
     cell; ``ray``: index of the camera ray nearest to the cell centre; ``dist``: centre distance
     in metres. Variants with fewer than ``P`` cells repeat their first cell (harmless duplicates).
     """
-    rc = int(math.ceil(view_range / cell_size)) + 1
+    rc = math.ceil(view_range / cell_size) + 1
     off = np.arange(-rc, rc + 1)
     ody, odx = (a.ravel() for a in np.meshgrid(off, off, indexing="ij"))
     sub = (np.arange(q) + 0.5) / q
@@ -123,14 +123,14 @@ class CoverageGrid:
         self.free_mask.setflags(write=False)
         self.n_free = int(self.free_mask.sum())
         # Camera rays: adjacent rays at most `ray_gap_cells` cells apart at full range.
-        self.n_rays = max(2, int(math.ceil(hfov * view_range / (ray_gap_cells * cell_size))) + 1)
+        self.n_rays = max(2, math.ceil(hfov * view_range / (ray_gap_cells * cell_size)) + 1)
         self.ray_start = -hfov / 2.0
         self.ray_step = hfov / (self.n_rays - 1)
         self.n_yaw, self.q = int(n_yaw), int(q)
         key = (self.hfov, self.view_range, self.cell_size, self.n_rays, self.n_yaw, self.q)
         _, _, self._ray, self._dist = sector_stencils(*key)
         # Padded grid: a border of `pad` cells that is always "done" stands in for the walls.
-        self._pad = int(math.ceil(view_range / cell_size)) + 3
+        self._pad = math.ceil(view_range / cell_size) + 3
         self._stride = nx + 2 * self._pad
         self._offsets = _flat_offsets(key, self._stride)
         p = self._pad

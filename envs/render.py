@@ -54,7 +54,7 @@ class Canvas:
         self.w, self.h = float(zone_size[0]), float(zone_size[1])
         self.scale = width_px / self.w  # pixels per metre
         self.width_px = int(width_px)
-        self.height_px = max(1, int(round(self.h * self.scale)))
+        self.height_px = max(1, round(self.h * self.scale))
         self.img = np.empty((self.height_px, self.width_px, 3), dtype=np.uint8)
 
     def to_px(self, xy: np.ndarray) -> np.ndarray:

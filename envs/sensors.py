@@ -14,26 +14,17 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
-
 from swarmzoo.envs.brief import CameraModel
 from swarmzoo.envs.camera import TargetCamera, detection_range
 from swarmzoo.envs.coverage import CoverageGrid
 from swarmzoo.envs.lidar import CircleIndex, dense_ray_hits, fan_pair_hits, wall_distances
 
-__all__ = ["SensorSuite", "detection_range", "DRONE_TREE_MIN_N"]
+__all__ = ["DRONE_TREE_MIN_N", "SensorSuite", "detection_range"]
 
 # With more drones than this (or more obstacles than `lidar.BRUTE_FORCE_MAX_CIRCLES`), neighbour
 # queries go through KD-trees and sparse (drone, circle) pairs; below, all-pairs broadcasting is
 # faster (measured: numpy call overhead dominates for small arrays).
 DRONE_TREE_MIN_N = 32
-
-
-def _as_array(name: str, value: object, shape_tail: tuple[int, ...], n: int | None = None) -> np.ndarray:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.ndim != 1 + len(shape_tail) or arr.shape[1:] != shape_tail or (n is not None and len(arr) != n):
-        want = ("N",) + shape_tail if n is None else (n,) + shape_tail
-        raise ValueError(f"SensorSuite: {name} has shape {arr.shape}, expected {want}")
-    return arr
 
 
 class SensorSuite:
@@ -52,6 +43,9 @@ class SensorSuite:
 
     All per-step methods take arrays over all ``N`` drones plus an ``active`` mask; inactive
     drones are invisible to the others and see nothing (their lidar rows are still computed).
+    Construction validates its arguments; per-step inputs come from the env's own world state
+    and are not re-validated (that would cost more than the sensing at small swarm sizes).
+    Coverage accuracy and the stencil method are described in `swarmzoo.envs.coverage`.
     """
 
     def __init__(
@@ -168,7 +162,7 @@ class SensorSuite:
         if self._dense(len(all_pos)):
             cx, cy, cr2 = self._circles.x, self._circles.y, self._circles.r2
 
-            def occlusion(origins: np.ndarray, yb: np.ndarray) -> np.ndarray:
+            def occlusion(origins: np.ndarray, yb: np.ndarray) -> tuple[None, np.ndarray] | None:
                 wx = cx[:, None] - origins[None, :, 0]
                 wy = cy[:, None] - origins[None, :, 1]
                 cc = wx * wx + wy * wy - cr2[:, None]

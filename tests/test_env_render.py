@@ -6,9 +6,17 @@ import math
 
 import numpy as np
 import pytest
-
 from swarmzoo.envs.render import (
-    BACKGROUND, CRASHED, HEADING, OBSTACLE, SEEN, TARGET, TARGET_FOUND, Canvas, agent_colors, render_frame,
+    BACKGROUND,
+    CRASHED,
+    HEADING,
+    OBSTACLE,
+    SEEN,
+    TARGET,
+    TARGET_FOUND,
+    Canvas,
+    agent_colors,
+    render_frame,
 )
 
 

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from swarmzoo.envs.brief import CameraModel
 from swarmzoo.envs.sensors import DRONE_TREE_MIN_N, SensorSuite, detection_range
 
@@ -324,12 +323,12 @@ def test_nearest_teammates_tree_path_matches_brute_force(p_active):
 @pytest.mark.parametrize(
     "kwargs,field",
     [
-        (dict(n_rays=0), "n_rays"),
-        (dict(lidar_range=-1.0), "lidar_range"),
-        (dict(obstacles=[(1.0, 1.0)]), "obstacles"),
-        (dict(obstacles=[(1.0, 1.0, -0.2)]), "obstacle"),
-        (dict(zone=(0.0, 5.0)), "zone_size"),
-        (dict(cell_size=0.0), "cell_size"),
+        ({"n_rays": 0}, "n_rays"),
+        ({"lidar_range": -1.0}, "lidar_range"),
+        ({"obstacles": [(1.0, 1.0)]}, "obstacles"),
+        ({"obstacles": [(1.0, 1.0, -0.2)]}, "obstacle"),
+        ({"zone": (0.0, 5.0)}, "zone_size"),
+        ({"cell_size": 0.0}, "cell_size"),
     ],
 )
 def test_bad_config_names_the_field(kwargs, field):
