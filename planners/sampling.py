@@ -244,65 +244,85 @@ def project_to_free(
     gap = max(float(clearance), float(drone_radius))
     if 2 * gap >= min(w, h):
         raise ValueError(f"clearance: gap {gap} leaves no free space in zone {zone_size!r}")
-    lo = np.array([gap, gap])
-    hi = np.array([w - gap, h - gap])
-    centres = obs[:, :2]
-    radii = obs[:, 2] + gap
-    # Boundary candidates are pushed out by this much so they test as free.
-    eps = 1e-9 * max(w, h, 1.0)
-
-    def bad(q: np.ndarray) -> np.ndarray:
-        q = np.atleast_2d(q)
-        out = np.any(q < lo - 1e-12, axis=1) | np.any(q > hi + 1e-12, axis=1)
-        if len(radii):
-            d = np.linalg.norm(q[:, None, :] - centres[None, :, :], axis=2)
-            out |= np.any(d < radii[None, :], axis=1)
-        return out
-
-    for i in np.flatnonzero(bad(pts)):
-        pts[i] = _nearest_free(pts[i], centres, radii + eps, lo, hi, bad)
+    free = _FreeSpace(obs[:, :2], obs[:, 2] + gap, np.array([gap, gap]), np.array([w - gap, h - gap]))
+    for i in np.flatnonzero(~free.is_free(pts)):
+        pts[i] = free.nearest_free(pts[i])
     return pts
 
 
-def _nearest_free(p, centres, radii, lo, hi, bad) -> np.ndarray:
-    cands = [np.clip(p, lo, hi)]
-    # Wall-wall corners.
-    cands += [np.array([x, y]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])]
-    if len(radii):
-        v = p - centres
-        n = np.linalg.norm(v, axis=1)
-        safe = np.where(n > 1e-12, n, 1.0)
-        u = np.where((n > 1e-12)[:, None], v / safe[:, None], np.array([1.0, 0.0]))
-        cands.append(centres + u * radii[:, None])  # radial projection on each circle
-        # Circle-wall intersections.
-        for axis, val in ((0, lo[0]), (0, hi[0]), (1, lo[1]), (1, hi[1])):
-            off = val - centres[:, axis]
-            ok = np.abs(off) <= radii
-            half = np.sqrt(np.maximum(radii[ok] ** 2 - off[ok] ** 2, 0.0))
+class _FreeSpace:
+    """The box ``[lo, hi]`` minus open discs; exact nearest free point of any query point."""
+
+    def __init__(self, centres: np.ndarray, radii: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+        self.c, self.r, self.lo, self.hi = centres, radii, lo, hi
+        self.rmax = float(radii.max()) if len(radii) else 0.0
+        self.tree = cKDTree(centres) if len(radii) else None
+        # Boundary candidates sit this far outside their circle so that they test as free.
+        self.eps = 1e-9 * max(float(np.max(hi)), 1.0)
+
+    def is_free(self, q: np.ndarray) -> np.ndarray:
+        q = np.atleast_2d(q)
+        ok = np.all(q >= self.lo - 1e-12, axis=1) & np.all(q <= self.hi + 1e-12, axis=1)
+        if self.tree is not None and len(q):
+            pairs = cKDTree(q).sparse_distance_matrix(self.tree, self.rmax, output_type="ndarray")
+            inside = pairs["v"] < self.r[pairs["j"]]
+            ok[pairs["i"][inside]] = False
+        return ok
+
+    def nearest_free(self, p: np.ndarray) -> np.ndarray:
+        """Nearest point of the free set (exact up to eps).
+
+        The nearest free point lies on the boundary of at most two active constraints (a circle
+        or a wall). Candidates from the circles whose boundary passes within ``reach`` of ``p``
+        contain it whenever one of them is free and within ``reach``; ``reach`` doubles until so.
+        """
+        span = float(np.hypot(*(self.hi - self.lo))) + 2 * self.rmax + 1.0
+        reach = max(self.rmax, 1e-3)
+        while True:
+            if self.tree is None:
+                near = np.zeros(0, dtype=np.intp)
+            else:
+                near = np.asarray(self.tree.query_ball_point(p, reach + self.rmax), dtype=np.intp)
+                near = near[np.hypot(*(self.c[near] - p).T) - self.r[near] <= reach]
+            cand = self._candidates(p, np.sort(near))
+            cand = cand[self.is_free(cand)]
+            dist = np.hypot(*(cand - p).T)
+            if len(cand) and (dist.min() <= reach or reach >= span):
+                return cand[int(np.argmin(dist))].copy()
+            if reach >= span:
+                raise ValueError("obstacles: no free spot left in the zone for a mission point")
+            reach *= 2.0
+
+    def _candidates(self, p: np.ndarray, near: np.ndarray) -> np.ndarray:
+        lo, hi = self.lo, self.hi
+        out = [np.clip(p, lo, hi)[None, :], np.array([[lo[0], lo[1]], [lo[0], hi[1]],
+                                                      [hi[0], lo[1]], [hi[0], hi[1]]])]
+        if len(near) == 0:
+            return np.vstack(out)
+        c, r = self.c[near], self.r[near] + self.eps
+        v = p - c
+        n = np.hypot(*v.T)
+        u = np.where((n > 1e-12)[:, None], v / np.where(n > 1e-12, n, 1.0)[:, None], [1.0, 0.0])
+        out.append(c + u * r[:, None])  # radial projections
+        for axis, val in ((0, lo[0]), (0, hi[0]), (1, lo[1]), (1, hi[1])):  # circle-wall
+            off = val - c[:, axis]
+            ok = np.abs(off) <= r
+            half = np.sqrt(np.maximum(r[ok] ** 2 - off[ok] ** 2, 0.0))
             for sgn in (-1.0, 1.0):
                 q = np.empty((int(ok.sum()), 2))
                 q[:, axis] = val
-                q[:, 1 - axis] = centres[ok, 1 - axis] + sgn * half
-                cands.append(q)
-        # Circle-circle intersections among circles near p (the only ones that can matter).
-        order = np.argsort(np.linalg.norm(v, axis=1) - radii)[:24]
-        for a_i, a in enumerate(order):
-            for b in order[a_i + 1:]:
-                d_vec = centres[b] - centres[a]
-                d = float(np.hypot(*d_vec))
-                ra, rb = radii[a], radii[b]
-                if d < 1e-12 or d > ra + rb or d < abs(ra - rb):
-                    continue
-                x = (d * d + ra * ra - rb * rb) / (2 * d)
-                y = np.sqrt(max(ra * ra - x * x, 0.0))
-                e = d_vec / d
-                base = centres[a] + x * e
-                perp = np.array([-e[1], e[0]])
-                # Nudge outward from both circles so the corner tests as free.
-                for q in (base + y * perp, base - y * perp):
-                    cands.append(q + 1e-9 * (q - (centres[a] + centres[b]) / 2))
-    allc = np.vstack([np.atleast_2d(c) for c in cands if np.size(c)])
-    allc = allc[~bad(allc)]
-    if len(allc) == 0:
-        raise ValueError("obstacles: no free spot left in the zone for a mission point")
-    return allc[np.argmin(np.sum((allc - p) ** 2, axis=1))].copy()
+                q[:, 1 - axis] = c[ok, 1 - axis] + sgn * half
+                out.append(q)
+        if len(near) > 1:  # circle-circle
+            a, b = np.triu_indices(len(near), k=1)
+            dv = c[b] - c[a]
+            d = np.hypot(*dv.T)
+            ok = (d > 1e-12) & (d <= r[a] + r[b]) & (d >= np.abs(r[a] - r[b]))
+            a, b, dv, d = a[ok], b[ok], dv[ok], d[ok]
+            x = (d**2 + r[a] ** 2 - r[b] ** 2) / (2 * d)
+            y = np.sqrt(np.maximum(r[a] ** 2 - x**2, 0.0))
+            e = dv / d[:, None]
+            base = c[a] + x[:, None] * e
+            perp = np.stack([-e[:, 1], e[:, 0]], axis=1)
+            out += [base + y[:, None] * perp, base - y[:, None] * perp]
+        return np.vstack(out)

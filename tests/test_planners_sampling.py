@@ -89,3 +89,21 @@ def test_project_to_free_corner_between_two_discs():
     r = 1.2
     assert np.allclose(out, [5.0, 5.0 + np.sqrt(r**2 - 1.0)], atol=1e-6)
     assert np.all(np.linalg.norm(obs[:, :2] - out, axis=1) >= r)
+
+
+def test_project_to_free_is_nearest_against_dense_grid():
+    rng = np.random.default_rng(11)
+    obs = np.column_stack([rng.uniform(0, 6, 25), rng.uniform(0, 6, 25), rng.uniform(0.1, 0.5, 25)])
+    gap = 0.3
+    g = np.linspace(0, 6, 601)
+    grid = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    dist = np.linalg.norm(grid[:, None] - obs[None, :, :2], axis=2)
+    grid = grid[np.all(dist >= obs[:, 2] + gap, axis=1)]
+    grid = grid[np.all((grid >= gap) & (grid <= 6 - gap), axis=1)]
+    pts = rng.uniform(0, 6, (40, 2))
+    out = project_to_free(pts, obs, gap, (6, 6), 0.0)
+    for p, q in zip(pts, out):
+        assert np.all(np.linalg.norm(obs[:, :2] - q, axis=1) >= obs[:, 2] + gap)
+        best = np.min(np.linalg.norm(grid - p, axis=1))
+        assert np.hypot(*(q - p)) <= best + 1e-9  # no free grid point is nearer
+        assert np.hypot(*(q - p)) >= best - 0.01 * np.sqrt(2)  # within grid resolution
