@@ -186,22 +186,38 @@ def scenario_note(mission: str, rows: list[dict[str, Any]]) -> str:
             f"{why}.")
 
 
-def compare(rows: list[dict[str, Any]], baseline: str = "gmp_paper") -> str | None:
-    """Best policy's mission time IQM against ``baseline`` with an interval-overlap verdict."""
-    base = next((r for r in rows if r["policy"] == baseline), None)
-    ok = [r for r in rows if math.isfinite(_est(r, "mission_time_s", "iqm", "estimate"))]
-    if base is None or base not in ok:
-        return None
-    best = min(ok, key=lambda r: (_est(r, "mission_time_s", "iqm", "estimate"), r["policy"]))
-    if best is base:
-        return f"{baseline} has the lowest mission time IQM."
-    b = base["aggregates"]["mission_time_s"]["iqm"]
-    x = best["aggregates"]["mission_time_s"]["iqm"]
-    cut = 1.0 - x["estimate"] / b["estimate"]
+def _versus(x_row: dict[str, Any], base_row: dict[str, Any], label: str) -> str:
+    x = x_row["aggregates"]["mission_time_s"]["iqm"]
+    b = base_row["aggregates"]["mission_time_s"]["iqm"]
+    change = 1.0 - x["estimate"] / b["estimate"]
+    word = "shorter" if change >= 0 else "longer"
     overlap = not (x["hi"] < b["lo"] or b["hi"] < x["lo"])
-    return (f"{best['policy']} vs {baseline}: mission time IQM {x['estimate']:.1f} s vs "
-            f"{b['estimate']:.1f} s ({cut:+.0%} cut); intervals "
-            f"{'overlap' if overlap else 'do not overlap'}.")
+    return (f"{label} {x_row['policy']} vs {base_row['policy']}: mission time IQM "
+            f"{x['estimate']:.1f} s vs {b['estimate']:.1f} s ({abs(change):.0%} {word}); "
+            f"95% intervals {'overlap' if overlap else 'do not overlap'}.")
+
+
+def compare(rows: list[dict[str, Any]], baseline: str = "gmp_paper") -> list[str]:
+    """The fastest policy, and the fastest min-max planner, against ``baseline``."""
+    def t(r: dict[str, Any]) -> float:
+        return _est(r, "mission_time_s", "iqm", "estimate")
+
+    base = next((r for r in rows if r["policy"] == baseline), None)
+    ok = [r for r in rows if math.isfinite(t(r))]
+    if base is None or base not in ok:
+        return []
+    out = []
+    best = min(ok, key=lambda r: (t(r), r["policy"]))
+    if best is base:
+        out.append(f"Fastest: {baseline}.")
+    else:
+        out.append(_versus(best, base, "Fastest:"))
+    mm = [r for r in ok if "minmax" in r["policy"]]
+    if mm:
+        best_mm = min(mm, key=lambda r: (t(r), r["policy"]))
+        if best_mm is not best:
+            out.append(_versus(best_mm, base, "Best min-max planner:"))
+    return out
 
 
 def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n_seeds: int,
@@ -233,9 +249,8 @@ def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n
         lines += [_table_line(r, cpu_cells[(r["policy"], r["scenario"])]) for r in srows]
         mission = "find_target" if entry.scenario.startswith("find_target") else "explore"
         lines += ["", scenario_note(mission, srows)]
-        cmp_txt = compare(srows)
-        if cmp_txt:
-            lines += ["", cmp_txt]
+        for line in compare(srows):
+            lines += ["", line]
     return "\n".join(lines) + "\n"
 
 

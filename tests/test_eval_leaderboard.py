@@ -40,6 +40,7 @@ def test_tiny_leaderboard_content(two_runs):
     assert "## find_target_9x10" in md and "| gmp_paper |" in md and "| random |" in md
     # gmp_paper outranks random (sorted by success, then time).
     assert md.index("| gmp_paper |") < md.index("| random |")
+    assert "Fastest: gmp_paper." in md
     timings = json.loads((a / "leaderboard_timings.json").read_text())
     assert all(t["plan_cpu_ms"] > 0 for t in timings["rows"])
 
@@ -59,6 +60,18 @@ def test_crashing_policy_gets_an_error_row(monkeypatch, tmp_path):
     paths = lbm.write_leaderboard(tmp_path, rows, timings, suite, 1,
                                   ["broken_policy", "random"], chart=False)
     assert "error: 1/1 episodes raised" in paths["md"].read_text()
+
+
+def test_compare_lines():
+    def row(pol, est, lo, hi):
+        iv = {"estimate": est, "lo": lo, "hi": hi, "n": 5}
+        return {"policy": pol, "aggregates": {"mission_time_s": {"iqm": iv}}}
+    rows = [row("gmp_paper", 100.0, 90.0, 110.0), row("gmp_minmax", 60.0, 55.0, 65.0),
+            row("lawnmower", 50.0, 45.0, 95.0)]
+    fastest, best_mm = lbm.compare(rows)
+    assert fastest.startswith("Fastest: lawnmower vs gmp_paper") and "50% shorter" in fastest
+    assert "intervals overlap" in fastest
+    assert best_mm.startswith("Best min-max planner: gmp_minmax") and "do not overlap" in best_mm
 
 
 def test_cpu_bucket_and_seeds():
