@@ -176,7 +176,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_steps is not None and args.max_steps < 1:
         parser.error(f"--max-steps must be >= 1, got {args.max_steps}")
     validate_names(parser, args.policy, args.scenario)
-    doc = evaluate(args)
+    try:
+        doc = evaluate(args)
+    except (RuntimeError, ImportError) as exc:  # e.g. no Ray cluster, a missing extra
+        print(f"swarmzoo-eval: error: {exc}", file=sys.stderr)
+        return 1
     print(format_summary(doc["aggregates"],
                          f"{args.policy} on {args.scenario}, seeds {args.seed_start}.."
                          f"{args.seed_start + args.seeds - 1} (95% intervals)"))

@@ -338,9 +338,13 @@ def main(argv: list[str] | None = None) -> int:
     if missing:
         parser.error(f"scenarios {missing} are not registered in swarmzoo.envs")
     t0 = time.perf_counter()
-    rows, timings = run_leaderboard(policies, suite, args.seeds, workers=args.workers,
-                                    ray=args.ray, progress=not args.no_progress,
-                                    max_steps=args.max_steps)
+    try:
+        rows, timings = run_leaderboard(policies, suite, args.seeds, workers=args.workers,
+                                        ray=args.ray, progress=not args.no_progress,
+                                        max_steps=args.max_steps)
+    except (RuntimeError, ImportError) as exc:  # e.g. no Ray cluster, a missing extra
+        print(f"swarmzoo-leaderboard: error: {exc}", file=sys.stderr)
+        return 1
     paths = write_leaderboard(args.out, rows, timings, suite, args.seeds, policies,
                               exact_timings=args.exact_timings, chart=not args.no_chart)
     for p in paths.values():

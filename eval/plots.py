@@ -251,6 +251,11 @@ def plot_leaderboard(rows: Sequence[dict[str, Any]], path: str | Path,
                 lo.append(iv["estimate"] - iv["lo"])
                 hi.append(iv["hi"] - iv["estimate"])
         ax.barh(ys, vals, xerr=[lo, hi], color=cs, capsize=3, ecolor="black")
+        for k, pol in enumerate(policies):
+            row = next((r for r in rows if r["scenario"] == sc and r["policy"] == pol), None)
+            if _interval(row, metric, stat) is None:
+                why = "error" if row is not None and row.get("error") else "no value"
+                ax.text(0.0, k, f" {why}", va="center", fontsize=7, color="dimgray")
         ax.set_yticks(ys)
         ax.set_yticklabels(policies, fontsize=7)
         ax.invert_yaxis()

@@ -226,7 +226,13 @@ def _ray_map(fn: Callable[[EpisodeSpec], Any], specs: list[EpisodeSpec], address
         if address == "local":
             ray.init(include_dashboard=False, log_to_driver=False)
         else:
-            ray.init(address=address, log_to_driver=False)
+            try:
+                ray.init(address=address, log_to_driver=False)
+            except ConnectionError as exc:
+                raise RuntimeError(
+                    f"no Ray cluster at {address!r} ({exc}); start one with `ray start --head`, "
+                    "or use ray='local' to start a local instance"
+                ) from exc
     remote = ray.remote(fn)
     refs = [remote.remote(s) for s in specs]
     pending = list(refs)
