@@ -5,9 +5,20 @@ from swarmzoo.envs.config import EnvConfig, FaultSpec, RewardWeights, ScenarioCo
 from swarmzoo.envs.observation_layout import FLIGHT_STATES, ObsLayout
 from swarmzoo.envs.scenario_registry import list_scenarios, load_scenario
 
-__all__ = ["CameraModel", "CommsConfig", "MissionBrief", "ObsLayout", "FLIGHT_STATES",
-           "ScenarioConfig", "EnvConfig", "FaultSpec", "RewardWeights", "list_scenarios",
-           "load_scenario", "uav_swarm_v0"]
+__all__ = [
+    "FLIGHT_STATES",
+    "CameraModel",
+    "CommsConfig",
+    "EnvConfig",
+    "FaultSpec",
+    "MissionBrief",
+    "ObsLayout",
+    "RewardWeights",
+    "ScenarioConfig",
+    "list_scenarios",
+    "load_scenario",
+    "uav_swarm_v0",
+]
 
 
 def __getattr__(name: str):

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 from swarmzoo.envs.brief import MISSIONS, MODES, CameraModel
 
@@ -162,7 +163,7 @@ class FaultSpec:
             object.__setattr__(self, "window_s", (float(w[0]), float(w[1])))
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "FaultSpec":
+    def from_dict(cls, d: Mapping[str, Any]) -> FaultSpec:
         if isinstance(d, FaultSpec):
             return d
         _check(isinstance(d, Mapping), "faults", f"each fault must be a mapping, got {d!r}")
@@ -345,7 +346,7 @@ class ScenarioConfig:
         return tuple(scen + phys)
 
     @classmethod
-    def from_dict(cls, d: Mapping[str, Any]) -> "ScenarioConfig":
+    def from_dict(cls, d: Mapping[str, Any]) -> ScenarioConfig:
         """Build from flat keys of `ScenarioConfig` and `EnvConfig`; unknown keys raise."""
         _check(isinstance(d, Mapping), "scenario", f"must be a mapping, got {type(d).__name__}")
         allowed = cls.allowed_keys()
@@ -386,7 +387,7 @@ class ScenarioConfig:
             d[f.name] = getattr(self.physics, f.name)
         return d
 
-    def with_overrides(self, **overrides: Any) -> "ScenarioConfig":
+    def with_overrides(self, **overrides: Any) -> ScenarioConfig:
         """A copy with flat-key overrides applied (validated like a fresh config)."""
         if not overrides:
             return self

@@ -95,7 +95,7 @@ def reachable(zone: tuple[float, float], obstacles: np.ndarray, drone_radius: fl
               points: np.ndarray) -> bool:
     """True when the drone-centre free space is one 4-connected component holding ``points``."""
     W, H = zone
-    nx, ny = int(math.ceil(W / GRID_RES_M)), int(math.ceil(H / GRID_RES_M))
+    nx, ny = math.ceil(W / GRID_RES_M), math.ceil(H / GRID_RES_M)
     xs = (np.arange(nx) + 0.5) * GRID_RES_M
     ys = (np.arange(ny) + 0.5) * GRID_RES_M
     free = np.zeros((ny, nx), dtype=bool)
@@ -109,7 +109,7 @@ def reachable(zone: tuple[float, float], obstacles: np.ndarray, drone_radius: fl
         dx = xs[x0:x1][None, :] - x
         dy = ys[y0:y1][:, None] - y
         free[y0:y1, x0:x1] &= dx * dx + dy * dy >= R * R
-    labels, n_comp = ndimage.label(free)
+    _labels, n_comp = ndimage.label(free)
     if n_comp != 1:
         return False
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
@@ -168,7 +168,7 @@ def draw_target(rng: np.random.Generator, zone: tuple[float, float], takeoff: np
                      f"a {W} x {H} m zone")
 
 
-def generate(cfg: "ScenarioConfig", rng: np.random.Generator) -> Layout:
+def generate(cfg: ScenarioConfig, rng: np.random.Generator) -> Layout:
     """The concrete layout of ``cfg`` for this reset (zone, takeoff, obstacles, target)."""
     dr = cfg.physics.drone_radius
     zone = cfg.zone
@@ -177,7 +177,7 @@ def generate(cfg: "ScenarioConfig", rng: np.random.Generator) -> Layout:
         lo, hi = cfg.random.zone_m
         zone = (float(np.round(rng.uniform(lo, hi), 1)), float(np.round(rng.uniform(lo, hi), 1)))
         dlo, dhi = cfg.random.obstacles_per_100m2
-        n_obs = int(round(rng.uniform(dlo, dhi) * zone[0] * zone[1] / 100.0))
+        n_obs = round(rng.uniform(dlo, dhi) * zone[0] * zone[1] / 100.0)
     takeoff = takeoff_points(cfg.takeoff_layout, cfg.n_agents, zone)
     if isinstance(cfg.target, str):
         target = draw_target(rng, zone, takeoff, cfg.cruise_altitude)
@@ -199,7 +199,7 @@ def generate(cfg: "ScenarioConfig", rng: np.random.Generator) -> Layout:
                      f"tries for {n_obs} obstacles in {zone}")
 
 
-def validate_static_geometry(cfg: "ScenarioConfig") -> None:
+def validate_static_geometry(cfg: ScenarioConfig) -> None:
     """Checks that need geometry: drones fit, explicit obstacles/target clear of takeoff points.
 
     Called from `ScenarioConfig.__post_init__`; raises ValueError naming the field.
@@ -216,9 +216,9 @@ def validate_static_geometry(cfg: "ScenarioConfig") -> None:
         if (d < 2 * dr).any():
             raise ValueError(f"takeoff_layout: takeoff points closer than 2 * drone_radius = "
                              f"{2 * dr} m overlap")
-    if isinstance(cfg.target, tuple):
-        if (((tk - np.asarray(cfg.target[:2])) ** 2).sum(1) < dr * dr).any():
-            raise ValueError("target: lies on a takeoff point")
+    if isinstance(cfg.target, tuple) and (
+            ((tk - np.asarray(cfg.target[:2])) ** 2).sum(1) < dr * dr).any():
+        raise ValueError("target: lies on a takeoff point")
     if cfg.obstacles is not None:
         obs = np.asarray(cfg.obstacles, dtype=float).reshape(-1, 3)
         for i, (x, y, r) in enumerate(obs):

@@ -39,7 +39,6 @@ loses 0.01 per agent-step, so a 200 s mission costs 20 per agent: finishing fast
 from __future__ import annotations
 
 import numpy as np
-
 from swarmzoo.envs.config import RewardWeights
 from swarmzoo.envs.world import FLYING, LANDED, World
 

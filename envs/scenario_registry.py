@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-
 from swarmzoo.envs.config import ScenarioConfig
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -38,7 +37,7 @@ def read_scenario_file(path: str | os.PathLike) -> ScenarioConfig:
     except yaml.YAMLError as e:
         raise ValueError(f"scenario file {p}: not valid YAML: {e}") from None
     if not isinstance(data, dict):
-        raise ValueError(f"scenario file {p}: top level must be a mapping of keys, got "
+        raise ValueError(f"scenario file {p}: top level must be a mapping of keys, got "  # noqa: TRY004
                          f"{type(data).__name__}")
     data.setdefault("id", p.stem)
     try:

@@ -3,17 +3,16 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
-
 from swarmzoo.envs import layout as layout_mod
+from swarmzoo.envs import rewards as mission
 from swarmzoo.envs.brief import CommsConfig, MissionBrief
 from swarmzoo.envs.config import ScenarioConfig
 from swarmzoo.envs.observation_layout import FLIGHT_STATES, ObsLayout
-from swarmzoo.envs import rewards as mission
 from swarmzoo.envs.rewards import step_rewards
 from swarmzoo.envs.scenario_registry import load_scenario
 from swarmzoo.envs.sensors import SensorSuite
@@ -87,7 +86,7 @@ class UavSwarmEnv(ParallelEnv):
     **Version history**: v0 — first release.
     """
 
-    metadata = {"name": "uav_swarm_v0", "render_modes": ["rgb_array"], "render_fps": 10,
+    metadata: ClassVar[dict[str, Any]] = {"name": "uav_swarm_v0", "render_modes": ["rgb_array"], "render_fps": 10,
                 "is_parallelizable": True}
 
     def __init__(self, scenario: str | ScenarioConfig = "explore_20x30",
@@ -97,7 +96,7 @@ class UavSwarmEnv(ParallelEnv):
         self.render_mode = render_mode
         self.config = cfg = load_scenario(scenario, **overrides)
         ph = cfg.physics
-        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / ph.dt)))
+        self.metadata = dict(self.metadata, render_fps=round(1.0 / ph.dt))
         self.n = n = cfg.n_agents
         self.possible_agents = [f"uav_{i}" for i in range(n)]
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
@@ -170,7 +169,7 @@ class UavSwarmEnv(ParallelEnv):
         self._faults = self._draw_faults(rng)
         k = cfg.n_mission_points
         if cfg.random is not None:  # K rescaled to the drawn zone (16 m^2 per mission point)
-            k = max(1, int(round(lay.zone[0] * lay.zone[1] / 16.0)))
+            k = max(1, round(lay.zone[0] * lay.zone[1] / 16.0))
         self.brief = MissionBrief(
             mission=cfg.mission, zone_size=lay.zone, agents=tuple(self.possible_agents),
             takeoff_points=lay.takeoff, obstacles=lay.obstacles,

@@ -11,10 +11,9 @@ from __future__ import annotations
 from typing import Any
 
 from pettingzoo.utils.conversions import parallel_to_aec, parallel_to_aec_wrapper
-
 from swarmzoo.envs.uav_swarm import UavSwarmEnv
 
-__all__ = ["parallel_env", "env", "raw_env", "UavSwarmEnv"]
+__all__ = ["UavSwarmEnv", "env", "parallel_env", "raw_env"]
 
 
 def parallel_env(scenario: Any = "explore_20x30", render_mode: str | None = None,

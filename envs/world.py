@@ -32,7 +32,6 @@ import math
 import numpy as np
 import pymunk
 import pymunk.batch as pb
-
 from swarmzoo.envs.config import EnvConfig
 
 LANDED, FLYING, CRASHED, FAILED = 0, 1, 2, 3

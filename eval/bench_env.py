@@ -21,10 +21,10 @@ from __future__ import annotations
 import math
 import platform
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
-
 from swarmzoo.envs import uav_swarm_v0
 
 TARGET_EXPLORE_STEPS_PER_S = 5000.0
@@ -40,8 +40,8 @@ def swarm_case(n: int) -> tuple[str, dict[str, Any]]:
     side = float(round(math.sqrt(100.0 * n), 1))
     area = side * side
     return "explore_20x30", {"zone": (side, side), "n_agents": n,
-                             "n_obstacles": int(round(0.02 * area)),
-                             "n_mission_points": max(1, int(round(area / 16.0)))}
+                             "n_obstacles": round(0.02 * area),
+                             "n_mission_points": max(1, round(area / 16.0))}
 
 
 def _timed(fn: Callable[[], Any], reps: int) -> float:
@@ -179,10 +179,10 @@ def run_env_bench(seconds_per_case: float = 3.0,
 
 def format_env_bench(result: dict[str, Any]) -> str:
     """A plain-text table of `run_env_bench`'s result."""
-    lines = [f"env bench ({result['seconds_per_case']} s per case, random actions, all sensors, "
-             f"collision_mode=penalty; wall clock, CPU time in brackets)",
-             f"{'case':<22}{'N':>5}{'env-steps/s':>20}{'agent-steps/s':>22}{'pymunk/s':>10}"
-             f"  CPU us/step: lidar cov tgt mates | world (pymunk) | rest = total"]
+    lines = [(f"env bench ({result['seconds_per_case']} s per case, random actions, all sensors, "
+             f"collision_mode=penalty; wall clock, CPU time in brackets)"),
+             (f"{'case':<22}{'N':>5}{'env-steps/s':>20}{'agent-steps/s':>22}{'pymunk/s':>10}"
+             f"  CPU us/step: lidar cov tgt mates | world (pymunk) | rest = total")]
     for name, c in result["cases"].items():
         b = c["breakdown_us"]
         lines.append(

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 from pettingzoo.test import api_test, parallel_api_test
-
 from swarmzoo.envs import MissionBrief, list_scenarios, uav_swarm_v0
 
 SCENARIOS = [s for s in list_scenarios() if s != "explore_swarm_256"]
@@ -138,10 +137,10 @@ def test_reset_without_seed_continues_generator():
 def test_terminated_agent_leaves_and_rewards_only_for_live():
     env = uav_swarm_v0.parallel_env("explore_20x30", faults=[{"agent": 2, "time_s": 0.1}])
     env.reset(seed=0)
-    obs, rew, term, trunc, inf = env.step({a: np.zeros(4) for a in env.agents})
+    obs, rew, term, _, inf = env.step({a: np.zeros(4) for a in env.agents})
     assert term["uav_2"] and "uav_2" in obs and "uav_2" in rew
     assert "uav_2" not in env.agents and len(env.agents) == 5
-    obs, rew, term, trunc, inf = env.step({a: np.zeros(4) for a in env.agents})
+    obs, rew, term, _trunc, inf = env.step({a: np.zeros(4) for a in env.agents})
     assert set(obs) == set(rew) == set(term) == set(inf) == set(env.agents)
 
 
@@ -149,7 +148,7 @@ def test_truncation_at_step_limit():
     env = uav_swarm_v0.parallel_env("find_target_9x10", max_steps=7)
     env.reset(seed=0)
     for k in range(7):
-        obs, rew, term, trunc, inf = env.step({a: np.zeros(4) for a in env.agents})
+        obs, _rew, term, trunc, _inf = env.step({a: np.zeros(4) for a in env.agents})
         assert all(trunc.values()) == (k == 6)
     assert env.agents == [] and not any(term.values())
     assert env.obs_layout.get(obs["uav_0"], "progress")[0] == pytest.approx(1.0)

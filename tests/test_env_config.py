@@ -2,43 +2,43 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
-
 from swarmzoo.envs import ScenarioConfig, list_scenarios, load_scenario, uav_swarm_v0
 from swarmzoo.envs.config import EnvConfig, FaultSpec, RewardWeights
 from swarmzoo.envs.scenario_registry import read_scenario_file
 
 
 def _base(**kw):
-    d = dict(id="t", mission="explore", zone=(10.0, 10.0), n_agents=2, n_obstacles=2)
+    d = {"id": "t", "mission": "explore", "zone": (10.0, 10.0), "n_agents": 2, "n_obstacles": 2}
     d.update(kw)
     return ScenarioConfig.from_dict(d)
 
 
 @pytest.mark.parametrize("kw, field", [
-    (dict(zone=(2.0, 10.0)), "zone"),
-    (dict(n_agents=0), "n_agents"),
-    (dict(obstacle_radius=-0.2), "obstacle_radius"),
-    (dict(mission="patrol"), "mission"),
-    (dict(coverage_goal=1.5), "coverage_goal"),
-    (dict(max_steps=0), "max_steps"),
-    (dict(takeoff_layout="spiral"), "takeoff_layout"),
-    (dict(comms_loss_prob=1.0), "comms_loss_prob"),
-    (dict(collision_mode="bounce"), "collision_mode"),
-    (dict(mode="3d"), "mode"),
-    (dict(drone_radius=-0.3), "drone_radius"),
-    (dict(max_speed=float("nan")), "max_speed"),
-    (dict(n_agents=40), "n_agents"),                      # 40 drones do not fit a 10 m edge
-    (dict(n_obstacles=500), "n_obstacles"),               # impossible density
-    (dict(mission="find_target"), "target"),              # find_target without a target
-    (dict(target=(20.0, 5.0, 1.3)), "target"),            # outside the zone
-    (dict(obstacles=[[5.0, 5.0, -0.2]]), "obstacles"),    # negative radius
-    (dict(faults=[{"time_s": 3.0, "window_s": [1, 2]}]), "faults"),
-    (dict(faults=[{"agent": 7, "time_s": 3.0}]), "faults.agent"),
-    (dict(rewards={"coverage": "lots"}), "rewards.coverage"),
+    ({"zone": (2.0, 10.0)}, "zone"),
+    ({"n_agents": 0}, "n_agents"),
+    ({"obstacle_radius": -0.2}, "obstacle_radius"),
+    ({"mission": "patrol"}, "mission"),
+    ({"coverage_goal": 1.5}, "coverage_goal"),
+    ({"max_steps": 0}, "max_steps"),
+    ({"takeoff_layout": "spiral"}, "takeoff_layout"),
+    ({"comms_loss_prob": 1.0}, "comms_loss_prob"),
+    ({"collision_mode": "bounce"}, "collision_mode"),
+    ({"mode": "3d"}, "mode"),
+    ({"drone_radius": -0.3}, "drone_radius"),
+    ({"max_speed": float("nan")}, "max_speed"),
+    ({"n_agents": 40}, "n_agents"),                      # 40 drones do not fit a 10 m edge
+    ({"n_obstacles": 500}, "n_obstacles"),               # impossible density
+    ({"mission": "find_target"}, "target"),              # find_target without a target
+    ({"target": (20.0, 5.0, 1.3)}, "target"),            # outside the zone
+    ({"obstacles": [[5.0, 5.0, -0.2]]}, "obstacles"),    # negative radius
+    ({"faults": [{"time_s": 3.0, "window_s": [1, 2]}]}, "faults"),
+    ({"faults": [{"agent": 7, "time_s": 3.0}]}, "faults.agent"),
+    ({"rewards": {"coverage": "lots"}}, "rewards.coverage"),
 ])
 def test_invalid_values_name_the_field(kw, field):
     with pytest.raises(ValueError, match=field):
@@ -74,7 +74,7 @@ def test_overrides_apply_and_revalidate():
 
 def test_dataclasses_are_frozen_and_round_trip():
     cfg = load_scenario("explore_20x30_failure")
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.n_agents = 3  # type: ignore[misc]
     assert ScenarioConfig.from_dict(cfg.to_dict()) == cfg
     assert isinstance(cfg.faults[0], FaultSpec) and cfg.faults[0].window_s == (40.0, 120.0)

@@ -2,17 +2,14 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
-
 from swarmzoo.envs import uav_swarm_v0
 
 
 def make(n=1, takeoff=((2.0, 5.0),), obstacles=(), mission="explore", **kw):
-    d = dict(mission=mission, zone=[20.0, 10.0], n_agents=n, takeoff_layout=[list(p) for p in takeoff],
-             obstacles=[list(o) for o in obstacles], max_steps=2000)
+    d = {"mission": mission, "zone": [20.0, 10.0], "n_agents": n, "takeoff_layout": [list(p) for p in takeoff],
+             "obstacles": [list(o) for o in obstacles], "max_steps": 2000}
     d.update(kw)
     from swarmzoo.envs import ScenarioConfig
 
@@ -83,7 +80,7 @@ def test_collision_crash_mode(target, wall):
                    rewards={"coverage": 0.0})
     events = []
     for _ in range(60):
-        obs, rew, term, trunc, inf = env.step(act(env, [1, 0, 0]))
+        _obs, rew, term, trunc, inf = env.step(act(env, [1, 0, 0]))
         events += inf["uav_0"]["events"]
         if term["uav_0"]:
             break
@@ -206,7 +203,7 @@ def test_find_target_success_requires_detection_and_landing_home():
 
 
 def test_explore_success_when_coverage_goal_met_and_landed():
-    env, obs, _ = make(coverage_goal=0.02, collision_mode="penalty")
+    env, _obs, _ = make(coverage_goal=0.02, collision_mode="penalty")
     for _ in range(19):
         env.step(act(env, [0, 0, 1, 0]))
     for _ in range(40):
@@ -236,7 +233,7 @@ def test_vertical_contact_when_climbing_into_a_drone_above():
     p0, p1 = L.get(obs["uav_0"], "pos"), L.get(obs["uav_1"], "pos")
     assert np.hypot(*(p0[:2] - p1[:2])) < 0.3 and "collision" not in events
     for _ in range(10):  # uav_1 climbs into uav_0: one contact, counted for both
-        obs, rew, _, _, inf = env.step({"uav_0": np.zeros(4), "uav_1": np.array([0, 0, 1, 0])})
+        obs, _rew, _, _, inf = env.step({"uav_0": np.zeros(4), "uav_1": np.array([0, 0, 1, 0])})
         events += inf["uav_1"]["events"]
     assert events.count("collision") == 1
     assert inf["uav_0"]["collisions"] == inf["uav_1"]["collisions"] == 1
@@ -257,13 +254,13 @@ def test_drone_drone_penalty_contact_counted_once_and_resolved():
 
 def test_2d_success_means_parked_at_home():
     # In 2D a drone facing +y at (2, 5) sees a target 2 m ahead; stopped at home -> success.
-    env, obs, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d")
-    obs, rew, term, _, inf = env.step(act(env, [0, 0, 0]))
+    env, _, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d")
+    _, _, term, _, inf = env.step(act(env, [0, 0, 0]))
     assert term["uav_0"] and inf["uav_0"]["metrics"]["success"]
     assert inf["uav_0"]["metrics"]["time_to_find_s"] == pytest.approx(0.1)
     # Moving (1 m/s with a 10 m/s^2 tracker): found but not parked -> no success; stopping
     # on the next step (still within home_radius) succeeds.
-    env, obs, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d", max_accel=10.0)
+    env, _obs, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d", max_accel=10.0)
     _, _, term, _, inf = env.step(act(env, [1, 0, 0]))
     assert inf["uav_0"]["metrics"]["target_found"] and not term["uav_0"]
     _, _, term, _, inf = env.step(act(env, [-1, 0, 0]))

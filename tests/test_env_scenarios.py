@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.spatial.distance import cdist
-
 from swarmzoo.envs import layout, list_scenarios, load_scenario, uav_swarm_v0
 from swarmzoo.envs.sensors import SensorSuite
 
