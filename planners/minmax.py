@@ -81,19 +81,36 @@ def auction(
     where = np.empty((len(open_ids), n), dtype=np.intp)
     for i in range(n):
         cost[:, i], where[:, i] = insertion_costs(coords, starts[i], routes[i], coords[open_ids])
+    # bid[u, i]: UAV i's resulting path time if it wins item u. Only the winner's column changes
+    # per round, so each item's best bid (value and UAV) is kept and refreshed incrementally.
+    bid = times[None, :] + cost / speed + scan
+    best_uav = np.argmin(bid, axis=1)
+    best_bid = bid[np.arange(len(open_ids)), best_uav]
     alive = np.ones(len(open_ids), dtype=bool)
     for _ in range(len(open_ids)):
-        bid = times[None, :] + cost / speed + scan  # resulting path time of the bidder
-        bid[~alive] = np.inf
-        u, r = divmod(int(np.argmin(bid)), n)  # ties: lowest item, then lowest UAV
+        u = int(np.argmin(np.where(alive, best_bid, np.inf)))  # ties: lowest item, then UAV
+        r = int(best_uav[u])
         routes[r].insert(int(where[u, r]), int(open_ids[u]))
         times[r] = bid[u, r]
         alive[u] = False
         rest = np.flatnonzero(alive)
-        if len(rest):  # only the winner's path changed: refresh its column
-            cost[rest, r], where[rest, r] = insertion_costs(
-                coords, starts[r], routes[r], coords[open_ids[rest]]
-            )
+        if len(rest) == 0:
+            break
+        cost[rest, r], where[rest, r] = insertion_costs(
+            coords, starts[r], routes[r], coords[open_ids[rest]]
+        )
+        bid[rest, r] = times[r] + cost[rest, r] / speed + scan
+        # Items whose best bidder was r: full re-scan; the others only compare with r's new bid.
+        stale = rest[best_uav[rest] == r]
+        if len(stale):
+            best_uav[stale] = np.argmin(bid[stale], axis=1)
+            best_bid[stale] = bid[stale, best_uav[stale]]
+        fresh = rest[best_uav[rest] != r]
+        better = (bid[fresh, r] < best_bid[fresh]) | (
+            (bid[fresh, r] == best_bid[fresh]) & (r < best_uav[fresh])
+        )
+        best_uav[fresh[better]] = r
+        best_bid[fresh[better]] = bid[fresh[better], r]
     return routes
 
 
