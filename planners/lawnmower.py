@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from swarmzoo.planners.sampling import project_to_free
 
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-
 from swarmzoo.planners.ordering import two_opt
 
 _EPS = 1e-9
@@ -140,7 +139,7 @@ def _best_move(coords, starts, routes, times, r, speed, scan):
     """Best relocate/swap out of route ``r``: (score, tie, move) or None."""
     ids_r = routes[r]
     pts, prev, nxt, hn = _neighbours(coords, starts[r], ids_r)
-    d = lambda a, b: np.linalg.norm(a - b, axis=-1)  # noqa: E731
+    d = lambda a, b: np.linalg.norm(a - b, axis=-1)
     old_leg = d(prev, pts) + hn * d(pts, nxt)  # (L,)
     removal_gain = old_leg - hn * d(prev, nxt)
     t_r_removed = times[r] - removal_gain / speed - scan  # (L,)

@@ -22,11 +22,12 @@ string pulling, which restores straight runs across open space.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra, shortest_path
 from scipy.spatial import cKDTree
-
 from swarmzoo.planners.sampling import project_to_free
 
 _APSP_MAX = 1500  # nodes; above this, per-query Dijkstra on the sparse graph
@@ -221,7 +222,7 @@ class PathPlanner:
                 return [s, g], np.inf
         pts = [s] + [self.vertices[k] for k in nodes] + [g]
         pts = self._string_pull(pts)
-        return pts, float(sum(np.hypot(*(q - p)) for p, q in zip(pts[:-1], pts[1:])))
+        return pts, float(sum(np.hypot(*(q - p)) for p, q in itertools.pairwise(pts)))
 
     @staticmethod
     def _walk(pred_row: np.ndarray, src: int, dst: int) -> list[int]:

@@ -17,7 +17,6 @@ import math
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
-
 from swarmzoo.planners.allocation import assign_balanced, assign_nearest
 from swarmzoo.planners.minmax import auction, polish, ruin_and_recreate
 from swarmzoo.planners.ordering import order_progressive_nearest, two_opt

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from swarmzoo.planners import allocation
 from swarmzoo.planners.allocation import assign_balanced, assign_nearest
 
@@ -52,7 +51,7 @@ def test_balanced_fewer_points_than_depots_and_sparse_path():
 def test_balanced_large_lp_path_is_capacity_feasible_and_near_optimal(monkeypatch):
     rng = np.random.default_rng(2)
     pts, dep = rng.uniform(0, 100, (400, 2)), rng.uniform(0, 100, (40, 2))
-    cost = lambda lab: np.linalg.norm(pts - dep[lab], axis=1).sum()  # noqa: E731
+    cost = lambda lab: np.linalg.norm(pts - dep[lab], axis=1).sum()
     dense = assign_balanced(pts, dep)
     monkeypatch.setattr(allocation, "_DENSE_MAX_ENTRIES", 0)  # force the sparse LP
     sparse = assign_balanced(pts, dep)

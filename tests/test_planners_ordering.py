@@ -4,7 +4,6 @@ import itertools
 
 import numpy as np
 import pytest
-
 from swarmzoo.planners.ordering import order_progressive_nearest, route_length, two_opt
 
 
@@ -76,7 +75,7 @@ def test_two_opt_never_longer_and_respects_fixed_end():
     assert sorted(out.tolist()) == list(range(60))
     assert route_length(pts, start, out) <= route_length(pts, start, init)
     closed = two_opt(pts, start, init, end=end)
-    tour = lambda o: route_length(pts, start, o) + np.hypot(*(pts[o[-1]] - end))  # noqa: E731
+    tour = lambda o: route_length(pts, start, o) + np.hypot(*(pts[o[-1]] - end))
     assert tour(closed) <= tour(out) + 1e-9
 
 

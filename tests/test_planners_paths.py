@@ -1,8 +1,9 @@
 """Visibility-graph path planner: collision-free, straight when clear, shortest on known cases."""
 
+import itertools
+
 import numpy as np
 import pytest
-
 from swarmzoo.planners.paths import PathPlanner
 
 
@@ -20,7 +21,7 @@ def tangent_arc_length(start, goal, centre, radius):
 def assert_path_free(planner, path, step=0.01):
     lo = planner.clearance - 1e-9
     w, h = planner.zone_size
-    for p, q in zip(path[:-1], path[1:]):
+    for p, q in itertools.pairwise(path):
         n = max(2, int(np.ceil(np.hypot(*(q - p)) / step)) + 1)
         s = p + np.linspace(0, 1, n)[:, None] * (q - p)
         assert np.all(s >= lo) and np.all(s[:, 0] <= w - lo) and np.all(s[:, 1] <= h - lo)

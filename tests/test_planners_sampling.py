@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from swarmzoo.planners.sampling import kmeans, project_to_free, sample_zone
 
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from swarmzoo.planners.ordering import route_length
 from swarmzoo.planners.routing_api import RouteContext
 from swarmzoo.planners.strategies import (
