@@ -14,7 +14,8 @@ import importlib
 import json
 import sys
 from pathlib import Path
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 
 def _load(module: str, *names: str) -> tuple[Callable[..., Any], ...]:

@@ -131,7 +131,7 @@ class Kinematics:
         if d == 0.0:
             return 0.0
         # The distance per step is at most speed * dt: start the search there.
-        lo, hi = 0, max(1, int(math.ceil(d / (self.speed * self.dt))))
+        lo, hi = 0, max(1, math.ceil(d / (self.speed * self.dt)))
         while self._steps_distance(hi) < d:
             lo, hi = hi, 2 * hi
         while hi - lo > 1:  # invariant: distance(lo) < d <= distance(hi)
@@ -146,7 +146,7 @@ class Kinematics:
         """Farthest a drone can fly from rest within time ``t``."""
         t = max(0.0, float(t))
         if self.dt > 0.0:
-            return self._steps_distance(int(math.floor(t / self.dt + 1e-9)))
+            return self._steps_distance(math.floor(t / self.dt + 1e-9))
         lo, hi = 0.0, self.speed * t
         for _ in range(80):  # invert the continuous time_for
             mid = 0.5 * (lo + hi)
@@ -204,14 +204,14 @@ def sweep_distance(
     depots = np.asarray(depots, dtype=np.float64).reshape(-1, 2)
     # Union: path length before *some* drone can mark cell j.
     d_union = cKDTree(depots).query(centres)[0] - r_cov
-    n_bins = int(math.floor(max(float(d_union.max()), 0.0) / resolution)) + 2
+    n_bins = math.floor(max(float(d_union.max()), 0.0) / resolution) + 2
     union_hist = np.bincount(_bins(d_union, resolution, n_bins), minlength=n_bins)
     union_cum = np.cumsum(union_hist)
     # Per drone: cells drone i alone can reach, as cumulative counts per bin (chunked).
     max_d = float(np.hypot(np.ptp(centres[:, 0]), np.ptp(centres[:, 1]))) + float(
         np.max(cdist(depots, centres[[0]]))
     )
-    n_bins_i = int(math.floor(max(max_d, 0.0) / resolution)) + 2
+    n_bins_i = math.floor(max(max_d, 0.0) / resolution) + 2
     per_cum = np.zeros((len(depots), n_bins_i), dtype=np.int64)
     chunk = max(1, 4_000_000 // max(len(centres), 1))
     for i0 in range(0, len(depots), chunk):
@@ -285,7 +285,7 @@ def mst_distance(
         return 0.0
     depots = np.asarray(depots, dtype=np.float64).reshape(-1, 2)
     reach = r_cov + rho
-    stride = max(1, int(math.ceil(len(centres) / max_candidates)))
+    stride = max(1, math.ceil(len(centres) / max_candidates))
     # Centres more than 2 * reach apart: disjoint patches and positive tour edges.
     q = _greedy_patch_centres(centres[::stride], depots, 2.0 * reach, max_patches)
     m = len(q)

@@ -41,9 +41,9 @@ class EpisodeRecord:
     @property
     def gap(self) -> float:
         """``mission_time_s / lower_bound_s`` (NaN unless both are finite and the bound > 0)."""
-        if math.isfinite(self.mission_time_s) and math.isfinite(self.lower_bound_s):
-            if self.lower_bound_s > 0:
-                return self.mission_time_s / self.lower_bound_s
+        if (math.isfinite(self.mission_time_s) and math.isfinite(self.lower_bound_s)
+                and self.lower_bound_s > 0):
+            return self.mission_time_s / self.lower_bound_s
         return math.nan
 
     def to_dict(self) -> dict[str, Any]:
@@ -96,7 +96,7 @@ def aggregate(
     if not records:
         raise ValueError("aggregate: no records")
     strata = [r.scenario for r in records]
-    kw = dict(strata=strata, n_resamples=n_resamples, seed=seed)
+    kw: dict[str, Any] = {"strata": strata, "n_resamples": n_resamples, "seed": seed}
 
     def col(name: str) -> list[float]:
         return [float(getattr(r, name)) for r in records]

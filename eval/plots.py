@@ -74,7 +74,7 @@ def _debug_state(policy: Any) -> dict[str, Any]:
         return {}
     try:
         return dict(fn() or {})
-    except Exception:  # a debugging hook must never break an evaluation
+    except Exception:  # noqa: BLE001 - a debugging hook must never break an evaluation
         return {}
 
 

@@ -144,7 +144,7 @@ def run_episode(
             collisions=int(m["collisions"]),
             plan_cpu_ms=1000.0 * cpu,
             steps=steps,
-            n_agents=int(len(brief.agents)),
+            n_agents=len(brief.agents),
             lower_bound_s=bound,
             sim_time_s=sim_time,
             wall_s=time.perf_counter() - wall0,
@@ -196,7 +196,7 @@ def _run_spec(spec: EpisodeSpec) -> EpisodeRecord:
 def _run_spec_safe(spec: EpisodeSpec) -> EpisodeRecord | EpisodeError:
     try:
         return _run_spec(spec)
-    except Exception as exc:  # reported per episode, the batch goes on
+    except Exception as exc:  # noqa: BLE001 - reported per episode, the batch goes on
         return EpisodeError(spec.policy, spec.scenario, spec.seed, f"{type(exc).__name__}: {exc}")
 
 

@@ -197,5 +197,6 @@ def summarize(
     seed: int = 0,
 ) -> dict[str, dict[str, float | int]]:
     """``{"mean": Interval-dict, "iqm": Interval-dict}`` of one metric (same seed for both)."""
-    kw = dict(strata=strata, n_resamples=n_resamples, confidence=confidence, seed=seed)
+    kw: dict = {"strata": strata, "n_resamples": n_resamples, "confidence": confidence,
+                "seed": seed}
     return {"mean": mean_ci(x, **kw).to_dict(), "iqm": iqm_ci(x, **kw).to_dict()}

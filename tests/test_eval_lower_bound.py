@@ -104,7 +104,7 @@ def _covered(free: np.ndarray, paths: list[np.ndarray], rng_m: float) -> np.ndar
         seg_len = np.linalg.norm(np.diff(p, axis=0), axis=1)
         pts = [p[0]]
         for a, b, L in zip(p[:-1], p[1:], seg_len):
-            n = max(1, int(math.ceil(L / 0.05)))
+            n = max(1, math.ceil(L / 0.05))
             pts.extend(a + (b - a) * t for t in np.linspace(0, 1, n + 1)[1:])
         pts = np.asarray(pts)
         for chunk in np.array_split(pts, max(1, len(pts) // 400)):

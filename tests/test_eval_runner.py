@@ -73,7 +73,7 @@ def fake_policy(name, seed=0):
     return FakePolicy(seed)
 
 
-FAKE = dict(env_factory=fake_env, policy_factory=fake_policy, compute_bound=False)
+FAKE = {"env_factory": fake_env, "policy_factory": fake_policy, "compute_bound": False}
 
 
 class Counter:
@@ -130,7 +130,7 @@ def test_serial_equals_process_pool_and_is_sorted():
 # ---- the real env and registry -----------------------------------------------------------------
 
 REAL_SEEDS = [11, 12]
-REAL = dict(max_steps=60, progress=False)
+REAL = {"max_steps": 60, "progress": False}
 
 
 def _real_serial():
