@@ -1,5 +1,6 @@
 # explore_20x30 where one drone (drawn from the reset seed) fails at a time drawn uniformly in
-# [40 s, 120 s]: mid-mission for the paper's plan. The failed drone is terminated; its mission
+# [15 s, 40 s]: mid-mission for every planner (the paper's plan
+# takes ~70-90 s here, the fastest scripted sweeps ~35 s). The failed drone is terminated; its mission
 # points must be re-planned for the mission to succeed.
 id: explore_20x30_failure
 mission: explore
@@ -11,4 +12,4 @@ n_mission_points: 36
 max_steps: 6000
 faults:
   - agent: null
-    window_s: [40.0, 120.0]
+    window_s: [15.0, 40.0]
