@@ -77,7 +77,7 @@ def test_dataclasses_are_frozen_and_round_trip():
     with pytest.raises(dataclasses.FrozenInstanceError):
         cfg.n_agents = 3  # type: ignore[misc]
     assert ScenarioConfig.from_dict(cfg.to_dict()) == cfg
-    assert isinstance(cfg.faults[0], FaultSpec) and cfg.faults[0].window_s == (40.0, 120.0)
+    assert isinstance(cfg.faults[0], FaultSpec) and cfg.faults[0].window_s == (5.0, 15.0)
     assert isinstance(cfg.physics, EnvConfig) and isinstance(cfg.physics.rewards, RewardWeights)
 
 

@@ -176,7 +176,7 @@ def test_fault_injection_random_window_is_seeded():
 
     a, b, c = fail_step(5), fail_step(5), fail_step(6)
     assert a == b and a is not None and c is not None
-    assert 400 <= a[0] <= 1200 and 400 <= c[0] <= 1200 and len(a[1]) == 1
+    assert 50 <= a[0] <= 150 and 50 <= c[0] <= 150 and len(a[1]) == 1
 
 
 def test_find_target_success_requires_detection_and_landing_home():

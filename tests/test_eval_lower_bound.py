@@ -167,7 +167,7 @@ VALIDITY_CASES = [
     ("lawnmower", "find_target_9x10"),
     ("lawnmower", "find_target_20x20"),
     ("lawnmower", "explore_20x30"),
-    ("lawnmower", "explore_20x30_failure"),
+    ("auction_minmax", "explore_20x30_failure"),  # re-auctions the lost drone's points
     ("gmp_minmax", "find_target_20x20_random_target"),
     ("gmp_minmax", "explore_20x30_clustered"),
     ("auction_minmax", "find_target_20x20_clustered"),
