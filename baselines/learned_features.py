@@ -102,6 +102,11 @@ class WaypointTracker:
         return float(np.hypot(*(self.path[self.index] - pos_xy))) + self.tail_length
 
 
+def _c(v: float) -> float:
+    """Clip a scalar to [-1, 1] (plain Python: numpy's clip is slow on scalars)."""
+    return -1.0 if v < -1.0 else 1.0 if v > 1.0 else v
+
+
 def _rot(x: float, y: float, c: float, s: float) -> tuple[float, float]:
     """World vector -> heading frame (rotation by -yaw, with c = cos yaw, s = sin yaw)."""
     return c * x + s * y, -s * x + c * y
@@ -111,7 +116,7 @@ def controller_features(obs: np.ndarray, layout: ObsLayout, tracker: WaypointTra
                         max_speed: float, max_vz: float, max_yaw_rate: float,
                         lidar_range: float) -> np.ndarray:
     """The controller's feature vector (see the module docstring) for one agent."""
-    pos = layout.get(obs, "pos")
+    pos = layout.get(obs, "pos").tolist()
     yaw = float(layout.get(obs, "yaw")[0])
     c, s = math.cos(yaw), math.sin(yaw)
     f = np.zeros(n_features(layout), dtype=np.float32)
@@ -121,8 +126,8 @@ def controller_features(obs: np.ndarray, layout: ObsLayout, tracker: WaypointTra
     if d > 1e-9:
         f[0], f[1] = dx / d, dy / d
     f[2] = min(d, 5.0) / 5.0
-    f[3], f[4] = np.clip(dx, -1.0, 1.0), np.clip(dy, -1.0, 1.0)
-    f[5] = np.clip(tracker.altitude_m - float(pos[2]), -1.0, 1.0)
+    f[3], f[4] = _c(dx), _c(dy)
+    f[5] = _c(tracker.altitude_m - float(pos[2]))
     f[6] = 1.0 if tracker.is_final else 0.0
     if not tracker.is_final:
         nxt = tracker.path[tracker.index + 1] - wp
@@ -142,11 +147,10 @@ def controller_features(obs: np.ndarray, layout: ObsLayout, tracker: WaypointTra
     j = N_WAYPOINT_FEATURES
     f[j:j + len(lid)] = np.minimum(lid, lidar_range) / lidar_range
     j += len(lid)
-    for m_dx, m_dy, m_dz, valid in layout.teammates(obs):
+    for m_dx, m_dy, m_dz, valid in layout.teammates(obs).tolist():
         if valid > 0.5:
             tx, ty = _rot(float(m_dx), float(m_dy), c, s)
-            f[j:j + 4] = (np.clip(tx / 4.0, -1, 1), np.clip(ty / 4.0, -1, 1),
-                          np.clip(m_dz, -1, 1), 1.0)
+            f[j:j + 4] = (_c(tx / 4.0), _c(ty / 4.0), _c(float(m_dz)), 1.0)
         j += 4
     f[j] = 1.0 if layout.flight_state(obs) == "flying" else 0.0
     np.clip(f, -1.0, 1.0, out=f)

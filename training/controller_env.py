@@ -277,3 +277,92 @@ def make_vec_env(env_cfg: dict[str, Any], n_envs: int, seed: int):
     venv = ParallelVecEnv(fns)
     venv.seed(seed)
     return venv
+
+
+# ---------------------------------------------------------------------- imitation warm start
+def expert_action(env: ControllerEnv, agent: str, follower: Any) -> np.ndarray:
+    """The scripted `PathFollower`'s command for ``agent``, in the heading frame."""
+    raw, tr = env._raw[agent], env._trackers[agent]
+    goal = np.array([tr.goal[0], tr.goal[1], env.brief.cruise_altitude_m])
+    w = follower.command(raw, env.layout, goal, None, path=tr.path)
+    yaw = float(env.layout.get(raw, "yaw")[0])
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * w[0] + s * w[1], -s * w[0] + c * w[1], w[2], w[3]], np.float32)
+
+
+def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
+                           noise: float = 0.3, gamma: float = 0.99):
+    """``(features, expert actions, discounted returns)`` from the scripted follower.
+
+    The executed action is the expert's plus Gaussian noise (so states off the expert's own
+    trajectories are visited, as in DAgger); the label is always the expert's action.
+    """
+    from swarmzoo.planners.flight_controller import PathFollower
+
+    rng = np.random.default_rng(seed)
+    scen = list(env_cfg.get("scenarios", ["random"]))
+    X, Y, R = [], [], []
+    ep = 0
+    while len(X) < n_samples:
+        env = make_env(env_cfg, scen[ep % len(scen)])
+        obs, _ = env.reset(seed=int(rng.integers(0, _SEED_HIGH)))
+        ep += 1
+        fol = {a: PathFollower(env.brief) for a in env.agents}
+        traj: dict[str, list[int]] = {a: [] for a in env.agents}
+        rews: dict[str, list[float]] = {a: [] for a in env.agents}
+        while env.agents:
+            acts = {}
+            for a in env.agents:
+                y = expert_action(env, a, fol[a])
+                traj[a].append(len(X))
+                X.append(obs[a])
+                Y.append(y)
+                acts[a] = np.clip(y + rng.normal(0.0, noise, 4), -1, 1).astype(np.float32)
+            obs, rew, _, _, infos = env.step(acts)
+            for a, r in rew.items():
+                rews[a].append(r)
+                if infos[a]["arrived"]:
+                    fol[a].reset()
+        R.extend([0.0] * (len(X) - len(R)))
+        for a in traj:
+            g = 0.0
+            for idx, r in zip(reversed(traj[a]), reversed(rews[a])):
+                g = r + gamma * g
+                R[idx] = g
+    n = n_samples
+    return (np.asarray(X[:n], np.float32), np.asarray(Y[:n], np.float32),
+            np.asarray(R[:n], np.float32))
+
+
+def pretrain(model: Any, env_cfg: dict[str, Any], seed: int, samples: int = 100000,
+             epochs: int = 20, noise: float = 0.3, lr: float = 1e-3, batch_size: int = 1024,
+             log_std: float = -1.5) -> dict[str, float]:
+    """Behaviour-clone the scripted follower into ``model``'s actor (and fit its critic to the
+    demonstrations' returns), then set the policy's log-std to ``log_std`` for fine-tuning."""
+    import torch as th
+
+    X, Y, R = collect_demonstrations(env_cfg, samples, seed, noise, model.gamma)
+    pol = model.policy
+    opt = th.optim.Adam(pol.parameters(), lr=lr)
+    xs, ys, rs = th.as_tensor(X), th.as_tensor(Y), th.as_tensor(R)[:, None]
+    gen = th.Generator().manual_seed(seed)
+    stats = {}
+    for epoch in range(epochs):
+        perm = th.randperm(len(xs), generator=gen)
+        tot_a = tot_v = 0.0
+        for i in range(0, len(xs), batch_size):
+            idx = perm[i:i + batch_size]
+            feats = pol.extract_features(xs[idx])
+            lat_pi, lat_vf = pol.mlp_extractor(feats)
+            loss_a = th.mean((pol.action_net(lat_pi) - ys[idx]) ** 2)
+            loss_v = th.mean((pol.value_net(lat_vf) - rs[idx]) ** 2)
+            opt.zero_grad()
+            (loss_a + 0.1 * loss_v).backward()
+            opt.step()
+            tot_a += float(loss_a.detach()) * len(idx)
+            tot_v += float(loss_v.detach()) * len(idx)
+        stats = {"epoch": epoch, "action_mse": tot_a / len(xs), "value_mse": tot_v / len(xs)}
+    with th.no_grad():
+        pol.log_std.fill_(log_std)
+    stats["samples"] = len(xs)
+    return stats

@@ -7,11 +7,12 @@
 #   env              keyword arguments of the training env (see its module docstring)
 #   ppo              keyword arguments of the SB3 algorithm
 #   policy_kwargs    network; plain JSON values only (the checkpoint loader refuses pickles)
+#   bc               optional imitation warm start before PPO (the trainer's `pretrain` kwargs)
 
 controller:
   algo: ppo
-  total_timesteps: 2000000
-  checkpoint_every: 250000
+  total_timesteps: 600000
+  checkpoint_every: 100000
   n_envs: 6
   env:
     scenarios: [find_target_9x10, find_target_20x20, explore_20x30, random, random, random]
@@ -24,15 +25,22 @@ controller:
     n_steps: 256
     batch_size: 1536
     n_epochs: 5
-    learning_rate: 0.0003
+    learning_rate: 0.0001
     gamma: 0.99
     gae_lambda: 0.95
-    clip_range: 0.2
+    clip_range: 0.1
     ent_coef: 0.0
     vf_coef: 0.5
     max_grad_norm: 0.5
   policy_kwargs:
     net_arch: {pi: [64, 64], vf: [64, 64]}
+  bc:
+    samples: 150000
+    epochs: 30
+    noise: 0.3
+    lr: 0.001
+    batch_size: 1024
+    log_std: -1.6
 
 reassign:
   algo: maskable_ppo

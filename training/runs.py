@@ -5,7 +5,9 @@ A run directory (default ``runs/<policy>-<YYYYmmdd-HHMMSS>-s<seed>/``) holds
 * ``config.json``: the resolved hyperparameters, seed, timesteps, command and versions;
 * ``tb/``: TensorBoard event files (SB3's logger, ``tensorboard`` format);
 * ``progress.csv``: the same scalars as CSV (learning curves without TensorBoard);
-* ``checkpoints/step_<N>.zip``: every ``checkpoint_every`` steps; ``final.zip`` at the end.
+* ``checkpoints/step_<N>.zip``: every ``checkpoint_every`` steps; ``final.zip`` at the end;
+* ``bc.json``: the imitation warm start's losses, when the section has ``bc`` (the trainer's
+  ``pretrain`` runs before PPO; its wall time is included in the reported wall time).
 
 ``--resume PATH`` loads a checkpoint (validated, see `swarmzoo.training.checkpoints`), attaches
 a fresh env and continues counting steps (``reset_num_timesteps=False``). ``--out PATH`` copies
@@ -40,6 +42,7 @@ TRAINERS = {
     "reassign": "swarmzoo.training.reassign_env",
 }
 _SECTIONS = ("algo", "total_timesteps", "checkpoint_every", "n_envs", "env", "ppo", "policy_kwargs")
+_OPTIONAL = ("bc",)
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any], where: str) -> dict[str, Any]:
@@ -68,10 +71,10 @@ def load_hyperparams(
         raise ValueError(f"hyperparameter file {p}: no section {policy!r}")
     hp = table[policy]
     missing = [s for s in _SECTIONS if s not in hp]
-    unknown = [s for s in hp if s not in _SECTIONS]
+    unknown = [s for s in hp if s not in _SECTIONS + _OPTIONAL]
     if missing or unknown:
         raise ValueError(f"hyperparameter file {p}, section {policy!r}: missing {missing}, "
-                         f"unknown {unknown}; sections are {list(_SECTIONS)}")
+                         f"unknown {unknown}; sections are {list(_SECTIONS + _OPTIONAL)}")
     return _merge(hp, overrides or {}, "") if overrides else copy.deepcopy(hp)
 
 
@@ -168,9 +171,15 @@ def train(
         cls = algo_class(hp["algo"])
         model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
                     policy_kwargs=hp["policy_kwargs"], **hp["ppo"])
+    bc_stats = None
+    if resume is None and hp.get("bc"):
+        t_bc = time.perf_counter()
+        bc_stats = trainer.pretrain(model, hp["env"], seed, **hp["bc"])
+        bc_stats["wall_time_s"] = round(time.perf_counter() - t_bc, 1)
+        (rdir / "bc.json").write_text(json.dumps(bc_stats, indent=2))
     model.set_logger(Logger(str(rdir), [CSVOutputFormat(str(rdir / "progress.csv")),
                                         TensorBoardOutputFormat(str(rdir / "tb"))]))
-    t0 = time.perf_counter()
+    t0 = time.perf_counter() - (bc_stats or {}).get("wall_time_s", 0.0)
     model.learn(steps, callback=_callback(rdir, int(hp["checkpoint_every"]), steps, progress),
                 reset_num_timesteps=resume is None)
     wall = time.perf_counter() - t0

@@ -1,0 +1,230 @@
+"""``learned_reassign``: the swarm picks its next mission point one decision at a time.
+
+`DispatchGmp` (``swarmzoo.baselines.learned_dispatch``) runs the paper's mission points and
+hands them out one at a time; this module holds what the chooser sees and the policy around it.
+`ReassignTeam` is the machinery both the policy and the training env
+(``swarmzoo.training.reassign_env``) drive: the dispatching GMP, one AMP per drone with the
+scripted flight controller, and the channel (latency and loss from the brief), exactly as
+``gmp_paper``'s. Explore ends as soon as the team coverage in the drones' own observations
+reaches the coverage goal (everyone lands where it is): the env's success criterion, which the
+paper's "visit every point" plan does not use.
+
+**Decision** (action ``i`` of ``N_ACTIONS = 2 * N_CANDIDATES``): candidate ``i % N_CANDIDATES``
+of the deciding drone's nearest free points, with a 360° scan if ``i < N_CANDIDATES`` or as a
+fly-through otherwise; actions of missing candidates are masked.
+
+**Decision features** (`decision_features`, lengths scaled by S = max(W, H)): the drone's
+position, progress (points left, free points, live drones, time, mission kind, landed, team
+coverage), then per candidate (nearest first): offset, distance, *teammate advantage* (how much
+closer the nearest teammate, or the point it is heading to, is), local density of free points,
+isolation, distance to home, estimated unseen fraction around it, flown-through flag; then up to
+``N_MATES`` teammates (position and claimed point). The learned chooser is a MaskablePPO policy
+over these; ``"greedy"`` (nearest, scan) and ``"value"`` (most unseen area per metre) are
+scripted ablations.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from swarmzoo.baselines.learned_dispatch import DispatchGmp
+from swarmzoo.baselines.protocol import action_dim
+from swarmzoo.envs.brief import MissionBrief
+from swarmzoo.planners.amp import STOPPED, AgentMissionPlanner, AmpParams
+from swarmzoo.planners.comms import Channel
+from swarmzoo.planners.gmp import GmpParams
+from swarmzoo.planners.messages import GMP_ADDRESS, AgentLost
+from swarmzoo.planners.paths import PathPlanner
+
+N_CANDIDATES = 8
+N_ACTIONS = 2 * N_CANDIDATES
+N_MATES = 5
+_CAND_F = 10
+_MATE_F = 5
+_GLOBAL_F = 9
+N_DECISION_FEATURES = _GLOBAL_F + N_CANDIDATES * _CAND_F + N_MATES * _MATE_F
+
+
+def decision_features(gmp: DispatchGmp, a: str, now: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(features, mask)`` of ``a``'s decision (see the module docstring)."""
+    b = gmp.brief
+    W, H = b.zone_size
+    S = max(W, H)
+    pts = gmp.plan.mission_points
+    k = len(pts)
+    pos = gmp.position[a]
+    free = gmp.free_points()
+    cands = gmp.candidates(a, N_CANDIDATES)
+    mates = [m for m in gmp.live() if m != a]
+    anchors = np.array([pts[gmp.claims[m]] if gmp.claims[m] is not None else gmp.position[m]
+                        for m in mates]).reshape(-1, 2)
+    f = np.zeros(N_DECISION_FEATURES, dtype=np.float32)
+    f[0:_GLOBAL_F] = (pos[0] / W, pos[1] / H, (k - len(gmp.scanned)) / k, len(free) / k,
+                      len(gmp.live()) / b.n_agents, min(now / (b.max_steps * b.dt), 1.0),
+                      1.0 if b.mission == "explore" else 0.0,
+                      1.0 if gmp.needs_takeoff[a] else 0.0, gmp.coverage)
+    mask = np.zeros(N_ACTIONS, dtype=bool)
+    free_pts = pts[free] if free else np.zeros((0, 2))
+    home = np.asarray(b.takeoff_point(a))
+    j = _GLOBAL_F
+    for r, pid in enumerate(cands):
+        c = pts[pid]
+        d = float(np.hypot(*(c - pos)))
+        mate_d = float(np.min(np.hypot(*(anchors - c).T))) if len(anchors) else S
+        dd = np.hypot(*(free_pts - c).T)
+        others = dd[dd > 1e-9]
+        f[j:j + _CAND_F] = (1.0, (c[0] - pos[0]) / S, (c[1] - pos[1]) / S, d / S,
+                            np.clip((mate_d - d) / S, -1, 1), np.sum(dd < 4.0) / 8.0,
+                            (others.min() if others.size else S) / S,
+                            float(np.hypot(*(c - home))) / S, gmp.unseen_near(c),
+                            1.0 if pid in gmp.flown else 0.0)
+        mask[r] = True
+        mask[r + N_CANDIDATES] = not gmp.reopened
+        j += _CAND_F
+    j = _GLOBAL_F + N_CANDIDATES * _CAND_F
+    order = np.argsort(np.hypot(*(np.array([gmp.position[m] for m in mates]).reshape(-1, 2)
+                                  - pos).T)) if mates else []
+    for m_i in list(order)[:N_MATES]:
+        m = mates[int(m_i)]
+        mp, an = gmp.position[m], anchors[int(m_i)]
+        f[j:j + _MATE_F] = (1.0, (mp[0] - pos[0]) / S, (mp[1] - pos[1]) / S,
+                            (an[0] - pos[0]) / S, (an[1] - pos[1]) / S)
+        j += _MATE_F
+    np.clip(f, -1.0, 1.0, out=f)
+    return f, mask
+
+
+Chooser = Callable[[np.ndarray, np.ndarray], int]
+
+
+def value_greedy(f: np.ndarray, mask: np.ndarray, d0: float = 0.1,
+                 scan_above: float = 0.5) -> int:
+    """Scripted ablation: the candidate with the most estimated unseen area per distance,
+    scanned only where more than ``scan_above`` of its surroundings is unseen."""
+    c = f[_GLOBAL_F:_GLOBAL_F + N_CANDIDATES * _CAND_F].reshape(N_CANDIDATES, _CAND_F)
+    score = np.where(mask[:N_CANDIDATES], (c[:, 8] + 1e-3) / (c[:, 3] + d0), -np.inf)
+    r = int(np.argmax(score))
+    return r if (c[r, 8] > scan_above or not mask[r + N_CANDIDATES]) else r + N_CANDIDATES
+
+
+class ReassignTeam:
+    """`DispatchGmp` + one AMP per agent + the channel: the machinery both the policy and the
+    training env drive. ``begin_step`` handles lost agents and GMP messages; ``pending`` lists
+    the decisions due; ``decide`` applies one; ``actions`` runs the AMPs."""
+
+    def __init__(self, brief: MissionBrief, seed: int = 0, gmp_params: GmpParams | None = None,
+                 amp_params: AmpParams | None = None) -> None:
+        self.brief = brief
+        self._dim = action_dim(brief)
+        self.now = 0.0
+        self._steps = 0
+        chan_seed, _ = np.random.SeedSequence(int(seed)).spawn(2)
+        self.channel = Channel(brief.comms.latency_s, brief.comms.loss_prob,
+                               np.random.default_rng(chan_seed))
+        self.gmp = DispatchGmp(brief, self.channel, seed, gmp_params)
+        self.decisions = 0
+        clearance = brief.drone_radius_m + self.gmp.params.clearance_margin_m
+        planner = PathPlanner(brief.obstacles, brief.zone_size, clearance)
+        self.amps = {a: AgentMissionPlanner(a, brief, self.channel, planner, None, amp_params)
+                     for a in brief.agents}
+
+    def begin_step(self, observations: dict, infos: dict) -> None:
+        now, layout = self.now, self.brief.obs_layout
+        for a, amp in self.amps.items():
+            if amp.state == STOPPED:
+                continue
+            gone = a not in observations
+            ev = (infos.get(a) or {}).get("events", ()) if not gone else ()
+            if not gone and (layout.flight_state(observations[a]) in ("failed", "crashed")
+                             or "failed" in ev or "crashed" in ev):
+                self.channel.send(AgentLost(a, GMP_ADDRESS, now, a), now)
+                gone = True
+            if gone:
+                amp.stop(now)
+        cov = [float(layout.get(o, "progress")[1]) for o in observations.values()]
+        self.gmp.coverage = max(cov) if cov else self.gmp.coverage
+        self.gmp.step(now)
+        if (self.brief.mission == "explore" and not self.gmp.search_over
+                and self.gmp.coverage >= self.brief.coverage_goal):
+            self.gmp.stop_search(now)
+
+    def pending(self) -> list[str]:
+        return self.gmp.pending(self.now)
+
+    def features(self, a: str) -> tuple[np.ndarray, np.ndarray]:
+        return decision_features(self.gmp, a, self.now)
+
+    def decide(self, a: str, action: int) -> None:
+        """Apply action ``action`` (see the module docstring) for drone ``a``."""
+        cands = self.gmp.candidates(a, N_CANDIDATES)
+        rank, scan = int(action) % N_CANDIDATES, int(action) < N_CANDIDATES
+        if not 0 <= int(action) < N_ACTIONS or rank >= len(cands):
+            raise ValueError(f"decision for {a}: action {action} invalid with {len(cands)} "
+                             f"candidates (allowed: rank < {len(cands)}, +{N_CANDIDATES} to fly "
+                             "through)")
+        self.gmp.assign_point(a, cands[rank], self.now, scan=scan)
+
+    def actions(self, observations: dict) -> dict[str, np.ndarray]:
+        out = {}
+        for a, obs in observations.items():
+            act = self.amps[a].step(obs, self.now) if a in self.amps else np.zeros(4, np.float32)
+            out[a] = act if self._dim == 4 else act[[0, 1, 3]]
+        self._steps += 1
+        self.now = self._steps * self.brief.dt
+        return out
+
+
+class LearnedReassignPolicy:
+    """``learned_reassign``: `ReassignTeam` with the learned chooser (or ``chooser="greedy"``)."""
+
+    def __init__(self, seed: int = 0, checkpoint: str | Path | None = None,
+                 chooser: str | Chooser = "learned", gmp_params: GmpParams | None = None,
+                 amp_params: AmpParams | None = None, name: str = "learned_reassign") -> None:
+        self.seed, self.name = int(seed), name
+        self.checkpoint = checkpoint
+        self.gmp_params, self.amp_params = gmp_params, amp_params
+        if chooser == "greedy":
+            self._choose: Chooser = lambda f, m: 0
+        elif chooser == "value":
+            self._choose = value_greedy
+        elif chooser == "noscan":
+            self._choose = lambda f, m: N_CANDIDATES if m[N_CANDIDATES] else 0
+        elif chooser == "learned":
+            from swarmzoo.baselines.learned_actor import TorchActor
+
+            if checkpoint is None:
+                raise ValueError("LearnedReassignPolicy: checkpoint is required for 'learned'")
+            actor = TorchActor.load(checkpoint, N_DECISION_FEATURES, "discrete", N_ACTIONS)
+            self._choose = lambda f, m: int(actor.act(f, m))
+        elif callable(chooser):
+            self._choose = chooser
+        else:
+            raise ValueError(f"chooser: {chooser!r}; allowed 'learned', 'greedy' or a callable")
+        self.team: ReassignTeam | None = None
+
+    def reset(self, brief: MissionBrief, observations: dict, infos: dict) -> None:
+        self.team = ReassignTeam(brief, self.seed, self.gmp_params, self.amp_params)
+
+    def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
+        team = self.team
+        if team is None:
+            raise RuntimeError(f"{self.name}: act() before reset()")
+        team.begin_step(observations, infos)
+        while pending := team.pending():  # one at a time: each decision changes the pool
+            f, m = team.features(pending[0])
+            team.decide(pending[0], self._choose(f, m))
+        return team.actions(observations)
+
+    def debug_state(self) -> dict[str, Any]:
+        if self.team is None:
+            return {}
+        g = self.team.gmp
+        events = sorted(list(g.events) + [e for amp in self.team.amps.values() for e in amp.events],
+                        key=lambda e: e[0])
+        return {"samples": g.plan.samples, "labels": g.plan.labels,
+                "mission_points": g.plan.mission_points, "routes": g.plan.routes,
+                "events": events, "visited": sorted(g.scanned | g.flown), "lost": sorted(g.lost),
+                "claims": dict(g.claims), "plan_cpu_ms": 1000.0 * g.plan.cpu_s}

@@ -1,0 +1,107 @@
+"""CI smoke: each trainer runs a few thousand steps through the CLI, saves, reloads, resumes,
+completes one episode, and the reloaded policy acts exactly like the trained one."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from swarmzoo.baselines.learned import make_gmp_learned_controller, make_learned_reassign
+from swarmzoo.baselines.learned_actor import TorchActor
+from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.training import cli
+from swarmzoo.training.checkpoints import load_checkpoint
+from swarmzoo.training.runs import HYPERPARAMS_PATH, load_hyperparams, train
+
+SMALL = {
+    "controller": {
+        "n_envs": 1, "checkpoint_every": 512,
+        "env": {"scenarios": ["find_target_9x10"], "n_agents": 2, "episode_steps": 120},
+        "ppo": {"n_steps": 256, "batch_size": 256, "n_epochs": 1},
+        "bc": {"samples": 1500, "epochs": 2},
+    },
+    "reassign": {
+        "n_envs": 1, "checkpoint_every": 256,
+        "env": {"scenarios": ["find_target_9x10_random_target"]},
+        "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
+    },
+}
+
+
+@pytest.fixture(scope="module")
+def small_yaml(tmp_path_factory):
+    table = yaml.safe_load(HYPERPARAMS_PATH.read_text())
+    for name, over in SMALL.items():
+        table[name] = load_hyperparams(name, overrides=over)
+    path = tmp_path_factory.mktemp("hp") / "hp.yaml"
+    path.write_text(yaml.safe_dump(table))
+    return path
+
+
+def _episode(policy, scenario: str, seed: int) -> dict:
+    env = uav_swarm_v0.parallel_env(scenario)
+    obs, infos = env.reset(seed=seed)
+    policy.reset(env.brief, obs, infos)
+    steps = 0
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy.act(obs, infos))
+        steps += 1
+    return env.episode_metrics() | {"steps": steps, "max_steps": env.brief.max_steps}
+
+
+@pytest.mark.parametrize("policy", ["controller", "reassign"])
+def test_trainer_cli_save_reload_resume_episode(policy, small_yaml, tmp_path):
+    out = tmp_path / f"{policy}.zip"
+    rc = cli.main([policy, "--timesteps", "1024" if policy == "controller" else "256",
+                   "--run-dir", str(tmp_path / "run"), "--seed", "1", "--out", str(out),
+                   "--hyperparams", str(small_yaml), "--no-progress"])
+    assert rc == 0 and out.is_file()
+    meta = json.loads(out.with_suffix(".json").read_text())
+    assert meta["command"].startswith(f"swarmzoo-train {policy} --timesteps")
+    assert meta["seed"] == 1 and meta["wall_time_s"] > 0 and meta["total_timesteps"] >= 256
+    run = tmp_path / "run"
+    assert (run / "progress.csv").is_file() and any((run / "tb").iterdir())
+    assert list((run / "checkpoints").glob("step_*.zip"))
+
+    # reload: the SB3 model and the plain-torch actor act exactly like the trained model
+    hp = load_hyperparams(policy, small_yaml)
+    trainer = __import__(f"swarmzoo.training.{policy}_env", fromlist=["make_vec_env"])
+    venv = trainer.make_vec_env(hp["env"], 1, 5)
+    obs = venv.reset()
+    model = load_checkpoint(run / "final.zip", hp["algo"], venv.observation_space,
+                            venv.action_space)
+    saved = load_checkpoint(out, hp["algo"], venv.observation_space, venv.action_space)
+    kind = "box" if policy == "controller" else "discrete"
+    actor = TorchActor.load(out, venv.observation_space.shape[0], kind,
+                            4 if kind == "box" else venv.action_space.n)
+    batch = np.concatenate([obs, venv.observation_space.sample()[None]], axis=0)
+    if policy == "reassign":
+        masks = np.stack([venv.env_method("action_masks")[0]] * len(batch))
+        a_model = model.predict(batch, deterministic=True, action_masks=masks)[0]
+        a_saved = saved.predict(batch, deterministic=True, action_masks=masks)[0]
+        np.testing.assert_array_equal(actor.act(batch, masks), a_model)
+    else:
+        a_model = model.predict(batch, deterministic=True)[0]
+        a_saved = saved.predict(batch, deterministic=True)[0]
+        np.testing.assert_allclose(actor.act(batch), a_model, atol=1e-6)
+    np.testing.assert_array_equal(a_model, a_saved)
+    venv.close()
+
+    # resume continues the step count
+    res = train(policy, timesteps=64, run_dir=tmp_path / "resumed", resume=out,
+                hyperparams_path=small_yaml, progress=False, seed=1)
+    assert res.model.num_timesteps > meta["total_timesteps"]
+
+    # one full episode with the freshly trained checkpoint as a baseline policy
+    if policy == "controller":
+        pol = make_gmp_learned_controller(seed=3, checkpoint=out)
+        m = _episode(pol, "find_target_9x10", 3)
+    else:
+        pol = make_learned_reassign(seed=3, checkpoint=out)
+        m = _episode(pol, "find_target_9x10", 3)
+        assert pol.team.gmp.decisions >= 1
+        assert m["target_found"]  # it hands out points until every one is done
+    assert 1 <= m["steps"] <= m["max_steps"] and m["path_length_m"] > 1.0

@@ -1,0 +1,172 @@
+"""Task-level reassignment env (``swarmzoo-train reassign``), trained with MaskablePPO.
+
+`ReassignEnv` is a Gymnasium env whose every step is **one decision**: which free mission point
+the drone that just finished its point flies to next, and whether it scans there (see
+`swarmzoo.baselines.learned_reassign`). Between decisions the real ``uav_swarm_v0`` env runs
+with the scripted AMPs, flight controller and channel of `ReassignTeam` executing the choices,
+exactly as the ``learned_reassign`` baseline does at evaluation. One policy decides for every
+drone (parameter sharing: the features are the deciding drone's view), which suits decisions
+that arrive asynchronously, one drone at a time, better than the synchronous `ParallelVecEnv`.
+
+* **Observation**: `decision_features` (fixed size; at most ``N_CANDIDATES`` candidates and
+  ``N_MATES`` teammates, zero-padded). **Action**: ``Discrete(N_ACTIONS)`` with
+  ``action_masks()`` (missing candidates masked; fly-throughs masked once flown points were
+  re-opened), as sb3-contrib's MaskablePPO expects.
+* **Reward**: ``-(simulated seconds since the previous decision) / time_scale_s``, so an
+  episode's return is minus the time it measures divided by ``time_scale_s``: on Find Target the
+  episode ends at the first detection (return = -time to find), on Explore at the env's success
+  (return = -mission time). An episode that can no longer end well (every point done, drones
+  home, no detection / coverage short of the goal) ends with the time left to the step limit as
+  its last penalty; the env's step limit truncates.
+* **Scenarios**: ``scenarios`` are cycled over resets (with seeds drawn from the reset seed);
+  random targets, obstacle layouts and failure times all come from those seeds.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from swarmzoo.baselines.learned_reassign import N_ACTIONS, N_DECISION_FEATURES, ReassignTeam
+from swarmzoo.envs import uav_swarm_v0
+
+_SEED_HIGH = 2**31 - 1
+
+
+class ReassignEnv(gym.Env):
+    """One decision per step over the real env (see the module docstring).
+
+    Args:
+        scenarios: scenario ids cycled over resets.
+        time_scale_s: seconds per unit of (negative) reward.
+        end_on_detection: Find Target episodes end at the first detection.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenarios: tuple[str, ...] | list[str] = ("find_target_20x20_random_target",),
+                 time_scale_s: float = 10.0, end_on_detection: bool = True,
+                 render_mode: str | None = None) -> None:
+        if not scenarios:
+            raise ValueError("ReassignEnv.scenarios: give at least one scenario id")
+        if not time_scale_s > 0:
+            raise ValueError(f"ReassignEnv.time_scale_s: must be > 0, got {time_scale_s}")
+        self.scenarios = list(scenarios)
+        self.time_scale_s = float(time_scale_s)
+        self.end_on_detection = bool(end_on_detection)
+        self.render_mode = render_mode
+        self.observation_space = spaces.Box(-1.0, 1.0, (N_DECISION_FEATURES,), np.float32)
+        self.action_space = spaces.Discrete(N_ACTIONS)
+        self._envs: dict[str, Any] = {s: uav_swarm_v0.parallel_env(s) for s in self.scenarios}
+        self._rng: np.random.Generator | None = None
+        self._episode = 0
+        self._mask = np.ones(N_ACTIONS, dtype=bool)
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None or self._rng is None:
+            self._rng = np.random.default_rng(seed)
+        self.scenario = self.scenarios[self._episode % len(self.scenarios)]
+        self._episode += 1
+        ep_seed = int(self._rng.integers(0, _SEED_HIGH))
+        self.env = self._envs[self.scenario]
+        self._obs, self._infos = self.env.reset(seed=ep_seed)
+        self.brief = self.env.brief
+        self.team = ReassignTeam(self.brief, seed=ep_seed)
+        self._t_last = 0.0
+        self._agent: str | None = None
+        self.team.begin_step(self._obs, self._infos)
+        obs, _, terminated, truncated, info = self._advance()
+        if terminated or truncated:  # pragma: no cover - no decision at all is not possible
+            raise RuntimeError(f"ReassignEnv: {self.scenario} ended before the first decision")
+        return obs, info
+
+    def step(self, action: int):
+        if self._agent is None:
+            raise RuntimeError("ReassignEnv.step() after the episode ended; call reset()")
+        self.team.decide(self._agent, int(action))
+        return self._advance()
+
+    def action_masks(self) -> np.ndarray:
+        """Valid actions of the pending decision (MaskablePPO's hook)."""
+        return self._mask.copy()
+
+    # ------------------------------------------------------------------ simulation
+    def _advance(self):
+        """Run the env until the next decision or the end; reward the simulated time spent."""
+        team, env = self.team, self.env
+        while True:
+            pending = team.pending()
+            if pending:
+                self._agent = pending[0]
+                feats, self._mask = team.features(self._agent)
+                return feats, self._reward(), False, False, {"scenario": self.scenario}
+            end = self._ended()
+            if end is not None:
+                return self._finish(*end)
+            acts = team.actions(self._obs)
+            self._obs, _, _, _, self._infos = env.step(acts)
+            if not env.agents:
+                m = env.episode_metrics()
+                if m["success"]:
+                    return self._finish(True, False, m)
+                limit = self.team.now >= self.brief.max_steps * self.brief.dt - 1e-9
+                return self._finish(not limit, limit, m, penalty=not limit)
+            team.begin_step(self._obs, self._infos)
+
+    def _ended(self):
+        """``(terminated, truncated, metrics[, penalty])`` if the episode is over, else None."""
+        g = self.team.gmp
+        m = self.env.episode_metrics()
+        if self.brief.mission == "find_target" and m["target_found"] and self.end_on_detection:
+            return True, False, m
+        live = g.live()
+        if not live:
+            return True, False, m, True
+        stuck = (all(a in g.done for a in live) and not g.free_points()
+                 and all(amp.state in ("finished", "stopped", "idle")
+                         for amp in self.team.amps.values()))
+        if stuck and not (self.brief.mission == "explore" and m["success"]):
+            return True, False, m, True
+        return None
+
+    def _reward(self) -> float:
+        now = self.team.now
+        r = -(now - self._t_last) / self.time_scale_s
+        self._t_last = now
+        return float(r)
+
+    def _finish(self, terminated: bool, truncated: bool, m: dict, penalty: bool = False):
+        r = self._reward()
+        if penalty:  # the time left to the step limit
+            r -= max(self.brief.max_steps * self.brief.dt - self.team.now, 0.0) / self.time_scale_s
+        self._agent = None
+        self._mask = np.ones(N_ACTIONS, dtype=bool)
+        info = {"scenario": self.scenario, "time_to_find_s": m["time_to_find_s"],
+                "mission_time_s": m["time_s"] if m["success"] else float("nan"),
+                "success": bool(m["success"]), "is_success": bool(m["success"] or (
+                    self.brief.mission == "find_target" and m["target_found"]))}
+        obs = np.zeros(N_DECISION_FEATURES, dtype=np.float32)
+        return obs, float(r), terminated, truncated, info
+
+
+def make_vec_env(env_cfg: dict[str, Any], n_envs: int, seed: int):
+    """``n_envs`` `ReassignEnv` copies (Monitor-wrapped) in a ``DummyVecEnv``, seeded."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    scen = list(env_cfg.get("scenarios", []))
+    kw = {k: v for k, v in env_cfg.items() if k != "scenarios"}
+
+    def factory(i: int):
+        # each copy starts at a different scenario so the mix is even from the first rollout
+        order = scen[i % len(scen):] + scen[:i % len(scen)]
+        return lambda: Monitor(ReassignEnv(scenarios=order, **kw))
+
+    venv = DummyVecEnv([factory(i) for i in range(int(n_envs))])
+    venv.seed(seed)
+    return venv
