@@ -72,10 +72,16 @@ def time_plan(brief: MissionBrief, repeats: int, seed: int = 0,
             "n_points": int(len(plan.mission_points)), "n_agents": brief.n_agents}
 
 
-def run_planner_bench(repeats_small: int = 21, repeats_large: int = 3) -> dict[str, Any]:
-    """Time both sizes; each entry has ``median_s``, ``target_s`` and ``ok``."""
+def run_planner_bench(repeats_small: int = 21, repeats_large: int = 3,
+                      sizes: tuple[str, ...] = ("small", "large")) -> dict[str, Any]:
+    """Time the given sizes; each entry has ``median_s``, ``target_s`` and ``ok``."""
+    unknown = set(sizes) - set(SIZES)
+    if unknown:
+        raise ValueError(f"sizes: unknown {sorted(unknown)}; allowed {sorted(SIZES)}")
     out: dict[str, Any] = {}
     for name, reps in (("small", repeats_small), ("large", repeats_large)):
+        if name not in sizes:
+            continue
         brief = bench_brief(**SIZES[name])
         plan_mission(brief, PaperStrategy(), np.random.default_rng(0))  # warm caches/imports
         r = time_plan(brief, reps)
