@@ -1,21 +1,37 @@
 """The policy registry: one name -> factory table used by eval and the leaderboard.
 
 ``POLICIES`` is a plain dict; a module that adds a policy registers it with
-``POLICIES["name"] = factory`` where ``factory(seed=0, **kwargs)`` returns a `Policy`.
+``POLICIES["name"] = factory`` where ``factory(seed=0, **kwargs)`` returns a `Policy`. The learned
+policies are registered lazily (their module, and torch, load only when one is made), so the
+registry works on a core install without the ``train`` extra.
 """
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
 from swarmzoo.baselines import scripted
 from swarmzoo.baselines.protocol import Policy
 
 PolicyFactory = Callable[..., Policy]
 
+
+def _lazy(module: str, attr: str) -> PolicyFactory:
+    def factory(seed: int = 0, **kwargs: Any) -> Policy:
+        return getattr(importlib.import_module(module), attr)(seed=seed, **kwargs)
+
+    factory.__name__ = attr
+    return factory
+
+
 POLICIES: dict[str, PolicyFactory] = dict(scripted.SCRIPTED_POLICIES)
+POLICIES["gmp_learned_controller"] = _lazy("swarmzoo.baselines.learned",
+                                           "make_gmp_learned_controller")
+POLICIES["learned_reassign"] = _lazy("swarmzoo.baselines.learned", "make_learned_reassign")
 
 
 def list_policies() -> list[str]:
