@@ -31,7 +31,8 @@ TAKEOFF_WALL_M = 1.0         # first takeoff row / column distance from the wall
 TAKEOFF_CLEAR_M = 1.5        # obstacle centre <-> takeoff point
 TARGET_CLEAR_M = 1.2         # obstacle centre <-> target (surface ~1 m away)
 TARGET_WALL_M = 1.0          # random target distance from walls
-TARGET_TAKEOFF_M = 2.0       # random target distance from takeoff points
+TARGET_TAKEOFF_M = 4.0       # random target distance from takeoff points: beyond the camera's
+                             # ~3.05 m range, so no drone sees it from its takeoff point
 GRID_RES_M = 0.1             # resolution of the reachability grid
 MAX_TRIES = 60
 
