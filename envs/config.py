@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from swarmzoo.envs.brief import MISSIONS, MODES, CameraModel
 
 COLLISION_MODES = ("crash", "penalty")
@@ -32,7 +34,27 @@ def _check(cond: bool, field_name: str, msg: str) -> None:
 
 
 def _finite(x: Any) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+    return isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _plain_numbers(obj: Any) -> None:
+    """Turn numpy integer/float scalars in ``obj``'s fields into Python ``int``/``float``.
+
+    A sweep such as ``for n in np.arange(2, 9): parallel_env(n_agents=n)`` then works, and no
+    float32 scalar leaks into the float64 physics.
+    """
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        if isinstance(v, np.integer):
+            object.__setattr__(obj, f.name, int(v))
+        elif isinstance(v, np.floating):
+            object.__setattr__(obj, f.name, float(v))
+
+
+def _seq(v: Any, field_name: str, expected: str) -> tuple:
+    """``v`` as a tuple if it is a list/tuple/array, else ValueError "field: expected, got v"."""
+    _check(isinstance(v, (list, tuple, np.ndarray)), field_name, f"{expected}, got {v!r}")
+    return tuple(v)
 
 
 @dataclass(frozen=True)
@@ -55,6 +77,7 @@ class RewardWeights:
     time: float = -0.01
 
     def __post_init__(self) -> None:
+        _plain_numbers(self)
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             _check(_finite(v), f"rewards.{f.name}", f"must be a finite number, got {v!r}")
@@ -110,6 +133,7 @@ class EnvConfig:
     rewards: RewardWeights = field(default_factory=RewardWeights)
 
     def __post_init__(self) -> None:
+        _plain_numbers(self)
         for name in ("dt", "drone_radius", "max_speed", "max_vz", "max_yaw_rate", "max_accel",
                      "max_altitude", "land_speed", "lidar_range", "coverage_cell",
                      "drone_overlap_dz"):
@@ -130,6 +154,7 @@ class EnvConfig:
                f"{self.collision_mode!r} is not one of {COLLISION_MODES}")
         _check(self.mode in MODES, "mode", f"{self.mode!r} is not one of {MODES}")
         _check(isinstance(self.camera, CameraModel), "camera", "must be a CameraModel")
+        _check_camera(self.camera)
         _check(isinstance(self.rewards, RewardWeights), "rewards", "must be a RewardWeights")
 
 
@@ -147,6 +172,7 @@ class FaultSpec:
     window_s: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
+        _plain_numbers(self)
         if self.agent is not None:
             _check(isinstance(self.agent, int) and not isinstance(self.agent, bool)
                    and self.agent >= 0, "faults.agent",
@@ -157,7 +183,7 @@ class FaultSpec:
             _check(_finite(self.time_s) and self.time_s >= 0, "faults.time_s",
                    f"must be a time >= 0, got {self.time_s!r}")
         if self.window_s is not None:
-            w = tuple(self.window_s)
+            w = _seq(self.window_s, "faults.window_s", "must be [t0, t1]")
             _check(len(w) == 2 and all(_finite(x) for x in w) and 0 <= w[0] <= w[1],
                    "faults.window_s", f"must be [t0, t1] with 0 <= t0 <= t1, got {self.window_s!r}")
             object.__setattr__(self, "window_s", (float(w[0]), float(w[1])))
@@ -186,7 +212,7 @@ class RandomRanges:
 
     def __post_init__(self) -> None:
         for name in ("zone_m", "obstacles_per_100m2"):
-            v = tuple(getattr(self, name))
+            v = _seq(getattr(self, name), f"random.{name}", "must be [lo, hi]")
             _check(len(v) == 2 and all(_finite(x) for x in v) and 0 <= v[0] <= v[1],
                    f"random.{name}", f"must be [lo, hi] with 0 <= lo <= hi, got {v!r}")
             object.__setattr__(self, name, (float(v[0]), float(v[1])))
@@ -242,6 +268,7 @@ class ScenarioConfig:
     physics: EnvConfig = field(default_factory=EnvConfig)
 
     def __post_init__(self) -> None:
+        _plain_numbers(self)
         _check(isinstance(self.id, str) and self.id != "", "id", "must be a non-empty string")
         _check(self.mission in MISSIONS, "mission", f"{self.mission!r} is not one of {MISSIONS}")
         _check(isinstance(self.physics, EnvConfig), "physics", "must be an EnvConfig")
@@ -274,6 +301,7 @@ class ScenarioConfig:
         _check(_finite(self.comms_loss_prob) and 0 <= self.comms_loss_prob < 1,
                "comms_loss_prob", f"must be in [0, 1), got {self.comms_loss_prob!r}")
         _check(self.layout_seed is None or (isinstance(self.layout_seed, int)
+                                            and not isinstance(self.layout_seed, bool)
                                             and self.layout_seed >= 0),
                "layout_seed", f"must be an int >= 0 or null, got {self.layout_seed!r}")
         self._normalise_obstacles()
@@ -296,8 +324,9 @@ class ScenarioConfig:
         if self.obstacles is None:
             return
         rows = []
-        for i, row in enumerate(self.obstacles):
-            r = tuple(row)
+        rows_in = _seq(self.obstacles, "obstacles", "must be a list of [x, y, r] rows")
+        for i, row in enumerate(rows_in):
+            r = _seq(row, "obstacles", f"row {i} must be [x, y, r]")
             _check(len(r) == 3 and all(_finite(v) for v in r), "obstacles",
                    f"row {i} must be [x, y, r], got {row!r}")
             _check(r[2] > 0, "obstacles", f"row {i}: negative or zero radius {r[2]}")
@@ -311,8 +340,9 @@ class ScenarioConfig:
                    f"{t!r} is not one of {TAKEOFF_LAYOUTS} or a list of [x, y]")
             return
         pts = []
-        for i, p in enumerate(t):
-            q = tuple(p)
+        what = f"must be one of {TAKEOFF_LAYOUTS} or a list of [x, y]"
+        for i, p in enumerate(_seq(t, "takeoff_layout", what)):
+            q = _seq(p, "takeoff_layout", f"point {i} must be [x, y]")
             _check(len(q) == 2 and all(_finite(v) for v in q), "takeoff_layout",
                    f"point {i} must be [x, y], got {p!r}")
             pts.append((float(q[0]), float(q[1])))
@@ -329,7 +359,7 @@ class ScenarioConfig:
         if isinstance(t, str):
             _check(t == "random", "target", f"{t!r}: allowed are [x, y, z], 'random' or null")
             return
-        q = tuple(t)
+        q = _seq(t, "target", "must be [x, y, z], 'random' or null")
         _check(len(q) == 3 and all(_finite(v) for v in q), "target",
                f"must be [x, y, z], 'random' or null, got {t!r}")
         W, H = self.zone
@@ -352,6 +382,11 @@ class ScenarioConfig:
         allowed = cls.allowed_keys()
         unknown = [k for k in d if k not in allowed]
         _check(not unknown, "scenario", f"unknown keys {unknown}; allowed keys: {list(allowed)}")
+        no_default = dataclasses.MISSING
+        required = [f.name for f in dataclasses.fields(cls)
+                    if f.default is no_default and f.default_factory is no_default]
+        missing = [k for k in required if k not in d]
+        _check(not missing, "scenario", f"missing required keys {missing}")
         scen_names = {f.name for f in dataclasses.fields(cls)} - {"physics"}
         phys_names = {f.name for f in dataclasses.fields(EnvConfig)}
         phys = {k: v for k, v in d.items() if k in phys_names}
@@ -363,18 +398,12 @@ class ScenarioConfig:
             cam = dict(phys["camera"])
             for k in ("hfov_deg", "vfov_deg"):
                 if k in cam:
+                    _check(_finite(cam[k]), f"camera.{k}", f"must be a number, got {cam[k]!r}")
                     cam[k.replace("_deg", "_rad")] = math.radians(cam.pop(k))
             phys["camera"] = _build(CameraModel, cam, "camera.")
         scen = {k: v for k, v in d.items() if k in scen_names}
-        for key in ("zone",):
-            if key in scen and isinstance(scen[key], list):
-                scen[key] = tuple(scen[key])
-        if isinstance(scen.get("takeoff_layout"), list):
-            scen["takeoff_layout"] = tuple(tuple(p) for p in scen["takeoff_layout"])
-        if isinstance(scen.get("obstacles"), list):
-            scen["obstacles"] = tuple(tuple(r) for r in scen["obstacles"])
-        if isinstance(scen.get("target"), list):
-            scen["target"] = tuple(scen["target"])
+        # Lists from YAML (zone, obstacles, takeoff_layout, target) are normalised to tuples,
+        # with their shape checked, by ScenarioConfig.__post_init__.
         if "faults" in scen:
             _check(isinstance(scen["faults"], (list, tuple)), "faults", "must be a list")
             scen["faults"] = tuple(scen["faults"])
@@ -397,6 +426,21 @@ class ScenarioConfig:
                f"unknown keys {unknown}; allowed keys: {list(self.allowed_keys())}")
         d.update(overrides)
         return ScenarioConfig.from_dict(d)
+
+
+def _check_camera(cam: CameraModel) -> None:
+    """Field of view in (0, pi), positive resolution, marker size and pixel threshold."""
+    for name in ("hfov_rad", "vfov_rad"):
+        v = getattr(cam, name)
+        _check(_finite(v) and 0 < v < math.pi, f"camera.{name}",
+               f"must be an angle in (0, pi) rad, got {v!r}")
+    for name in ("width_px", "height_px"):
+        v = getattr(cam, name)
+        _check(isinstance(v, int) and not isinstance(v, bool) and v > 0, f"camera.{name}",
+               f"must be an int > 0, got {v!r}")
+    for name in ("marker_size_m", "min_marker_px"):
+        v = getattr(cam, name)
+        _check(_finite(v) and v > 0, f"camera.{name}", f"must be a number > 0, got {v!r}")
 
 
 def _build(cls: type, d: Mapping[str, Any], prefix: str) -> Any:

@@ -1,4 +1,5 @@
-"""Registered scenarios: YAML files in ``envs/scenarios/``, read with ``yaml.safe_load``.
+"""Registered scenarios: YAML files in ``envs/scenarios/``, read with a ``yaml.SafeLoader``
+that also rejects duplicate keys.
 
 ``list_scenarios()`` returns the ids; ``load_scenario(id_or_path, **overrides)`` returns a
 validated `ScenarioConfig`. A scenario file is a flat mapping of `ScenarioConfig` and `EnvConfig`
@@ -18,6 +19,20 @@ from swarmzoo.envs.config import ScenarioConfig
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """``yaml.SafeLoader`` that rejects a key given twice in one mapping (YAML keeps the last)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
 @functools.lru_cache(maxsize=1)
 def _index() -> dict[str, Path]:
     return {p.stem: p for p in sorted(SCENARIO_DIR.glob("*.yaml"))}
@@ -33,7 +48,7 @@ def read_scenario_file(path: str | os.PathLike) -> ScenarioConfig:
     p = Path(path)
     try:
         with open(p, encoding="utf-8") as f:
-            data = yaml.safe_load(f)
+            data = yaml.load(f, Loader=_StrictLoader)  # a SafeLoader
     except yaml.YAMLError as e:
         raise ValueError(f"scenario file {p}: not valid YAML: {e}") from None
     if not isinstance(data, dict):

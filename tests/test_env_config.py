@@ -39,10 +39,41 @@ def _base(**kw):
     ({"faults": [{"time_s": 3.0, "window_s": [1, 2]}]}, "faults"),
     ({"faults": [{"agent": 7, "time_s": 3.0}]}, "faults.agent"),
     ({"rewards": {"coverage": "lots"}}, "rewards.coverage"),
+    # A number or a flat list where rows are expected: a ValueError naming the field.
+    ({"obstacles": 3}, "obstacles: must be a list"),
+    ({"obstacles": [1.0, 2.0, 0.2]}, r"obstacles: row 0 must be \[x, y, r\]"),
+    ({"takeoff_layout": 3}, "takeoff_layout: must be one of"),
+    ({"takeoff_layout": [1.0, 2.0]}, r"takeoff_layout: point 0 must be \[x, y\]"),
+    ({"target": 3}, "target: must be"),
+    ({"faults": [{"window_s": 3}]}, r"faults.window_s: must be \[t0, t1\]"),
+    ({"random": {"zone_m": 10}}, r"random.zone_m: must be \[lo, hi\]"),
+    ({"layout_seed": True}, "layout_seed"),
+    ({"camera": {"hfov_deg": -30}}, "camera.hfov_rad"),
+    ({"camera": {"hfov_deg": "wide"}}, "camera.hfov_deg"),
+    ({"camera": {"width_px": 0}}, "camera.width_px"),
+    ({"camera": {"marker_size_m": 0.0}}, "camera.marker_size_m"),
 ])
 def test_invalid_values_name_the_field(kw, field):
     with pytest.raises(ValueError, match=field):
         _base(**kw)
+
+
+@pytest.mark.parametrize("drop", ["mission", "zone", "n_agents"])
+def test_missing_required_key_is_named(drop):
+    d = {"id": "t", "mission": "explore", "zone": (10.0, 10.0), "n_agents": 2}
+    del d[drop]
+    with pytest.raises(ValueError, match=rf"missing required keys \['{drop}'\]"):
+        ScenarioConfig.from_dict(d)
+
+
+def test_numpy_scalars_become_python_numbers():
+    cfg = load_scenario("explore_20x30", n_agents=np.int64(3), max_speed=np.float32(0.5),
+                        zone=[np.float32(20.0), 30])
+    assert cfg.n_agents == 3 and type(cfg.n_agents) is int
+    assert cfg.physics.max_speed == 0.5 and type(cfg.physics.max_speed) is float
+    assert cfg.zone == (20.0, 30.0) and type(cfg.zone[0]) is float
+    with pytest.raises(ValueError, match="n_agents: must be an int"):
+        load_scenario("explore_20x30", n_agents=np.float64(3.0))
 
 
 def test_obstacle_on_takeoff_point_is_rejected():
@@ -96,6 +127,10 @@ def test_unknown_scenario_lists_ids():
     ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: two\n", "n_agents"),
     ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: 2\nfaults: [{agent: 0}]\n", "faults"),
     ("id: bad\nmission: explore\nzone: !!python/tuple [10, 10]\nn_agents: 2\n", "YAML"),
+    ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: 2\nn_agents: 3\n",
+     "duplicate key 'n_agents'"),
+    ("id: bad\nmission: explore\nn_agents: 2\n", r"missing required keys \['zone'\]"),
+    ("", "top level must be a mapping"),
 ])
 def test_malformed_yaml_is_rejected(tmp_path, text, match):
     p = tmp_path / "bad.yaml"
@@ -138,6 +173,38 @@ def test_wrong_shape_missing_and_unknown_actions_raise(env):
         env.step({**a, "uav_9": np.zeros(4)})
     with pytest.raises(ValueError, match="not numeric"):
         env.step({**a, "uav_0": ["up", 0, 0, 0]})
+    with pytest.raises(TypeError, match="actions: must be a dict"):
+        env.step([np.zeros(4), np.zeros(4)])
+    assert env.agents == ["uav_0", "uav_1"]  # nothing above advanced or broke the episode
+    _, rew, *_ = env.step(a)
+    assert set(rew) == {"uav_0", "uav_1"}
+
+
+def test_actions_for_terminated_agents_are_ignored():
+    env = uav_swarm_v0.parallel_env("find_target_9x10", faults=[{"agent": 0, "time_s": 0.1}])
+    env.reset(seed=0)
+    env.step({a: np.zeros(4) for a in env.agents})
+    assert env.agents == ["uav_1"]
+    obs, *_ = env.step({"uav_0": np.full(4, np.nan), "uav_1": np.zeros(4)})
+    assert set(obs) == {"uav_1"}
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "7", True])
+def test_bad_reset_seed_raises(seed):
+    env = uav_swarm_v0.parallel_env("find_target_9x10")
+    with pytest.raises(ValueError, match="reset: seed must be an int >= 0"):
+        env.reset(seed=seed)
+    env.reset(seed=np.int64(3))
+    assert env.brief is not None
+
+
+def test_privileged_calls_before_reset_raise():
+    env = uav_swarm_v0.parallel_env("find_target_9x10", render_mode="rgb_array")
+    for call in (env.snapshot, env.episode_metrics, env.render):
+        with pytest.raises(RuntimeError, match="before reset"):
+            call()
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step({})
 
 
 def test_out_of_range_actions_are_clipped():
@@ -149,6 +216,12 @@ def test_out_of_range_actions_are_clipped():
             obs, *_ = e.step({a: np.array([0.6, 1.0, 1.0, -1.0]) * scale for a in e.agents})
         runs.append(np.stack([obs[a] for a in e.possible_agents]))
     clipped = runs[1]
+    # Clipping is exactly [-1, 1]: the same run with the clipped command is bit-identical.
+    e = uav_swarm_v0.parallel_env("find_target_9x10", collision_mode="penalty")
+    e.reset(seed=3)
+    for _ in range(15):
+        obs, *_ = e.step({a: np.array([1.0, 1.0, 1.0, -1.0]) for a in e.agents})
+    assert np.stack([obs[a] for a in e.possible_agents]).tobytes() == clipped.tobytes()
     lay = e.obs_layout
     assert np.isfinite(clipped).all()
     # a x 50 clips to [1, 1, 1, -1]: horizontal command norm clipped to max_speed (1 m/s).
