@@ -43,22 +43,27 @@ class UavSwarmEnv(ParallelEnv):
     ``max_yaw_rate`` (pi/2 rad/s); in ``mode="2d"`` ``(3,)`` = ``[vx, vy, yaw_rate]``. The
     horizontal command's norm is clipped to ``max_speed`` and tracked with ``max_accel``
     (2 m/s^2). Out-of-range finite values are clipped to [-1, 1]; NaN/inf, a wrong shape, a
-    missing action of a live agent or an unknown agent name raise ValueError. A landed drone
-    takes off when commanded vz > 0 and ignores the other components; a flying drone lands when
-    it reaches z = 0 with horizontal speed <= ``land_speed`` (0.2 m/s).
+    missing action of a live agent or an unknown agent name raise ValueError; ``actions`` that
+    is not a dict raises TypeError. Actions for agents that already terminated are ignored, so
+    a policy may act on the last observation dict it was given. A landed drone takes off when
+    commanded vz > 0 and ignores the other components; a flying drone lands when it reaches
+    z = 0 with horizontal speed <= ``land_speed`` (0.2 m/s).
 
     **Observation space**: ``Box(float32)`` per agent, layout `ObsLayout` (``env.obs_layout``,
     also ``brief.obs_layout``): pos(3), yaw(1), vel(3), yaw_rate(1), flight_state one-hot(4:
     landed, flying, crashed, failed), lidar(16 ranges, m, against obstacles, walls and flying
     drones), teammates(4 x 3: dx, dy, dz, valid of the nearest alive (landed or flying) drones),
     target(4: visible, dx, dy, dz), progress(3: t/max_steps, team coverage, target found).
-    SI units, world frame; values are clipped to the space bounds. Drones start landed on their
-    takeoff points facing +y (yaw pi/2); in 2D mode flying at ``cruise_altitude``.
+    SI units, world frame. Bounds: pos in ``[0, W] x [0, H] x [0, max_altitude]`` (the largest
+    drawable zone for ``random``), yaw in [-pi, pi], vel within 2 x ``max_speed`` / ``max_vz``,
+    lidar in ``[0, lidar_range]``, relative offsets within the zone's extent, flags and
+    fractions in [0, 1]; values are clipped to them. Drones start landed on their takeoff
+    points facing +y (yaw pi/2); in 2D mode flying at ``cruise_altitude``.
 
     **Rewards** (`swarmzoo.envs.rewards`, weights ``rewards=RewardWeights(...)``): team term
     ``10 x new coverage fraction + 10 on first detection + 10 on success``; individual
     ``+1`` landing where the mission wants it after the goal, ``-1`` per collision, ``-5`` on a
-    crash, ``-0.01`` per step.
+    crash, ``-0.01`` per step. Only agents live at the start of the step are rewarded.
 
     **Success** (terminates all): Find Target = target detected by someone and every surviving
     agent landed within ``home_radius`` of its takeoff point; Explore = coverage of the free area
@@ -70,15 +75,18 @@ class UavSwarmEnv(ParallelEnv):
     ``"penalty"`` — counted and penalised, the drone keeps flying.
 
     **Infos** per agent: ``events`` (this step, from took_off, landed, collision, crashed,
-    failed, target_detected -- the first step this agent sees the target), ``flight_state``, ``path_length_m``, ``collisions`` and
-    ``metrics`` (team: time_s, coverage, target_found, time_to_find_s (nan if not found),
-    success, collisions, path_length_m). After reset: ``env.brief`` (`MissionBrief`) and
+    failed, target_detected -- the first step this agent sees the target), ``flight_state``,
+    ``path_length_m``, ``collisions`` and ``metrics`` (team: time_s, coverage, target_found,
+    time_to_find_s (nan if not found), success, collisions, path_length_m). After reset: ``env.brief`` (`MissionBrief`) and
     ``env.obs_layout``; ``env.episode_metrics()``; ``env.snapshot()`` (privileged state for
     metrics and rendering only).
 
-    **Seeding**: ``reset(seed=s)`` seeds the env's one ``np.random.Generator`` (obstacle layout
-    unless the scenario fixes ``layout_seed``, random target and zone, fault times); ``reset()``
-    without a seed continues that generator (fresh OS entropy if never seeded), as in Gymnasium.
+    **Seeding**: ``reset(seed=s)`` (``s`` an int >= 0, else ValueError) seeds the env's one
+    ``np.random.Generator`` (obstacle layout unless the scenario fixes ``layout_seed``, random
+    target and zone, fault times); ``reset()`` without a seed continues that generator (fresh OS
+    entropy if never seeded), as in Gymnasium. No reset ``options`` are defined; any given are
+    ignored. ``snapshot()``, ``episode_metrics()`` and ``render()`` before the first reset raise
+    RuntimeError.
 
     **Performance**: one pymunk world (4 substeps per step), every sensor batched over drones
     in numpy; ``python -m swarmzoo.eval.bench_env`` measures env- and agent-steps/s.
@@ -86,8 +94,8 @@ class UavSwarmEnv(ParallelEnv):
     **Version history**: v0 — first release.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"name": "uav_swarm_v0", "render_modes": ["rgb_array"], "render_fps": 10,
-                "is_parallelizable": True}
+    metadata: ClassVar[dict[str, Any]] = {"name": "uav_swarm_v0", "render_modes": ["rgb_array"],
+                                          "render_fps": 10, "is_parallelizable": True}
 
     def __init__(self, scenario: str | ScenarioConfig = "explore_20x30",
                  render_mode: str | None = None, **overrides: Any) -> None:
@@ -148,7 +156,11 @@ class UavSwarmEnv(ParallelEnv):
 
     def reset(self, seed: int | None = None,
               options: dict | None = None) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
+        # ``options``: none are defined; accepted and ignored as PettingZoo's API test expects.
         if seed is not None:
+            if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) \
+                    or seed < 0:
+                raise ValueError(f"reset: seed must be an int >= 0 or None, got {seed!r}")
             self._rng = np.random.default_rng(seed)
         elif self._rng is None:
             self._rng = np.random.default_rng()
@@ -214,6 +226,9 @@ class UavSwarmEnv(ParallelEnv):
 
     def _parse_actions(self, actions: dict[str, Any]) -> np.ndarray:
         live = self.agents
+        if not isinstance(actions, dict):
+            raise TypeError(f"actions: must be a dict {{agent: action}}, got "
+                            f"{type(actions).__name__}")
         try:
             arr = np.array([actions[a] for a in live], dtype=np.float64)
         except (KeyError, ValueError, TypeError):
@@ -259,7 +274,8 @@ class UavSwarmEnv(ParallelEnv):
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         if not self.agents:
-            raise RuntimeError("step() called with no live agents; call reset()")
+            raise RuntimeError("step() called with no live agents (before reset() or after the "
+                               "episode ended); call reset()")
         cmd = self._parse_actions(actions)
         w = self.world
         took_off, landed, coll, crashed = w.step(cmd)
@@ -416,8 +432,13 @@ class UavSwarmEnv(ParallelEnv):
 
     # ---- public extras ----------------------------------------------------------------------
 
+    def _need_reset(self, what: str) -> None:
+        if self.brief is None:
+            raise RuntimeError(f"{what}() called before reset(); call reset() first")
+
     def episode_metrics(self) -> dict[str, Any]:
         """Team metrics so far plus ``path_length_per_agent`` (dict agent -> m)."""
+        self._need_reset("episode_metrics")
         m = self._metrics()
         m["path_length_per_agent"] = dict(zip(self.possible_agents,
                                               self.world.path_length.tolist()))
@@ -425,6 +446,7 @@ class UavSwarmEnv(ParallelEnv):
 
     def snapshot(self) -> dict[str, Any]:
         """Privileged world state (metrics and rendering only, never for policies)."""
+        self._need_reset("snapshot")
         w, s = self.world, self.sensors
         end = np.where(self._end_step < 0, self._traj_len, self._end_step)
         return {
@@ -445,6 +467,7 @@ class UavSwarmEnv(ParallelEnv):
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
             return None
+        self._need_reset("render")
         from swarmzoo.envs.render import render_frame
 
         return render_frame(self.snapshot())
