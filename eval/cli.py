@@ -107,6 +107,27 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def validate_output(parser: argparse.ArgumentParser, flag: str, path: Path | None) -> None:
+    """Usage error (exit 2) before any episode runs when ``path`` cannot be written."""
+    if path is None:
+        return
+    if path.is_dir():
+        parser.error(f"{flag} {path}: is a directory; give a file path")
+    parent = path.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        parser.error(f"{flag} {path}: cannot create the folder {parent}: {exc.strerror}")
+    existed = path.exists()
+    try:  # probe by opening for append (a permission check alone is always true for root)
+        with open(path, "a"):
+            pass
+    except OSError as exc:
+        parser.error(f"{flag} {path}: not writable: {exc.strerror}")
+    if not existed:
+        path.unlink()
+
+
 def validate_names(parser: argparse.ArgumentParser, policy: str, scenario: str) -> None:
     """Usage error (exit 2) naming the valid policies/scenarios when a name is unknown."""
     policies = available_policies()
@@ -171,11 +192,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
+    if args.seed_start < 0:
+        parser.error(f"--seed-start must be >= 0, got {args.seed_start}")
     if args.workers is not None and args.workers < 1:
         parser.error(f"--workers must be >= 1, got {args.workers}")
     if args.max_steps is not None and args.max_steps < 1:
         parser.error(f"--max-steps must be >= 1, got {args.max_steps}")
     validate_names(parser, args.policy, args.scenario)
+    for flag, path in (("--json", args.json), ("--rerun", args.rerun), ("--plot", args.plot)):
+        validate_output(parser, flag, path)
     try:
         doc = evaluate(args)
     except (RuntimeError, ImportError) as exc:  # e.g. no Ray cluster, a missing extra
@@ -185,7 +210,6 @@ def main(argv: list[str] | None = None) -> int:
                          f"{args.policy} on {args.scenario}, seeds {args.seed_start}.."
                          f"{args.seed_start + args.seeds - 1} (95% intervals)"))
     if args.json is not None:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(_json_safe(doc), indent=1, allow_nan=False) + "\n")
         print(f"wrote {args.json}")
     for p in (args.rerun, args.plot):

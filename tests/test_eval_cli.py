@@ -55,3 +55,30 @@ def test_json_records_and_aggregates(tmp_path, capsys):
             assert r.mission_time_s >= r.lower_bound_s > 0
         else:
             assert math.isnan(r.mission_time_s)
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--seeds", "0"], "--seeds must be >= 1, got 0"),
+    (["--seed-start", "-1"], "--seed-start must be >= 0, got -1"),
+    (["--workers", "0"], "--workers must be >= 1, got 0"),
+    (["--json", "{tmp}"], "is a directory"),
+    (["--json", "{tmp}/a_file/out.json"], "cannot create the folder"),
+    (["--plot", "{tmp}/a_file/map.png"], "--plot"),
+])
+def test_bad_arguments_are_usage_errors_before_any_episode(tmp_path, capsys, extra, message):
+    (tmp_path / "a_file").write_text("not a folder")
+    argv = ["--policy", "random", "--scenario", "find_target_9x10"]
+    argv += [x.replace("{tmp}", str(tmp_path)) for x in extra]
+    with pytest.raises(SystemExit) as exc:
+        cli.main(argv)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]  # nothing written
+
+
+def test_writable_output_probe_leaves_no_file(tmp_path):
+    parser = cli.build_parser()
+    target = tmp_path / "sub" / "out.json"
+    cli.validate_output(parser, "--json", target)
+    assert target.parent.is_dir() and not target.exists()
