@@ -17,10 +17,12 @@ def test_wilson_known_value_8_of_10():
 
 
 def test_wilson_edges_and_errors():
+    # At 0/n and n/n the Wilson bounds reduce to z^2 / (n + z^2) and n / (n + z^2).
+    z2 = 1.959964 ** 2
     zero = stats.wilson_interval(0, 10)
-    assert zero.lo == 0.0 and 0.0 < zero.hi < 0.35
+    assert zero.lo == 0.0 and zero.hi == pytest.approx(z2 / (10 + z2), rel=1e-5)
     full = stats.wilson_interval(10, 10)
-    assert full.hi == 1.0 and 0.65 < full.lo < 1.0
+    assert full.hi == 1.0 and full.lo == pytest.approx(10 / (10 + z2), rel=1e-5)
     assert stats.wilson_interval(0, 0).n == 0 and math.isnan(stats.wilson_interval(0, 0).estimate)
     # Higher confidence widens the interval.
     assert stats.wilson_interval(8, 10, 0.99).lo < stats.wilson_interval(8, 10, 0.95).lo
@@ -52,6 +54,21 @@ def test_bootstrap_contains_estimate_and_shrinks_with_n():
         assert (b.hi - b.lo) < 0.5 * (a.hi - a.lo)
     m = stats.mean_ci(small, seed=3)
     assert m.estimate == pytest.approx(small.mean())
+
+
+def test_bootstrap_mean_interval_matches_the_normal_theory_width():
+    # For n = 2000 normal values the bootstrap distribution of the mean is close to normal with
+    # standard error sigma / sqrt(n): the 95% interval is about mean -+ 1.96 * s / sqrt(n).
+    x = np.random.default_rng(11).normal(5.0, 3.0, size=2000)
+    iv = stats.mean_ci(x, seed=0, n_resamples=4000)
+    half = 1.959964 * x.std(ddof=1) / math.sqrt(x.size)
+    assert iv.lo == pytest.approx(x.mean() - half, abs=0.15 * half)
+    assert iv.hi == pytest.approx(x.mean() + half, abs=0.15 * half)
+
+
+def test_iqm_interval_of_constant_values_collapses():
+    iv = stats.iqm_ci([7.5] * 12, seed=0, n_resamples=100)
+    assert (iv.estimate, iv.lo, iv.hi, iv.n) == (7.5, 7.5, 7.5, 12)
 
 
 def test_bootstrap_determinism_and_nan_dropping():
