@@ -155,12 +155,79 @@ def test_truncation_at_step_limit():
 
 
 def test_render_rgb_array():
-    pytest.importorskip("swarmzoo.envs.render")
+    from swarmzoo.envs.render import OBSTACLE, Canvas, agent_colors, render_frame
+
     env = uav_swarm_v0.parallel_env("find_target_9x10", render_mode="rgb_array")
     assert env.render_mode == "rgb_array"
     env.reset(seed=0)
+    for _ in range(5):  # take off and drift: the frame follows the world
+        env.step({a: np.array([0.3, 0.2, 1.0, 0.0], np.float32) for a in env.agents})
     frame = env.render()
-    assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
+    snap = env.snapshot()
+    assert frame.dtype == np.uint8 and frame.shape == (round(600 * 10 / 9), 600, 3)  # 9 x 10 m zone, 600 px wide
+    assert np.array_equal(frame, render_frame(snap))
+    cv = Canvas(snap["zone_size"], 600)
+    colors = agent_colors(2)
+    for i in range(2):
+        r, c = cv.pixel_of(snap["positions"][i, :2])
+        assert tuple(frame[r, c]) == tuple(colors[i])
+    for x, y, _r in snap["obstacles"]:
+        r, c = cv.pixel_of((x, y))
+        assert tuple(frame[r, c]) == OBSTACLE
     assert uav_swarm_v0.parallel_env("find_target_9x10").render() is None
     with pytest.raises(ValueError, match="render_mode"):
         uav_swarm_v0.parallel_env("find_target_9x10", render_mode="human")
+
+
+def test_success_terminates_every_agent_with_the_documented_rewards():
+    """Two drones: uav_0 climbs and turns to see the target, lands home; uav_1 never leaves."""
+    from swarmzoo.envs import ScenarioConfig
+
+    cfg = ScenarioConfig.from_dict({
+        "id": "two", "mission": "find_target", "zone": [20.0, 10.0], "n_agents": 2,
+        "takeoff_layout": [[2.0, 5.0], [2.0, 8.0]], "obstacles": [], "target": [5.0, 5.0, 1.3],
+        "collision_mode": "penalty", "max_steps": 500})
+    env = uav_swarm_v0.parallel_env(cfg)
+    env.reset(seed=0)
+    w = cfg.physics.rewards
+    plan = [[0, 0, 1, 0]] * 19 + [[0, 0, 0, -1]] * 10 + [[0, 0, -1, 0]] * 40
+    cov = 0.0
+    for k, a0 in enumerate(plan):
+        _, rew, term, trunc, inf = env.step({"uav_0": np.array(a0, np.float32),
+                                             "uav_1": np.zeros(4, np.float32)})
+        m = inf["uav_1"]["metrics"]
+        team = w.coverage * (m["coverage"] - cov) + (w.detection if "target_detected"
+                                                     in inf["uav_0"]["events"] else 0.0)
+        cov = m["coverage"]
+        if m["success"]:
+            break
+        assert rew["uav_1"] == pytest.approx(team + w.time, abs=1e-9)
+        assert not any(term.values()) and not any(trunc.values())
+    assert k < len(plan) - 1, "the mission should have succeeded"
+    assert term == {"uav_0": True, "uav_1": True} and trunc == {"uav_0": False, "uav_1": False}
+    assert env.agents == []
+    team += w.success
+    # uav_0 lands home now (+landed_home); uav_1 was landed home once the target was found.
+    assert rew["uav_0"] == pytest.approx(team + w.landed_home + w.time, abs=1e-9)
+    assert rew["uav_1"] == pytest.approx(team + w.time, abs=1e-9)
+
+
+@pytest.mark.parametrize("scenario, kw", [("find_target_9x10", {"collision_mode": "penalty"}),
+                                          ("random", {}), ("explore_20x30_failure", {})])
+def test_observations_lie_inside_the_box_without_clipping(scenario, kw):
+    """The env clips observations to the Box; over random flights the clip must be a no-op."""
+    env = uav_swarm_v0.parallel_env(scenario, max_steps=250, **kw)
+    space = env.observation_space("uav_0")
+    env._low = np.full_like(env._low, -np.inf)  # switch the clip off to see raw values
+    env._high = np.full_like(env._high, np.inf)
+    rng = np.random.default_rng(0)
+    n = 0
+    for seed in range(2):
+        obs, _ = env.reset(seed=seed)
+        while env.agents:
+            for o in obs.values():
+                assert space.contains(o), env.obs_layout.slices
+                n += 1
+            obs, *_ = env.step({a: np.clip(rng.normal([0, 0, 0.5, 0], 1.0) * 2, -1, 1)
+                                for a in env.agents})
+    assert n > 400
