@@ -280,8 +280,4 @@ class AuctionMinMaxStrategy:
 
 
 def _speed(ctx: RouteContext) -> float:
-    if not ctx.speed_mps > 0:
-        raise ValueError(f"ctx.speed_mps: {ctx.speed_mps}, expected > 0")
-    if ctx.scan_time_s < 0:
-        raise ValueError(f"ctx.scan_time_s: {ctx.scan_time_s}, expected >= 0")
-    return float(ctx.speed_mps)
+    return float(ctx.speed_mps)  # validated by RouteContext

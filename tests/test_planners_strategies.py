@@ -157,3 +157,15 @@ def test_lawnmower_waypoints_leave_inflated_obstacles():
     obs = np.array([[1.25, 0.5, 0.2]])  # sits on the first lane's start
     (route,) = lawnmower_routes((5.0, 10.0), np.array([[0.0, 0.0]]), obs, 2.5, 0.5)
     assert np.all(np.linalg.norm(route - obs[0, :2], axis=1) >= 0.7)
+
+
+@pytest.mark.parametrize("kw, field", [({"speed_mps": 0.0}, "speed_mps"),
+                                       ({"speed_mps": float("nan")}, "speed_mps"),
+                                       ({"scan_time_s": -1.0}, "scan_time_s"),
+                                       ({"scan_time_s": float("inf")}, "scan_time_s"),
+                                       ({"seed": "7"}, "seed"), ({"seed": -1}, "seed"),
+                                       ({"seed": 1.5}, "seed")])
+def test_route_context_rejects_bad_values_by_name(kw, field):
+    with pytest.raises(ValueError, match=f"RouteContext.{field}"):
+        RouteContext(**kw)
+    assert RouteContext(seed=np.int64(3)).seed == 3
