@@ -51,7 +51,7 @@ class LearnedMoveController:
     """
 
     def __init__(self, brief: MissionBrief, checkpoint: str | Path | None = None,
-                 advance_radius_m: float = 0.4) -> None:
+                 advance_radius_m: float = 0.25) -> None:
         self.brief = brief
         layout = brief.obs_layout
         path = str(checkpoint or CONTROLLER_CHECKPOINT)

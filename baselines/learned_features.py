@@ -5,8 +5,10 @@ Lives in ``baselines`` (not ``training``) because the layers let ``training`` im
 
 **Waypoints** (`WaypointTracker`): the AMP hands the controller the path planner's polyline;
 the tracker keeps the index of the current waypoint and advances past an intermediate waypoint
-once the drone is within ``advance_radius_m`` of it, so the controller flies waypoint to
-waypoint and only has to stop on the last one.
+once the drone is within ``advance_radius_m`` of it, or has crossed the line through it
+perpendicular to the next leg while within ``pass_radius_m``. The controller flies waypoint to
+waypoint, stays on the leg it is on (the cross-track feature), and only stops on the last one.
+(A plain 0.4 m advance radius let it cut the corners of the planner's 0.2 m-margin paths.)
 
 **Features** (`controller_features`, all in the drone's *heading frame*, i.e. rotated by -yaw,
 so the policy is rotation-equivariant; bounded to [-1, 1]):
@@ -19,6 +21,7 @@ wp_far         1     min(distance, 5 m) / 5 m
 wp_near        2     offset to the waypoint clipped to +-1 m (fine resolution for stopping)
 wp_dz          1     goal altitude - altitude, clipped to +-1 m
 wp_final       1     1 if the current waypoint is the goal (the controller must stop there)
+xtrack         2     offset to the closest point of the current leg, clipped to +-1 m
 next_dir       2     unit vector of the next path leg (zeros at the goal)
 next_len       1     min(next leg length, 5 m) / 5 m
 remaining      1     min(path length after the current waypoint, 10 m) / 10 m
@@ -46,7 +49,7 @@ import numpy as np
 
 from swarmzoo.envs.observation_layout import ObsLayout
 
-N_WAYPOINT_FEATURES = 16  # waypoint, own motion and altitude features before the lidar
+N_WAYPOINT_FEATURES = 18  # waypoint, own motion and altitude features before the lidar
 #: Arrival test of the AMP's MoveToPoint (`swarmzoo.planners.amp.AmpParams` defaults).
 ARRIVE_POS_M, ARRIVE_SPEED_MPS, ARRIVE_DZ_M = 0.2, 0.3, 0.12
 
@@ -65,13 +68,15 @@ class WaypointTracker:
         advance_radius_m: distance at which an intermediate waypoint counts as passed.
     """
 
-    def __init__(self, path: np.ndarray, altitude_m: float, advance_radius_m: float = 0.4):
+    def __init__(self, path: np.ndarray, altitude_m: float, advance_radius_m: float = 0.25,
+                 pass_radius_m: float = 0.6):
         p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
         if len(p) == 0:
             raise ValueError("WaypointTracker.path: needs at least one waypoint")
         self.path = p
         self.altitude_m = float(altitude_m)
         self.advance_radius_m = float(advance_radius_m)
+        self.pass_radius_m = float(pass_radius_m)
         self.index = 1 if len(p) > 1 else 0
         seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
         # tail[i] = path length from waypoint i to the goal
@@ -86,11 +91,25 @@ class WaypointTracker:
         return self.index == len(self.path) - 1
 
     def update(self, pos_xy: np.ndarray) -> None:
-        """Advance past every intermediate waypoint within the advance radius."""
-        while not self.is_final and (
-            float(np.hypot(*(self.path[self.index] - pos_xy))) < self.advance_radius_m
-        ):
-            self.index += 1
+        """Advance past every intermediate waypoint reached or passed (see the module doc)."""
+        while not self.is_final:
+            wp = self.path[self.index]
+            off = pos_xy - wp
+            d = float(np.hypot(*off))
+            passed = float(off @ (self.path[self.index + 1] - wp)) > 0.0
+            if d < self.advance_radius_m or (passed and d < self.pass_radius_m):
+                self.index += 1
+            else:
+                break
+
+    def cross_track(self, pos_xy: np.ndarray) -> np.ndarray:
+        """Vector from ``pos_xy`` to the closest point of the leg ending at the current waypoint."""
+        b = self.path[self.index]
+        a = self.path[self.index - 1] if self.index > 0 else b
+        ab = b - a
+        den = float(ab @ ab)
+        t = 0.0 if den <= 1e-12 else min(max(float((pos_xy - a) @ ab) / den, 0.0), 1.0)
+        return a + t * ab - pos_xy
 
     @property
     def tail_length(self) -> float:
@@ -129,6 +148,9 @@ def controller_features(obs: np.ndarray, layout: ObsLayout, tracker: WaypointTra
     f[3], f[4] = _c(dx), _c(dy)
     f[5] = _c(tracker.altitude_m - float(pos[2]))
     f[6] = 1.0 if tracker.is_final else 0.0
+    xt = tracker.cross_track(np.array(pos[:2]))
+    xx, xy = _rot(float(xt[0]), float(xt[1]), c, s)
+    f[16], f[17] = _c(xx), _c(xy)
     if not tracker.is_final:
         nxt = tracker.path[tracker.index + 1] - wp
         nx, ny = _rot(float(nxt[0]), float(nxt[1]), c, s)

@@ -27,6 +27,7 @@ SMALL = {
         "n_envs": 1, "checkpoint_every": 256,
         "env": {"scenarios": ["find_target_9x10_random_target"]},
         "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
+        "bc": {"samples": 100, "epochs": 2},
     },
 }
 

@@ -18,7 +18,9 @@ on many layouts and evaluated on unseen ones.
 * **Reward** (`ControllerRewards`): progress along the path (m gained), an arrival bonus when the
   drone stops on the goal as the AMP's MoveToPoint requires (within 0.2 m, slower than 0.3 m/s,
   altitude within 0.12 m), a time penalty, altitude-error and proximity penalties (lidar range
-  under ``proximity_m`` to an obstacle, wall or drone), a small reward for facing the waypoint
+  under ``proximity_m`` to an obstacle, wall or drone), a cross-track penalty (distance to the
+  current leg of the path: the planner's paths keep only a 0.2 m margin), a small reward for
+  facing the waypoint
   (the camera looks ahead, as with the scripted controller), collision and crash penalties.
 * **Collisions**: ``collision_mode`` is the env's (default ``"crash"``, as in evaluation).
   With ``end_on_crash`` a crash ends the episode for the whole copy (the crashed drone is
@@ -63,6 +65,7 @@ class ControllerRewards:
     altitude: float = -0.05
     heading: float = 0.005
     proximity: float = -0.1
+    cross_track: float = -0.2
     collision: float = -5.0
     crash: float = -5.0
 
@@ -92,7 +95,7 @@ class ControllerEnv(ParallelEnv):
                  random_obstacle_density: tuple[float, float] | None = None,
                  rewards: ControllerRewards | dict | None = None, home_goal_prob: float = 0.25,
                  near_goal_prob: float = 0.25, clearance_margin_m: float = 0.2,
-                 advance_radius_m: float = 0.4, proximity_m: float = 0.55,
+                 advance_radius_m: float = 0.25, proximity_m: float = 0.55,
                  render_mode: str | None = None) -> None:
         if episode_steps < 1:
             raise ValueError(f"ControllerEnv.episode_steps: must be >= 1, got {episode_steps}")
@@ -240,6 +243,7 @@ class ControllerEnv(ParallelEnv):
         if float(np.hypot(*wp)) > 0.5:
             yaw = float(L.get(o, "yaw")[0])
             r += w.heading * math.cos(math.atan2(wp[1], wp[0]) - yaw)
+        r += w.cross_track * min(float(np.hypot(*tr.cross_track(pos[:2]))), 1.0)
         near = float(np.min(L.get(o, "lidar")))
         r += w.proximity * float(np.clip((self.proximity_m - near) /
                                          (self.proximity_m - b.drone_radius_m), 0.0, 1.0))

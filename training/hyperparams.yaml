@@ -11,8 +11,8 @@
 
 controller:
   algo: ppo
-  total_timesteps: 600000
-  checkpoint_every: 100000
+  total_timesteps: 1200000
+  checkpoint_every: 200000
   n_envs: 6
   env:
     scenarios: [find_target_9x10, find_target_20x20, explore_20x30, random, random, random]
@@ -44,21 +44,28 @@ controller:
 
 reassign:
   algo: maskable_ppo
-  total_timesteps: 30000
+  total_timesteps: 25000
   checkpoint_every: 5000
   n_envs: 2
   env:
     scenarios: [find_target_20x20_random_target, explore_20x30_failure]
+    time_scale_s: 10.0
   ppo:
     n_steps: 256
     batch_size: 128
     n_epochs: 8
-    learning_rate: 0.0003
+    learning_rate: 0.0001
     gamma: 1.0
     gae_lambda: 0.95
-    clip_range: 0.2
-    ent_coef: 0.01
+    clip_range: 0.1
+    ent_coef: 0.001
     vf_coef: 0.5
     max_grad_norm: 0.5
   policy_kwargs:
     net_arch: {pi: [64, 64], vf: [64, 64]}
+  bc:
+    samples: 6000
+    epochs: 40
+    epsilon: 0.2
+    lr: 0.001
+    batch_size: 256

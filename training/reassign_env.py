@@ -170,3 +170,106 @@ def make_vec_env(env_cfg: dict[str, Any], n_envs: int, seed: int):
     venv = DummyVecEnv([factory(i) for i in range(int(n_envs))])
     venv.seed(seed)
     return venv
+
+
+# ---------------------------------------------------------------------- imitation warm start
+def teacher_action(features: np.ndarray, mask: np.ndarray) -> int:
+    """The scripted teacher of the warm start: the point with the most estimated unseen area
+    per metre (`value_greedy`); on Explore scanned where more than 85% of its surroundings is
+    unseen, on Find Target always flown through (until flown points are re-opened)."""
+    from swarmzoo.baselines.learned_reassign import value_greedy
+
+    return value_greedy(features, mask, scan_above=0.85 if features[6] > 0.5 else 2.0)
+
+
+def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
+                           epsilon: float = 0.2, gamma: float = 1.0):
+    """``(features, masks, teacher actions, returns-to-go)``; with probability ``epsilon`` a
+    random valid action is executed instead of the teacher's (the label stays the teacher's)."""
+    rng = np.random.default_rng(seed)
+    kw = {k: v for k, v in env_cfg.items() if k != "scenarios"}
+    env = ReassignEnv(scenarios=list(env_cfg.get("scenarios", [])), **kw)
+    X, M, Y, G = [], [], [], []
+    obs, _ = env.reset(seed=seed)
+    rews: list[float] = []
+    while True:
+        mask = env.action_masks()
+        y = teacher_action(obs, mask)
+        X.append(obs)
+        M.append(mask)
+        Y.append(y)
+        a = int(rng.choice(np.flatnonzero(mask))) if rng.random() < epsilon else y
+        obs, r, term, trunc, _ = env.step(a)
+        rews.append(r)
+        if term or trunc:
+            g, out = 0.0, []
+            for rr in reversed(rews):
+                g = rr + gamma * g
+                out.append(g)
+            G.extend(reversed(out))
+            rews = []
+            if len(X) >= n_samples:
+                break
+            obs, _ = env.reset()
+    return (np.asarray(X, np.float32), np.asarray(M, bool), np.asarray(Y, np.int64),
+            np.asarray(G, np.float32))
+
+
+def pretrain(model: Any, env_cfg: dict[str, Any], seed: int, samples: int = 5000,
+             epochs: int = 30, epsilon: float = 0.2, lr: float = 1e-3,
+             batch_size: int = 256) -> dict[str, float]:
+    """Behaviour-clone `teacher_action` into ``model``'s masked actor (cross-entropy over the
+    allowed actions) and fit its critic to the demonstrations' returns."""
+    import torch as th
+
+    X, M, Y, G = collect_demonstrations(env_cfg, samples, seed, epsilon, model.gamma)
+    pol = model.policy
+    opt = th.optim.Adam(pol.parameters(), lr=lr)
+    xs, ms, ys, gs = th.as_tensor(X), th.as_tensor(M), th.as_tensor(Y), th.as_tensor(G)[:, None]
+    gen = th.Generator().manual_seed(seed)
+    stats: dict[str, float] = {}
+    for epoch in range(epochs):
+        perm = th.randperm(len(xs), generator=gen)
+        tot = acc = 0.0
+        for i in range(0, len(xs), batch_size):
+            idx = perm[i:i + batch_size]
+            lat_pi, lat_vf = pol.mlp_extractor(pol.extract_features(xs[idx]))
+            logits = pol.action_net(lat_pi).masked_fill(~ms[idx], -1e9)
+            loss = th.nn.functional.cross_entropy(logits, ys[idx])
+            loss = loss + 0.1 * th.mean((pol.value_net(lat_vf) - gs[idx]) ** 2)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            tot += float(loss.detach()) * len(idx)
+            acc += float((logits.argmax(-1) == ys[idx]).float().sum())
+        stats = {"epoch": epoch, "loss": tot / len(xs), "accuracy": acc / len(xs)}
+    stats["samples"] = len(xs)
+    return stats
+
+
+def make_callbacks() -> list:
+    """A callback logging, per scenario, the mean time to find / mission time of the last 50
+    finished episodes (``reassign/<scenario>/...`` in TensorBoard and ``progress.csv``)."""
+    from collections import defaultdict, deque
+
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class EpisodeTimes(BaseCallback):
+        def _on_training_start(self) -> None:
+            self.buf: dict[str, deque] = defaultdict(lambda: deque(maxlen=50))
+
+        def _on_step(self) -> bool:
+            for info in self.locals.get("infos", []):
+                if "episode" not in info or "scenario" not in info:
+                    continue
+                key = "time_to_find_s" if "find_target" in info["scenario"] else "mission_time_s"
+                v = info.get(key, float("nan"))
+                self.buf[f"{info['scenario']}/{key}"].append(v)
+                self.buf[f"{info['scenario']}/success"].append(float(info.get("is_success", 0)))
+            for name, vals in self.buf.items():
+                arr = np.asarray(vals, dtype=float)
+                if np.isfinite(arr).any():
+                    self.logger.record(f"reassign/{name}", float(np.nanmean(arr)))
+            return True
+
+    return [EpisodeTimes()]

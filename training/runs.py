@@ -180,8 +180,11 @@ def train(
     model.set_logger(Logger(str(rdir), [CSVOutputFormat(str(rdir / "progress.csv")),
                                         TensorBoardOutputFormat(str(rdir / "tb"))]))
     t0 = time.perf_counter() - (bc_stats or {}).get("wall_time_s", 0.0)
-    model.learn(steps, callback=_callback(rdir, int(hp["checkpoint_every"]), steps, progress),
-                reset_num_timesteps=resume is None)
+    from stable_baselines3.common.callbacks import CallbackList
+
+    callbacks = [_callback(rdir, int(hp["checkpoint_every"]), steps, progress)]
+    callbacks += getattr(trainer, "make_callbacks", list)()
+    model.learn(steps, callback=CallbackList(callbacks), reset_num_timesteps=resume is None)
     wall = time.perf_counter() - t0
     final = save_checkpoint(model, rdir / "final.zip")
     if out is not None:
