@@ -1,231 +1,52 @@
-"""The Global Mission Planner (paper III-B): from a high-level mission to one mission per UAV.
+"""The online Global Mission Planner (paper III-B, last two steps): dispatch and re-planning.
 
-Each step of the paper is a function of its own, under the paper's name:
+`GlobalMissionPlanner` plans with steps 1-7 (``swarmzoo.planners.gmp_plan``, re-exported here),
+then
 
-1. `sample_mission_zone` — random points over the Mission Zone;
-2. `cluster_mission_zone` — k-means until convergence (Eq. 1 assignment, Eq. 2 update, Eq. 3
-   objective), a Voronoi partition of the zone;
-3. `generate_mission_points` — the cluster centroids (moved out of inflated obstacles: our
-   obstacle layouts are random, the paper's zones never put a centroid in one);
-4. `distribute_mission_points` — each point to the nearest UAV's takeoff point (Eq. 4);
-5. `arrange_mission_points` — progressive nearest distance from the takeoff point (see
-   ``swarmzoo.planners.ordering`` on the pseudo-code);
-6. `generate_tasks` — per mission kind: Takeoff, Hover, [MoveToPoint, TurnInYaw 360°]*, Land;
-7. `generate_mission` — the ordered task list with its id and monitored events;
-8. `GlobalMissionPlanner.send_missions` — dispatch through the channel;
-9. `GlobalMissionPlanner.replan_object_found` — Find Target re-plan (paper IV-B).
+8. `GlobalMissionPlanner.send_missions` ("Send each Mission ... through the Agent Mission
+   Planner") — dispatch through the lossy, delayed channel, re-sent until a heartbeat confirms;
+9. `GlobalMissionPlanner.replan_object_found` ("Mission re-planning", Find Target, paper IV-B)
+   — the finder shows, inspects, returns home and lands; every other UAV returns home and lands.
 
-Steps 4-5 are the pluggable part: `GlobalMissionPlanner` calls ``strategy.plan_routes``; the
-default `PaperStrategy` is exactly steps 4 then 5. Beyond the paper (``replan_lost_agents``):
-`GlobalMissionPlanner.replan_lost_agent` hands a lost agent's unvisited points to the survivors.
+Beyond the paper (its future work; only with ``replan_lost_agents``, never in ``gmp_paper``):
+an agent silent for ``heartbeat_timeout_s``, or reported failed, is lost, and
+`GlobalMissionPlanner.replan_lost_agent` hands its unvisited points to the survivors.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.planners import messages as m
-from swarmzoo.planners import sampling
-from swarmzoo.planners.allocation import assign_nearest
-from swarmzoo.planners.messages import GMP_ADDRESS, MissionAssigned
-from swarmzoo.planners.ordering import order_progressive_nearest
-from swarmzoo.planners.routing_api import RouteContext, RouteStrategy
-from swarmzoo.planners.strategies import PaperStrategy
-from swarmzoo.planners.tasks import (
-    Hover,
-    Inspect,
-    Land,
-    Mission,
-    MoveToPoint,
-    ReturnHome,
-    Show,
-    Takeoff,
-    Task,
-    TurnInYaw,
+from swarmzoo.planners.gmp_plan import (
+    GmpParams,
+    Plan,
+    arrange_mission_points,
+    cluster_mission_zone,
+    distribute_mission_points,
+    find_target_replan_tasks,
+    generate_mission,
+    generate_mission_points,
+    generate_tasks,
+    plan_mission,
+    route_context,
+    sample_mission_zone,
 )
+from swarmzoo.planners.messages import GMP_ADDRESS, MissionAssigned
+from swarmzoo.planners.routing_api import RouteStrategy
+from swarmzoo.planners.strategies import PaperStrategy
+from swarmzoo.planners.tasks import Mission, MoveToPoint, Task, TurnInYaw
 
-
-@dataclass(frozen=True)
-class GmpParams:
-    """Knobs of the plan. ``clearance_margin_m`` is added to the drone radius for paths and
-    mission points; the sample count is S = clip(K * samples_per_point, min_samples, max_samples)
-    (the cap keeps k-means on 10,000 clusters within the planning-time budget)."""
-
-    samples_per_point: int = 20
-    min_samples: int = 400
-    max_samples: int = 100_000
-    kmeans_max_iter: int = 100
-    clearance_margin_m: float = 0.2
-    hover_s: float = 0.5
-    scan_steps: int = 4
-    scan_dwell_s: float = 0.0
-    show_height_m: float = 0.4
-    inspect_s: float = 2.0
-    cruise_speed_frac: float = 1.0
-
-
-# --- the paper's steps -----------------------------------------------------------------------
-def sample_mission_zone(brief: MissionBrief, n_samples: int, rng: np.random.Generator,
-                        clearance: float = 0.0) -> np.ndarray:
-    """Step 1: ``n_samples`` random points over the Mission Zone (outside inflated obstacles)."""
-    return sampling.sample_zone(brief.zone_size, n_samples, rng, brief.obstacles, clearance)
-
-
-def cluster_mission_zone(samples: np.ndarray, k: int, rng: np.random.Generator,
-                         max_iter: int = 100) -> tuple[np.ndarray, np.ndarray]:
-    """Step 2: k-means (Eq. 1-3) into ``k`` clusters: ``(centroids (k, 2), labels (S,))``."""
-    return sampling.kmeans(samples, k, rng, max_iter=max_iter)
-
-
-def generate_mission_points(centroids: np.ndarray, brief: MissionBrief,
-                            clearance: float) -> np.ndarray:
-    """Step 3: the centroids are the mission points, moved out of inflated obstacles/walls.
-
-    Only the centroids that violate the clearance (found with a k-d tree) are handed to
-    ``sampling.project_to_free``; on a 10,000-point plan that is a handful, not all of them.
-    """
-    pts = np.array(centroids, dtype=np.float64)
-    gap = max(float(clearance), float(brief.drone_radius_m))
-    w, h = brief.zone_size
-    bad = np.any(pts < gap, axis=1) | (pts[:, 0] > w - gap) | (pts[:, 1] > h - gap)
-    obs = brief.obstacles
-    if len(obs) and len(pts):
-        near = cKDTree(obs[:, :2]).query_ball_point(pts, float(obs[:, 2].max()) + gap)
-        for i, idx in enumerate(near):
-            if idx and not bad[i]:
-                d = np.hypot(*(obs[idx, :2] - pts[i]).T)
-                bad[i] = bool(np.any(d < obs[idx, 2] + gap))
-    if not bad.any():
-        return pts
-    if len(obs) <= 64:
-        pts[bad] = sampling.project_to_free(pts[bad], obs, clearance, brief.zone_size,
-                                            brief.drone_radius_m)
-        return pts
-    # Many obstacles: project each bad point against its neighbourhood only, and keep the
-    # result when it is free of *all* obstacles (else fall back to the full map).
-    tree = cKDTree(obs[:, :2])
-    reach = 4.0 * (float(obs[:, 2].max()) + gap)
-    for i in np.flatnonzero(bad):
-        local = obs[tree.query_ball_point(pts[i], reach)]
-        q = sampling.project_to_free(pts[i:i + 1], local, clearance, brief.zone_size,
-                                     brief.drone_radius_m)[0]
-        idx = tree.query_ball_point(q, float(obs[:, 2].max()) + gap)
-        if idx and np.any(np.hypot(*(obs[idx, :2] - q).T) < obs[idx, 2] + gap - 1e-9):
-            q = sampling.project_to_free(pts[i:i + 1], obs, clearance, brief.zone_size,
-                                         brief.drone_radius_m)[0]
-        pts[i] = q
-    return pts
-
-
-def distribute_mission_points(points: np.ndarray, depots: np.ndarray) -> np.ndarray:
-    """Step 4 (Eq. 4): label of each mission point = index of the nearest takeoff point."""
-    return assign_nearest(points, depots)
-
-
-def arrange_mission_points(points: np.ndarray, labels: np.ndarray,
-                           depots: np.ndarray) -> list[np.ndarray]:
-    """Step 5: each UAV's points as a progressive-nearest chain from its takeoff point."""
-    routes = []
-    for i, depot in enumerate(np.asarray(depots, dtype=np.float64)):
-        members = np.flatnonzero(np.asarray(labels) == i)
-        order = order_progressive_nearest(points[members], depot) if len(members) else []
-        routes.append(members[np.asarray(order, dtype=np.intp)])
-    return routes
-
-
-def generate_tasks(route_points: np.ndarray, point_ids: np.ndarray, brief: MissionBrief,
-                   params: GmpParams = GmpParams(), scan: bool = True,
-                   takeoff: bool = True) -> list[Task]:
-    """Step 6: the task list for one UAV's ordered points.
-
-    Find Target and Explore share it (paper IV-B): Takeoff, Hover, then per point MoveToPoint and
-    a 360° TurnInYaw in ``scan_steps`` angular steps, and Land at the last point. (After a Find
-    Target detection the re-plan sends everyone home; see `find_target_replan_tasks`.)
-    """
-    alt = brief.cruise_altitude_m
-    tasks: list[Task] = [Takeoff(alt), Hover(params.hover_s)] if takeoff else []
-    for p, pid in zip(np.asarray(route_points, dtype=np.float64), point_ids):
-        tasks.append(MoveToPoint((float(p[0]), float(p[1]), alt), int(pid)))
-        if scan:
-            tasks.append(TurnInYaw(2.0 * math.pi, params.scan_steps, params.scan_dwell_s))
-    tasks.append(Land())
-    return tasks
-
-
-def find_target_replan_tasks(finder: bool, target_estimate, home, brief: MissionBrief,
-                             params: GmpParams = GmpParams()) -> list[Task]:
-    """Step 9's tasks (paper IV-B): the finder shows it found the target, inspects it, flies
-    home and lands; every other UAV flies home and lands (taking off first if it had landed)."""
-    alt = brief.cruise_altitude_m
-    home = (float(home[0]), float(home[1]))
-    if finder:
-        return [Show(params.show_height_m), Inspect(tuple(target_estimate), params.inspect_s),
-                ReturnHome(home, alt), Land()]
-    return [Takeoff(alt), ReturnHome(home, alt), Land()]
-
-
-def generate_mission(mission_id: int, tasks: list[Task], brief: MissionBrief,
-                     monitor: bool = True) -> Mission:
-    """Step 7: a mission = ordered tasks; Find Target missions monitor target detection."""
-    events = {"target_detected"} if (monitor and brief.mission == "find_target") else set()
-    return Mission(mission_id, tuple(tasks), frozenset(events))
-
-
-@dataclass
-class Plan:
-    """Everything one GMP plan produced (for dispatch, debugging and plots)."""
-
-    samples: np.ndarray
-    labels: np.ndarray
-    mission_points: np.ndarray
-    routes: list[np.ndarray]
-    missions: dict[str, Mission]
-    cpu_s: float = 0.0
-    timings: dict[str, float] = field(default_factory=dict)
-
-
-def route_context(brief: MissionBrief, params: GmpParams, seed: int) -> RouteContext:
-    """Cost model for strategies: cruise speed, scan time = 360° at max yaw rate + overhead."""
-    scan = 2.0 * math.pi / brief.max_yaw_rate_rps + params.scan_steps * (params.scan_dwell_s + 0.3)
-    return RouteContext(brief.max_speed_mps * params.cruise_speed_frac, scan, seed)
-
-
-def plan_mission(brief: MissionBrief, strategy: RouteStrategy, rng: np.random.Generator,
-                 params: GmpParams = GmpParams(), seed: int = 0) -> Plan:
-    """Steps 1-7 in order, timed; mission ids start at 0."""
-    t0 = time.perf_counter()
-    tm: dict[str, float] = {}
-
-    def lap(name: str, t: float) -> float:
-        now = time.perf_counter()
-        tm[name] = now - t
-        return now
-
-    k = int(brief.n_mission_points)
-    clearance = brief.drone_radius_m + params.clearance_margin_m
-    n_samples = int(np.clip(params.samples_per_point * k, params.min_samples,
-                            max(params.max_samples, params.min_samples)))
-    t = t0
-    samples = sample_mission_zone(brief, n_samples, rng, clearance)
-    t = lap("sample", t)
-    centroids, labels = cluster_mission_zone(samples, k, rng, params.kmeans_max_iter)
-    t = lap("kmeans", t)
-    points = generate_mission_points(centroids, brief, clearance)
-    t = lap("mission_points", t)
-    routes = strategy.plan_routes(points, brief.takeoff_points, route_context(brief, params, seed))
-    t = lap("routes", t)
-    missions = {}
-    for agent, route in zip(brief.agents, routes):
-        tasks = generate_tasks(points[route], route, brief, params)
-        missions[agent] = generate_mission(0, tasks, brief)
-    lap("missions", t)
-    return Plan(samples, labels, points, [np.asarray(r, dtype=np.intp) for r in routes],
-                missions, time.perf_counter() - t0, tm)
+__all__ = [
+    "GlobalMissionPlanner", "GmpParams", "Plan", "arrange_mission_points",
+    "cluster_mission_zone", "distribute_mission_points", "find_target_replan_tasks",
+    "generate_mission", "generate_mission_points", "generate_tasks", "plan_mission",
+    "route_context", "sample_mission_zone",
+]
 
 
 class GlobalMissionPlanner:
@@ -240,8 +61,8 @@ class GlobalMissionPlanner:
         replan_lost_agents: beyond the paper: re-assign a lost agent's unvisited points.
         heartbeat_timeout_s: silence after which an agent counts as lost (with re-planning on).
             Heartbeats come every 0.5 s, so at 30 % loss a false alarm needs 10 losses in a row
-            (p ~ 6e-6); an agent heard from again after a timeout is taken back (its old points
-            stay with their new owners: visited twice, never missed).
+            (p ~ 6e-6); an agent heard from again after a timeout is taken back, without the
+            points handed to others meanwhile (`take_back_agent`).
         resend_s: a mission not yet confirmed by a heartbeat is re-sent this often.
         plan: a ready-made `Plan` (e.g. lawnmower sweeps) instead of steps 1-7.
     """
@@ -270,6 +91,7 @@ class GlobalMissionPlanner:
         self.visited: set[int] = set()
         self.lost: set[str] = set()
         self.reported_lost: set[str] = set()
+        self.handed_over: dict[str, set[int]] = {a: set() for a in brief.agents}
         self.finished: set[str] = set()
         self.target_estimate: tuple[float, float, float] | None = None
         self.finder: str | None = None
@@ -325,9 +147,7 @@ class GlobalMissionPlanner:
                 continue
             if a not in self.assigned:
                 continue
-            if a in self.lost and a not in self.reported_lost:
-                self.lost.discard(a)
-                self.log(now, f"{a} heard from again: no longer lost")
+            back = a in self.lost and a not in self.reported_lost
             self.last_seen[a] = max(self.last_seen[a], msg.time_s)
             if isinstance(msg, m.Heartbeat):
                 self.position[a] = np.asarray(msg.position[:2], dtype=np.float64)
@@ -346,10 +166,12 @@ class GlobalMissionPlanner:
                     self.replan_object_found(a, msg.position, now)
                 elif now - self.last_sent[a] >= self.resend_s:
                     self._send(a, now)
-            elif isinstance(msg, m.MissionRequest):
-                if msg.mission_id < self.assigned[a].mission_id and \
-                        now - self.last_sent[a] >= 0.5 * self.resend_s:
-                    self._send(a, now)
+            elif isinstance(msg, m.MissionRequest) and \
+                    msg.mission_id < self.assigned[a].mission_id and \
+                    now - self.last_sent[a] >= 0.5 * self.resend_s:
+                self._send(a, now)
+            if back:
+                self.take_back_agent(a, now)
         for a in self.brief.agents:
             if a in self.lost:
                 continue
@@ -369,7 +191,10 @@ class GlobalMissionPlanner:
         self.finder = finder
         self.log(now, f"OBJECT_FOUND from {finder} at {np.round(estimate, 2).tolist()}: re-plan")
         for a in self.brief.agents:
-            if a in self.lost:
+            # An agent lost only by heartbeat timeout may be alive behind a lossy link: it gets
+            # its way home too (re-sent once it is heard from again). Only a reported failure
+            # is final.
+            if a in self.reported_lost:
                 continue
             tasks = find_target_replan_tasks(a == finder, self.target_estimate,
                                              self.brief.takeoff_point(a), self.brief, self.params)
@@ -381,13 +206,17 @@ class GlobalMissionPlanner:
         (``strategy.reassign`` against their last reported positions)."""
         t0 = time.perf_counter()
         self.lost.add(agent)
-        lost_ids = self.remaining_points(agent)
-        self.log(now, f"{agent} lost ({why}); {len(lost_ids)} unvisited points")
         survivors = [a for a in self.brief.agents if a not in self.lost]
+        rem_ids = [self.remaining_points(a) for a in survivors]
+        # Never hand a survivor a point some survivor already owns (a point in two routes would
+        # be duplicated again at every further alarm).
+        owned = {p for r in rem_ids for p in r}
+        lost_ids = [p for p in self.remaining_points(agent) if p not in owned]
+        self.log(now, f"{agent} lost ({why}); {len(lost_ids)} unvisited points to hand over")
         if not lost_ids or not survivors or self.target_estimate is not None:
             return
+        self.handed_over[agent].update(lost_ids)
         pts = self.plan.mission_points
-        rem_ids = [self.remaining_points(a) for a in survivors]
         new = self.strategy.reassign(pts[lost_ids], np.array([self.position[a] for a in survivors]),
                                      [pts[r].reshape(-1, 2) for r in rem_ids], self.ctx)
         tree = cKDTree(pts)
@@ -400,3 +229,19 @@ class GlobalMissionPlanner:
             self._assign(a, tasks, now, monitor=True)
             self.log(now, f"{a} re-planned with {len(ids)} points ({len(ids) - len(old)} new)")
         self.replan_cpu_s += time.perf_counter() - t0
+
+    def take_back_agent(self, agent: str, now: float) -> None:
+        """Beyond the paper: ``agent`` was timed out but is heard from again (a false alarm on a
+        lossy link). It is live again, minus the points handed to others meanwhile, so no
+        unvisited point has two owners (two drones on one point block each other)."""
+        self.lost.discard(agent)
+        self.log(now, f"{agent} heard from again: no longer lost")
+        gone, self.handed_over[agent] = self.handed_over[agent], set()
+        mine = self.remaining_points(agent)
+        keep = [p for p in mine if p not in gone]
+        if keep == mine or self.target_estimate is not None:
+            return
+        tasks = generate_tasks(self.plan.mission_points[keep].reshape(-1, 2), keep, self.brief,
+                               self.params)
+        self._assign(agent, tasks, now, monitor=True)
+        self.log(now, f"{agent} keeps {len(keep)} points ({len(mine) - len(keep)} now elsewhere)")

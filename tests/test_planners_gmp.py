@@ -8,8 +8,9 @@ import pytest
 from swarmzoo.envs.brief import CameraModel, MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners.comms import Channel
-from swarmzoo.planners.gmp import (
-    GlobalMissionPlanner,
+from swarmzoo.planners.gmp import GlobalMissionPlanner
+from swarmzoo.planners.gmp_plan import (
+    GmpParams,
     arrange_mission_points,
     cluster_mission_zone,
     distribute_mission_points,
@@ -81,7 +82,8 @@ def test_plan_mission_paper_strategy_is_steps_4_then_5():
     expect = arrange_mission_points(plan.mission_points, labels, b.takeoff_points)
     assert [r.tolist() for r in plan.routes] == [r.tolist() for r in expect]
     assert sorted(np.concatenate(plan.routes).tolist()) == list(range(6))
-    assert plan.samples.shape[0] >= 300 and plan.labels.shape == (plan.samples.shape[0],)
+    # S = clip(K * 20, 400, 100000) = clip(120, ...) = 400 samples.
+    assert plan.samples.shape == (400, 2) and plan.labels.shape == (400,)
     for agent, route in zip(b.agents, plan.routes):
         assert plan.missions[agent].point_ids() == route.tolist()
     # Same seed, same plan; another seed, another plan.
@@ -220,3 +222,58 @@ def test_generate_mission_points_local_projection_matches_full_map():
     np.testing.assert_allclose(pts, project_to_free(cent, obs, 0.5, (40.0, 40.0), 0.3), atol=1e-9)
     d = np.hypot(pts[:, None, 0] - obs[None, :, 0], pts[:, None, 1] - obs[None, :, 1])
     assert np.all(d >= 0.7 - 1e-9)
+
+
+def test_plan_rejects_empty_swarm_zero_points_and_bad_params():
+    with pytest.raises(ValueError, match="n_mission_points"):
+        plan_mission(make_brief(n_mission_points=0), PaperStrategy(), np.random.default_rng(0))
+    with pytest.raises(ValueError, match="agents"):
+        plan_mission(make_brief(takeoff=(), agents=(), takeoff_points=np.zeros((0, 2))),
+                     PaperStrategy(), np.random.default_rng(0))
+    for bad in (dict(scan_steps=0), dict(hover_s=-1.0), dict(cruise_speed_frac=0.0),
+                dict(min_samples=1.5)):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            GmpParams(**bad)
+
+
+def _silence(gmp, ch, talkers, t0, t1, done=2):
+    """Only ``talkers`` heartbeat from t0 to t1 (every 0.5 s); the GMP steps each time."""
+    for t in np.arange(t0, t1, 0.5):
+        for a in talkers:
+            _heartbeat(gmp, ch, a, float(t), done)
+        gmp.step(float(t))
+
+
+def test_falsely_lost_agent_still_gets_sent_home_on_object_found():
+    # uav_0 is timed out (its heartbeats were lost), then uav_1 finds the target: uav_0 must
+    # get its way home too, and get it re-sent once it is heard from again.
+    b, ch, gmp = _gmp("find_target", replan=True)
+    gmp.send_missions(0.0)
+    _silence(gmp, ch, ["uav_1"], 0.5, 6.5)
+    assert gmp.lost == {"uav_0"}
+    ch.send(ObjectFound("uav_1", "gmp", 6.5, (2.0, 7.0, 1.3), 0), 6.5)
+    gmp.step(6.5)
+    home = gmp.assigned["uav_0"]
+    assert [type(t) for t in home.tasks] == [Takeoff, ReturnHome, Land]
+    ch.receive("uav_0", 6.5)  # (that send was lost, say)
+    _heartbeat(gmp, ch, "uav_0", 8.0, 5, mid=0)  # alive, still on its old mission
+    gmp.step(8.0)
+    assert "uav_0" not in gmp.lost
+    got = [x.mission for x in ch.receive("uav_0", 8.0) if isinstance(x, MissionAssigned)]
+    assert got and got[-1] == home  # re-sent: unacknowledged and no longer lost
+
+
+def test_false_alarm_never_gives_a_point_two_owners():
+    b, ch, gmp = _gmp(replan=True, takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
+    gmp.send_missions(0.0)
+    for victim in ("uav_2", "uav_0", "uav_2", "uav_1"):  # alarms one after another
+        talkers = [a for a in b.agents if a != victim]
+        t0 = max(gmp.last_seen.values()) + 0.5
+        _silence(gmp, ch, talkers, t0, t0 + 6.0)
+        assert victim in gmp.lost
+        _heartbeat(gmp, ch, victim, t0 + 6.0, 2, mid=gmp.assigned[victim].mission_id)
+        gmp.step(t0 + 6.0)
+        assert not gmp.lost  # taken back
+        routes = [gmp.remaining_points(a) for a in b.agents]
+        flat = [p for r in routes for p in r]
+        assert sorted(flat) == list(range(6))  # every point exactly once: none lost, no twins
