@@ -25,7 +25,9 @@ It reads only the brief, its own observation and its messages: never the world o
 * with no mission, the AMP sends `MissionRequest` every ``retry_s`` (landed: it stays landed;
   airborne: it hovers);
 * after an event it re-sends `ObjectFound` every ``retry_s`` until a newer mission arrives;
-* a `MissionAssigned` whose id is not newer than the current mission is a duplicate and ignored.
+* a `MissionAssigned` whose id is not newer than the current mission is a duplicate and ignored;
+* a detection stays pending until the GMP answers it with a mission that no longer monitors
+  the event: a newer mission that crossed the report (e.g. a re-assignment) is broken at once.
 
 So at 30% loss nothing waits forever on one message; the worst case is a few retry periods.
 """
@@ -77,6 +79,11 @@ class AmpParams:
     retry_s: float = 1.0
     stuck_s: float = 8.0
     give_up_s: float = 60.0
+
+    def __post_init__(self) -> None:
+        for name, v in vars(self).items():
+            if not (math.isfinite(float(v)) and float(v) > 0):
+                raise ValueError(f"AmpParams.{name} must be finite and > 0, got {v!r}")
 
 
 class _Exec:
@@ -271,12 +278,15 @@ class AgentMissionPlanner:
 
     def _switch(self, mission: Mission, obs: np.ndarray, now: float) -> None:
         self.mission, self.task_index, self.state = mission, 0, EXECUTING
-        self._found = None
+        if "target_detected" not in mission.monitor_events:
+            self._found = None  # the GMP's answer to the event (or a mission without it)
+        # else: a detection not yet answered (the new mission crossed our report) stays pending
+        # and breaks this mission too, so the event is never forgotten.
         self.log(now, f"mission {mission.mission_id} received ({len(mission)} tasks)")
         self._start_task(obs, now)
 
     def _start_task(self, obs: np.ndarray, now: float) -> None:
-        while self.mission is not None and self.task_index < len(self.mission):
+        if self.mission is not None and self.task_index < len(self.mission):
             self._exec = _Exec(self, self.mission.tasks[self.task_index], obs, now)
             return
         self.state, self._exec = FINISHED, None
@@ -287,7 +297,7 @@ class AgentMissionPlanner:
             return False
         tgt = self.layout.get(obs, "target")
         if tgt[0] < 0.5:
-            return False
+            return self._found is not None  # an earlier detection the GMP has not answered
         pos = self.layout.get(obs, "pos").astype(np.float64)
         self._found = tuple(float(v) for v in pos + tgt[1:4])
         return True

@@ -273,3 +273,42 @@ def test_follower_lidar_safety_stops_motion_into_a_close_hit():
     o[LAYOUT.slices["lidar"].start + 8] = 0.42  # a hit behind instead does not stop it
     o[LAYOUT.slices["lidar"].start] = 4.0
     assert pf.command(o, LAYOUT, goal)[0] > 0.95
+
+
+def test_detection_survives_a_mission_that_crossed_the_report():
+    # The target is seen, then a newer monitoring mission (say a re-assignment sent before the
+    # GMP heard of the detection) arrives: the AMP breaks it at once and keeps reporting the
+    # first estimate, until a mission without the event (the GMP's answer) arrives.
+    b, ch, amp, drone = setup(MISSION)
+    t = run(amp, drone, 0.0, 30.0, until=lambda: amp.task_index >= 2)
+    drone.target = (1.0, 2.0, 0.0)
+    t = run(amp, drone, t, 0.1)
+    first = amp._found
+    drone.target = None  # out of view from now on
+    crossing = Mission(1, MISSION.tasks, frozenset({"target_detected"}))
+    ch.send(MissionAssigned("gmp", "uav_0", t, crossing), t)
+    ch.receive("gmp", t)
+    t = run(amp, drone, t, 2.5)
+    assert amp.state == BROKEN and amp.mission_id == 1
+    found = [x for x in ch.receive("gmp", t) if isinstance(x, ObjectFound)]
+    assert len(found) >= 2 and all(x.position == first for x in found)
+    answer = Mission(2, (ReturnHome((1.0, 1.0), 1.3), Land()))
+    ch.send(MissionAssigned("gmp", "uav_0", t, answer), t)
+    t = run(amp, drone, t, 0.1)
+    assert amp.state == EXECUTING and amp.mission_id == 2 and amp._found is None
+
+
+ALT_TOL = 0.12 + 0.05  # AmpParams.alt_tol_m plus one step's overshoot
+
+
+def test_show_bobs_up_and_back_and_inspect_faces_the_target():
+    m = Mission(0, (Takeoff(1.3), Show(0.4, bobs=1), Inspect((1.0, 5.0, 1.3), 1.0), Land()))
+    b, ch, amp, drone = setup(m)
+    t = run(amp, drone, 0.0, 20.0, until=lambda: amp.task_index >= 1)
+    z_max, z0 = 0.0, drone.pos[2]
+    while amp.task_index == 1 and t < 30.0:
+        t = run(amp, drone, t, 0.1)
+        z_max = max(z_max, drone.pos[2])
+    assert z_max >= z0 + 0.4 - ALT_TOL and abs(drone.pos[2] - z0) < ALT_TOL  # up, then back
+    t = run(amp, drone, t, 20.0, until=lambda: amp.task_index >= 3)
+    assert abs(drone.yaw - math.pi / 2) < 0.2  # (1, 1) -> (1, 5) is straight along +y
