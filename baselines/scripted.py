@@ -53,13 +53,15 @@ class RandomPolicy:
     def __init__(self, seed: int = 0) -> None:
         self.seed = int(seed)
         self._rng = np.random.default_rng(self.seed)
-        self._dim = 4
+        self._dim: int | None = None
 
     def reset(self, brief: MissionBrief, observations: dict, infos: dict) -> None:
         self._rng = np.random.default_rng(self.seed)
         self._dim = action_dim(brief)
 
     def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
+        if self._dim is None:
+            raise RuntimeError("random: act() before reset()")
         return {a: self._rng.uniform(-1.0, 1.0, self._dim).astype(np.float32)
                 for a in observations}
 
@@ -109,6 +111,11 @@ class GmpPolicy:
         self.amps: dict[str, AgentMissionPlanner] = {}
 
     def reset(self, brief: MissionBrief, observations: dict, infos: dict) -> None:
+        if not isinstance(brief, MissionBrief):
+            raise TypeError(f"{self.name}.reset: brief must be a MissionBrief, "
+                            f"got {type(brief).__name__}")
+        if brief.n_agents < 1:
+            raise ValueError(f"{self.name}.reset: brief.agents is empty; need at least one UAV")
         self.brief = brief
         self._dim = action_dim(brief)
         self.now = 0.0
@@ -136,6 +143,13 @@ class GmpPolicy:
             raise RuntimeError(f"{self.name}: act() before reset()")
         now = self.now
         layout = self.brief.obs_layout
+        for a, obs in observations.items():
+            if a not in self.amps:
+                raise ValueError(f"{self.name}.act: observation for unknown agent {a!r}; "
+                                 f"the brief's agents are {list(self.amps)}")
+            if np.shape(obs) != (layout.size,):
+                raise ValueError(f"{self.name}.act: observations[{a!r}] has shape "
+                                 f"{np.shape(obs)}, expected ({layout.size},)")
         for a, amp in self.amps.items():
             if amp.state == STOPPED:
                 continue
@@ -150,7 +164,7 @@ class GmpPolicy:
         self.gmp.step(now)
         out = {}
         for a, obs in observations.items():
-            act = self.amps[a].step(obs, now) if a in self.amps else np.zeros(4, np.float32)
+            act = self.amps[a].step(obs, now)
             out[a] = act if self._dim == 4 else act[[0, 1, 3]]
         self._steps += 1
         self.now = self._steps * self.brief.dt
@@ -176,8 +190,21 @@ class GmpPolicy:
         }
 
 
+#: Keyword arguments a GMP-family factory accepts besides ``seed`` (what it is made of, its
+#: strategy, re-planning and name, is fixed by the registry name).
+GMP_POLICY_KWARGS = ("gmp_params", "amp_params", "move_controller_factory")
+
+
+def _check_kwargs(name: str, kwargs: dict[str, Any], allowed: tuple[str, ...]) -> None:
+    unknown = sorted(set(kwargs) - set(allowed))
+    if unknown:
+        raise TypeError(f"{name}: unknown keyword arguments {unknown}; allowed: "
+                        f"{['seed', *allowed]}")
+
+
 def _gmp(name: str, strategy_cls=None, replan: bool = False, **fixed) -> Callable[..., GmpPolicy]:
     def factory(seed: int = 0, **kwargs: Any) -> GmpPolicy:
+        _check_kwargs(name, kwargs, GMP_POLICY_KWARGS)
         kw = dict(replan_lost_agents=replan, name=name, **fixed)
         if strategy_cls is not None:
             kw["strategy"] = strategy_cls()
@@ -188,11 +215,16 @@ def _gmp(name: str, strategy_cls=None, replan: bool = False, **fixed) -> Callabl
     return factory
 
 
+def _make_random(seed: int = 0, **kwargs: Any) -> RandomPolicy:
+    _check_kwargs("random", kwargs, ())
+    return RandomPolicy(seed=seed)
+
+
 #: Lawnmower lanes: the forward camera sees ~2 m to each side at full range (3.05 m x sin 42°).
 LAWNMOWER_SPACING_M = 3.5
 
 SCRIPTED_POLICIES: dict[str, Callable[..., Any]] = {
-    "random": lambda seed=0, **kw: RandomPolicy(seed=seed, **kw),
+    "random": _make_random,
     "gmp_paper": _gmp("gmp_paper", strategies.PaperStrategy),
     "gmp_paper_replan": _gmp("gmp_paper_replan", strategies.PaperStrategy, replan=True),
     "gmp_2opt": _gmp("gmp_2opt", strategies.TwoOptStrategy),

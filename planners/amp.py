@@ -89,7 +89,7 @@ class AmpParams:
 class _Exec:
     """Runs one task: ``step`` returns ``(action, done)``."""
 
-    def __init__(self, amp: "AgentMissionPlanner", task: Task, obs: np.ndarray, now: float):
+    def __init__(self, amp: AgentMissionPlanner, task: Task, obs: np.ndarray, now: float):
         self.amp, self.task, self.t0 = amp, task, now
         lay = amp.layout
         self.hold = lay.get(obs, "pos").astype(np.float64).copy()

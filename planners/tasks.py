@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Union
 
 #: Events an AMP knows how to monitor.
 EVENTS = ("target_detected",)
@@ -139,7 +138,7 @@ class ReturnHome:
         _finite("ReturnHome", *self.home, self.altitude_m)
 
 
-Task = Union[Takeoff, Hover, MoveToPoint, TurnInYaw, Land, Show, Inspect, ReturnHome]
+Task = Takeoff | Hover | MoveToPoint | TurnInYaw | Land | Show | Inspect | ReturnHome
 TASK_TYPES = (Takeoff, Hover, MoveToPoint, TurnInYaw, Land, Show, Inspect, ReturnHome)
 
 
