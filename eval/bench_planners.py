@@ -1,4 +1,4 @@
-"""Planning-speed benchmark of the GMP: a full plan (steps 1-7 of ``swarmzoo.planners.gmp``).
+"""Planning-speed benchmark of the GMP: a full plan (steps 1-7, ``swarmzoo.planners.gmp_plan``).
 
 A "full plan" is everything the GMP does before dispatch: sample the Mission Zone, k-means,
 mission points (projected out of obstacles), distribute (Eq. 4) and arrange (progressive
@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from swarmzoo.envs.brief import CameraModel, MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
-from swarmzoo.planners.gmp import GmpParams, plan_mission
+from swarmzoo.planners.gmp_plan import GmpParams, plan_mission
 from swarmzoo.planners.strategies import PaperStrategy
 
 TARGETS_S = {"small": 0.020, "large": 5.0}
