@@ -1,0 +1,66 @@
+"""The registered learned policies run the shipped checkpoints on Table I scenarios."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from swarmzoo.baselines.learned import CONTROLLER_CHECKPOINT, REASSIGN_CHECKPOINT
+from swarmzoo.baselines.learned_actor import TorchActor
+from swarmzoo.baselines.learned_features import WaypointTracker, heading_to_world, n_features
+from swarmzoo.baselines.registry import list_policies, make_policy
+from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.envs.observation_layout import ObsLayout
+
+
+def _episode(name: str, scenario: str, seed: int):
+    env = uav_swarm_v0.parallel_env(scenario)
+    obs, infos = env.reset(seed=seed)
+    policy = make_policy(name, seed=seed)
+    policy.reset(env.brief, obs, infos)
+    while env.agents:
+        obs, _, _, _, infos = env.step(policy.act(obs, infos))
+    return policy, env.episode_metrics()
+
+
+def test_registered():
+    assert {"gmp_learned_controller", "learned_reassign"} <= set(list_policies())
+
+
+def test_gmp_learned_controller_completes_find_target():
+    policy, m = _episode("gmp_learned_controller", "find_target_9x10", 7)
+    assert m["success"] and m["target_found"] and m["collisions"] == 0
+    # the learned controller, not the scripted follower, flew the moves
+    amp = next(iter(policy.amps.values()))
+    assert type(amp.move_controller).__name__ == "LearnedMoveController"
+
+
+def test_learned_reassign_completes_find_target():
+    policy, m = _episode("learned_reassign", "find_target_9x10", 7)
+    assert m["target_found"] and m["success"]
+    g = policy.team.gmp
+    assert g.decisions >= 1 and g.target_estimate is not None
+
+
+def test_shipped_checkpoints_load_and_are_small():
+    for path in (CONTROLLER_CHECKPOINT, REASSIGN_CHECKPOINT):
+        assert path.is_file() and path.stat().st_size < 500_000
+        assert path.with_suffix(".json").is_file()
+    with pytest.raises(ValueError, match="observation shape"):
+        TorchActor.load(CONTROLLER_CHECKPOINT, 7, "box", 4)
+    with pytest.raises(ValueError, match="action space"):
+        TorchActor.load(CONTROLLER_CHECKPOINT, n_features(ObsLayout(16, 3)), "discrete", 4)
+
+
+def test_waypoint_tracker_and_heading_frame():
+    tr = WaypointTracker(np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 2.0]]), 1.3, 0.4)
+    assert tr.index == 1 and not tr.is_final
+    assert tr.distance_to_goal(np.array([0.0, 0.0])) == pytest.approx(3.0)
+    tr.update(np.array([0.8, 0.1]))
+    assert tr.is_final and tr.distance_to_goal(np.array([1.0, 0.0])) == pytest.approx(2.0)
+    # forward in a drone facing +y is world +y; left is world -x
+    np.testing.assert_allclose(heading_to_world(np.array([1, 0, 0, 0]), np.pi / 2)[:2], [0, 1],
+                               atol=1e-6)
+    np.testing.assert_allclose(heading_to_world(np.array([0, 1, 0, 0]), np.pi / 2)[:2], [-1, 0],
+                               atol=1e-6)
+    assert np.hypot(*heading_to_world(np.array([1, 1, 0, 0]), 0.3)[:2]) == pytest.approx(1.0)
