@@ -125,7 +125,6 @@ class ReassignTeam:
         self.channel = Channel(brief.comms.latency_s, brief.comms.loss_prob,
                                np.random.default_rng(chan_seed))
         self.gmp = DispatchGmp(brief, self.channel, seed, gmp_params)
-        self.decisions = 0
         clearance = brief.drone_radius_m + self.gmp.params.clearance_margin_m
         planner = PathPlanner(brief.obstacles, brief.zone_size, clearance)
         self.amps = {a: AgentMissionPlanner(a, brief, self.channel, planner, None, amp_params)

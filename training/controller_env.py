@@ -57,7 +57,12 @@ _SEED_HIGH = 2**31 - 1
 
 @dataclass(frozen=True)
 class ControllerRewards:
-    """Reward weights of the controller task (see the module docstring)."""
+    """Reward weights of the controller task (see the module docstring).
+
+    ``mate_proximity`` (per teammate at overlapping altitude, ramping from a 0.6 m gap to
+    contact) is off by default: with it (and ``hold_prob``/``mate_goal_prob`` traffic) the
+    controller collided no less often on the Table I scenarios and flew ReturnHome slower.
+    """
 
     progress: float = 1.0
     arrival: float = 3.0
@@ -65,6 +70,7 @@ class ControllerRewards:
     altitude: float = -0.05
     heading: float = 0.005
     proximity: float = -0.1
+    mate_proximity: float = 0.0
     cross_track: float = -0.2
     collision: float = -5.0
     crash: float = -5.0
@@ -81,7 +87,11 @@ class ControllerEnv(ParallelEnv):
         end_on_crash: a crash ends the episode of every drone of this copy.
         random_obstacle_density: ``(lo, hi)`` obstacles per 100 m^2 for the ``random`` scenario.
         rewards: reward weights.
-        home_goal_prob, near_goal_prob: goal mix (the rest: anywhere free).
+        home_goal_prob, near_goal_prob, mate_goal_prob: goal mix: own takeoff point, a point
+            0.5-5 m away, a point within 1.5 m of another drone (crossing traffic); the rest
+            anywhere free.
+        hold_prob: after an arrival, probability of holding position for 2-6 s (as the AMP's
+            scan at a mission point does), so teammates meet hovering drones too.
         clearance_margin_m: path clearance beyond the drone radius (the GMP's default 0.2 m).
         advance_radius_m: intermediate waypoints count as passed within this distance.
         proximity_m: lidar range below which the proximity penalty ramps up (contact at the
@@ -94,13 +104,16 @@ class ControllerEnv(ParallelEnv):
                  collision_mode: str = "crash", end_on_crash: bool = True,
                  random_obstacle_density: tuple[float, float] | None = None,
                  rewards: ControllerRewards | dict | None = None, home_goal_prob: float = 0.25,
-                 near_goal_prob: float = 0.25, clearance_margin_m: float = 0.2,
+                 near_goal_prob: float = 0.25, mate_goal_prob: float = 0.0,
+                 hold_prob: float = 0.0, clearance_margin_m: float = 0.2,
                  advance_radius_m: float = 0.25, proximity_m: float = 0.55,
                  render_mode: str | None = None) -> None:
         if episode_steps < 1:
             raise ValueError(f"ControllerEnv.episode_steps: must be >= 1, got {episode_steps}")
-        if not (0 <= home_goal_prob and 0 <= near_goal_prob and home_goal_prob + near_goal_prob <= 1):
-            raise ValueError("ControllerEnv: home_goal_prob, near_goal_prob >= 0 with sum <= 1")
+        probs = (home_goal_prob, near_goal_prob, mate_goal_prob)
+        if min(probs) < 0 or sum(probs) > 1 or not 0 <= hold_prob <= 1:
+            raise ValueError("ControllerEnv: goal probabilities must be >= 0 with sum <= 1 and "
+                             "hold_prob in [0, 1]")
         overrides: dict[str, Any] = {"n_agents": int(n_agents), "collision_mode": collision_mode}
         if random_obstacle_density is not None:
             if scenario != "random":
@@ -121,6 +134,7 @@ class ControllerEnv(ParallelEnv):
             rewards = ControllerRewards(**rewards)
         self.rewards = rewards or ControllerRewards()
         self.home_goal_prob, self.near_goal_prob = float(home_goal_prob), float(near_goal_prob)
+        self.mate_goal_prob, self.hold_prob = float(mate_goal_prob), float(hold_prob)
         self.clearance_margin_m = float(clearance_margin_m)
         self.advance_radius_m = float(advance_radius_m)
         self.proximity_m = float(proximity_m)
@@ -149,6 +163,7 @@ class ControllerEnv(ParallelEnv):
         self._raw = raw
         self._trackers: dict[str, WaypointTracker] = {}
         self._dist: dict[str, float] = {}
+        self._hold: dict[str, int] = {}
         self._t = 0
         self.agents = [a for a in self.possible_agents if a in raw]
         for a in self.agents:
@@ -179,6 +194,14 @@ class ControllerEnv(ParallelEnv):
             ang, r = rng.uniform(0, 2 * math.pi), rng.uniform(0.5, 5.0)
             goal = pos + r * np.array([math.cos(ang), math.sin(ang)])
             goal = np.clip(goal, 0.0, np.asarray(b.zone_size))
+        elif u < self.home_goal_prob + self.near_goal_prob + self.mate_goal_prob and \
+                len(self.agents) > 1:
+            other = self.agents[int(rng.integers(len(self.agents)))]
+            other = other if other != agent else self.agents[self.agents.index(agent) - 1]
+            ang, r = rng.uniform(0, 2 * math.pi), rng.uniform(0.0, 1.5)
+            goal = self.layout.get(self._raw[other], "pos")[:2].astype(np.float64) + \
+                r * np.array([math.cos(ang), math.sin(ang)])
+            goal = np.clip(goal, 0.0, np.asarray(b.zone_size))
         else:
             goal = sample_zone(b.zone_size, 1, rng, b.obstacles, clearance)[0]
         goal = project_to_free(goal[None, :], b.obstacles, clearance, b.zone_size,
@@ -187,6 +210,16 @@ class ControllerEnv(ParallelEnv):
         self._trackers[agent] = tr = WaypointTracker(path, b.cruise_altitude_m,
                                                      self.advance_radius_m)
         self._dist[agent] = tr.distance_to_goal(pos)
+        self._hold.pop(agent, None)
+
+    def _start_hold(self, agent: str) -> None:
+        """Hold the arrival spot for 2-6 s (a station-keeping task, like the AMP's scan)."""
+        pos = self.layout.get(self._raw[agent], "pos")[:2].astype(np.float64)
+        self._trackers[agent] = WaypointTracker(np.array([pos, pos]),
+                                                self.brief.cruise_altitude_m,
+                                                self.advance_radius_m)
+        self._dist[agent] = 0.0
+        self._hold[agent] = self._t + int(self._rng.integers(20, 61))
 
     def _features(self, agent: str) -> np.ndarray:
         return controller_features(self._raw[agent], self.layout, self._trackers[agent],
@@ -217,8 +250,14 @@ class ControllerEnv(ParallelEnv):
             terms[a] = bool(term.get(a, False)) or crashed
             truncs[a] = bool(trunc.get(a, False)) and not terms[a]
             infos[a] = {"events": ev, "arrived": arrived, "crashed": crashed}
-            if arrived:
-                self._new_goal(a)
+            if a in self._hold:
+                if self._t >= self._hold[a]:
+                    self._new_goal(a)
+            elif arrived:
+                if self._rng.random() < self.hold_prob:
+                    self._start_hold(a)
+                else:
+                    self._new_goal(a)
             obs[a] = self._features(a)
         end = self._t >= self.episode_steps or (crashed_any and self.end_on_crash)
         for a in self.agents:
@@ -244,6 +283,10 @@ class ControllerEnv(ParallelEnv):
             yaw = float(L.get(o, "yaw")[0])
             r += w.heading * math.cos(math.atan2(wp[1], wp[0]) - yaw)
         r += w.cross_track * min(float(np.hypot(*tr.cross_track(pos[:2]))), 1.0)
+        for m_dx, m_dy, m_dz, valid in L.teammates(o).tolist():
+            if valid > 0.5 and abs(m_dz) < 0.4:
+                gap = math.hypot(m_dx, m_dy) - 2.0 * b.drone_radius_m
+                r += w.mate_proximity * min(max((0.6 - gap) / 0.6, 0.0), 1.0)
         near = float(np.min(L.get(o, "lidar")))
         r += w.proximity * float(np.clip((self.proximity_m - near) /
                                          (self.proximity_m - b.drone_radius_m), 0.0, 1.0))
@@ -254,6 +297,8 @@ class ControllerEnv(ParallelEnv):
         speed = float(np.hypot(*L.get(o, "vel")[:2]))
         arrived = (tr.is_final and float(np.hypot(*(tr.goal - pos[:2]))) < ARRIVE_POS_M
                    and speed < ARRIVE_SPEED_MPS and dz < ARRIVE_DZ_M)
+        if agent in self._hold:
+            arrived = False  # holding: no arrival bonus, the timer ends the hold
         if arrived:
             r += w.arrival
         return float(r), arrived
@@ -312,11 +357,15 @@ def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
         obs, _ = env.reset(seed=int(rng.integers(0, _SEED_HIGH)))
         ep += 1
         fol = {a: PathFollower(env.brief) for a in env.agents}
+        seen_tr = {a: env._trackers[a] for a in env.agents}
         traj: dict[str, list[int]] = {a: [] for a in env.agents}
         rews: dict[str, list[float]] = {a: [] for a in env.agents}
         while env.agents:
             acts = {}
             for a in env.agents:
+                if env._trackers[a] is not seen_tr[a]:  # new goal or hold: new path
+                    fol[a].reset()
+                    seen_tr[a] = env._trackers[a]
                 y = expert_action(env, a, fol[a])
                 traj[a].append(len(X))
                 X.append(obs[a])
@@ -325,8 +374,6 @@ def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
             obs, rew, _, _, infos = env.step(acts)
             for a, r in rew.items():
                 rews[a].append(r)
-                if infos[a]["arrived"]:
-                    fol[a].reset()
         R.extend([0.0] * (len(X) - len(R)))
         for a in traj:
             g = 0.0
@@ -338,17 +385,35 @@ def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
             np.asarray(R[:n], np.float32))
 
 
+def _near_mate_weights(X: np.ndarray, layout_rays: int, n_mates: int, near_m: float,
+                       weight: float) -> np.ndarray:
+    """Sample weights: ``weight`` where a valid teammate is within ``near_m`` (rare, critical
+    states), 1 elsewhere."""
+    from swarmzoo.baselines.learned_features import N_WAYPOINT_FEATURES
+
+    j = N_WAYPOINT_FEATURES + layout_rays
+    mates = X[:, j:j + 4 * n_mates].reshape(len(X), n_mates, 4)
+    d = 4.0 * np.hypot(mates[..., 0], mates[..., 1])
+    near = np.any((mates[..., 3] > 0.5) & (d < near_m), axis=1)
+    return np.where(near, weight, 1.0).astype(np.float32)
+
+
 def pretrain(model: Any, env_cfg: dict[str, Any], seed: int, samples: int = 100000,
              epochs: int = 20, noise: float = 0.3, lr: float = 1e-3, batch_size: int = 1024,
-             log_std: float = -1.5) -> dict[str, float]:
+             log_std: float = -1.5, near_mate_m: float = 1.5,
+             near_mate_weight: float = 1.0) -> dict[str, float]:
     """Behaviour-clone the scripted follower into ``model``'s actor (and fit its critic to the
-    demonstrations' returns), then set the policy's log-std to ``log_std`` for fine-tuning."""
+    demonstrations' returns), then set the policy's log-std to ``log_std`` for fine-tuning.
+    Samples with a teammate within ``near_mate_m`` weigh ``near_mate_weight`` in the loss."""
     import torch as th
 
     X, Y, R = collect_demonstrations(env_cfg, samples, seed, noise, model.gamma)
+    lay = make_env(env_cfg, list(env_cfg.get("scenarios", ["random"]))[0]).layout
+    W = _near_mate_weights(X, lay.n_lidar_rays, lay.n_teammates, near_mate_m, near_mate_weight)
     pol = model.policy
     opt = th.optim.Adam(pol.parameters(), lr=lr)
     xs, ys, rs = th.as_tensor(X), th.as_tensor(Y), th.as_tensor(R)[:, None]
+    ws = th.as_tensor(W)[:, None]
     gen = th.Generator().manual_seed(seed)
     stats = {}
     for epoch in range(epochs):
@@ -358,7 +423,7 @@ def pretrain(model: Any, env_cfg: dict[str, Any], seed: int, samples: int = 1000
             idx = perm[i:i + batch_size]
             feats = pol.extract_features(xs[idx])
             lat_pi, lat_vf = pol.mlp_extractor(feats)
-            loss_a = th.mean((pol.action_net(lat_pi) - ys[idx]) ** 2)
+            loss_a = th.mean(ws[idx] * (pol.action_net(lat_pi) - ys[idx]) ** 2)
             loss_v = th.mean((pol.value_net(lat_vf) - rs[idx]) ** 2)
             opt.zero_grad()
             (loss_a + 0.1 * loss_v).backward()
@@ -369,4 +434,5 @@ def pretrain(model: Any, env_cfg: dict[str, Any], seed: int, samples: int = 1000
     with th.no_grad():
         pol.log_std.fill_(log_std)
     stats["samples"] = len(xs)
+    stats["near_mate_fraction"] = float(np.mean(W > 1.0))
     return stats
