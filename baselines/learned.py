@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from swarmzoo.baselines.learned_actor import TorchActor
 from swarmzoo.baselines.learned_features import (
     WaypointTracker,
@@ -84,7 +83,7 @@ class LearnedMoveController:
 def make_gmp_learned_controller(seed: int = 0, checkpoint: str | Path | None = None,
                                 **kwargs: Any) -> GmpPolicy:
     """``gmp_learned_controller``: `GmpPolicy` (paper strategy) + `LearnedMoveController`."""
-    kw = dict(strategy=strategies.PaperStrategy(), name="gmp_learned_controller")
+    kw: dict[str, Any] = {"strategy": strategies.PaperStrategy(), "name": "gmp_learned_controller"}
     kw.update(kwargs)
     return GmpPolicy(seed=seed, move_controller_factory=lambda brief: LearnedMoveController(
         brief, checkpoint), **kw)

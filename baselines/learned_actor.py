@@ -55,7 +55,7 @@ class TorchActor:
             raise ValueError(f"TorchActor: activation {activation!r} unsupported (only tanh)")
 
     @classmethod
-    def load(cls, path: str | Path, obs_dim: int, act_kind: str, act_dim: int) -> "TorchActor":
+    def load(cls, path: str | Path, obs_dim: int, act_kind: str, act_dim: int) -> TorchActor:
         """Load and check: ``obs_dim`` observation size, ``act_kind`` ``"box"``/``"discrete"``."""
         import torch
 

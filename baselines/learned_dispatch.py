@@ -29,12 +29,19 @@ import math
 from typing import Any
 
 import numpy as np
-
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.planners import messages as m
 from swarmzoo.planners.gmp import GlobalMissionPlanner, GmpParams, Plan, plan_mission
 from swarmzoo.planners.strategies import PaperStrategy
-from swarmzoo.planners.tasks import Hover, Land, Mission, MoveToPoint, ReturnHome, Takeoff, TurnInYaw
+from swarmzoo.planners.tasks import (
+    Hover,
+    Land,
+    Mission,
+    MoveToPoint,
+    ReturnHome,
+    Takeoff,
+    TurnInYaw,
+)
 
 _CELL_M, _FLY_R_M, _SCAN_R_FRAC = 1.0, 2.0, 0.9
 
@@ -100,11 +107,9 @@ class DispatchGmp(GlobalMissionPlanner):
             if a not in self.assigned or a in self.lost:
                 continue
             cur = self.assigned[a]
-            if isinstance(msg, m.TaskCompleted) and msg.mission_id == cur.mission_id \
-                    and msg.task_index == len(cur) - 1:
-                self._complete(a, cur.mission_id)
-            elif isinstance(msg, m.Heartbeat) and msg.finished \
-                    and msg.mission_id == cur.mission_id:
+            last_task = isinstance(msg, m.TaskCompleted) and msg.task_index == len(cur) - 1
+            finished = isinstance(msg, m.Heartbeat) and msg.finished
+            if (last_task or finished) and msg.mission_id == cur.mission_id:
                 self._complete(a, cur.mission_id)
         for a in self.live():
             if not self.needs_takeoff[a]:

@@ -46,7 +46,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
 from swarmzoo.envs.observation_layout import ObsLayout
 
 N_WAYPOINT_FEATURES = 18  # waypoint, own motion and altitude features before the lidar
@@ -123,7 +122,7 @@ class WaypointTracker:
 
 def _c(v: float) -> float:
     """Clip a scalar to [-1, 1] (plain Python: numpy's clip is slow on scalars)."""
-    return -1.0 if v < -1.0 else 1.0 if v > 1.0 else v
+    return -1.0 if v < -1.0 else min(v, 1.0)
 
 
 def _rot(x: float, y: float, c: float, s: float) -> tuple[float, float]:

@@ -25,11 +25,11 @@ scripted ablations.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
-
 from swarmzoo.baselines.learned_dispatch import DispatchGmp
 from swarmzoo.baselines.protocol import action_dim
 from swarmzoo.envs.brief import MissionBrief

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from swarmzoo.baselines.learned import CONTROLLER_CHECKPOINT, REASSIGN_CHECKPOINT
 from swarmzoo.baselines.learned_actor import TorchActor
 from swarmzoo.baselines.learned_features import WaypointTracker, heading_to_world, n_features

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 from stable_baselines3 import PPO
-
 from swarmzoo.training.checkpoints import load_checkpoint, save_checkpoint, validate_checkpoint
 
 ARCH = {"net_arch": {"pi": [16], "vf": [16]}}

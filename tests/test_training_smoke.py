@@ -8,7 +8,6 @@ import json
 import numpy as np
 import pytest
 import yaml
-
 from swarmzoo.baselines.learned import make_gmp_learned_controller, make_learned_reassign
 from swarmzoo.baselines.learned_actor import TorchActor
 from swarmzoo.envs import uav_swarm_v0

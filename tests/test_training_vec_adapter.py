@@ -8,7 +8,6 @@ from gymnasium import spaces
 from pettingzoo.utils.env import ParallelEnv
 from stable_baselines3 import PPO
 from stable_baselines3.common.monitor import Monitor
-
 from swarmzoo.training.vec_adapter import ParallelVecEnv
 
 

@@ -31,6 +31,7 @@ on many layouts and evaluated on unseen ones.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -38,7 +39,6 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
-
 from swarmzoo.baselines.learned_features import (
     ARRIVE_DZ_M,
     ARRIVE_POS_M,
@@ -154,7 +154,7 @@ class ControllerEnv(ParallelEnv):
             self._rng = np.random.default_rng(seed)
         elif self._rng is None:
             self._rng = np.random.default_rng()
-        raw, infos = self.env.reset(seed=int(self._rng.integers(0, _SEED_HIGH)))
+        raw, _ = self.env.reset(seed=int(self._rng.integers(0, _SEED_HIGH)))
         b = self.brief = self.env.brief
         self._scale = (b.max_speed_mps, b.max_vz_mps, b.max_yaw_rate_rps, b.lidar_range_m)
         raw = self._take_off(raw)
@@ -229,7 +229,7 @@ class ControllerEnv(ParallelEnv):
     def step(self, actions: dict[str, np.ndarray]):
         if not self.agents:
             raise RuntimeError("ControllerEnv.step() with no live agents; call reset()")
-        L, w = self.layout, self.rewards
+        L = self.layout
         cmd = {}
         for a in self.env.agents:
             yaw = float(L.get(self._raw[a], "yaw")[0])
@@ -322,7 +322,7 @@ def make_vec_env(env_cfg: dict[str, Any], n_envs: int, seed: int):
     scen = list(env_cfg.get("scenarios", ["random"]))
     if not scen:
         raise ValueError("controller env: 'scenarios' must list at least one scenario id")
-    fns = [lambda s=scen[i % len(scen)]: make_env(env_cfg, s) for i in range(int(n_envs))]
+    fns = [functools.partial(make_env, env_cfg, scen[i % len(scen)]) for i in range(int(n_envs))]
     venv = ParallelVecEnv(fns)
     venv.seed(seed)
     return venv

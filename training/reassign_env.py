@@ -29,7 +29,6 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-
 from swarmzoo.baselines.learned_reassign import N_ACTIONS, N_DECISION_FEATURES, ReassignTeam
 from swarmzoo.envs import uav_swarm_v0
 

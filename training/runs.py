@@ -33,7 +33,6 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-
 from swarmzoo.training.checkpoints import algo_class, load_checkpoint, save_checkpoint
 
 HYPERPARAMS_PATH = Path(__file__).resolve().parent / "hyperparams.yaml"
@@ -217,7 +216,8 @@ def plot_learning_curve(run_dir: str | Path, png: str | Path,
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = list(csv.DictReader(open(Path(run_dir) / "progress.csv", encoding="utf-8")))
+    with open(Path(run_dir) / "progress.csv", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
     fig, axes = plt.subplots(len(keys), 1, figsize=(6, 2.5 * len(keys)), squeeze=False)
     for ax, key in zip(axes[:, 0], keys):
         pts = [(float(r["time/total_timesteps"]), float(r[key])) for r in rows
