@@ -254,7 +254,7 @@ class ControllerEnv(ParallelEnv):
                 if self._t >= self._hold[a]:
                     self._new_goal(a)
             elif arrived:
-                if self._rng.random() < self.hold_prob:
+                if self.hold_prob > 0 and self._rng.random() < self.hold_prob:
                     self._start_hold(a)
                 else:
                     self._new_goal(a)
