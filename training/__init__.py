@@ -1,1 +1,14 @@
-"""swarmzoo.training: stable-baselines3 training of the learned controller and reassignment policy."""
+"""swarmzoo.training: stable-baselines3 training of the learned controller and reassignment policy.
+
+* `swarmzoo.training.vec_adapter`: `ParallelVecEnv`, a parameter-shared SB3 ``VecEnv`` over
+  copies of a PettingZoo parallel env (agent death: padding and masking).
+* `swarmzoo.training.controller_env`: the goal-conditioned flight task (``swarmzoo-train
+  controller``), with the imitation warm start from the scripted path follower.
+* `swarmzoo.training.reassign_env`: the one-decision-per-step reassignment task
+  (``swarmzoo-train reassign``, MaskablePPO), with its teacher warm start.
+* `swarmzoo.training.runs`, `swarmzoo.training.cli`: run directories, hyperparameters
+  (``hyperparams.yaml``), TensorBoard/CSV logs, checkpoints, resume.
+* `swarmzoo.training.checkpoints`: save, validate and load checkpoints without unpickling.
+
+The shipped checkpoints live in ``training/checkpoints/`` with a JSON of the exact command.
+"""
