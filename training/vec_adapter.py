@@ -5,10 +5,10 @@ rows: ``num_envs = n_copies * max_agents``. Row ``r`` is agent ``r % max_agents`
 ``possible_agents`` order) of copy ``r // max_agents``.
 
 Why not SuperSuit: it is not installed here (and helpers may not add dependencies), and its
-``pettingzoo_env_to_vec_env_v1`` needs every agent present on every step, which it gets from the
-``black_death`` wrapper: a dead agent keeps being reported with a zero observation until the whole
-copy ends, so SB3 never sees the death as an episode end of that row. This adapter does the
-bookkeeping explicitly and is tested against what SB3's rollout buffer expects.
+``pettingzoo_env_to_vec_env_v1`` expects every agent on every step, which for envs whose agents
+die needs its ``black_death`` wrapper (dead agents kept in with zero observations until the
+copy ends); the per-row episode end at death and the inactive-row conventions below, which
+SB3's rollout buffer needs, are spelled out and tested here instead.
 
 Agent death, padding and masking (the contract):
 
