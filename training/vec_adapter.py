@@ -12,7 +12,7 @@ SB3's rollout buffer needs, are spelled out and tested here instead.
 
 Agent death, padding and masking (the contract):
 
-* A row whose agent terminates or is truncated reports ``done=True`` **once**, at that step, with
+* A row whose agent terminates or is truncated reports ``done=True`` at that step, with
   ``info["terminal_observation"]`` (its last real observation), ``info["TimeLimit.truncated"]``
   (truncated and not terminated, so PPO bootstraps only real time-outs) and
   ``info["episode"] = {"r", "l", "t"}`` (the agent's return, length, wall time), which is what
