@@ -1,10 +1,13 @@
 """``swarmzoo-leaderboard``: every registered policy on the benchmark suite, held-out test seeds.
 
     swarmzoo-leaderboard [--seeds N] [--out DIR] [--workers N] [--ray ADDR]
-                         [--policies a b ...] [--scenarios x y ...] [--exact-timings]
+                         [--policies a b ...] [--scenarios x y ...] [--render-only]
 
 Writes ``leaderboard.md``, ``leaderboard.json`` and ``leaderboard.png`` (bar chart) to ``--out``
-(default ``eval/results/``), plus ``leaderboard_timings.json`` (machine-dependent timings).
+(default ``eval/results/``), plus the machine-dependent timings: ``leaderboard_cpu.md`` (planner
+CPU time per policy and scenario) and ``leaderboard_timings.json``. ``--render-only`` re-renders
+every file from the ``leaderboard.json`` and ``leaderboard_timings.json`` already in ``--out``,
+without running an episode.
 
 Protocol (DESIGN.md, "Evaluation protocol"): policies come from the registry only; seeds are the
 held-out **test** range starting at `TEST_SEED_START` (development uses `DEV_SEEDS`); every row
@@ -13,10 +16,10 @@ times a bootstrap interval of the IQM over successful episodes. A policy that fa
 or crashes on a scenario gets a row saying so.
 
 Reproducibility: ``leaderboard.md`` and ``leaderboard.json`` are bit-identical for the same
-seeds, policies and code, because they hold no timestamps and no raw timings. Planner CPU time
-*is* a timing, so those files show it as a decade bucket (``"10–100 ms"``); exact CPU and wall
-times go to ``leaderboard_timings.json`` (``--exact-timings`` puts exact CPU values in the table
-too, giving up bit-identity).
+seeds, policies and code, because they hold no timestamps and no timings at all. Planner CPU
+time *is* a timing (it moves with the machine and its load; even a decade bucket flipped for one
+row between two runs), so it lives in the companion table ``leaderboard_cpu.md`` and in
+``leaderboard_timings.json``, which the main table links.
 """
 
 from __future__ import annotations
@@ -63,20 +66,7 @@ SUITE: tuple[SuiteEntry, ...] = (
 )
 
 COLUMNS = ("policy", "success [95% CI]", "mission time IQM (s) [CI]", "time to find IQM (s) [CI]",
-           "coverage", "path length (m)", "collisions", "gap to bound (IQM)",
-           "planner CPU / episode", "seeds")
-
-
-def cpu_bucket(ms: float) -> str:
-    """Decade bucket of a CPU time in ms (coarse, so regeneration stays bit-identical)."""
-    if not math.isfinite(ms):
-        return "n/a"
-    edges = [(1.0, "<1 ms"), (10.0, "1–10 ms"), (100.0, "10–100 ms"), (1000.0, "0.1–1 s"),
-             (10_000.0, "1–10 s"), (100_000.0, "10–100 s")]
-    for edge, label in edges:
-        if ms < edge:
-            return label
-    return "≥100 s"
+           "coverage", "path length (m)", "collisions", "gap to bound (IQM)", "seeds")
 
 
 def seeds_for(entry: SuiteEntry, n: int) -> list[int]:
@@ -103,7 +93,6 @@ def _row(policy: str, entry: SuiteEntry, seeds: list[int],
     agg = aggregate(records)
     cpu = agg.pop("plan_cpu_ms")
     row["aggregates"] = agg
-    row["cpu_bucket"] = cpu_bucket(cpu)
     timing["plan_cpu_ms"] = cpu
     timing["episode_wall_s"] = sum(r.wall_s for r in records) / len(records)
     return row, timing
@@ -152,7 +141,7 @@ def _sort_key(row: dict[str, Any]) -> tuple:
             row["policy"])
 
 
-def _table_line(row: dict[str, Any], cpu: str) -> str:
+def _table_line(row: dict[str, Any]) -> str:
     n = row["seeds"]["count"]
     if row.get("aggregates") is None:
         return f"| {row['policy']} | error: {row['error']} |" + " |" * (len(COLUMNS) - 3) \
@@ -163,7 +152,7 @@ def _table_line(row: dict[str, Any], cpu: str) -> str:
              _fmt_iv({**a["coverage"], "lo": None}, "{:.1%}"),
              _fmt_iv({**a["path_length_m"], "lo": None}, "{:.0f}"),
              _fmt_iv({**a["collisions"], "lo": None}, "{:.2f}"),
-             _fmt_iv({**a["gap"]["iqm"], "lo": None}, "{:.2f}"), cpu, str(n)]
+             _fmt_iv({**a["gap"]["iqm"], "lo": None}, "{:.2f}"), str(n)]
     return "| " + " | ".join(c.replace("|", "/") for c in cells) + " |"
 
 
@@ -221,7 +210,7 @@ def compare(rows: list[dict[str, Any]], baseline: str = "gmp_paper") -> list[str
 
 
 def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n_seeds: int,
-                    policies: list[str], cpu_cells: dict[tuple[str, str], str]) -> str:
+                    policies: list[str]) -> str:
     lines = [
         "# swarmzoo leaderboard",
         "",
@@ -231,10 +220,10 @@ def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n
         ("Success: Wilson 95% interval. Times: interquartile mean over the successful episodes "
          "with a 95% percentile-bootstrap interval. Coverage, path length (team total) and "
          "collisions: means over all episodes. Gap: mission time / provable lower bound "
-         "(`swarmzoo.eval.lower_bound`), IQM over successful episodes. Planner CPU: process CPU "
-         "time inside the policy per episode, as a decade bucket (exact values in "
-         "`leaderboard_timings.json`; they depend on the machine). A claim that one policy beats "
-         "another needs non-overlapping intervals."),
+         "(`swarmzoo.eval.lower_bound`), IQM over successful episodes. Planner CPU time (process "
+         "CPU time inside the policy per episode) depends on the machine, so it is in the "
+         "companion table [`leaderboard_cpu.md`](leaderboard_cpu.md), not here. A claim that one "
+         "policy beats another needs non-overlapping intervals."),
         "",
         f"Policies: {', '.join(policies)}.",
     ]
@@ -246,7 +235,7 @@ def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n
         bounds = [b for b in bounds if math.isfinite(b)]
         bound_txt = f"; mean lower bound {bounds[0]:.1f} s" if bounds else ""
         lines += ["", f"## {entry.scenario}", "", f"{entry.note}{bound_txt}.", "", header, sep]
-        lines += [_table_line(r, cpu_cells[(r["policy"], r["scenario"])]) for r in srows]
+        lines += [_table_line(r) for r in srows]
         mission = "find_target" if entry.scenario.startswith("find_target") else "explore"
         lines += ["", scenario_note(mission, srows)]
         for line in compare(srows):
@@ -254,19 +243,30 @@ def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n
     return "\n".join(lines) + "\n"
 
 
+def render_cpu_markdown(timings: list[dict[str, Any]], suite: tuple[SuiteEntry, ...],
+                        policies: list[str]) -> str:
+    """The planner-CPU companion table: mean CPU ms per episode, policy x scenario."""
+    tmap = {(t["policy"], t["scenario"]): t.get("plan_cpu_ms") for t in timings}
+    lines = ["# swarmzoo leaderboard: planner CPU time", "",
+             "Mean process CPU time spent inside the policy (`reset` + every `act`) per episode, "
+             "in ms, from the run that produced [`leaderboard.md`](leaderboard.md). A timing: it "
+             "depends on the machine and its load, so this table is not bit-reproducible.", "",
+             "| policy | " + " | ".join(f"`{e.scenario}`" for e in suite) + " |",
+             "|---|" + "---|" * len(suite)]
+    for pol in policies:
+        cells = []
+        for e in suite:
+            ms = tmap.get((pol, e.scenario))
+            cells.append("error" if ms is None else f"{ms:,.1f}")
+        lines.append(f"| {pol} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def write_leaderboard(out: Path, rows: list[dict[str, Any]], timings: list[dict[str, Any]],
                       suite: tuple[SuiteEntry, ...], n_seeds: int, policies: list[str],
-                      exact_timings: bool = False, chart: bool = True) -> dict[str, Path]:
-    """Write the md/json/png/timings files; returns their paths."""
+                      chart: bool = True) -> dict[str, Path]:
+    """Write the md/json/png files and the machine-dependent CPU table and timings."""
     out.mkdir(parents=True, exist_ok=True)
-    tmap = {(t["policy"], t["scenario"]): t for t in timings}
-    cpu_cells: dict[tuple[str, str], str] = {}
-    for r in rows:
-        key = (r["policy"], r["scenario"])
-        if exact_timings and tmap[key]["plan_cpu_ms"] is not None:
-            cpu_cells[key] = f"{tmap[key]['plan_cpu_ms']:.1f} ms"
-        else:
-            cpu_cells[key] = r.get("cpu_bucket", "n/a")
     doc = {
         "generator": "swarmzoo-leaderboard",
         "test_seed_start": TEST_SEED_START,
@@ -276,12 +276,10 @@ def write_leaderboard(out: Path, rows: list[dict[str, Any]], timings: list[dict[
         "policies": policies,
         "rows": rows,
     }
-    if exact_timings:
-        doc["timings"] = timings
     paths = {"md": out / "leaderboard.md", "json": out / "leaderboard.json",
-             "timings": out / "leaderboard_timings.json"}
-    paths["md"].write_text(render_markdown(rows, suite, n_seeds, policies, cpu_cells),
-                           encoding="utf-8")
+             "cpu": out / "leaderboard_cpu.md", "timings": out / "leaderboard_timings.json"}
+    paths["md"].write_text(render_markdown(rows, suite, n_seeds, policies), encoding="utf-8")
+    paths["cpu"].write_text(render_cpu_markdown(timings, suite, policies), encoding="utf-8")
     paths["json"].write_text(json.dumps(_json_safe(doc), indent=1, allow_nan=False,
                                         ensure_ascii=False) + "\n", encoding="utf-8")
     paths["timings"].write_text(json.dumps(_json_safe({"rows": timings}), indent=1) + "\n")
@@ -308,11 +306,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenarios", nargs="+", default=None,
                    help="suite scenarios to include (default: the whole suite)")
     p.add_argument("--max-steps", type=int, default=None, help="cut episodes at this many steps")
-    p.add_argument("--exact-timings", action="store_true",
-                   help="exact CPU times in the table and JSON (not bit-reproducible)")
+    p.add_argument("--render-only", action="store_true",
+                   help="re-render the files from leaderboard.json and leaderboard_timings.json "
+                        "already in --out (runs no episode)")
     p.add_argument("--no-chart", action="store_true", help="skip leaderboard.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+def _render_only(out: Path, no_chart: bool) -> int:
+    """Re-render every file from the results already in ``out``."""
+    try:
+        doc = json.loads((out / "leaderboard.json").read_text(encoding="utf-8"))
+        timings = json.loads((out / "leaderboard_timings.json").read_text())["rows"]
+        by_name = {e.scenario: e for e in SUITE}
+        suite = tuple(by_name.get(s["scenario"]) or SuiteEntry(s["scenario"], s["note"],
+                                                              s["max_seeds"])
+                      for s in doc["suite"])
+        paths = write_leaderboard(out, doc["rows"], timings, suite, doc["seeds_per_row"],
+                                  doc["policies"], chart=not no_chart)
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        print(f"swarmzoo-leaderboard: error: cannot re-render from {out}: {exc!r}",
+              file=sys.stderr)
+        return 1
+    for p in paths.values():
+        print(f"wrote {p}")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -337,6 +356,8 @@ def main(argv: list[str] | None = None) -> int:
     missing = [e.scenario for e in suite if e.scenario not in available_scenarios()]
     if missing:
         parser.error(f"scenarios {missing} are not registered in swarmzoo.envs")
+    if args.render_only:
+        return _render_only(args.out, args.no_chart)
     t0 = time.perf_counter()
     try:
         rows, timings = run_leaderboard(policies, suite, args.seeds, workers=args.workers,
@@ -346,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"swarmzoo-leaderboard: error: {exc}", file=sys.stderr)
         return 1
     paths = write_leaderboard(args.out, rows, timings, suite, args.seeds, policies,
-                              exact_timings=args.exact_timings, chart=not args.no_chart)
+                              chart=not args.no_chart)
     for p in paths.values():
         print(f"wrote {p}")
     print(f"{len(rows)} rows in {time.perf_counter() - t0:.0f} s")

@@ -74,9 +74,29 @@ def test_compare_lines():
     assert best_mm.startswith("Best min-max planner: gmp_minmax") and "do not overlap" in best_mm
 
 
-def test_cpu_bucket_and_seeds():
-    assert lbm.cpu_bucket(0.5) == "<1 ms" and lbm.cpu_bucket(42.0) == "10–100 ms"
-    assert lbm.cpu_bucket(2e5) == "≥100 s"
+def test_cpu_lives_outside_the_reproducible_files(two_runs):
+    a, _ = two_runs
+    md = (a / "leaderboard.md").read_text()
+    assert "CPU" not in md.split("## ")[1]  # no CPU column in the tables
+    assert "leaderboard_cpu.md" in md
+    timings = json.loads((a / "leaderboard_timings.json").read_text())["rows"]
+    cpu_md = (a / "leaderboard_cpu.md").read_text()
+    for t in timings:
+        row = next(line for line in cpu_md.splitlines() if line.startswith(f"| {t['policy']} |"))
+        assert f"{t['plan_cpu_ms']:,.1f}" in row
+
+
+def test_render_only_reproduces_the_files(two_runs, tmp_path):
+    a, _ = two_runs
+    for name in ("leaderboard.json", "leaderboard_timings.json"):
+        (tmp_path / name).write_bytes((a / name).read_bytes())
+    assert lbm.main(["--render-only", "--out", str(tmp_path), "--no-chart"]) == 0
+    for name in ("leaderboard.md", "leaderboard.json", "leaderboard_cpu.md"):
+        assert (tmp_path / name).read_bytes() == (a / name).read_bytes(), name
+    assert lbm.main(["--render-only", "--out", str(tmp_path / "missing")]) == 1
+
+
+def test_seeds_for_caps_the_large_swarm():
     big = next(e for e in lbm.SUITE if e.scenario == "explore_swarm_64")
     assert len(lbm.seeds_for(big, 20)) == big.max_seeds < 20
     assert all(s >= lbm.TEST_SEED_START for s in lbm.seeds_for(big, 20))
