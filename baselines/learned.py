@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from swarmzoo.baselines.learned_actor import TorchActor
+from swarmzoo.baselines.learned_actor import TorchActor, check_checkpoint_file
 from swarmzoo.baselines.learned_features import (
     WaypointTracker,
     controller_features,
@@ -83,6 +83,8 @@ class LearnedMoveController:
 def make_gmp_learned_controller(seed: int = 0, checkpoint: str | Path | None = None,
                                 **kwargs: Any) -> GmpPolicy:
     """``gmp_learned_controller``: `GmpPolicy` (paper strategy) + `LearnedMoveController`."""
+    if checkpoint is not None:  # fail at construction, not at the first reset
+        check_checkpoint_file(checkpoint)
     kw: dict[str, Any] = {"strategy": strategies.PaperStrategy(), "name": "gmp_learned_controller"}
     kw.update(kwargs)
     return GmpPolicy(seed=seed, move_controller_factory=lambda brief: LearnedMoveController(

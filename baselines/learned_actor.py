@@ -36,6 +36,16 @@ def _space_info(entry: object, name: str) -> dict:
     return entry
 
 
+def check_checkpoint_file(path: str | Path) -> Path:
+    """``path`` as a Path if it is an existing zip file, else a `ValueError` saying which."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"checkpoint {str(path)!r} does not exist")
+    if not zipfile.is_zipfile(path):
+        raise ValueError(f"checkpoint {str(path)!r} is not a zip file")
+    return path
+
+
 class TorchActor:
     """The deterministic actor of an SB3 ``MlpPolicy`` checkpoint."""
 
@@ -59,11 +69,7 @@ class TorchActor:
         """Load and check: ``obs_dim`` observation size, ``act_kind`` ``"box"``/``"discrete"``."""
         import torch
 
-        path = Path(path)
-        if not path.is_file():
-            raise ValueError(f"checkpoint {str(path)!r} does not exist")
-        if not zipfile.is_zipfile(path):
-            raise ValueError(f"checkpoint {str(path)!r} is not a zip file")
+        path = check_checkpoint_file(path)
         try:
             with zipfile.ZipFile(path) as zf:
                 data = json.loads(zf.read("data"))

@@ -63,3 +63,12 @@ def test_waypoint_tracker_and_heading_frame():
     np.testing.assert_allclose(heading_to_world(np.array([0, 1, 0, 0]), np.pi / 2)[:2], [-1, 0],
                                atol=1e-6)
     assert np.hypot(*heading_to_world(np.array([1, 1, 0, 0]), 0.3)[:2]) == pytest.approx(1.0)
+
+
+def test_bad_checkpoint_fails_at_construction(tmp_path):
+    bad = tmp_path / "bad.zip"
+    bad.write_text("not a zip")
+    with pytest.raises(ValueError, match="is not a zip file"):
+        make_policy("gmp_learned_controller", checkpoint=bad)
+    with pytest.raises(ValueError, match="does not exist"):
+        make_policy("gmp_learned_controller", checkpoint=tmp_path / "missing.zip")
