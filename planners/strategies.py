@@ -14,6 +14,7 @@ nothing of obstacles, which the AMP's path planner avoids.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -228,13 +229,21 @@ class MinMaxStrategy:
         remaining: list[np.ndarray],
         ctx: RouteContext,
     ) -> list[np.ndarray]:
-        lost, pos, rem = check_reassign_inputs(lost_points, positions, remaining)
-        if len(pos) == 0 or len(lost) == 0:
-            return rem
-        coords, ids = _id_routes(rem + [lost])
-        routes = auction(coords, pos, ids[:-1], ids[-1], _speed(ctx), ctx.scan_time_s)
-        routes = self._search(coords, pos, routes, ctx)
-        return [coords[r].reshape(-1, 2) for r in routes]
+        return _reassign_by_auction(lost_points, positions, remaining, ctx,
+                                    lambda c, p, r: self._search(c, p, r, ctx))
+
+
+def _reassign_by_auction(lost_points: np.ndarray, positions: np.ndarray,
+                         remaining: list[np.ndarray], ctx: RouteContext,
+                         finish: Callable[[np.ndarray, np.ndarray, list[list[int]]],
+                                          list[list[int]]]) -> list[np.ndarray]:
+    """Auction the lost points into the survivors' remaining routes, then ``finish`` them."""
+    lost, pos, rem = check_reassign_inputs(lost_points, positions, remaining)
+    if len(pos) == 0 or len(lost) == 0:
+        return rem
+    coords, ids = _id_routes(rem + [lost])
+    routes = auction(coords, pos, ids[:-1], ids[-1], _speed(ctx), ctx.scan_time_s)
+    return [coords[r].reshape(-1, 2) for r in finish(coords, pos, routes)]
 
 
 class AuctionMinMaxStrategy:
@@ -270,13 +279,9 @@ class AuctionMinMaxStrategy:
         remaining: list[np.ndarray],
         ctx: RouteContext,
     ) -> list[np.ndarray]:
-        lost, pos, rem = check_reassign_inputs(lost_points, positions, remaining)
-        if len(pos) == 0 or len(lost) == 0:
-            return rem
-        coords, ids = _id_routes(rem + [lost])
         # Survivors' orders are kept; the lost points are auctioned into them (then polished).
-        routes = self._run(coords, pos, ids[:-1], ids[-1], ctx)
-        return [coords[r].reshape(-1, 2) for r in routes]
+        return _reassign_by_auction(lost_points, positions, remaining, ctx,
+                                    lambda c, p, r: polish(c, p, r) if self.polish else r)
 
 
 def _speed(ctx: RouteContext) -> float:
