@@ -14,6 +14,9 @@ gmp_2opt           TwoOptStrategy                    no
 gmp_balanced       BalancedStrategy                  no
 gmp_minmax         MinMaxStrategy                    no
 auction_minmax     AuctionMinMaxStrategy             yes (re-auction)
+auction_minmax_    AuctionMinMaxStrategy, scans      yes (re-auction)
+  flyby            only where the camera has not
+                   seen (``scan_selection``)
 lawnmower          boustrophedon strips, no scans    no
 =================  ================================  ===================
 
@@ -23,6 +26,7 @@ agent whose own observation or info says it failed or crashed sends one last `Ag
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from typing import Any
@@ -78,7 +82,7 @@ def lawnmower_plan(brief: MissionBrief, params: GmpParams, sweep_spacing: float)
     missions = {a: generate_mission(0, generate_tasks(points[r], r, brief, params, scan=False),
                                     brief) for a, r in zip(brief.agents, routes)}
     return Plan(np.zeros((0, 2)), np.zeros(0, dtype=np.intp), points, routes, missions,
-                time.perf_counter() - t0)
+                time.perf_counter() - t0, scan=(False,) * len(points))
 
 
 class GmpPolicy:
@@ -202,13 +206,22 @@ def _check_kwargs(name: str, kwargs: dict[str, Any], allowed: tuple[str, ...]) -
                         f"{['seed', *allowed]}")
 
 
-def _gmp(name: str, strategy_cls=None, replan: bool = False, **fixed) -> Callable[..., GmpPolicy]:
+def _gmp(name: str, strategy_cls=None, replan: bool = False, scan_selection: str = "all",
+         **fixed) -> Callable[..., GmpPolicy]:
     def factory(seed: int = 0, **kwargs: Any) -> GmpPolicy:
         _check_kwargs(name, kwargs, GMP_POLICY_KWARGS)
         kw = dict(replan_lost_agents=replan, name=name, **fixed)
         if strategy_cls is not None:
             kw["strategy"] = strategy_cls()
         kw.update(kwargs)
+        # The scan selection is part of what the name means: user params keep it.
+        params = kw.get("gmp_params") or GmpParams()
+        if params.scan_selection != scan_selection:
+            if "gmp_params" in kwargs and params.scan_selection != "all":
+                raise ValueError(f"{name}: gmp_params.scan_selection={params.scan_selection!r} "
+                                 f"contradicts the policy, which uses {scan_selection!r}")
+            params = dataclasses.replace(params, scan_selection=scan_selection)
+        kw["gmp_params"] = params
         return GmpPolicy(seed=seed, **kw)
 
     factory.__name__ = f"make_{name}"
@@ -231,5 +244,7 @@ SCRIPTED_POLICIES: dict[str, Callable[..., Any]] = {
     "gmp_balanced": _gmp("gmp_balanced", strategies.BalancedStrategy),
     "gmp_minmax": _gmp("gmp_minmax", strategies.MinMaxStrategy),
     "auction_minmax": _gmp("auction_minmax", strategies.AuctionMinMaxStrategy, replan=True),
+    "auction_minmax_flyby": _gmp("auction_minmax_flyby", strategies.AuctionMinMaxStrategy,
+                                 replan=True, scan_selection="coverage"),
     "lawnmower": _gmp("lawnmower", sweep_spacing=LAWNMOWER_SPACING_M),
 }

@@ -100,6 +100,7 @@ class _Exec:
         self.best = math.inf
         self.best_t = now
         self.turned, self.last_yaw = 0.0, self.yaw0
+        self.aligned = False
         t = task
         if isinstance(t, (MoveToPoint, ReturnHome)):
             goal = t.point if isinstance(t, MoveToPoint) else (*t.home, t.altitude_m)
@@ -136,6 +137,11 @@ class _Exec:
         if isinstance(t, (MoveToPoint, ReturnHome)):
             return self._move(obs, now, pos, still)
         if isinstance(t, TurnInYaw):
+            if t.start_yaw_rad is not None and not self.aligned:
+                # A targeted look: face the start yaw first; the turn counts from there.
+                if abs(wrap_angle(t.start_yaw_rad - yaw)) >= p.yaw_tol_rad:
+                    return self._hold(obs, self.hold, t.start_yaw_rad), False
+                self.aligned, self.turned, self.last_yaw = True, 0.0, yaw
             # Track the unwrapped angle turned so far, so any angle (even > 360°) works.
             self.turned += wrap_angle(yaw - self.last_yaw)
             self.last_yaw = yaw

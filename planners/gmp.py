@@ -225,7 +225,11 @@ class GlobalMissionPlanner:
             ids = [int(i) for i in tree.query(route)[1]] if len(route) else []
             if ids == old:
                 continue
-            tasks = generate_tasks(pts[ids].reshape(-1, 2), ids, self.brief, self.params)
+            # A handed-over point is scanned: the legs that would have seen it are not flown.
+            handed = set(lost_ids)
+            scan = [True if i in handed else s for i, s in zip(ids, self.plan.scan_items(ids))]
+            tasks = generate_tasks(pts[ids].reshape(-1, 2), ids, self.brief, self.params,
+                                   scan=scan)
             self._assign(a, tasks, now, monitor=True)
             self.log(now, f"{a} re-planned with {len(ids)} points ({len(ids) - len(old)} new)")
         self.replan_cpu_s += time.perf_counter() - t0
@@ -242,6 +246,6 @@ class GlobalMissionPlanner:
         if keep == mine or self.target_estimate is not None:
             return
         tasks = generate_tasks(self.plan.mission_points[keep].reshape(-1, 2), keep, self.brief,
-                               self.params)
+                               self.params, scan=self.plan.scan_items(keep))
         self._assign(agent, tasks, now, monitor=True)
         self.log(now, f"{agent} keeps {len(keep)} points ({len(mine) - len(keep)} now elsewhere)")

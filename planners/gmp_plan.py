@@ -53,6 +53,10 @@ from swarmzoo.planners.tasks import (
 )
 
 
+#: How the GMP decides which mission points get a 360° scan.
+SCAN_SELECTIONS = ("all", "coverage")
+
+
 @dataclass(frozen=True)
 class GmpParams:
     """Knobs of the plan. ``clearance_margin_m`` is added to the drone radius for paths and
@@ -70,6 +74,8 @@ class GmpParams:
     show_height_m: float = 0.4
     inspect_s: float = 2.0
     cruise_speed_frac: float = 1.0  # the strategies' cost model only (see `route_context`)
+    scan_selection: str = "all"  # "all" (the paper) or "coverage" (`planners.scan_selection`)
+    scan_min_gain_frac: float = 0.15  # "coverage": scan a point that adds this much of its disk
 
     def __post_init__(self) -> None:
         for name in ("samples_per_point", "min_samples", "max_samples", "kmeans_max_iter",
@@ -83,6 +89,12 @@ class GmpParams:
                 raise ValueError(f"GmpParams.{name} must be finite and >= 0, got {v!r}")
         if not (self.show_height_m > 0 and math.isfinite(self.show_height_m)):
             raise ValueError(f"GmpParams.show_height_m must be > 0, got {self.show_height_m!r}")
+        if self.scan_selection not in SCAN_SELECTIONS:
+            raise ValueError(f"GmpParams.scan_selection must be one of {SCAN_SELECTIONS}, "
+                             f"got {self.scan_selection!r}")
+        if not 0 <= self.scan_min_gain_frac <= 1:
+            raise ValueError(f"GmpParams.scan_min_gain_frac must be in [0, 1], "
+                             f"got {self.scan_min_gain_frac!r}")
         if not 0 < self.cruise_speed_frac <= 1:
             raise ValueError(
                 f"GmpParams.cruise_speed_frac must be in (0, 1], got {self.cruise_speed_frac!r}")
@@ -165,20 +177,48 @@ def arrange_mission_points(points: np.ndarray, labels: np.ndarray,
 
 
 def generate_tasks(route_points: np.ndarray, point_ids: np.ndarray, brief: MissionBrief,
-                   params: GmpParams = GmpParams(), scan: bool = True,
-                   takeoff: bool = True) -> list[Task]:
+                   params: GmpParams = GmpParams(), scan=True,
+                   takeoff: bool = True, defer_scans: bool = False) -> list[Task]:
     """Step 6: the task list for one UAV's ordered points.
 
     Find Target and Explore share it (paper IV-B): Takeoff, Hover, then per point MoveToPoint and
     a 360° TurnInYaw in ``scan_steps`` angular steps, and Land at the last point. (After a Find
     Target detection the re-plan sends everyone home; see `find_target_replan_tasks`.)
+    ``scan`` is one bool for every point, or one item per point: a bool (full turn or none) or
+    a ready `TurnInYaw` (beyond the paper: points flown through, or given a targeted look, see
+    `swarmzoo.planners.scan_selection`).
+
+    ``defer_scans`` (beyond the paper, for searches): fly through every point first, then make
+    the scans on the way back, last point first. A scan sees less new ground per second than
+    flying over unseen ground does, so under a uniform prior on the target the outbound sweep
+    finds it sooner on average; the way back is flown anyway (every drone returns home). A
+    point's id is reported with its scan, so the GMP counts it visited only once scanned.
     """
+    pts = np.asarray(route_points, dtype=np.float64).reshape(-1, 2)
+    items = [bool(scan)] * len(pts) if isinstance(scan, (bool, np.bool_)) else list(scan)
+    if len(items) != len(pts) or not all(isinstance(x, (bool, np.bool_, TurnInYaw))
+                                         for x in items):
+        raise ValueError(f"generate_tasks: scan must be a bool or {len(pts)} items (bool or "
+                         f"TurnInYaw), one per point; got {scan!r}")
+    items = [bool(x) if isinstance(x, (bool, np.bool_)) else x for x in items]
     alt = brief.cruise_altitude_m
     tasks: list[Task] = [Takeoff(alt), Hover(params.hover_s)] if takeoff else []
-    for p, pid in zip(np.asarray(route_points, dtype=np.float64), point_ids):
-        tasks.append(MoveToPoint((float(p[0]), float(p[1]), alt), int(pid)))
-        if scan:
-            tasks.append(TurnInYaw(2.0 * math.pi, params.scan_steps, params.scan_dwell_s))
+    def scan_task(sc) -> Task:
+        return sc if isinstance(sc, TurnInYaw) else TurnInYaw(2.0 * math.pi, params.scan_steps,
+                                                                params.scan_dwell_s)
+
+    later = []
+    for p, pid, sc in zip(pts, point_ids, items):
+        xyz = (float(p[0]), float(p[1]), alt)
+        if defer_scans and sc is not False:
+            tasks.append(MoveToPoint(xyz, -1))
+            later.append((xyz, int(pid), sc))
+            continue
+        tasks.append(MoveToPoint(xyz, int(pid)))
+        if sc is not False:
+            tasks.append(scan_task(sc))
+    for xyz, pid, sc in reversed(later):
+        tasks += [MoveToPoint(xyz, pid), scan_task(sc)]
     tasks.append(Land())
     return tasks
 
@@ -213,12 +253,42 @@ class Plan:
     missions: dict[str, Mission]
     cpu_s: float = 0.0
     timings: dict[str, float] = field(default_factory=dict)
+    #: Per mission point: True (full 360° scan), False (flown through) or a targeted
+    #: `TurnInYaw`; None = every point gets the full scan (the paper).
+    scan: tuple | None = None
+
+    def scan_items(self, ids) -> list:
+        """The `generate_tasks` scan items of the mission points ``ids``."""
+        ids = [int(i) for i in np.asarray(ids, dtype=np.intp).reshape(-1)]
+        if self.scan is None:
+            return [True] * len(ids)
+        return [self.scan[i] for i in ids]
 
 
 def route_context(brief: MissionBrief, params: GmpParams, seed: int) -> RouteContext:
     """Cost model for strategies: cruise speed, scan time = 360° at max yaw rate + overhead."""
     scan = 2.0 * math.pi / brief.max_yaw_rate_rps + params.scan_steps * (params.scan_dwell_s + 0.3)
     return RouteContext(brief.max_speed_mps * params.cruise_speed_frac, scan, seed)
+
+
+def select_scan_items(brief: MissionBrief, points: np.ndarray, routes: list[np.ndarray],
+                      params: GmpParams, clearance: float) -> tuple:
+    """Beyond the paper: per point, fly through (False), a full scan (True) or a targeted look
+    (a `TurnInYaw` with ``start_yaw_rad``), chosen by `swarmzoo.planners.scan_selection`."""
+    from swarmzoo.planners.paths import PathPlanner
+    from swarmzoo.planners.scan_selection import select_scans
+
+    planner = PathPlanner(brief.obstacles, brief.zone_size, clearance)
+    c = select_scans(brief, points, routes, planner, min_gain_frac=params.scan_min_gain_frac)
+    items: list = []
+    for do, y0, sw in zip(c.scan, c.start_yaw, c.sweep):
+        if not do:
+            items.append(False)
+        elif math.isnan(y0):
+            items.append(True)
+        else:
+            items.append(TurnInYaw(float(sw), 1, params.scan_dwell_s, float(y0)))
+    return tuple(items)
 
 
 def plan_mission(brief: MissionBrief, strategy: RouteStrategy, rng: np.random.Generator,
@@ -253,11 +323,18 @@ def plan_mission(brief: MissionBrief, strategy: RouteStrategy, rng: np.random.Ge
     points = generate_mission_points(centroids, brief, clearance)
     t = lap("mission_points", t)
     routes = strategy.plan_routes(points, brief.takeoff_points, route_context(brief, params, seed))
+    routes = [np.asarray(r, dtype=np.intp) for r in routes]
     t = lap("routes", t)
+    scan: tuple = (True,) * len(points)
+    if params.scan_selection == "coverage":
+        scan = select_scan_items(brief, points, routes, params, clearance)
+        t = lap("scan_selection", t)
     missions = {}
     for agent, route in zip(brief.agents, routes):
-        tasks = generate_tasks(points[route], route, brief, params)
+        tasks = generate_tasks(points[route], route, brief, params,
+                               scan=[scan[i] for i in route],
+                               defer_scans=params.scan_selection == "coverage"
+                               and brief.mission == "find_target")
         missions[agent] = generate_mission(0, tasks, brief)
     lap("missions", t)
-    return Plan(samples, labels, points, [np.asarray(r, dtype=np.intp) for r in routes],
-                missions, time.perf_counter() - t0, tm)
+    return Plan(samples, labels, points, routes, missions, time.perf_counter() - t0, tm, scan)

@@ -74,15 +74,20 @@ class TurnInYaw:
     """Turn ``angle_rad`` in yaw in ``steps`` equal angular steps, holding (x, y, z).
 
     The paper scans each mission point with a 360° turn "at different angular steps";
-    ``dwell_s`` is the pause after each step.
+    ``dwell_s`` is the pause after each step. Beyond the paper, ``start_yaw_rad`` makes it a
+    targeted look: first face that absolute yaw (the shorter way), then turn ``angle_rad``
+    (signed; 0 = just face ``start_yaw_rad``) — see `swarmzoo.planners.scan_selection`.
     """
 
     angle_rad: float = 2.0 * math.pi
     steps: int = 4
     dwell_s: float = 0.0
+    start_yaw_rad: float | None = None
 
     def __post_init__(self) -> None:
         _finite("TurnInYaw", self.angle_rad, self.dwell_s)
+        if self.start_yaw_rad is not None:
+            _finite("TurnInYaw.start_yaw_rad", self.start_yaw_rad)
         if self.steps < 1:
             raise ValueError(f"TurnInYaw.steps must be >= 1, got {self.steps}")
         if self.dwell_s < 0:

@@ -1,0 +1,197 @@
+"""Coverage-aware scan selection (`swarmzoo.planners.scan_selection`), targeted looks in the AMP,
+deferred scans in the task list, and the `auction_minmax_flyby` policy end to end."""
+
+import math
+
+import numpy as np
+import pytest
+from swarmzoo.baselines.registry import make_policy
+from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.planners.gmp_plan import GmpParams, generate_tasks, plan_mission
+from swarmzoo.planners.paths import PathPlanner
+from swarmzoo.planners.scan_selection import (
+    CoveragePredictor,
+    best_look,
+    leg_poses,
+    select_scans,
+)
+from swarmzoo.planners.strategies import AuctionMinMaxStrategy
+from swarmzoo.planners.tasks import MoveToPoint, TurnInYaw
+from test_planners_amp import Drone, run, setup
+
+from swarmzoo.planners.tasks import Land, Mission, Takeoff
+
+
+def _brief(scenario, seed=0):
+    env = uav_swarm_v0.parallel_env(scenario=scenario)
+    env.reset(seed=seed)
+    return env.unwrapped.brief
+
+
+def _plan(brief, seed=0):
+    params = GmpParams(scan_selection="coverage")
+    plan = plan_mission(brief, AuctionMinMaxStrategy(), np.random.default_rng(seed), params, seed)
+    planner = PathPlanner(brief.obstacles, brief.zone_size,
+                          brief.drone_radius_m + params.clearance_margin_m)
+    return plan, planner
+
+
+def _look_poses(point, item, arrival):
+    """Poses a look visits: the start yaw, then every 5° of the sweep (a full turn: 72 yaws)."""
+    if item is True:
+        yaws = np.linspace(0.0, 2 * math.pi, 72, endpoint=False)
+    else:
+        n = max(2, int(abs(item.angle_rad) / math.radians(5)) + 1)
+        yaws = item.start_yaw_rad + np.linspace(0.0, item.angle_rad, n)
+    return np.repeat(np.asarray(point)[None, :], len(yaws), axis=0), yaws
+
+
+def test_predicted_coverage_of_the_chosen_scans_meets_the_target():
+    brief = _brief("explore_20x30")
+    plan, planner = _plan(brief)
+    items = plan.scan
+    pts = plan.mission_points
+    assert len(items) == len(pts)
+    n_scanned = sum(x is not False for x in items)
+    assert 0 < n_scanned < len(pts)  # some points are flown through, some are not
+    # Replay legs and looks in the predictor (with the same range margin as the selection).
+    pred = CoveragePredictor(brief, range_margin_m=0.25)
+    leg_pos, leg_yaw, arrival, _ = leg_poses(brief, pts, plan.routes, planner)
+    pos, yaw = [leg_pos], [leg_yaw]
+    for i, item in enumerate(items):
+        if item is not False:
+            p, y = _look_poses(pts[i], item, arrival[i])
+            pos.append(p)
+            yaw.append(y)
+    seen = pred.seen(np.vstack(pos), np.concatenate(yaw))
+    # Everything every full scan could reach, for the cap on the target.
+    all_pos = [leg_pos] + [_look_poses(p, True, 0.0)[0] for p in pts]
+    all_yaw = [leg_yaw] + [_look_poses(p, True, 0.0)[1] for p in pts]
+    reachable = pred.seen(np.vstack(all_pos), np.concatenate(all_yaw))
+    target = min((brief.coverage_goal + 0.03) * pred.n_free, 0.99 * len(reachable))
+    assert len(seen) >= target - 0.002 * pred.n_free  # 5° replay steps vs 10° planning headings
+
+
+def test_best_look_sees_every_fresh_cell_and_is_shorter_than_a_full_turn():
+    brief = _brief("find_target_20x20")
+    pred = CoveragePredictor(brief)
+    # A point in the open; the fresh cells are those east of it (a quarter of the disk).
+    p = np.array([10.0, 10.0])
+    for q in ([10.0, 10.0], [9.0, 9.0], [11.0, 11.0]):
+        assert np.min(np.hypot(*(brief.obstacles[:, :2] - q).T)) > 0  # sanity: real brief
+    disk = pred.seen(np.repeat(p[None], 36, axis=0), np.linspace(0, 2 * math.pi, 36,
+                                                                   endpoint=False))
+    xy = pred.centres(disk)
+    ang = np.arctan2(xy[:, 1] - p[1], xy[:, 0] - p[0])
+    fresh = disk[np.abs(ang) < math.radians(45)]
+    assert len(fresh) > 20
+    sees_any = pred.seen(np.repeat(p[None], 72, axis=0),
+                         np.linspace(0, 2 * math.pi, 72, endpoint=False))
+
+    def seen_by(start, sweep):
+        if math.isnan(start):
+            return sees_any
+        n = max(2, int(abs(sweep) / math.radians(5)) + 1)
+        return pred.seen(np.repeat(p[None], n, axis=0), start + np.linspace(0.0, sweep, n))
+
+    start, sweep = best_look(pred, p, fresh, arrival_yaw=math.pi / 2, departure_yaw=math.nan)
+    assert math.isfinite(start) and abs(sweep) < math.pi  # far less than a full turn
+    assert np.isin(fresh[np.isin(fresh, sees_any)], seen_by(start, sweep)).all()
+    # Fresh cells all around: a full turn (or a sweep that still sees all of them).
+    start, sweep = best_look(pred, p, disk, arrival_yaw=0.0)
+    assert abs(sweep) >= math.radians(270)
+    assert np.isin(disk, seen_by(start, sweep)).all()
+    start, sweep = best_look(pred, p, disk, arrival_yaw=0.0, departure_yaw=0.0)
+    assert math.isnan(start) and sweep == pytest.approx(2 * math.pi)  # nothing beats it
+
+
+def test_select_scans_scans_everything_useful_when_nothing_is_flown():
+    # One point per drone at its takeoff point: the legs see nothing, so every point with
+    # unseen cells around it is scanned in full.
+    brief = _brief("find_target_9x10")
+    pts = np.asarray(brief.takeoff_points, dtype=np.float64) + 0.01
+    routes = [np.array([i]) for i in range(len(pts))]
+    planner = PathPlanner(brief.obstacles, brief.zone_size, brief.drone_radius_m + 0.2)
+    c = select_scans(brief, pts, routes, planner, targeted=False)
+    assert c.scan.all() and np.all(c.sweep == pytest.approx(2 * math.pi))
+    with pytest.raises(ValueError, match="min_gain_frac"):
+        select_scans(brief, pts, routes, planner, min_gain_frac=1.5)
+    with pytest.raises(ValueError, match="range_margin_m"):
+        select_scans(brief, pts, routes, planner, range_margin_m=10.0)
+
+
+def test_deferred_scans_fly_out_first_and_report_points_with_their_scan():
+    brief = _brief("find_target_9x10")
+    pts = np.array([[2.0, 2.0], [4.0, 4.0], [6.0, 6.0]])
+    look = TurnInYaw(1.0, 1, 0.0, 0.5)
+    tasks = generate_tasks(pts, [7, 8, 9], brief, GmpParams(), scan=[True, False, look],
+                           defer_scans=True)
+    moves = [(t.point[:2], t.point_id) for t in tasks if isinstance(t, MoveToPoint)]
+    assert moves == [((2.0, 2.0), -1), ((4.0, 4.0), 8), ((6.0, 6.0), -1),
+                     ((6.0, 6.0), 9), ((2.0, 2.0), 7)]
+    turns = [t for t in tasks if isinstance(t, TurnInYaw)]
+    assert turns[0] is look and turns[1].angle_rad == pytest.approx(2 * math.pi)
+    # In place (not deferred): each scan follows its point.
+    tasks = generate_tasks(pts, [7, 8, 9], brief, GmpParams(), scan=[True, False, look])
+    kinds = [type(t).__name__ for t in tasks[2:]]
+    assert kinds == ["MoveToPoint", "TurnInYaw", "MoveToPoint", "MoveToPoint", "TurnInYaw",
+                     "Land"]
+    with pytest.raises(ValueError, match="one per point"):
+        generate_tasks(pts, [7, 8, 9], brief, GmpParams(), scan=[True, False])
+    with pytest.raises(ValueError, match="one per point"):
+        generate_tasks(pts, [7, 8, 9], brief, GmpParams(), scan=[True, False, "yes"])
+
+
+def test_amp_targeted_look_faces_the_start_yaw_then_turns_the_sweep():
+    m = Mission(0, (Takeoff(1.3), TurnInYaw(-1.0, 1, 0.0, 2.0), Land()))
+    b, ch, amp, drone = setup(m)
+    t = run(amp, drone, 0.0, 20.0, until=lambda: amp.task_index >= 1)
+    yaws = []
+    t0 = t
+    while amp.task_index == 1 and t < t0 + 20.0:
+        drone.apply(amp.step(drone.obs(), t))
+        yaws.append(drone.yaw)
+        t = round(t + 0.1, 6)
+    assert amp.task_index == 2
+    assert min(abs((y - 2.0 + math.pi) % (2 * math.pi) - math.pi) for y in yaws) < 0.13
+    assert abs((yaws[-1] - 1.0 + math.pi) % (2 * math.pi) - math.pi) < 0.13  # 2.0 - 1.0
+    with pytest.raises(ValueError, match="start_yaw_rad"):
+        TurnInYaw(1.0, 1, 0.0, math.nan)
+
+
+def test_gmp_params_and_policy_reject_a_contradictory_scan_selection():
+    with pytest.raises(ValueError, match="scan_selection"):
+        GmpParams(scan_selection="some")
+    with pytest.raises(ValueError, match="scan_min_gain_frac"):
+        GmpParams(scan_min_gain_frac=-0.1)
+    with pytest.raises(ValueError, match="contradicts"):
+        make_policy("gmp_paper", seed=0, gmp_params=GmpParams(scan_selection="coverage"))
+    pol = make_policy("auction_minmax_flyby", seed=0, gmp_params=GmpParams(inspect_s=1.0))
+    assert pol.gmp_params.scan_selection == "coverage" and pol.gmp_params.inspect_s == 1.0
+
+
+def _episode(name, scenario, seed):
+    env = uav_swarm_v0.parallel_env(scenario=scenario)
+    obs, infos = env.reset(seed=seed)
+    pol = make_policy(name, seed=seed)
+    pol.reset(env.unwrapped.brief, obs, infos)
+    while env.agents:
+        obs, _r, _te, _tr, infos = env.step(pol.act(obs, infos))
+    return env.unwrapped.episode_metrics(), pol
+
+
+def test_flyby_beats_full_scans_on_explore_and_still_reaches_the_goal():
+    m_fly, pol = _episode("auction_minmax_flyby", "explore_20x30", 3)
+    m_full, _ = _episode("auction_minmax", "explore_20x30", 3)
+    assert m_fly["success"] and m_fly["collisions"] == 0
+    assert m_fly["coverage"] >= 0.95
+    assert m_fly["time_s"] < 0.9 * m_full["time_s"]
+    n_turns = sum(isinstance(t, TurnInYaw) for mi in pol.gmp.plan.missions.values()
+                  for t in mi.tasks)
+    assert n_turns < len(pol.gmp.plan.mission_points)
+
+
+def test_flyby_finds_the_target_and_is_deterministic():
+    a, _ = _episode("auction_minmax_flyby", "find_target_20x20_clustered", 5)
+    b, _ = _episode("auction_minmax_flyby", "find_target_20x20_clustered", 5)
+    assert a["success"] and a == b
