@@ -13,7 +13,6 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-
 from swarmzoo.baselines import scripted
 from swarmzoo.baselines.protocol import Policy
 

@@ -52,7 +52,6 @@ from swarmzoo.planners.tasks import (
     TurnInYaw,
 )
 
-
 #: How the GMP decides which mission points get a 360° scan.
 SCAN_SELECTIONS = ("all", "coverage")
 

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import heapq
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -42,7 +43,7 @@ from swarmzoo.planners.paths import PathPlanner
 def _sample_polyline(path: np.ndarray, step_m: float) -> tuple[np.ndarray, np.ndarray]:
     """Poses every ``step_m`` along ``path (L, 2)`` with yaw along each segment."""
     pos, yaw = [], []
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in itertools.pairwise(path):
         d = b - a
         length = float(np.hypot(*d))
         if length < 1e-9:

@@ -16,10 +16,8 @@ from swarmzoo.planners.scan_selection import (
     select_scans,
 )
 from swarmzoo.planners.strategies import AuctionMinMaxStrategy
-from swarmzoo.planners.tasks import MoveToPoint, TurnInYaw
-from test_planners_amp import Drone, run, setup
-
-from swarmzoo.planners.tasks import Land, Mission, Takeoff
+from swarmzoo.planners.tasks import Land, Mission, MoveToPoint, Takeoff, TurnInYaw
+from test_planners_amp import run, setup
 
 
 def _brief(scenario, seed=0):
@@ -144,7 +142,7 @@ def test_deferred_scans_fly_out_first_and_report_points_with_their_scan():
 
 def test_amp_targeted_look_faces_the_start_yaw_then_turns_the_sweep():
     m = Mission(0, (Takeoff(1.3), TurnInYaw(-1.0, 1, 0.0, 2.0), Land()))
-    b, ch, amp, drone = setup(m)
+    _b, _ch, amp, drone = setup(m)
     t = run(amp, drone, 0.0, 20.0, until=lambda: amp.task_index >= 1)
     yaws = []
     t0 = t
