@@ -110,6 +110,9 @@ class GmpPolicy:
         self.amp_params = amp_params or AmpParams()
         self.move_controller_factory = move_controller_factory
         self.sweep_spacing = sweep_spacing
+        if sweep_spacing is not None and self.gmp_params.scan_selection == "coverage":
+            raise ValueError(f"{name}: lawnmower sweeps (sweep_spacing) never scan, so "
+                             f"gmp_params.scan_selection='coverage' cannot apply")
         self.name = name
         self.gmp: GlobalMissionPlanner | None = None
         self.amps: dict[str, AgentMissionPlanner] = {}
@@ -214,13 +217,14 @@ def _gmp(name: str, strategy_cls=None, replan: bool = False, scan_selection: str
         if strategy_cls is not None:
             kw["strategy"] = strategy_cls()
         kw.update(kwargs)
-        # The scan selection is part of what the name means: user params keep it.
+        # The scan selection is part of what the name means: user params left at None get it,
+        # and a different explicit choice is an error, not silently replaced.
         params = kw.get("gmp_params") or GmpParams()
-        if params.scan_selection != scan_selection:
-            if "gmp_params" in kwargs and params.scan_selection != "all":
-                raise ValueError(f"{name}: gmp_params.scan_selection={params.scan_selection!r} "
-                                 f"contradicts the policy, which uses {scan_selection!r}")
+        if params.scan_selection is None:
             params = dataclasses.replace(params, scan_selection=scan_selection)
+        elif params.scan_selection != scan_selection:
+            raise ValueError(f"{name}: gmp_params.scan_selection={params.scan_selection!r} "
+                             f"contradicts the policy, which uses {scan_selection!r}")
         kw["gmp_params"] = params
         return GmpPolicy(seed=seed, **kw)
 

@@ -141,7 +141,9 @@ class _Exec:
                 # A targeted look: face the start yaw first; the turn counts from there.
                 if abs(wrap_angle(t.start_yaw_rad - yaw)) >= p.yaw_tol_rad:
                     return self._hold(obs, self.hold, t.start_yaw_rad), False
-                self.aligned, self.turned, self.last_yaw = True, 0.0, yaw
+                # Count the turn from the start yaw itself, not from where alignment stopped.
+                self.aligned, self.last_yaw = True, yaw
+                self.turned = wrap_angle(yaw - t.start_yaw_rad)
             # Track the unwrapped angle turned so far, so any angle (even > 360°) works.
             self.turned += wrap_angle(yaw - self.last_yaw)
             self.last_yaw = yaw

@@ -27,6 +27,7 @@ from swarmzoo.planners.gmp_plan import (
     Plan,
     arrange_mission_points,
     cluster_mission_zone,
+    defers_scans,
     distribute_mission_points,
     find_target_replan_tasks,
     generate_mission,
@@ -92,6 +93,7 @@ class GlobalMissionPlanner:
         self.lost: set[str] = set()
         self.reported_lost: set[str] = set()
         self.handed_over: dict[str, set[int]] = {a: set() for a in brief.agents}
+        self.full_scan: set[int] = set()  # points that lost their planned fly-through cover
         self.finished: set[str] = set()
         self.target_estimate: tuple[float, float, float] | None = None
         self.finder: str | None = None
@@ -216,6 +218,9 @@ class GlobalMissionPlanner:
         if not lost_ids or not survivors or self.target_estimate is not None:
             return
         self.handed_over[agent].update(lost_ids)
+        # A handed-over point is scanned in full from now on: the legs the plan counted on to
+        # see it (or its neighbourhood) will not be flown.
+        self.full_scan.update(lost_ids)
         pts = self.plan.mission_points
         new = self.strategy.reassign(pts[lost_ids], np.array([self.position[a] for a in survivors]),
                                      [pts[r].reshape(-1, 2) for r in rem_ids], self.ctx)
@@ -226,13 +231,18 @@ class GlobalMissionPlanner:
             if ids == old:
                 continue
             # A handed-over point is scanned: the legs that would have seen it are not flown.
-            handed = set(lost_ids)
-            scan = [True if i in handed else s for i, s in zip(ids, self.plan.scan_items(ids))]
-            tasks = generate_tasks(pts[ids].reshape(-1, 2), ids, self.brief, self.params,
-                                   scan=scan)
+            tasks = self._point_tasks(ids)
             self._assign(a, tasks, now, monitor=True)
             self.log(now, f"{a} re-planned with {len(ids)} points ({len(ids) - len(old)} new)")
         self.replan_cpu_s += time.perf_counter() - t0
+
+    def _point_tasks(self, ids: list[int]) -> list[Task]:
+        """Tasks for a re-planned route over mission points ``ids``, with the plan's scan choice
+        per point (a full scan for every point ever handed over) and its scan deferral."""
+        scan = [True if i in self.full_scan else s for i, s in zip(ids, self.plan.scan_items(ids))]
+        return generate_tasks(self.plan.mission_points[ids].reshape(-1, 2), ids, self.brief,
+                              self.params, scan=scan,
+                              defer_scans=defers_scans(self.brief, self.params))
 
     def take_back_agent(self, agent: str, now: float) -> None:
         """Beyond the paper: ``agent`` was timed out but is heard from again (a false alarm on a
@@ -245,7 +255,6 @@ class GlobalMissionPlanner:
         keep = [p for p in mine if p not in gone]
         if keep == mine or self.target_estimate is not None:
             return
-        tasks = generate_tasks(self.plan.mission_points[keep].reshape(-1, 2), keep, self.brief,
-                               self.params, scan=self.plan.scan_items(keep))
+        tasks = self._point_tasks(keep)
         self._assign(agent, tasks, now, monitor=True)
         self.log(now, f"{agent} keeps {len(keep)} points ({len(mine) - len(keep)} now elsewhere)")

@@ -73,7 +73,9 @@ class GmpParams:
     show_height_m: float = 0.4
     inspect_s: float = 2.0
     cruise_speed_frac: float = 1.0  # the strategies' cost model only (see `route_context`)
-    scan_selection: str = "all"  # "all" (the paper) or "coverage" (`planners.scan_selection`)
+    # "all" (the paper), "coverage" (`planners.scan_selection`), or None: the policy's choice
+    # (the paper's "all" when planning directly).
+    scan_selection: str | None = None
     scan_min_gain_frac: float = 0.15  # "coverage": scan a point that adds this much of its disk
 
     def __post_init__(self) -> None:
@@ -88,7 +90,7 @@ class GmpParams:
                 raise ValueError(f"GmpParams.{name} must be finite and >= 0, got {v!r}")
         if not (self.show_height_m > 0 and math.isfinite(self.show_height_m)):
             raise ValueError(f"GmpParams.show_height_m must be > 0, got {self.show_height_m!r}")
-        if self.scan_selection not in SCAN_SELECTIONS:
+        if self.scan_selection is not None and self.scan_selection not in SCAN_SELECTIONS:
             raise ValueError(f"GmpParams.scan_selection must be one of {SCAN_SELECTIONS}, "
                              f"got {self.scan_selection!r}")
         if not 0 <= self.scan_min_gain_frac <= 1:
@@ -194,9 +196,17 @@ def generate_tasks(route_points: np.ndarray, point_ids: np.ndarray, brief: Missi
     point's id is reported with its scan, so the GMP counts it visited only once scanned.
     """
     pts = np.asarray(route_points, dtype=np.float64).reshape(-1, 2)
-    items = [bool(scan)] * len(pts) if isinstance(scan, (bool, np.bool_)) else list(scan)
-    if len(items) != len(pts) or not all(isinstance(x, (bool, np.bool_, TurnInYaw))
-                                         for x in items):
+    ids = list(np.asarray(point_ids).reshape(-1))
+    if len(ids) != len(pts):
+        raise ValueError(f"generate_tasks: {len(ids)} point ids for {len(pts)} points")
+    if isinstance(scan, (bool, np.bool_)):
+        items = [bool(scan)] * len(pts)
+    elif isinstance(scan, (list, tuple, np.ndarray)):
+        items = list(scan)
+    else:
+        items = None
+    if items is None or len(items) != len(pts) or not all(
+            isinstance(x, (bool, np.bool_, TurnInYaw)) for x in items):
         raise ValueError(f"generate_tasks: scan must be a bool or {len(pts)} items (bool or "
                          f"TurnInYaw), one per point; got {scan!r}")
     items = [bool(x) if isinstance(x, (bool, np.bool_)) else x for x in items]
@@ -207,7 +217,7 @@ def generate_tasks(route_points: np.ndarray, point_ids: np.ndarray, brief: Missi
                                                                 params.scan_dwell_s)
 
     later = []
-    for p, pid, sc in zip(pts, point_ids, items):
+    for p, pid, sc in zip(pts, ids, items):
         xyz = (float(p[0]), float(p[1]), alt)
         if defer_scans and sc is not False:
             tasks.append(MoveToPoint(xyz, -1))
@@ -268,6 +278,12 @@ def route_context(brief: MissionBrief, params: GmpParams, seed: int) -> RouteCon
     """Cost model for strategies: cruise speed, scan time = 360° at max yaw rate + overhead."""
     scan = 2.0 * math.pi / brief.max_yaw_rate_rps + params.scan_steps * (params.scan_dwell_s + 0.3)
     return RouteContext(brief.max_speed_mps * params.cruise_speed_frac, scan, seed)
+
+
+def defers_scans(brief: MissionBrief, params: GmpParams) -> bool:
+    """Scans go on the way back (``generate_tasks(defer_scans=True)``): coverage-selected
+    scans on a search (Find Target)."""
+    return params.scan_selection == "coverage" and brief.mission == "find_target"
 
 
 def select_scan_items(brief: MissionBrief, points: np.ndarray, routes: list[np.ndarray],
@@ -332,8 +348,7 @@ def plan_mission(brief: MissionBrief, strategy: RouteStrategy, rng: np.random.Ge
     for agent, route in zip(brief.agents, routes):
         tasks = generate_tasks(points[route], route, brief, params,
                                scan=[scan[i] for i in route],
-                               defer_scans=params.scan_selection == "coverage"
-                               and brief.mission == "find_target")
+                               defer_scans=defers_scans(brief, params))
         missions[agent] = generate_mission(0, tasks, brief)
     lap("missions", t)
     return Plan(samples, labels, points, routes, missions, time.perf_counter() - t0, tm, scan)

@@ -275,7 +275,7 @@ def select_scans(brief: MissionBrief, points: np.ndarray, routes: list[np.ndarra
         if len(fresh) == 0:
             break
         if n_seen >= target and len(fresh) < min_gain_frac * len(disks[i]):
-            break
+            continue  # past the target, too little gain; it only shrinks, so never again
         scan[i] = True
         fresh_at[i] = fresh
         seen[fresh] = True

@@ -172,6 +172,8 @@ VALIDITY_CASES = [
     ("gmp_minmax", "explore_20x30_clustered"),
     ("auction_minmax", "find_target_20x20_clustered"),
     ("gmp_paper", "find_target_9x10_random_target"),
+    ("auction_minmax_flyby", "find_target_20x20_clustered"),  # the fastest scripted planners
+    ("auction_minmax_flyby", "explore_20x30"),
 ]
 
 

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 from swarmzoo.baselines.registry import make_policy
+from swarmzoo.baselines.scripted import GmpPolicy
 from swarmzoo.envs import uav_swarm_v0
 from swarmzoo.planners.gmp_plan import GmpParams, generate_tasks, plan_mission
 from swarmzoo.planners.paths import PathPlanner
@@ -138,10 +139,17 @@ def test_deferred_scans_fly_out_first_and_report_points_with_their_scan():
         generate_tasks(pts, [7, 8, 9], brief, GmpParams(), scan=[True, False])
     with pytest.raises(ValueError, match="one per point"):
         generate_tasks(pts, [7, 8, 9], brief, GmpParams(), scan=[True, False, "yes"])
+    with pytest.raises(ValueError, match="one per point"):
+        generate_tasks(pts, [7, 8, 9], brief, GmpParams(), scan=None)
+    with pytest.raises(ValueError, match="2 point ids for 3 points"):
+        generate_tasks(pts, [7, 8], brief, GmpParams())
 
 
-def test_amp_targeted_look_faces_the_start_yaw_then_turns_the_sweep():
-    m = Mission(0, (Takeoff(1.3), TurnInYaw(-1.0, 1, 0.0, 2.0), Land()))
+@pytest.mark.parametrize("sweep", [-1.0, 1.0, 0.0, 4.0])
+def test_amp_targeted_look_faces_the_start_yaw_then_turns_the_sweep(sweep):
+    # The drone starts at yaw 0; the look faces 2.0 rad first, then turns `sweep` from there
+    # (the same direction as the alignment for sweep > 0: the tolerances must not add up).
+    m = Mission(0, (Takeoff(1.3), TurnInYaw(sweep, 1, 0.0, 2.0), Land()))
     _b, _ch, amp, drone = setup(m)
     t = run(amp, drone, 0.0, 20.0, until=lambda: amp.task_index >= 1)
     yaws = []
@@ -150,9 +158,18 @@ def test_amp_targeted_look_faces_the_start_yaw_then_turns_the_sweep():
         drone.apply(amp.step(drone.obs(), t))
         yaws.append(drone.yaw)
         t = round(t + 0.1, 6)
+
+    def off(a, b):
+        return abs((a - b + math.pi) % (2 * math.pi) - math.pi)
+
     assert amp.task_index == 2
-    assert min(abs((y - 2.0 + math.pi) % (2 * math.pi) - math.pi) for y in yaws) < 0.13
-    assert abs((yaws[-1] - 1.0 + math.pi) % (2 * math.pi) - math.pi) < 0.13  # 2.0 - 1.0
+    assert min(off(y, 2.0) for y in yaws) < 0.13  # faced the start yaw
+    assert off(yaws[-1], 2.0 + sweep) < 0.13  # ended the sweep from the start yaw
+    # The whole sweep was turned after the start yaw was reached.
+    k = next(i for i, y in enumerate(yaws) if off(y, 2.0) < 0.13)
+    turned = sum((b - a + math.pi) % (2 * math.pi) - math.pi
+                 for a, b in zip(yaws[k:-1], yaws[k + 1:]))
+    assert abs(turned - sweep) < 0.25
     with pytest.raises(ValueError, match="start_yaw_rad"):
         TurnInYaw(1.0, 1, 0.0, math.nan)
 
@@ -164,8 +181,15 @@ def test_gmp_params_and_policy_reject_a_contradictory_scan_selection():
         GmpParams(scan_min_gain_frac=-0.1)
     with pytest.raises(ValueError, match="contradicts"):
         make_policy("gmp_paper", seed=0, gmp_params=GmpParams(scan_selection="coverage"))
+    with pytest.raises(ValueError, match="contradicts"):
+        make_policy("auction_minmax_flyby", seed=0, gmp_params=GmpParams(scan_selection="all"))
     pol = make_policy("auction_minmax_flyby", seed=0, gmp_params=GmpParams(inspect_s=1.0))
     assert pol.gmp_params.scan_selection == "coverage" and pol.gmp_params.inspect_s == 1.0
+    assert make_policy("gmp_paper", seed=0).gmp_params.scan_selection == "all"
+    with pytest.raises(ValueError, match="contradicts"):
+        make_policy("lawnmower", seed=0, gmp_params=GmpParams(scan_selection="coverage"))
+    with pytest.raises(ValueError, match="never scan"):
+        GmpPolicy(sweep_spacing=3.5, gmp_params=GmpParams(scan_selection="coverage"))
 
 
 def _episode(name, scenario, seed):
@@ -193,3 +217,52 @@ def test_flyby_finds_the_target_and_is_deterministic():
     a, _ = _episode("auction_minmax_flyby", "find_target_20x20_clustered", 5)
     b, _ = _episode("auction_minmax_flyby", "find_target_20x20_clustered", 5)
     assert a["success"] and a == b
+
+
+def _scans_after_moves(mission):
+    """{point id: the task after its MoveToPoint} for the points a mission reports."""
+    out = {}
+    for i, t in enumerate(mission.tasks):
+        if isinstance(t, MoveToPoint) and t.point_id >= 0:
+            out[t.point_id] = mission.tasks[i + 1] if i + 1 < len(mission) else None
+    return out
+
+
+@pytest.mark.parametrize("scenario", ["explore_20x30", "find_target_20x20"])
+def test_handed_over_points_keep_a_full_scan_through_later_replans(scenario):
+    from swarmzoo.planners.comms import Channel
+    from swarmzoo.planners.gmp import GlobalMissionPlanner
+
+    brief = _brief(scenario, seed=3)
+    ch = Channel(0.0, 0.0, np.random.default_rng(0))
+    gmp = GlobalMissionPlanner(brief, ch, AuctionMinMaxStrategy(), seed=3,
+                               params=GmpParams(scan_selection="coverage"),
+                               replan_lost_agents=True)
+    agents = list(brief.agents)
+    handed = set()
+    for k, lost in enumerate(agents[-2:]):
+        before = {p for a in agents if a not in gmp.lost and a != lost
+                  for p in gmp.assigned[a].point_ids()}
+        gmp.replan_lost_agent(lost, float(k + 1), "test")
+        handed |= {p for a in agents if a not in gmp.lost
+                   for p in gmp.assigned[a].point_ids()} - before
+    assert handed and handed <= gmp.full_scan
+    for a in agents:
+        if a in gmp.lost:
+            continue
+        mission = gmp.assigned[a]
+        after = _scans_after_moves(mission)
+        for p in handed & set(after):
+            t = after[p]
+            assert isinstance(t, TurnInYaw) and t.start_yaw_rad is None
+            assert t.angle_rad == pytest.approx(2 * math.pi)
+        if scenario == "find_target_20x20" and mission.mission_id > 0:
+            # Re-planned search missions still fly out first and scan on the way back.
+            kinds = [type(t).__name__ for t in mission.tasks]
+            if "TurnInYaw" in kinds:
+                first_turn = kinds.index("TurnInYaw")
+                # (the task just before the first turn is the way back's first point)
+                outbound = [t for t in mission.tasks[:first_turn - 1]
+                            if isinstance(t, MoveToPoint)]
+                assert all(t.point_id == -1 or t.point_id not in gmp.full_scan
+                           for t in outbound)
