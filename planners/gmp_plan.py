@@ -212,6 +212,7 @@ def generate_tasks(route_points: np.ndarray, point_ids: np.ndarray, brief: Missi
     items = [bool(x) if isinstance(x, (bool, np.bool_)) else x for x in items]
     alt = brief.cruise_altitude_m
     tasks: list[Task] = [Takeoff(alt), Hover(params.hover_s)] if takeoff else []
+
     def scan_task(sc) -> Task:
         return sc if isinstance(sc, TurnInYaw) else TurnInYaw(2.0 * math.pi, params.scan_steps,
                                                                 params.scan_dwell_s)

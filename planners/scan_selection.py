@@ -17,8 +17,10 @@ built from the brief: the camera sector, its detection range and obstacle occlus
 
 It then picks scans greedily (lazy greedy on the marginal gain, which only shrinks as scans are
 chosen, so the lazy evaluation is exact): the scan that adds the most unseen free cells first,
-while the predicted coverage is below ``coverage_target`` or the best remaining scan still adds
-at least ``min_gain_frac`` of its own disk. Every other point is flown through without turning.
+every scan while the predicted coverage is below ``coverage_target``, and past it only the scans
+that still add at least ``min_gain_frac`` of their own disk. Every other point is flown through
+without turning. `best_look` then shrinks each chosen scan to the shortest yaw sweep that sees
+the cells it was chosen for (which leaves the predicted coverage unchanged).
 
 What the prediction ignores, and why a margin is kept: the drone's yaw lags behind a turn of the
 path (rate limited, which in fact adds side views), the flight controller separates from
