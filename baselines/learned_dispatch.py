@@ -19,7 +19,8 @@ decides whether to scan at the point or only fly through it.
   reported drone position (its camera sweeps ahead while flying) or within 0.9 x the camera's
   detection range of a scanned point count as seen.
 * **End**: a drone with nothing left lands (Explore) or flies home and lands (Find Target);
-  `stop_search` (Explore, coverage goal reached) lands everyone; on a detection the base GMP's
+  `stop_search` (Explore, the estimate reached the coverage goal plus `STOP_MARGIN`) lands
+  everyone; on a detection the base GMP's
   Find Target re-plan sends everyone home.
 """
 
@@ -44,6 +45,8 @@ from swarmzoo.planners.tasks import (
 )
 
 _CELL_M, _FLY_R_M, _SCAN_R_FRAC = 1.0, 2.0, 0.9
+#: Explore stops once the estimated coverage reaches the goal plus this (the estimate is coarse).
+STOP_MARGIN = 0.0
 
 
 class _Tap:
@@ -89,12 +92,16 @@ class DispatchGmp(GlobalMissionPlanner):
         self.flown: set[int] = set()
         self.reopened = False
         self.search_over = False
-        self.coverage = 0.0
+        self.coverage = 0.0  # the GMP's own estimate (`estimated_coverage`), not the env's
         self.decisions = 0
         W, H = brief.zone_size
         xs, ys = np.arange(_CELL_M / 2, W, _CELL_M), np.arange(_CELL_M / 2, H, _CELL_M)
         self.cells = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
         self.seen = np.zeros(len(self.cells), dtype=bool)
+        obs = brief.obstacles
+        d2 = ((self.cells[:, None, :] - obs[None, :, :2]) ** 2).sum(-1) if len(obs) else None
+        self.free_cells = (np.ones(len(self.cells), dtype=bool) if d2 is None
+                           else (d2 > obs[None, :, 2] ** 2).all(axis=1))
         self.scan_r = _SCAN_R_FRAC * brief.camera.detection_range_m
 
     # --- monitoring -------------------------------------------------------------------------
@@ -131,6 +138,11 @@ class DispatchGmp(GlobalMissionPlanner):
 
     def _mark(self, xy: np.ndarray, r: float) -> None:
         self.seen |= np.sum((self.cells - xy) ** 2, axis=1) <= r * r
+
+    def estimated_coverage(self) -> float:
+        """Fraction of the free 1 m cells the GMP estimates seen (from its messages only)."""
+        n = int(self.free_cells.sum())
+        return float(np.count_nonzero(self.seen & self.free_cells)) / n if n else 0.0
 
     def unseen_near(self, xy: np.ndarray) -> float:
         """Fraction of grid cells within the scan radius of ``xy`` not yet (estimated) seen."""

@@ -5,9 +5,10 @@ hands them out one at a time; this module holds what the chooser sees and the po
 `ReassignTeam` is the machinery both the policy and the training env
 (``swarmzoo.training.reassign_env``) drive: the dispatching GMP, one AMP per drone with the
 scripted flight controller, and the channel (latency and loss from the brief), exactly as
-``gmp_paper``'s. Explore ends as soon as the team coverage in the drones' own observations
-reaches the coverage goal (everyone lands where it is): the env's success criterion, which the
-paper's "visit every point" plan does not use.
+``gmp_paper``'s. Explore ends as soon as the GMP's own coverage estimate (built only from what it
+hears on the channel: reported positions and completed scans, `DispatchGmp.estimated_coverage`)
+reaches the coverage goal plus a margin (everyone lands where it is). The env's ground-truth
+coverage is not observed (``uav_swarm_v1``); v0's policy read it.
 
 **Decision** (action ``i`` of ``N_ACTIONS = 2 * N_CANDIDATES``): candidate ``i % N_CANDIDATES``
 of the deciding drone's nearest free points, with a 360° scan if ``i < N_CANDIDATES`` or as a
@@ -30,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from swarmzoo.baselines.learned_dispatch import DispatchGmp
+from swarmzoo.baselines.learned_dispatch import STOP_MARGIN, DispatchGmp
 from swarmzoo.baselines.protocol import action_dim
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.planners.amp import STOPPED, AgentMissionPlanner, AmpParams
@@ -110,6 +111,14 @@ def value_greedy(f: np.ndarray, mask: np.ndarray, d0: float = 0.1,
     return r if (c[r, 8] > scan_above or not mask[r + N_CANDIDATES]) else r + N_CANDIDATES
 
 
+def teacher_choice(f: np.ndarray, mask: np.ndarray) -> int:
+    """The scripted teacher of ``learned_reassign`` (its imitation warm start, and the registered
+    ``learned_reassign_teacher``): the point with the most estimated unseen area per metre
+    (`value_greedy`); on Explore scanned where more than 85% of its surroundings is unseen, on
+    Find Target always flown through (until flown points are re-opened)."""
+    return value_greedy(f, mask, scan_above=0.85 if f[6] > 0.5 else 2.0)
+
+
 class ReassignTeam:
     """`DispatchGmp` + one AMP per agent + the channel: the machinery both the policy and the
     training env drive. ``begin_step`` handles lost agents and GMP messages; ``pending`` lists
@@ -136,18 +145,17 @@ class ReassignTeam:
             if amp.state == STOPPED:
                 continue
             gone = a not in observations
-            ev = (infos.get(a) or {}).get("events", ()) if not gone else ()
+            ev = (infos.get(a) or {}) if not gone else {}
             if not gone and (layout.flight_state(observations[a]) in ("failed", "crashed")
-                             or "failed" in ev or "crashed" in ev):
+                             or ev.get("failed") or ev.get("crashed")):
                 self.channel.send(AgentLost(a, GMP_ADDRESS, now, a), now)
                 gone = True
             if gone:
                 amp.stop(now)
-        cov = [float(layout.get(o, "progress")[1]) for o in observations.values()]
-        self.gmp.coverage = max(cov) if cov else self.gmp.coverage
         self.gmp.step(now)
+        self.gmp.coverage = self.gmp.estimated_coverage()
         if (self.brief.mission == "explore" and not self.gmp.search_over
-                and self.gmp.coverage >= self.brief.coverage_goal):
+                and self.gmp.coverage >= min(1.0, self.brief.coverage_goal + STOP_MARGIN)):
             self.gmp.stop_search(now)
 
     def pending(self) -> list[str]:
@@ -189,6 +197,8 @@ class LearnedReassignPolicy:
             self._choose: Chooser = lambda f, m: 0
         elif chooser == "value":
             self._choose = value_greedy
+        elif chooser == "teacher":
+            self._choose = teacher_choice
         elif chooser == "noscan":
             self._choose = lambda f, m: N_CANDIDATES if m[N_CANDIDATES] else 0
         elif chooser == "learned":
@@ -201,7 +211,8 @@ class LearnedReassignPolicy:
         elif callable(chooser):
             self._choose = chooser
         else:
-            raise ValueError(f"chooser: {chooser!r}; allowed 'learned', 'greedy' or a callable")
+            raise ValueError(f"chooser: {chooser!r}; allowed 'learned', 'greedy', 'value', "
+                             f"'teacher', 'noscan' or a callable")
         self.team: ReassignTeam | None = None
 
     def reset(self, brief: MissionBrief, observations: dict, infos: dict) -> None:
@@ -227,3 +238,13 @@ class LearnedReassignPolicy:
                 "mission_points": g.plan.mission_points, "routes": g.plan.routes,
                 "events": events, "visited": sorted(g.scanned | g.flown), "lost": sorted(g.lost),
                 "claims": dict(g.claims), "plan_cpu_ms": 1000.0 * g.plan.cpu_s}
+
+
+def make_learned_reassign_teacher(seed: int = 0, **kwargs: Any) -> LearnedReassignPolicy:
+    """``learned_reassign_teacher``: `ReassignTeam` driven by `teacher_choice` (no torch)."""
+    unknown = sorted(set(kwargs) - {"gmp_params", "amp_params"})
+    if unknown:
+        raise TypeError(f"learned_reassign_teacher: unknown keyword arguments {unknown}; "
+                        f"allowed: ['seed', 'gmp_params', 'amp_params']")
+    return LearnedReassignPolicy(seed=seed, chooser="teacher", name="learned_reassign_teacher",
+                                 **kwargs)

@@ -161,9 +161,9 @@ class GmpPolicy:
             if amp.state == STOPPED:
                 continue
             gone = a not in observations
-            ev = (infos.get(a) or {}).get("events", ()) if not gone else ()
+            ev = (infos.get(a) or {}) if not gone else {}
             if not gone and (layout.flight_state(observations[a]) in ("failed", "crashed")
-                             or "failed" in ev or "crashed" in ev):
+                             or ev.get("failed") or ev.get("crashed")):
                 self.channel.send(AgentLost(a, GMP_ADDRESS, now, a), now)  # last report
                 gone = True
             if gone:

@@ -17,15 +17,20 @@ __all__ = [
     "ScenarioConfig",
     "list_scenarios",
     "load_scenario",
-    "uav_swarm_v0",
+    "uav_swarm_v1",
 ]
 
 
 def __getattr__(name: str):
-    # `uav_swarm_v0` pulls in pymunk and pettingzoo; load it on first use so that planners
+    # `uav_swarm_v1` pulls in pymunk and pettingzoo; load it on first use so that planners
     # importing `swarmzoo.envs.brief` stay light.
-    if name == "uav_swarm_v0":
+    if name == "uav_swarm_v1":
         import importlib
 
-        return importlib.import_module("swarmzoo.envs.uav_swarm_v0")
+        return importlib.import_module("swarmzoo.envs.uav_swarm_v1")
+    if name == "uav_swarm_v0":
+        raise AttributeError(
+            "uav_swarm_v0 was replaced by uav_swarm_v1 (onboard-only observations, a success "
+            "rule that fails the mission when a drone crashes, numeric infos, state()); use "
+            "swarmzoo.envs.uav_swarm_v1 (its docstring's version history lists the changes)")
     raise AttributeError(f"module 'swarmzoo.envs' has no attribute {name!r}")

@@ -3,7 +3,8 @@
 The brief is the only description of the world that planners and policies receive at reset
 (DESIGN.md, "Contracts"). It carries the mission zone, the takeoff points, the *known* obstacle
 map (the paper's obstacles carry visual markers and are mapped), the flight envelope and the
-camera model. It never carries the target's position.
+camera model. It never carries the target's position, the scenario's id or name, or the seed
+(v0 carried ``scenario_id``, from which a registered scenario's fixed target followed).
 """
 
 from __future__ import annotations
@@ -53,6 +54,27 @@ class CameraModel:
         return self.focal_px * self.marker_size_m / self.min_marker_px
 
 
+#: Tracking allowance of the K rule: scans are planned with the camera range less this much.
+SCAN_MARGIN_M = 0.25
+
+
+def default_mission_points(zone: tuple[float, float], obstacles: np.ndarray,
+                           detection_range_m: float) -> int:
+    """The default number of mission points K for a zone: ``ceil(free area / a)``.
+
+    A 360° scan at a mission point sees a disc of radius ``r = detection_range - SCAN_MARGIN_M``
+    (the margin allows for tracking error). Discs of radius ``r`` on a square grid cover the plane
+    when the grid spacing is ``r * sqrt(2)``, so each point accounts for ``a = 2 r²`` of free
+    area (15.7 m² for the AR.Drone 2.0's 3.05 m range: the ~16 m² per point of the Table I
+    scenario files). Free area = zone area less the obstacles' discs.
+    """
+    W, H = float(zone[0]), float(zone[1])
+    obs = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+    free = max(W * H - float(np.sum(math.pi * obs[:, 2] ** 2)), 0.0)
+    r = max(float(detection_range_m) - SCAN_MARGIN_M, 0.5)
+    return max(1, math.ceil(free / (2.0 * r * r)))
+
+
 @dataclass(frozen=True)
 class CommsConfig:
     """The simulated GMP <-> AMP network: one-way latency and independent message loss."""
@@ -82,12 +104,12 @@ class MissionBrief:
         max_accel_mps2: horizontal acceleration limit of the velocity tracker.
         home_radius_m: how close to its takeoff point a drone must land to count as home.
         coverage_goal: fraction of free area the camera must see for Explore to succeed.
-        n_mission_points: the scenario's suggested number of mission points K for k-means.
+        n_mission_points: the scenario's suggested number of mission points K for k-means (its
+            file's value, else `default_mission_points`).
         obs_layout: the named layout of each agent's observation vector.
         mode: ``"2.5d"`` (take-off and landing) or ``"2d"`` (fixed altitude).
         comms: latency and loss of the GMP <-> AMP channel in this scenario.
         lidar_range_m: maximum lidar range.
-        scenario_id: id of the scenario that produced the brief.
     """
 
     mission: str
@@ -111,7 +133,6 @@ class MissionBrief:
     mode: str = "2.5d"
     comms: CommsConfig = field(default_factory=CommsConfig)
     lidar_range_m: float = 4.0
-    scenario_id: str = ""
 
     def __post_init__(self) -> None:
         if self.mission not in MISSIONS:

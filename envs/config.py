@@ -210,7 +210,8 @@ class ScenarioConfig:
         layout_seed: seed of the obstacle layout; None = drawn from the reset seed.
         takeoff_layout: ``"edge"``, ``"clustered"`` or an explicit list of ``(x, y)``.
         target: ``(x, y, z)``, ``"random"`` (drawn free at reset) or None (no target).
-        n_mission_points: suggested K for the planners' k-means.
+        n_mission_points: suggested K for the planners' k-means; None (the default) = the
+            rule of `swarmzoo.envs.brief.default_mission_points` (free area / scan spacing²).
         cruise_altitude: mission altitude (m).
         max_steps: step limit (truncation).
         coverage_goal: Explore succeeds at this fraction of free area seen.
@@ -231,7 +232,7 @@ class ScenarioConfig:
     layout_seed: int | None = None
     takeoff_layout: str | tuple[tuple[float, float], ...] = "edge"
     target: tuple[float, float, float] | str | None = None
-    n_mission_points: int = 8
+    n_mission_points: int | None = None
     cruise_altitude: float = 1.3
     max_steps: int = 3000
     coverage_goal: float = 0.95
@@ -255,10 +256,12 @@ class ScenarioConfig:
         object.__setattr__(self, "zone", (float(z[0]), float(z[1])))
         for name in ("n_agents", "n_obstacles", "n_mission_points", "max_steps"):
             v = getattr(self, name)
+            if name == "n_mission_points" and v is None:
+                continue
             _check(isinstance(v, int) and not isinstance(v, bool), name, f"must be an int, got {v!r}")
         _check(self.n_agents >= 1, "n_agents", f"must be >= 1, got {self.n_agents}")
         _check(self.n_obstacles >= 0, "n_obstacles", f"must be >= 0, got {self.n_obstacles}")
-        _check(self.n_mission_points >= 1, "n_mission_points",
+        _check(self.n_mission_points is None or self.n_mission_points >= 1, "n_mission_points",
                f"must be >= 1, got {self.n_mission_points}")
         _check(self.max_steps >= 1, "max_steps", f"must be >= 1, got {self.max_steps}")
         _check(_finite(self.obstacle_radius) and self.obstacle_radius > 0, "obstacle_radius",

@@ -18,9 +18,14 @@ name               size   meaning
                           sorted by distance, zero-padded when fewer teammates are alive
 ``target``         4      visible (0/1), dx, dy, dz (m, relative) of the target when the
                           camera sees it this step, zeros otherwise
-``progress``       3      elapsed time fraction (t / step limit), team coverage fraction,
-                          target found by anyone so far (0/1)
+``elapsed``        1      time since the mission started (s): the drone's own clock
 =================  =====  ===========================================================
+
+Every field is an *onboard* quantity (DESIGN.md, "Contracts"): what the drone's own state
+estimator, lidar, proximity sensor, camera and clock give it. Team knowledge (coverage so far,
+whether someone found the target) is not observed; it travels through the planners' lossy
+channel. (``uav_swarm_v0`` had a ``progress`` field holding the env's ground-truth team coverage
+and "target found by anyone": judge state, removed in v1.)
 """
 
 from __future__ import annotations
@@ -55,7 +60,7 @@ class ObsLayout:
             ("lidar", self.n_lidar_rays),
             ("teammates", 4 * self.n_teammates),
             ("target", 4),
-            ("progress", 3),
+            ("elapsed", 1),
         ]
         slices: dict[str, slice] = {}
         start = 0

@@ -1,14 +1,17 @@
-"""Mission judgement and per-step rewards of `uav_swarm_v0`.
+"""Mission judgement and per-step rewards of `uav_swarm_v1`.
 
 Success (terminates all agents), judged without knowing any planner's mission points:
 
-* Find Target: the target has been detected by someone and every surviving agent is landed
-  within ``home_radius`` of its takeoff point;
-* Explore: camera coverage of the free area >= ``coverage_goal`` and every surviving agent is
-  landed (anywhere).
+* Find Target: the target has been detected by someone and every drone is landed within
+  ``home_radius`` of its takeoff point;
+* Explore: camera coverage of the free area >= ``coverage_goal`` and every drone is landed
+  (anywhere).
 
-In 2D mode (no landing) "landed" reads "parked": flying with horizontal speed <= ``land_speed``.
-Success needs at least one surviving agent.
+"Every drone" excuses only drones taken out by an injected fault (the ``failure`` scenarios'
+``faults``): a drone crashed by a collision is lost to the policy, and the mission cannot succeed
+any more (v0 checked only the surviving drones, so crashing a drone counted as success). In 2D
+mode (no landing) "landed" reads "parked": flying with horizontal speed <= ``land_speed``.
+Success needs at least one drone that did not fail.
 
 Rewards (weights: `swarmzoo.envs.config.RewardWeights`).
 
@@ -40,7 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 from swarmzoo.envs.config import RewardWeights
-from swarmzoo.envs.world import FLYING, LANDED, World
+from swarmzoo.envs.world import CRASHED, FAILED, FLYING, LANDED, World
 
 
 def goal_met(mission: str, target_found: bool, coverage: float, coverage_goal: float) -> bool:
@@ -64,16 +67,22 @@ def at_home(pos: np.ndarray, takeoff: np.ndarray, home_radius: float) -> np.ndar
 
 def success(world: World, mission: str, mode_2d: bool, takeoff: np.ndarray,
             home_radius: float) -> bool:
-    """Every surviving agent parked (at home for Find Target); call once the goal is met."""
+    """No drone crashed, and every drone not failed by a fault parked (at home for Find Target).
+
+    Call once the goal is met.
+    """
     if not mode_2d and world.n_landed == 0:
         return False
-    alive = world.state <= FLYING
-    if not alive.any():
+    state = world.state
+    if np.count_nonzero(state == CRASHED):
+        return False
+    must = state != FAILED
+    if not must.any():
         return False
     ok = parked(world, mode_2d)
     if mission == "find_target":
         ok &= at_home(world.pos, takeoff, home_radius)
-    return bool(ok[alive].all())
+    return bool(ok[must].all())
 
 
 def step_rewards(w: RewardWeights, new_coverage_frac: float, first_detection: bool,

@@ -1,4 +1,4 @@
-"""The PettingZoo parallel env of swarmzoo (`swarmzoo.envs.uav_swarm_v0`)."""
+"""The PettingZoo parallel env of swarmzoo (`swarmzoo.envs.uav_swarm_v1`)."""
 
 from __future__ import annotations
 
@@ -10,19 +10,43 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from swarmzoo.envs import layout as layout_mod
 from swarmzoo.envs import rewards as mission
-from swarmzoo.envs.brief import CommsConfig, MissionBrief
+from swarmzoo.envs.brief import CommsConfig, MissionBrief, default_mission_points
 from swarmzoo.envs.config import ScenarioConfig
+from swarmzoo.envs.events import EVENT_NAMES
 from swarmzoo.envs.observation_layout import FLIGHT_STATES, ObsLayout
 from swarmzoo.envs.rewards import step_rewards
 from swarmzoo.envs.scenario_registry import load_scenario
 from swarmzoo.envs.sensors import SensorSuite
-from swarmzoo.envs.world import CRASHED, FLYING, STATE_NAMES, World
+from swarmzoo.envs.world import CRASHED, FAILED, FLYING, STATE_NAMES, World
 
 _ONE_HOT = np.eye(len(FLIGHT_STATES))
+_NO_EVENTS = dict.fromkeys(EVENT_NAMES, 0)
+#: Global-state entries per drone: pos(3), yaw(1), vel(3), flight_state one-hot(4).
+_STATE_PER_DRONE = 11
+
+
+def state_layout(n_agents: int) -> dict[str, slice]:
+    """Named slices of the global state vector of an ``n_agents`` swarm (`UavSwarmEnv.state`).
+
+    ``drones`` is ``n_agents`` rows of pos(3), yaw(1), vel(3), flight_state(4), flattened.
+    """
+    d = n_agents * _STATE_PER_DRONE
+    out = {"drones": slice(0, d), "elapsed_frac": slice(d, d + 1), "coverage": slice(d + 1, d + 2),
+           "target_found": slice(d + 2, d + 3), "target_present": slice(d + 3, d + 4),
+           "target_xyz": slice(d + 4, d + 7)}
+    return _StateLayout(out, d + 7)
+
+
+class _StateLayout(dict):
+    """A dict of named slices with the vector's ``size``."""
+
+    def __init__(self, slices: dict[str, slice], size: int) -> None:
+        super().__init__(slices)
+        self.size = size
 
 
 class UavSwarmEnv(ParallelEnv):
-    """UAV swarm mission env (PettingZoo ``ParallelEnv``), ``uav_swarm_v0``.
+    """UAV swarm mission env (PettingZoo ``ParallelEnv``), ``uav_swarm_v1``.
 
     A swarm of Parrot AR.Drone 2.0-like quadrotors flies a rectangular zone ``[0, W] x [0, H]``
     with vertical cylindrical obstacles, on a *Find Target* or *Explore* mission (Sampedro et
@@ -49,15 +73,24 @@ class UavSwarmEnv(ParallelEnv):
     commanded vz > 0 and ignores the other components; a flying drone lands when it reaches
     z = 0 with horizontal speed <= ``land_speed`` (0.2 m/s).
 
-    **Observation space**: ``Box(float32)`` per agent, layout `ObsLayout` (``env.obs_layout``,
-    also ``brief.obs_layout``): pos(3), yaw(1), vel(3), yaw_rate(1), flight_state one-hot(4:
-    landed, flying, crashed, failed), lidar(16 ranges, m, against obstacles, walls and flying
-    drones), teammates(4 x 3: dx, dy, dz, valid of the nearest alive (landed or flying) drones),
-    target(4: visible, dx, dy, dz), progress(3: t/max_steps, team coverage, target found).
-    SI units, world frame. Bounds: pos in ``[0, W] x [0, H] x [0, max_altitude]`` (the largest
-    drawable zone for ``random``), yaw in [-pi, pi], vel within 2 x ``max_speed`` / ``max_vz``,
-    lidar in ``[0, lidar_range]``, relative offsets within the zone's extent, flags and
-    fractions in [0, 1]; values are clipped to them. Drones start landed on their takeoff
+    **Observation space**: ``Box(float32)`` per agent of *onboard* quantities only, layout
+    `ObsLayout` (``env.obs_layout``, also ``brief.obs_layout``): pos(3), yaw(1), vel(3),
+    yaw_rate(1), flight_state one-hot(4: landed, flying, crashed, failed), lidar(16 ranges, m,
+    against obstacles, walls and flying drones), teammates(4 x 3: dx, dy, dz, valid of the
+    nearest alive (landed or flying) drones: a proximity sensor), target(4: visible, dx, dy, dz:
+    what the camera sees this step), elapsed(1: s since the start, the drone's clock). SI
+    units, world frame. Team knowledge (coverage, who found the target) is not observed: it
+    travels through the planners' channel. Bounds: pos in ``[0, W] x [0, H] x [0,
+    max_altitude]`` (the largest drawable zone for ``random``), yaw in [-pi, pi], vel within
+    2 x ``max_speed`` / ``max_vz``, lidar in ``[0, lidar_range]``, relative offsets within the
+    zone's extent, flags in [0, 1], elapsed in ``[0, max_steps * dt]``; values are clipped to
+    them.
+
+    **Global state** (``state()``, ``state_space``; for centralised training only, e.g. a MAPPO
+    critic, never for a policy acting in evaluation): per drone (all ``possible_agents``, in
+    order) pos(3), yaw(1), vel(3), flight_state one-hot(4); then elapsed fraction
+    ``t / (max_steps dt)``, team coverage fraction, target found (0/1), target present (0/1),
+    target x, y, z (zeros without a target). Layout: `state_layout`. Drones start landed on their takeoff
     points facing +y (yaw pi/2); in 2D mode flying at ``cruise_altitude``.
 
     **Rewards** (`swarmzoo.envs.rewards`, weights ``rewards=RewardWeights(...)``): team term
@@ -65,21 +98,26 @@ class UavSwarmEnv(ParallelEnv):
     ``+1`` landing where the mission wants it after the goal, ``-1`` per collision, ``-5`` on a
     crash, ``-0.01`` per step. Only agents live at the start of the step are rewarded.
 
-    **Success** (terminates all): Find Target = target detected by someone and every surviving
-    agent landed within ``home_radius`` of its takeoff point; Explore = coverage of the free area
-    >= ``coverage_goal`` and every surviving agent landed. In 2D mode (no landing) "landed" reads
-    "stopped": horizontal speed <= ``land_speed``. Needs at least one surviving agent.
+    **Success** (terminates all): Find Target = target detected by someone and every drone
+    landed within ``home_radius`` of its takeoff point; Explore = coverage of the free area
+    >= ``coverage_goal`` and every drone landed. Only drones taken out by an injected fault
+    (``faults``) are excused; a drone crashed by a collision fails the mission (the episode runs
+    on to the step limit, without success). In 2D mode (no landing) "landed" reads "stopped":
+    horizontal speed <= ``land_speed``.
 
     **Collisions** (``collision_mode``): ``"crash"`` (default) — any contact with an obstacle,
     a wall or another drone at overlapping altitude (|dz| < 0.4 m) crashes the drone(s);
     ``"penalty"`` — counted and penalised, the drone keeps flying.
 
-    **Infos** per agent: ``events`` (this step, from took_off, landed, collision, crashed,
-    failed, target_detected -- the first step this agent sees the target), ``flight_state``,
-    ``path_length_m``, ``collisions`` and ``metrics`` (team: time_s, coverage, target_found,
-    time_to_find_s (nan if not found), success, collisions, path_length_m). After reset: ``env.brief`` (`MissionBrief`) and
-    ``env.obs_layout``; ``env.episode_metrics()``; ``env.snapshot()`` (privileged state for
-    metrics and rendering only).
+    **Infos** per live agent: this step's events only, as ints (`swarmzoo.envs.events`):
+    ``took_off``, ``landed``, ``collision`` (contacts), ``crashed``, ``failed`` (injected
+    fault), ``target_detected`` (the first step this agent sees the target). The same keys
+    every step. On the step the episode ends each info also holds ``episode``: the numeric
+    team metrics of `episode_metrics` (``time_to_find_s`` absent if never found). After reset:
+    ``env.brief`` (`MissionBrief`; no scenario id, target or seed) and ``env.obs_layout``;
+    ``env.episode_metrics()`` (time_s, coverage, target_found, time_to_find_s, success,
+    collisions, path_length_m, drones_lost, drones_crashed, drones_failed,
+    path_length_per_agent); ``env.snapshot()`` (privileged state for metrics and rendering).
 
     **Seeding**: ``reset(seed=s)`` (``s`` an int >= 0, else ValueError) seeds the env's one
     ``np.random.Generator`` (obstacle layout unless the scenario fixes ``layout_seed``, random
@@ -91,10 +129,20 @@ class UavSwarmEnv(ParallelEnv):
     **Performance**: one pymunk world (4 substeps per step), every sensor batched over drones
     in numpy; ``python -m swarmzoo.eval.bench_env`` measures env- and agent-steps/s.
 
-    **Version history**: v0 — first release.
+    **Version history**:
+
+    * v1 — benchmark integrity. Success needs every drone not failed by an injected fault
+      landed (at home for Find Target): a crashed drone fails the mission. Observations hold
+      onboard quantities only: the ``progress`` field (ground-truth team coverage and "target
+      found by anyone") became ``elapsed`` (s). Infos hold numeric per-step events only (no
+      ``metrics``, no strings, no NaN); episode metrics add ``drones_lost`` /
+      ``drones_crashed`` / ``drones_failed``. The brief lost ``scenario_id``. ``state()`` /
+      ``state_space`` added for centralised training. ``n_mission_points`` defaults to a rule
+      from the free area and the camera range instead of 8.
+    * v0 — first release.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"name": "uav_swarm_v0", "render_modes": ["rgb_array"],
+    metadata: ClassVar[dict[str, Any]] = {"name": "uav_swarm_v1", "render_modes": ["rgb_array"],
                                           "render_fps": 10, "is_parallelizable": True}
 
     def __init__(self, scenario: str | ScenarioConfig = "explore_20x30",
@@ -112,6 +160,8 @@ class UavSwarmEnv(ParallelEnv):
         self.obs_layout = ObsLayout(ph.lidar_rays, ph.n_teammates)
         self._act_dim = 3 if ph.mode == "2d" else 4
         self._obs_space, self._low, self._high = self._make_obs_space()
+        self.state_layout = state_layout(n)
+        self.state_space = self._make_state_space()
         self._act_space = spaces.Box(-1.0, 1.0, (self._act_dim,), dtype=np.float32)
         self._rng: np.random.Generator | None = None
         self._sensor_key: tuple | None = None
@@ -143,8 +193,24 @@ class UavSwarmEnv(ParallelEnv):
         put("lidar", [0], [ph.lidar_range])
         put("teammates", [-W, -H, -zmax, 0], [W, H, zmax, 1])
         put("target", [0, -W, -H, -zmax], [1, W, H, zmax])
-        put("progress", [0], [1])
+        put("elapsed", [0], [cfg.max_steps * ph.dt])
         return spaces.Box(lo, hi, dtype=np.float32), lo, hi
+
+    def _make_state_space(self) -> spaces.Box:
+        lo_o, hi_o = self._low, self._high
+        L, S = self.obs_layout, self.state_layout
+        lo = np.zeros(S.size, dtype=np.float32)
+        hi = np.ones(S.size, dtype=np.float32)
+        per = [(name, L.slices[name]) for name in ("pos", "yaw", "vel", "flight_state")]
+        for i in range(self.n):
+            j = i * _STATE_PER_DRONE
+            for _, sl in per:
+                k = sl.stop - sl.start
+                lo[j:j + k], hi[j:j + k] = lo_o[sl], hi_o[sl]
+                j += k
+        t = S["target_xyz"]
+        lo[t], hi[t] = lo_o[L.slices["pos"]], hi_o[L.slices["pos"]]
+        return spaces.Box(lo, hi, dtype=np.float32)
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self._obs_space
@@ -180,8 +246,8 @@ class UavSwarmEnv(ParallelEnv):
         self._target = lay.target
         self._faults = self._draw_faults(rng)
         k = cfg.n_mission_points
-        if cfg.random is not None:  # K rescaled to the drawn zone (16 m^2 per mission point)
-            k = max(1, round(lay.zone[0] * lay.zone[1] / 16.0))
+        if k is None or cfg.random is not None:  # the rule, on the drawn zone for ``random``
+            k = default_mission_points(lay.zone, lay.obstacles, ph.camera.detection_range_m)
         self.brief = MissionBrief(
             mission=cfg.mission, zone_size=lay.zone, agents=tuple(self.possible_agents),
             takeoff_points=lay.takeoff, obstacles=lay.obstacles,
@@ -191,7 +257,7 @@ class UavSwarmEnv(ParallelEnv):
             home_radius_m=cfg.home_radius, coverage_goal=cfg.coverage_goal, n_mission_points=k,
             obs_layout=self.obs_layout, mode=ph.mode,
             comms=CommsConfig(cfg.comms_latency_s, cfg.comms_loss_prob),
-            lidar_range_m=ph.lidar_range, scenario_id=cfg.id)
+            lidar_range_m=ph.lidar_range)
         self.agents = list(self.possible_agents)
         self._live = np.ones(self.n, dtype=bool)
         self._steps = 0
@@ -209,9 +275,9 @@ class UavSwarmEnv(ParallelEnv):
         self._max_steps = cfg.max_steps
         self._weights = ph.rewards
         self._no_target = np.zeros((self.n, 4))
-        self._prog = np.zeros((self.n, 3))
+        self._elapsed = np.zeros((self.n, 1))
         obs = self._observe()
-        infos = self._infos([[] for _ in range(self.n)], self.agents)
+        infos = self._infos(None, self.agents, None)
         return {a: obs[i] for i, a in enumerate(self.agents)}, infos
 
     def _draw_faults(self, rng: np.random.Generator) -> list[tuple[float, int]]:
@@ -307,17 +373,14 @@ class UavSwarmEnv(ParallelEnv):
         rew = step_rewards(self._weights, new_cov, first_det, success, coll, crashed,
                            goal_landed)
         self._record_traj()
-        # Events (lists built only for agents that have some).
-        events: list[list[str]] = [[] for _ in range(self.n)]
+        # Events: an (N, len(EVENT_NAMES)) int table, built only on steps that have some.
+        events = None
         if (took_off is not no or landed is not no or coll is not w.no_collisions
                 or failed is not None or newly_seen is not None):
-            for name, mask in (("took_off", took_off), ("landed", landed),
-                               ("collision", coll if coll is w.no_collisions else coll > 0),
-                               ("crashed", crashed), ("failed", failed),
-                               ("target_detected", newly_seen)):
-                if mask is not None and mask is not no and np.count_nonzero(mask):
-                    for i in np.flatnonzero(mask).tolist():
-                        events[i].append(name)
+            events = np.zeros((self.n, len(EVENT_NAMES)), dtype=np.int64)
+            for k, arr in enumerate((took_off, landed, coll, crashed, failed, newly_seen)):
+                if arr is not None and arr is not no and arr is not w.no_collisions:
+                    events[:, k] = arr
         live_names = self.agents
         truncate = self._steps >= self._max_steps
         out_now = None
@@ -336,7 +399,9 @@ class UavSwarmEnv(ParallelEnv):
             truncations = {a: truncate and not terminations[a] for a in live_names}
             rewards = {a: rl[i] for a, i in zip(live_names, idx)}
             observations = {a: obs[i] for a, i in zip(live_names, idx)}
-        infos = self._infos(events, live_names)
+        ended = success or truncate or (out_now is not None
+                                        and not np.count_nonzero(self._live & ~out_now))
+        infos = self._infos(events, live_names, ended)
         if success or truncate:
             self._end_step[self._live] = self._traj_len
             self._live[:] = False
@@ -370,12 +435,10 @@ class UavSwarmEnv(ParallelEnv):
             tgt[:, 1:] = rel
         else:
             tgt = self._no_target
-        prog = self._prog
-        prog[:, 0] = self._steps / self._max_steps
-        prog[:, 1] = s.coverage_fraction
-        prog[:, 2] = 1.0 if (self._target_found or seen) else 0.0
+        el = self._elapsed
+        el.fill(self._steps * self._dt)
         o = np.concatenate((pos3, w.yaw[:, None], w.vel, w.vz[:, None], w.yaw_rate[:, None],
-                            _ONE_HOT[w.state], lidar, mates.reshape(self.n, -1), tgt, prog),
+                            _ONE_HOT[w.state], lidar, mates.reshape(self.n, -1), tgt, el),
                            axis=1, dtype=np.float32)
         np.minimum(o, self._high, out=o)
         np.maximum(o, self._low, out=o)
@@ -407,27 +470,32 @@ class UavSwarmEnv(ParallelEnv):
         self._traj[self._traj_len] = self.world.pos
         self._traj_len += 1
 
-    def _metrics(self, path_lengths: list[float] | None = None) -> dict[str, Any]:
+    def _metrics(self) -> dict[str, Any]:
         w = self.world
-        pl = w.path_length.tolist() if path_lengths is None else path_lengths
+        crashed = int(np.count_nonzero(w.state == CRASHED))
+        failed = int(np.count_nonzero(w.state == FAILED))
         return {"time_s": self._steps * self._dt,
                 "coverage": self.sensors.coverage_fraction,
                 "target_found": self._target_found, "time_to_find_s": self._time_to_find,
                 "success": self._success, "collisions": w.total_collisions,
-                "path_length_m": sum(pl)}
+                "path_length_m": float(w.path_length.sum()),
+                "drones_lost": crashed + failed, "drones_crashed": crashed,
+                "drones_failed": failed}
 
-    def _infos(self, events: list[list[str]], names: list[str]) -> dict[str, dict]:
-        w = self.world
-        states = w.state.tolist()
-        pl = w.path_length.tolist()
-        col = w.collisions.tolist()
-        metrics = self._metrics(pl)
+    def _infos(self, events: np.ndarray | None, names: list[str],
+               final: bool | None) -> dict[str, dict]:
         index = self._index
-        out = {}
-        for a in names:
-            i = index[a]
-            out[a] = {"events": events[i], "flight_state": STATE_NAMES[states[i]],
-                      "path_length_m": pl[i], "collisions": col[i], "metrics": metrics}
+        if events is None:
+            out = {a: dict(_NO_EVENTS) for a in names}
+        else:
+            rows = events.tolist()
+            out = {a: dict(zip(EVENT_NAMES, rows[index[a]])) for a in names}
+        if final:
+            m = self._metrics()
+            ep = {k: (float(v) if isinstance(v, float) else int(v)) for k, v in m.items()
+                  if not (isinstance(v, float) and math.isnan(v))}
+            for a in names:
+                out[a]["episode"] = dict(ep)
         return out
 
     # ---- public extras ----------------------------------------------------------------------
@@ -443,6 +511,24 @@ class UavSwarmEnv(ParallelEnv):
         m["path_length_per_agent"] = dict(zip(self.possible_agents,
                                               self.world.path_length.tolist()))
         return m
+
+    def state(self) -> np.ndarray:
+        """The global state (training-time only: a centralised critic's input; see the class
+        docstring and `state_layout`). Never for a policy acting in evaluation."""
+        self._need_reset("state")
+        w, S = self.world, self.state_layout
+        per = np.concatenate((w.pos, w.z[:, None], w.yaw[:, None], w.vel, w.vz[:, None],
+                              _ONE_HOT[w.state]), axis=1)
+        out = np.zeros(S.size, dtype=np.float64)
+        out[:self.n * _STATE_PER_DRONE] = per.ravel()
+        out[S["elapsed_frac"]] = self._steps / self._max_steps
+        out[S["coverage"]] = self.sensors.coverage_fraction
+        out[S["target_found"]] = 1.0 if self._target_found else 0.0
+        if self._target is not None:
+            out[S["target_present"]] = 1.0
+            out[S["target_xyz"]] = self._target
+        lo, hi = self.state_space.low, self.state_space.high
+        return np.clip(out, lo, hi).astype(np.float32)
 
     def snapshot(self) -> dict[str, Any]:
         """Privileged world state (metrics and rendering only, never for policies)."""

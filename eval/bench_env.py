@@ -1,4 +1,4 @@
-"""Env-speed benchmark: env-steps/s and agent-steps/s of `uav_swarm_v0`, single process.
+"""Env-speed benchmark: env-steps/s and agent-steps/s of `uav_swarm_v1`, single process.
 
 Cases: the three Table I scenarios and a series of swarm sizes (default 6, 16, 64, 256 drones;
 6 is ``explore_20x30``, 64 and 256 the ``explore_swarm_*`` presets, other sizes an Explore zone
@@ -25,7 +25,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.envs import uav_swarm_v1
 
 TARGET_EXPLORE_STEPS_PER_S = 5000.0
 TARGET_SCALING_RATIO = 1.0 / 3.0
@@ -102,7 +102,7 @@ def _breakdown(env: Any, pool: list[dict], k0: int, n_steps: int) -> dict[str, f
 def bench_case(scenario: str, overrides: dict[str, Any], seconds: float,
                seed: int = 0) -> dict[str, Any]:
     """Measure one case (see the module docstring)."""
-    env = uav_swarm_v0.parallel_env(scenario, collision_mode="penalty", max_steps=10**7,
+    env = uav_swarm_v1.parallel_env(scenario, collision_mode="penalty", max_steps=10**7,
                                     **overrides)
     env.reset(seed=seed)
     n = env.n

@@ -46,7 +46,7 @@ def bench_brief(n_agents: int, n_points: int, zone: tuple[float, float], n_obsta
         obstacles=obs, cruise_altitude_m=1.3, camera=CameraModel(), dt=0.1, max_steps=6000,
         drone_radius_m=0.3, max_speed_mps=1.0, max_vz_mps=0.7, max_yaw_rate_rps=math.pi / 2,
         max_accel_mps2=2.0, home_radius_m=0.5, coverage_goal=0.95, n_mission_points=n_points,
-        obs_layout=ObsLayout(16, 3), scenario_id=f"bench_{n_agents}x{n_points}")
+        obs_layout=ObsLayout(16, 3))
 
 
 SIZES: dict[str, dict[str, Any]] = {

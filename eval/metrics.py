@@ -37,6 +37,9 @@ class EpisodeRecord:
     lower_bound_s: float = math.nan
     sim_time_s: float = math.nan
     wall_s: float = math.nan
+    drones_lost: int = 0
+    drones_crashed: int = 0
+    drones_failed: int = 0
 
     @property
     def gap(self) -> float:
@@ -61,7 +64,8 @@ class EpisodeRecord:
         kwargs: dict[str, Any] = {}
         for f in fields(cls):
             if f.name not in d:
-                if f.name in ("lower_bound_s", "sim_time_s", "wall_s"):
+                if f.name in ("lower_bound_s", "sim_time_s", "wall_s", "drones_lost",
+                              "drones_crashed", "drones_failed"):
                     continue
                 raise ValueError(f"EpisodeRecord.from_dict: missing field {f.name!r}")
             v = d[f.name]
@@ -116,7 +120,12 @@ def aggregate(
         out[name] = {k: clean(v) for k, v in s.items()}
     s = stats.summarize([r.gap for r in records], **kw)
     out["gap"] = {k: clean(v) for k, v in s.items()}
-    for name in ("coverage", "path_length_m", "collisions", "lower_bound_s", "steps"):
+    out["collision_episodes"] = clean(stats.success_rate([r.collisions > 0
+                                                          for r in records]).to_dict())
+    out["crash_episodes"] = clean(stats.success_rate([r.drones_crashed > 0
+                                                            for r in records]).to_dict())
+    for name in ("coverage", "path_length_m", "collisions", "lower_bound_s", "steps",
+                 "drones_lost", "drones_crashed", "drones_failed"):
         out[name] = clean(stats.mean_ci(col(name), **kw).to_dict())
     cpu = np.asarray(col("plan_cpu_ms"))
     out["plan_cpu_ms"] = float(cpu.mean())

@@ -24,6 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 
+from swarmzoo.envs.events import events_of  # noqa: E402
 from swarmzoo.eval.metrics import EpisodeRecord  # noqa: E402
 
 
@@ -48,14 +49,14 @@ class EpisodeTrace:
         self.goal = float(brief.coverage_goal) if brief.mission == "explore" else None
 
     def on_step(self, env: Any, policy: Any, infos: dict[str, Any]) -> None:
-        m = next((i["metrics"] for i in infos.values() if "metrics" in i), None)
-        if m is None:
+        if not infos:
             return
+        m = env.unwrapped.episode_metrics()  # an observer (judge side), not a policy
         t = float(m["time_s"])
         self.times.append(t)
         self.coverage.append(float(m["coverage"]))
         for agent, info in infos.items():
-            for ev in info.get("events", ()):
+            for ev in events_of(info):
                 self.events.append((t, f"{agent}: {ev}"))
 
     def on_end(self, env: Any, policy: Any, record: EpisodeRecord) -> None:

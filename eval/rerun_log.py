@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from swarmzoo.envs.events import events_of
 from swarmzoo.eval.metrics import EpisodeRecord
 
 OBSTACLE_HEIGHT_M = 3.0
@@ -81,7 +82,7 @@ class RerunRecorder:
         base = env.unwrapped
         brief = base.brief
         self.rec = rec = rr.RecordingStream(
-            self.application_id, recording_id=f"{brief.scenario_id}-{id(self):x}")
+            self.application_id, recording_id=f"{brief.mission}-{id(self):x}")
         rec.save(str(self.path))
         snap = base.snapshot()
         self._agents = list(snap["agents"])
@@ -142,7 +143,7 @@ class RerunRecorder:
         rec.set_time(TIMELINE, duration=t)
         self._log_state(snap)
         for agent, info in infos.items():
-            for ev in info.get("events", ()):
+            for ev in events_of(info):
                 rec.log("events/env", rr.TextLog(f"{agent}: {ev}", level="INFO"))
         self._log_planner_events(_debug_state(policy))
 

@@ -1,13 +1,20 @@
 """Run episodes of a registered policy on a scenario: serially, on local processes, or on Ray.
 
-Episodes are independent (own env, own policy, both seeded by the episode seed), so they spread
+Episodes are independent (own env seeded by the episode seed, own policy seeded by
+`swarmzoo.envs.seeding.policy_seed` of it: a `SeedSequence` spawn with the policy's own key, so
+no policy can replay the env's random stream), so they spread
 over worker processes (`concurrent.futures.ProcessPoolExecutor`) or a Ray cluster and give the
 same records however they ran: `run_many` sorts by seed, and only ``plan_cpu_ms`` (a timing)
 differs between runs.
 
-The env and policy are made by name: ``swarmzoo.envs.uav_swarm_v0.parallel_env(scenario=...)``
-and ``swarmzoo.baselines.registry.make_policy(name, seed=seed)``. Tests may inject other factories
-(module-level callables, so they pickle for worker processes).
+The env and policy are made by name: ``swarmzoo.envs.uav_swarm_v1.parallel_env(scenario=...,
+**overrides)`` (``scenario``: a registered id or a YAML path) and
+``swarmzoo.baselines.registry.make_policy(name, seed=policy_seed(seed))``. Tests may inject other
+factories (module-level callables, so they pickle for worker processes).
+
+What a policy gets (DESIGN.md, "Layers"): its seed, the `MissionBrief`, each live agent's
+observation and the per-step infos (numeric events only). Never the env, ``state()``, the
+metrics or the episode seed.
 """
 
 from __future__ import annotations
@@ -23,9 +30,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from swarmzoo.envs.seeding import policy_seed
 from swarmzoo.eval.metrics import EpisodeRecord
 
-EnvFactory = Callable[[str], Any]
+EnvFactory = Callable[..., Any]
 PolicyFactory = Callable[..., Any]
 
 
@@ -39,11 +47,11 @@ class EpisodeObserver(Protocol):
     def on_end(self, env: Any, policy: Any, record: EpisodeRecord) -> None: ...
 
 
-def default_env_factory(scenario: str) -> Any:
-    """``uav_swarm_v0.parallel_env(scenario=scenario)``."""
-    from swarmzoo.envs import uav_swarm_v0
+def default_env_factory(scenario: str, **overrides: Any) -> Any:
+    """``uav_swarm_v1.parallel_env(scenario=scenario, **overrides)``."""
+    from swarmzoo.envs import uav_swarm_v1
 
-    return uav_swarm_v0.parallel_env(scenario=scenario)
+    return uav_swarm_v1.parallel_env(scenario=scenario, **overrides)
 
 
 def default_policy_factory(name: str, seed: int = 0) -> Any:
@@ -80,18 +88,20 @@ def run_episode(
     env_factory: EnvFactory | None = None,
     policy_factory: PolicyFactory | None = None,
     compute_bound: bool = True,
+    overrides: dict[str, Any] | None = None,
 ) -> EpisodeRecord:
     """Play one episode and return its `EpisodeRecord`.
 
     Args:
         policy_name: a registry name (``swarmzoo.baselines.registry.list_policies()``).
-        scenario: a scenario id (``swarmzoo.envs.list_scenarios()``).
-        seed: the env reset seed, also the policy's seed.
+        scenario: a scenario id (``swarmzoo.envs.list_scenarios()``) or a YAML path.
+        seed: the env reset seed; the policy gets ``policy_seed(seed)``.
         record: observer(s) whose hooks see the env and policy (rerun recorder, plot trace).
         max_steps: stop after this many steps even if the env has not ended (the episode then
             counts as unsuccessful unless it already succeeded); ``None`` = the env's own limit.
         env_factory, policy_factory: override how env and policy are made (tests).
         compute_bound: also compute the makespan lower bound (``lower_bound_s``).
+        overrides: scenario/env keys passed to the env factory (``n_agents=8``, ...).
     """
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise TypeError(f"seed must be an int, got {type(seed).__name__}")
@@ -105,11 +115,12 @@ def run_episode(
     else:
         observers = [record]
     wall0 = time.perf_counter()
-    env = (env_factory or default_env_factory)(scenario)
+    env = (env_factory or default_env_factory)(scenario, **dict(overrides or {}))
     try:
         obs, infos = env.reset(seed=int(seed))
         brief = env.unwrapped.brief
-        policy = (policy_factory or default_policy_factory)(policy_name, seed=int(seed))
+        policy = (policy_factory or default_policy_factory)(policy_name,
+                                                            seed=policy_seed(int(seed)))
         bound = _bound_for(env, brief) if compute_bound else math.nan
         cpu = 0.0
         t0 = time.process_time()
@@ -148,6 +159,9 @@ def run_episode(
             lower_bound_s=bound,
             sim_time_s=sim_time,
             wall_s=time.perf_counter() - wall0,
+            drones_lost=int(m.get("drones_lost", 0)),
+            drones_crashed=int(m.get("drones_crashed", 0)),
+            drones_failed=int(m.get("drones_failed", 0)),
         )
         for ob in observers:
             ob.on_end(env, policy, rec)
@@ -169,6 +183,7 @@ class EpisodeSpec:
     env_factory: EnvFactory | None = None
     policy_factory: PolicyFactory | None = None
     compute_bound: bool = True
+    overrides: tuple[tuple[str, Any], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -190,6 +205,7 @@ def _run_spec(spec: EpisodeSpec) -> EpisodeRecord:
         env_factory=spec.env_factory,
         policy_factory=spec.policy_factory,
         compute_bound=spec.compute_bound,
+        overrides=dict(spec.overrides),
     )
 
 
@@ -293,6 +309,7 @@ def run_many(
     policy_factory: PolicyFactory | None = None,
     compute_bound: bool = True,
     mp_context: str = "spawn",
+    overrides: dict[str, Any] | None = None,
 ) -> list[EpisodeRecord]:
     """Run one episode per seed and return the records sorted by seed.
 
@@ -302,13 +319,15 @@ def run_many(
             Ray instance) or a cluster address; an already initialised Ray is used as is.
         progress: show a tqdm bar.
         mp_context: start method of the worker processes (``"spawn"`` or ``"fork"``...).
+        overrides: scenario/env keys for every episode's env (``n_agents=8``, ...).
     """
     seed_list = sorted({int(s) for s in seeds})
     if not seed_list:
         raise ValueError("seeds must contain at least one seed")
     _resolve_workers(workers, 1)  # validate before starting anything
+    ov = tuple(sorted((overrides or {}).items()))
     specs = [
-        EpisodeSpec(policy, scenario, s, max_steps, env_factory, policy_factory, compute_bound)
+        EpisodeSpec(policy, scenario, s, max_steps, env_factory, policy_factory, compute_bound, ov)
         for s in seed_list
     ]
     out = run_batch(specs, workers=workers, ray=ray, progress=progress,

@@ -8,12 +8,12 @@ from swarmzoo.baselines.learned import CONTROLLER_CHECKPOINT, REASSIGN_CHECKPOIN
 from swarmzoo.baselines.learned_actor import TorchActor
 from swarmzoo.baselines.learned_features import WaypointTracker, heading_to_world, n_features
 from swarmzoo.baselines.registry import list_policies, make_policy
-from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.envs import uav_swarm_v1
 from swarmzoo.envs.observation_layout import ObsLayout
 
 
 def _episode(name: str, scenario: str, seed: int):
-    env = uav_swarm_v0.parallel_env(scenario)
+    env = uav_swarm_v1.parallel_env(scenario)
     obs, infos = env.reset(seed=seed)
     policy = make_policy(name, seed=seed)
     policy.reset(env.brief, obs, infos)

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from swarmzoo.baselines.protocol import Policy
 from swarmzoo.baselines.registry import POLICIES, list_policies, make_policy
-from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.envs import uav_swarm_v1
 
 NAMES = {"random", "gmp_paper", "gmp_paper_replan", "gmp_2opt", "gmp_balanced", "gmp_minmax",
          "auction_minmax", "lawnmower"}
 
 
 def run_episode(policy_name, scenario, seed, **overrides):
-    env = uav_swarm_v0.parallel_env(scenario=scenario, **overrides)
+    env = uav_swarm_v1.parallel_env(scenario=scenario, **overrides)
     obs, infos = env.reset(seed=seed)
     pol = make_policy(policy_name, seed=seed)
     pol.reset(env.unwrapped.brief, obs, infos)
@@ -51,7 +51,7 @@ def test_gmp_paper_succeeds_without_collisions_on_table_i(scenario, seed):
 
 
 def record_actions(policy_name, scenario, seed):
-    env = uav_swarm_v0.parallel_env(scenario=scenario)
+    env = uav_swarm_v1.parallel_env(scenario=scenario)
     obs, infos = env.reset(seed=seed)
     pol = make_policy(policy_name, seed=seed)
     pol.reset(env.unwrapped.brief, obs, infos)
@@ -78,7 +78,7 @@ def test_random_never_succeeds():
 def test_one_drone_failing_paper_short_replan_reaches_goal():
     # The drone with the most mission points fails at 10 s (early, mid-mission).
     seed = 0
-    env = uav_swarm_v0.parallel_env(scenario="explore_20x30")
+    env = uav_swarm_v1.parallel_env(scenario="explore_20x30")
     obs, infos = env.reset(seed=seed)
     pol = make_policy("gmp_paper", seed=seed)
     pol.reset(env.unwrapped.brief, obs, infos)
@@ -109,7 +109,7 @@ def test_lossy_explore_scenario_ends_for_the_paper_gmp():
 def test_false_lost_alarms_do_not_break_the_mission():
     # A 2.5 s heartbeat timeout at 30 % loss raises false "lost" alarms on healthy drones:
     # their points are handed over and taken back, and the mission still succeeds.
-    env = uav_swarm_v0.parallel_env(scenario="explore_20x30", comms_latency_s=0.2,
+    env = uav_swarm_v1.parallel_env(scenario="explore_20x30", comms_latency_s=0.2,
                                     comms_loss_prob=0.3)
     obs, infos = env.reset(seed=3)
     pol = make_policy("gmp_paper_replan", seed=3)
@@ -130,7 +130,7 @@ def test_bad_input_gives_clear_errors():
     for name in ("gmp_paper", "random"):
         with pytest.raises(RuntimeError, match="before reset"):
             make_policy(name).act({}, {})
-    env = uav_swarm_v0.parallel_env(scenario="find_target_9x10")
+    env = uav_swarm_v1.parallel_env(scenario="find_target_9x10")
     obs, infos = env.reset(seed=0)
     brief = env.unwrapped.brief
     pol = make_policy("gmp_paper")
@@ -147,7 +147,7 @@ def test_bad_input_gives_clear_errors():
 
 
 def test_two_d_mode_actions_have_three_values():
-    env = uav_swarm_v0.parallel_env(scenario="find_target_9x10", mode="2d")
+    env = uav_swarm_v1.parallel_env(scenario="find_target_9x10", mode="2d")
     obs, infos = env.reset(seed=0)
     pol = make_policy("gmp_paper", seed=0)
     pol.reset(env.unwrapped.brief, obs, infos)

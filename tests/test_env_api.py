@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from pettingzoo.test import api_test, parallel_api_test
-from swarmzoo.envs import MissionBrief, list_scenarios, uav_swarm_v0
+from swarmzoo.envs import MissionBrief, list_scenarios, uav_swarm_v1
 
 SCENARIOS = [s for s in list_scenarios() if s != "explore_swarm_256"]
 
@@ -15,34 +15,34 @@ SCENARIOS = [s for s in list_scenarios() if s != "explore_swarm_256"]
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_parallel_api(scenario):
     cycles = 40 if scenario == "explore_swarm_64" else 300
-    parallel_api_test(uav_swarm_v0.parallel_env(scenario), num_cycles=cycles)
+    parallel_api_test(uav_swarm_v1.parallel_env(scenario), num_cycles=cycles)
 
 
 @pytest.mark.parametrize("kw", [{"collision_mode": "penalty"}, {"mode": "2d"},
                                 {"mode": "2d", "collision_mode": "penalty", "max_steps": 200}])
 def test_parallel_api_modes(kw):
-    parallel_api_test(uav_swarm_v0.parallel_env("explore_20x30", **kw), num_cycles=400)
+    parallel_api_test(uav_swarm_v1.parallel_env("explore_20x30", **kw), num_cycles=400)
 
 
 def test_parallel_api_256_drones_few_cycles():
-    parallel_api_test(uav_swarm_v0.parallel_env("explore_swarm_256"), num_cycles=5)
+    parallel_api_test(uav_swarm_v1.parallel_env("explore_swarm_256"), num_cycles=5)
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_aec_api(scenario):
-    api_test(uav_swarm_v0.env(scenario), num_cycles=5 if scenario == "explore_swarm_64" else 30)
+    api_test(uav_swarm_v1.env(scenario), num_cycles=5 if scenario == "explore_swarm_64" else 30)
 
 
 def test_raw_env_is_aec_of_the_same_env():
-    raw = uav_swarm_v0.raw_env("find_target_9x10")
+    raw = uav_swarm_v1.raw_env("find_target_9x10")
     raw.reset(seed=0)
     assert raw.possible_agents == ["uav_0", "uav_1"] and raw.agent_selection == "uav_0"
-    assert raw.unwrapped.metadata["name"] == "uav_swarm_v0"
+    assert raw.unwrapped.metadata["name"] == "uav_swarm_v1"
 
 
 def test_metadata_spaces_and_brief():
-    env = uav_swarm_v0.parallel_env("find_target_20x20")
-    assert env.metadata["name"] == "uav_swarm_v0" and env.metadata["is_parallelizable"]
+    env = uav_swarm_v1.parallel_env("find_target_20x20")
+    assert env.metadata["name"] == "uav_swarm_v1" and env.metadata["is_parallelizable"]
     assert env.metadata["render_modes"] == ["rgb_array"] and env.metadata["render_fps"] == 10
     assert env.possible_agents == ["uav_0", "uav_1", "uav_2", "uav_3"]
     assert env.observation_space("uav_0") is env.observation_space("uav_3")
@@ -76,7 +76,7 @@ def test_metadata_spaces_and_brief():
 
 def test_lidar_in_obs_sees_wall():
     """A drone at (2, 5) facing +y in a 20 x 10 zone: ray 0 (along yaw) reads 5 m -> range 4."""
-    env = uav_swarm_v0.parallel_env("find_target_9x10", mode="2d")
+    env = uav_swarm_v1.parallel_env("find_target_9x10", mode="2d")
     obs, _ = env.reset(seed=0)
     L = env.obs_layout
     lid = L.get(obs["uav_0"], "lidar")
@@ -102,7 +102,7 @@ def _equal(a, b) -> bool:
                                           ("find_target_9x10_random_target", {}),
                                           ("random", {"collision_mode": "penalty"})])
 def test_determinism_500_steps(scenario, kw):
-    envs = [uav_swarm_v0.parallel_env(scenario, **kw) for _ in range(2)]
+    envs = [uav_swarm_v1.parallel_env(scenario, **kw) for _ in range(2)]
     rngs = [np.random.default_rng(123) for _ in range(2)]
     traces = [[], []]
     for env, rng, tr in zip(envs, rngs, traces):
@@ -115,27 +115,27 @@ def test_determinism_500_steps(scenario, kw):
     assert _equal(traces[0], traces[1])
     assert _equal(envs[0].snapshot(), envs[1].snapshot())
     # And a different seed gives a different world.
-    other = uav_swarm_v0.parallel_env(scenario, **kw)
+    other = uav_swarm_v1.parallel_env(scenario, **kw)
     obs, _ = other.reset(seed=78)
     assert not _equal(obs, traces[0][0][0]) or not _equal(other.snapshot()["obstacles"],
                                                           envs[0].snapshot()["obstacles"])
 
 
 def test_reset_without_seed_continues_generator():
-    a = uav_swarm_v0.parallel_env("explore_20x30")
-    b = uav_swarm_v0.parallel_env("explore_20x30")
+    a = uav_swarm_v1.parallel_env("explore_20x30")
+    b = uav_swarm_v1.parallel_env("explore_20x30")
     a.reset(seed=5)
     b.reset(seed=5)
     a.reset()
     b.reset()
     assert np.array_equal(a.brief.obstacles, b.brief.obstacles)
-    first = uav_swarm_v0.parallel_env("explore_20x30")
+    first = uav_swarm_v1.parallel_env("explore_20x30")
     first.reset(seed=5)
     assert not np.array_equal(a.brief.obstacles, first.brief.obstacles)
 
 
 def test_terminated_agent_leaves_and_rewards_only_for_live():
-    env = uav_swarm_v0.parallel_env("explore_20x30", faults=[{"agent": 2, "time_s": 0.1}])
+    env = uav_swarm_v1.parallel_env("explore_20x30", faults=[{"agent": 2, "time_s": 0.1}])
     env.reset(seed=0)
     obs, rew, term, _, inf = env.step({a: np.zeros(4) for a in env.agents})
     assert term["uav_2"] and "uav_2" in obs and "uav_2" in rew
@@ -145,7 +145,7 @@ def test_terminated_agent_leaves_and_rewards_only_for_live():
 
 
 def test_truncation_at_step_limit():
-    env = uav_swarm_v0.parallel_env("find_target_9x10", max_steps=7)
+    env = uav_swarm_v1.parallel_env("find_target_9x10", max_steps=7)
     env.reset(seed=0)
     for k in range(7):
         obs, _rew, term, trunc, _inf = env.step({a: np.zeros(4) for a in env.agents})
@@ -157,7 +157,7 @@ def test_truncation_at_step_limit():
 def test_render_rgb_array():
     from swarmzoo.envs.render import OBSTACLE, Canvas, agent_colors, render_frame
 
-    env = uav_swarm_v0.parallel_env("find_target_9x10", render_mode="rgb_array")
+    env = uav_swarm_v1.parallel_env("find_target_9x10", render_mode="rgb_array")
     assert env.render_mode == "rgb_array"
     env.reset(seed=0)
     for _ in range(5):  # take off and drift: the frame follows the world
@@ -174,9 +174,9 @@ def test_render_rgb_array():
     for x, y, _r in snap["obstacles"]:
         r, c = cv.pixel_of((x, y))
         assert tuple(frame[r, c]) == OBSTACLE
-    assert uav_swarm_v0.parallel_env("find_target_9x10").render() is None
+    assert uav_swarm_v1.parallel_env("find_target_9x10").render() is None
     with pytest.raises(ValueError, match="render_mode"):
-        uav_swarm_v0.parallel_env("find_target_9x10", render_mode="human")
+        uav_swarm_v1.parallel_env("find_target_9x10", render_mode="human")
 
 
 def test_success_terminates_every_agent_with_the_documented_rewards():
@@ -187,7 +187,7 @@ def test_success_terminates_every_agent_with_the_documented_rewards():
         "id": "two", "mission": "find_target", "zone": [20.0, 10.0], "n_agents": 2,
         "takeoff_layout": [[2.0, 5.0], [2.0, 8.0]], "obstacles": [], "target": [5.0, 5.0, 1.3],
         "collision_mode": "penalty", "max_steps": 500})
-    env = uav_swarm_v0.parallel_env(cfg)
+    env = uav_swarm_v1.parallel_env(cfg)
     env.reset(seed=0)
     w = cfg.physics.rewards
     plan = [[0, 0, 1, 0]] * 19 + [[0, 0, 0, -1]] * 10 + [[0, 0, -1, 0]] * 40
@@ -216,7 +216,7 @@ def test_success_terminates_every_agent_with_the_documented_rewards():
                                           ("random", {}), ("explore_20x30_failure", {})])
 def test_observations_lie_inside_the_box_without_clipping(scenario, kw):
     """The env clips observations to the Box; over random flights the clip must be a no-op."""
-    env = uav_swarm_v0.parallel_env(scenario, max_steps=250, **kw)
+    env = uav_swarm_v1.parallel_env(scenario, max_steps=250, **kw)
     space = env.observation_space("uav_0")
     env._low = np.full_like(env._low, -np.inf)  # switch the clip off to see raw values
     env._high = np.full_like(env._high, np.inf)

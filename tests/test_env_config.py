@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from swarmzoo.envs import ScenarioConfig, list_scenarios, load_scenario, uav_swarm_v0
+from swarmzoo.envs import ScenarioConfig, list_scenarios, load_scenario, uav_swarm_v1
 from swarmzoo.envs.config import EnvConfig, FaultSpec, RewardWeights
 from swarmzoo.envs.scenario_registry import read_scenario_file
 
@@ -92,7 +92,7 @@ def test_unknown_keys_list_allowed_ones():
     with pytest.raises(ValueError, match="unknown keys"):
         load_scenario("explore_20x30", n_drones=3)
     with pytest.raises(ValueError, match="unknown keys"):
-        uav_swarm_v0.parallel_env("explore_20x30", flying=True)
+        uav_swarm_v1.parallel_env("explore_20x30", flying=True)
 
 
 def test_overrides_apply_and_revalidate():
@@ -142,7 +142,7 @@ def test_malformed_yaml_is_rejected(tmp_path, text, match):
 def test_yaml_path_loads(tmp_path):
     p = tmp_path / "mine.yaml"
     p.write_text("mission: explore\nzone: [12, 8]\nn_agents: 3\nn_obstacles: 2\nmax_steps: 50\n")
-    env = uav_swarm_v0.parallel_env(str(p))
+    env = uav_swarm_v1.parallel_env(str(p))
     env.reset(seed=1)
     assert env.brief.zone_size == (12.0, 8.0) and env.brief.scenario_id == "mine"
     assert len(env.possible_agents) == 3 and len(env.brief.obstacles) == 2
@@ -150,7 +150,7 @@ def test_yaml_path_loads(tmp_path):
 
 @pytest.fixture()
 def env():
-    e = uav_swarm_v0.parallel_env("find_target_9x10")
+    e = uav_swarm_v1.parallel_env("find_target_9x10")
     e.reset(seed=0)
     return e
 
@@ -181,7 +181,7 @@ def test_wrong_shape_missing_and_unknown_actions_raise(env):
 
 
 def test_actions_for_terminated_agents_are_ignored():
-    env = uav_swarm_v0.parallel_env("find_target_9x10", faults=[{"agent": 0, "time_s": 0.1}])
+    env = uav_swarm_v1.parallel_env("find_target_9x10", faults=[{"agent": 0, "time_s": 0.1}])
     env.reset(seed=0)
     env.step({a: np.zeros(4) for a in env.agents})
     assert env.agents == ["uav_1"]
@@ -191,7 +191,7 @@ def test_actions_for_terminated_agents_are_ignored():
 
 @pytest.mark.parametrize("seed", [-1, 1.5, "7", True])
 def test_bad_reset_seed_raises(seed):
-    env = uav_swarm_v0.parallel_env("find_target_9x10")
+    env = uav_swarm_v1.parallel_env("find_target_9x10")
     with pytest.raises(ValueError, match="reset: seed must be an int >= 0"):
         env.reset(seed=seed)
     env.reset(seed=np.int64(3))
@@ -199,7 +199,7 @@ def test_bad_reset_seed_raises(seed):
 
 
 def test_privileged_calls_before_reset_raise():
-    env = uav_swarm_v0.parallel_env("find_target_9x10", render_mode="rgb_array")
+    env = uav_swarm_v1.parallel_env("find_target_9x10", render_mode="rgb_array")
     for call in (env.snapshot, env.episode_metrics, env.render):
         with pytest.raises(RuntimeError, match="before reset"):
             call()
@@ -210,14 +210,14 @@ def test_privileged_calls_before_reset_raise():
 def test_out_of_range_actions_are_clipped():
     runs = []
     for scale in (1.0, 50.0):
-        e = uav_swarm_v0.parallel_env("find_target_9x10", collision_mode="penalty")
+        e = uav_swarm_v1.parallel_env("find_target_9x10", collision_mode="penalty")
         e.reset(seed=3)
         for _ in range(15):
             obs, *_ = e.step({a: np.array([0.6, 1.0, 1.0, -1.0]) * scale for a in e.agents})
         runs.append(np.stack([obs[a] for a in e.possible_agents]))
     clipped = runs[1]
     # Clipping is exactly [-1, 1]: the same run with the clipped command is bit-identical.
-    e = uav_swarm_v0.parallel_env("find_target_9x10", collision_mode="penalty")
+    e = uav_swarm_v1.parallel_env("find_target_9x10", collision_mode="penalty")
     e.reset(seed=3)
     for _ in range(15):
         obs, *_ = e.step({a: np.array([1.0, 1.0, 1.0, -1.0]) for a in e.agents})

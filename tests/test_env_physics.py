@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.envs import uav_swarm_v1
 
 
 def make(n=1, takeoff=((2.0, 5.0),), obstacles=(), mission="explore", **kw):
@@ -13,7 +13,7 @@ def make(n=1, takeoff=((2.0, 5.0),), obstacles=(), mission="explore", **kw):
     d.update(kw)
     from swarmzoo.envs import ScenarioConfig
 
-    env = uav_swarm_v0.parallel_env(ScenarioConfig.from_dict({"id": "physics", **d}))
+    env = uav_swarm_v1.parallel_env(ScenarioConfig.from_dict({"id": "physics", **d}))
     obs, infos = env.reset(seed=0)
     return env, obs, infos
 
@@ -164,7 +164,7 @@ def test_fault_injection_at_given_time():
 
 def test_fault_injection_random_window_is_seeded():
     def fail_step(seed):
-        env = uav_swarm_v0.parallel_env("explore_20x30_failure", collision_mode="penalty")
+        env = uav_swarm_v1.parallel_env("explore_20x30_failure", collision_mode="penalty")
         env.reset(seed=seed)
         for k in range(1, 1300):
             _, _, term, _, inf = env.step(act(env, [0, 0, 0, 0]))

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from swarmzoo.baselines.registry import make_policy
 from swarmzoo.baselines.scripted import GmpPolicy
-from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.envs import uav_swarm_v1
 from swarmzoo.planners.gmp_plan import GmpParams, generate_tasks, plan_mission
 from swarmzoo.planners.paths import PathPlanner
 from swarmzoo.planners.scan_selection import (
@@ -22,7 +22,7 @@ from test_planners_amp import run, setup
 
 
 def _brief(scenario, seed=0):
-    env = uav_swarm_v0.parallel_env(scenario=scenario)
+    env = uav_swarm_v1.parallel_env(scenario=scenario)
     env.reset(seed=seed)
     return env.unwrapped.brief
 
@@ -193,7 +193,7 @@ def test_gmp_params_and_policy_reject_a_contradictory_scan_selection():
 
 
 def _episode(name, scenario, seed):
-    env = uav_swarm_v0.parallel_env(scenario=scenario)
+    env = uav_swarm_v1.parallel_env(scenario=scenario)
     obs, infos = env.reset(seed=seed)
     pol = make_policy(name, seed=seed)
     pol.reset(env.unwrapped.brief, obs, infos)

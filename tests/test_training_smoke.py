@@ -10,7 +10,7 @@ import pytest
 import yaml
 from swarmzoo.baselines.learned import make_gmp_learned_controller, make_learned_reassign
 from swarmzoo.baselines.learned_actor import TorchActor
-from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.envs import uav_swarm_v1
 from swarmzoo.training import cli
 from swarmzoo.training.checkpoints import load_checkpoint
 from swarmzoo.training.runs import HYPERPARAMS_PATH, load_hyperparams, train
@@ -42,7 +42,7 @@ def small_yaml(tmp_path_factory):
 
 
 def _episode(policy, scenario: str, seed: int) -> dict:
-    env = uav_swarm_v0.parallel_env(scenario)
+    env = uav_swarm_v1.parallel_env(scenario)
     obs, infos = env.reset(seed=seed)
     policy.reset(env.brief, obs, infos)
     steps = 0

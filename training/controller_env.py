@@ -1,6 +1,6 @@
 """Goal-conditioned low-level controller task on the real env (``swarmzoo-train controller``).
 
-`ControllerEnv` is a PettingZoo ``ParallelEnv`` over ``uav_swarm_v0``: a few drones take off
+`ControllerEnv` is a PettingZoo ``ParallelEnv`` over ``uav_swarm_v1``: a few drones take off
 (scripted, to the cruise altitude, as the AMP's Takeoff task does), then each one is given a goal
 and the path planner's waypoints to it (`swarmzoo.planners.paths.PathPlanner`, the AMP's own
 trajectory planner with the same clearance), and must fly them; on arrival it gets a new goal.
@@ -48,11 +48,12 @@ from swarmzoo.baselines.learned_features import (
     heading_to_world,
     n_features,
 )
-from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs.events import events_of
+from swarmzoo.envs.seeding import draw_train_seed
 from swarmzoo.planners.paths import PathPlanner
 from swarmzoo.planners.sampling import project_to_free, sample_zone
 
-_SEED_HIGH = 2**31 - 1
 
 
 @dataclass(frozen=True)
@@ -77,7 +78,7 @@ class ControllerRewards:
 
 
 class ControllerEnv(ParallelEnv):
-    """Waypoint flight on ``uav_swarm_v0`` for training the learned controller.
+    """Waypoint flight on ``uav_swarm_v1`` for training the learned controller.
 
     Args:
         scenario: env scenario id (layouts are drawn from the reset seed).
@@ -120,7 +121,7 @@ class ControllerEnv(ParallelEnv):
                 raise ValueError("ControllerEnv.random_obstacle_density: only for scenario 'random'")
             overrides["random"] = {"zone_m": [8.0, 30.0],
                                    "obstacles_per_100m2": list(random_obstacle_density)}
-        self.env = uav_swarm_v0.parallel_env(scenario, **overrides)
+        self.env = uav_swarm_v1.parallel_env(scenario, **overrides)
         if self.env.config.physics.mode != "2.5d":
             raise ValueError("ControllerEnv: only mode '2.5d' (4-d velocity commands)")
         self.scenario = scenario
@@ -154,7 +155,7 @@ class ControllerEnv(ParallelEnv):
             self._rng = np.random.default_rng(seed)
         elif self._rng is None:
             self._rng = np.random.default_rng()
-        raw, _ = self.env.reset(seed=int(self._rng.integers(0, _SEED_HIGH)))
+        raw, _ = self.env.reset(seed=draw_train_seed(self._rng))
         b = self.brief = self.env.brief
         self._scale = (b.max_speed_mps, b.max_vz_mps, b.max_yaw_rate_rps, b.lidar_range_m)
         raw = self._take_off(raw)
@@ -242,7 +243,7 @@ class ControllerEnv(ParallelEnv):
         for a in self.agents:
             o = raw[a]
             self._raw[a] = o
-            ev = env_infos.get(a, {}).get("events", [])
+            ev = events_of(env_infos.get(a))
             r, arrived = self._reward(a, o, ev)
             crashed = "crashed" in ev or L.flight_state(o) in ("crashed", "failed")
             crashed_any |= crashed
@@ -354,7 +355,7 @@ def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
     ep = 0
     while len(X) < n_samples:
         env = make_env(env_cfg, scen[ep % len(scen)])
-        obs, _ = env.reset(seed=int(rng.integers(0, _SEED_HIGH)))
+        obs, _ = env.reset(seed=draw_train_seed(rng))
         ep += 1
         fol = {a: PathFollower(env.brief) for a in env.agents}
         seen_tr = {a: env._trackers[a] for a in env.agents}

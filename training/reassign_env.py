@@ -2,7 +2,7 @@
 
 `ReassignEnv` is a Gymnasium env whose every step is **one decision**: which free mission point
 the drone that just finished its point flies to next, and whether it scans there (see
-`swarmzoo.baselines.learned_reassign`). Between decisions the real ``uav_swarm_v0`` env runs
+`swarmzoo.baselines.learned_reassign`). Between decisions the real ``uav_swarm_v1`` env runs
 with the scripted AMPs, flight controller and channel of `ReassignTeam` executing the choices,
 exactly as the ``learned_reassign`` baseline does at evaluation. One policy decides for every
 drone (parameter sharing: the features are the deciding drone's view), which suits decisions
@@ -30,9 +30,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from swarmzoo.baselines.learned_reassign import N_ACTIONS, N_DECISION_FEATURES, ReassignTeam
-from swarmzoo.envs import uav_swarm_v0
+from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs.seeding import draw_train_seed, policy_seed
 
-_SEED_HIGH = 2**31 - 1
 
 
 class ReassignEnv(gym.Env):
@@ -59,7 +59,7 @@ class ReassignEnv(gym.Env):
         self.render_mode = render_mode
         self.observation_space = spaces.Box(-1.0, 1.0, (N_DECISION_FEATURES,), np.float32)
         self.action_space = spaces.Discrete(N_ACTIONS)
-        self._envs: dict[str, Any] = {s: uav_swarm_v0.parallel_env(s) for s in self.scenarios}
+        self._envs: dict[str, Any] = {s: uav_swarm_v1.parallel_env(s) for s in self.scenarios}
         self._rng: np.random.Generator | None = None
         self._episode = 0
         self._mask = np.ones(N_ACTIONS, dtype=bool)
@@ -71,11 +71,11 @@ class ReassignEnv(gym.Env):
             self._rng = np.random.default_rng(seed)
         self.scenario = self.scenarios[self._episode % len(self.scenarios)]
         self._episode += 1
-        ep_seed = int(self._rng.integers(0, _SEED_HIGH))
+        ep_seed = draw_train_seed(self._rng)
         self.env = self._envs[self.scenario]
         self._obs, self._infos = self.env.reset(seed=ep_seed)
         self.brief = self.env.brief
-        self.team = ReassignTeam(self.brief, seed=ep_seed)
+        self.team = ReassignTeam(self.brief, seed=policy_seed(ep_seed))
         self._t_last = 0.0
         self._agent: str | None = None
         self.team.begin_step(self._obs, self._infos)
@@ -173,12 +173,11 @@ def make_vec_env(env_cfg: dict[str, Any], n_envs: int, seed: int):
 
 # ---------------------------------------------------------------------- imitation warm start
 def teacher_action(features: np.ndarray, mask: np.ndarray) -> int:
-    """The scripted teacher of the warm start: the point with the most estimated unseen area
-    per metre (`value_greedy`); on Explore scanned where more than 85% of its surroundings is
-    unseen, on Find Target always flown through (until flown points are re-opened)."""
-    from swarmzoo.baselines.learned_reassign import value_greedy
+    """The scripted teacher of the warm start (`swarmzoo.baselines.learned_reassign.teacher_choice`,
+    also the registered ``learned_reassign_teacher``)."""
+    from swarmzoo.baselines.learned_reassign import teacher_choice
 
-    return value_greedy(features, mask, scan_above=0.85 if features[6] > 0.5 else 2.0)
+    return teacher_choice(features, mask)
 
 
 def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,

@@ -55,8 +55,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
-
-_SEED_HIGH = 2**31 - 1
+from swarmzoo.envs.seeding import draw_train_seed
 
 
 class ParallelVecEnv(VecEnv):
@@ -142,7 +141,7 @@ class ParallelVecEnv(VecEnv):
 
     def _next_seed(self, copy: int) -> int | None:
         rng = self._rngs[copy]
-        return None if rng is None else int(rng.integers(0, _SEED_HIGH))
+        return None if rng is None else draw_train_seed(rng)
 
     def _reset_copy(self, copy: int, seed: int | None, obs_buf: np.ndarray) -> None:
         options = self._options[self.row(copy, 0)] or None

@@ -1,4 +1,4 @@
-"""``uav_swarm_v0``: PettingZoo entry points of the swarmzoo env.
+"""``uav_swarm_v1``: PettingZoo entry points of the swarmzoo env.
 
 ``parallel_env(scenario="explore_20x30", render_mode=None, **overrides)`` -> `UavSwarmEnv`
 (ParallelEnv, the native API); ``env(...)`` -> AEC env through PettingZoo's ``parallel_to_aec``
