@@ -2,6 +2,12 @@
 
     swarmzoo-eval --policy gmp_paper --scenario explore_20x30 --seeds 20 [--seed-start 0]
                   [--json out.json] [--rerun ep.rrd] [--plot ep.png] [--workers N] [--ray auto]
+                  [key=value ...]
+
+``--scenario`` is a registered id or the path of a scenario YAML file; trailing ``key=value``
+arguments override scenario/env fields as ``uav_swarm_v1.parallel_env(**overrides)`` does
+(values are read as YAML scalars or lists: ``n_agents=8 collision_mode=penalty
+zone=[25,25]``). A bad file, key or value is a usage error naming it, before any episode runs.
 
 Prints a summary table (success with its Wilson interval, mission time IQM with its bootstrap
 interval, time to find, coverage, path length, collisions, planner CPU time, gap to the lower
@@ -69,6 +75,10 @@ def summary_rows(agg: dict[str, Any]) -> list[tuple[str, str]]:
         ("coverage", _fmt_iv(agg["coverage"], "{:.1%}")),
         ("path length (m)", _fmt_iv(agg["path_length_m"])),
         ("collisions", _fmt_iv(agg["collisions"], "{:.2f}")),
+        ("collision episodes", _fmt_iv(agg.get("collision_episodes"), "{:.0%}")),
+        ("drones crashed / failed (mean)",
+         f"{_fmt_iv(agg.get('drones_crashed'), '{:.2f}')} / "
+         f"{_fmt_iv(agg.get('drones_failed'), '{:.2f}')}"),
         ("lower bound mean (s)", _fmt_iv(agg["lower_bound_s"])),
         ("gap to bound IQM", _fmt_iv(agg["gap"]["iqm"], "{:.2f}")),
         ("planner CPU (ms/episode)", f"{agg['plan_cpu_ms']:.1f}"),
@@ -90,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Evaluate a registered policy on a scenario over several seeds.",
     )
     p.add_argument("--policy", required=True, help="registered policy name")
-    p.add_argument("--scenario", required=True, help="scenario id")
+    p.add_argument("--scenario", required=True, help="scenario id or YAML path")
     p.add_argument("--seeds", type=int, default=10, help="number of seeds (default 10)")
     p.add_argument("--seed-start", type=int, default=DEV_SEED_START,
                    help="first seed (default 0; development seeds are 0..9999)")
@@ -104,7 +114,30 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run episodes on a Ray cluster ('auto', an address, or 'local')")
     p.add_argument("--max-steps", type=int, default=None, help="cut episodes at this many steps")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("overrides", nargs="*", metavar="key=value",
+                   help="scenario/env overrides, e.g. n_agents=8 collision_mode=penalty")
     return p
+
+
+def parse_overrides(parser: argparse.ArgumentParser, items: list[str]) -> dict[str, Any]:
+    """``["n_agents=8", ...]`` -> ``{"n_agents": 8}`` (values read as YAML); usage error if bad."""
+    import yaml
+
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.isidentifier():
+            parser.error(f"override {item!r}: expected key=value with a field name as key")
+        if len(raw) > 10_000:
+            parser.error(f"override {key}: value longer than 10,000 characters")
+        try:
+            val = yaml.safe_load(raw) if raw else ""
+        except yaml.YAMLError as exc:
+            parser.error(f"override {key}={raw!r}: not a YAML value ({exc.__class__.__name__})")
+        if isinstance(val, list):
+            val = tuple(tuple(v) if isinstance(v, list) else v for v in val)
+        out[key] = val
+    return out
 
 
 def validate_output(parser: argparse.ArgumentParser, flag: str, path: Path | None) -> None:
@@ -135,13 +168,24 @@ def validate_names(parser: argparse.ArgumentParser, policy: str, scenario: str) 
         parser.error(f"unknown policy {policy!r}; valid policies: "
                      f"{', '.join(policies) or '(registry not available)'}")
     scenarios = available_scenarios()
-    if scenario not in scenarios:
-        parser.error(f"unknown scenario {scenario!r}; valid scenarios: "
-                     f"{', '.join(scenarios) or '(env not available)'}")
+    if scenario not in scenarios and not Path(scenario).is_file():
+        parser.error(f"unknown scenario {scenario!r}: neither a registered id nor a file; valid "
+                     f"scenarios: {', '.join(scenarios) or '(env not available)'}")
+
+
+def validate_scenario(parser: argparse.ArgumentParser, scenario: str,
+                      overrides: dict[str, Any]) -> None:
+    """Usage error (exit 2) when the scenario file or an override is invalid."""
+    from swarmzoo.envs import load_scenario
+
+    try:
+        load_scenario(scenario, **overrides)
+    except (ValueError, TypeError, OSError) as exc:
+        parser.error(f"scenario {scenario!r}: {exc}")
 
 
 def record_first(policy: str, scenario: str, seed: int, rerun: Path | None, plot: Path | None,
-                 max_steps: int | None) -> EpisodeRecord:
+                 max_steps: int | None, overrides: dict[str, Any] | None = None) -> EpisodeRecord:
     """Run ``seed`` in this process with the rerun recorder and/or plot trace attached."""
     observers: list[Any] = []
     trace = None
@@ -154,7 +198,8 @@ def record_first(policy: str, scenario: str, seed: int, rerun: Path | None, plot
         from swarmzoo.eval.rerun_log import RerunRecorder
 
         observers.append(RerunRecorder(rerun))
-    rec = run_episode(policy, scenario, seed, record=observers, max_steps=max_steps)
+    rec = run_episode(policy, scenario, seed, record=observers, max_steps=max_steps,
+                      overrides=overrides)
     if trace is not None and plot is not None:
         from swarmzoo.eval import plots
 
@@ -167,20 +212,22 @@ def record_first(policy: str, scenario: str, seed: int, rerun: Path | None, plot
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """Run the episodes of parsed ``args`` and return the JSON document."""
     seeds = list(range(args.seed_start, args.seed_start + args.seeds))
+    ov = dict(getattr(args, "override_dict", None) or {})
     first: EpisodeRecord | None = None
     if args.rerun is not None or args.plot is not None:
         first = record_first(args.policy, args.scenario, seeds[0], args.rerun, args.plot,
-                             args.max_steps)
+                             args.max_steps, ov)
     rest = seeds[1:] if first is not None else seeds
     records = [first] if first is not None else []
     if rest:
         records += run_many(args.policy, args.scenario, rest, workers=args.workers,
                             ray=args.ray, progress=not args.no_progress,
-                            max_steps=args.max_steps)
+                            max_steps=args.max_steps, overrides=ov)
     records.sort(key=lambda r: r.seed)
     return {
         "policy": args.policy,
         "scenario": args.scenario,
+        "overrides": {k: (list(v) if isinstance(v, tuple) else v) for k, v in ov.items()},
         "seeds": {"start": args.seed_start, "count": args.seeds},
         "aggregates": aggregate(records),
         "records": [r.to_dict() for r in records],
@@ -199,6 +246,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.max_steps is not None and args.max_steps < 1:
         parser.error(f"--max-steps must be >= 1, got {args.max_steps}")
     validate_names(parser, args.policy, args.scenario)
+    args.override_dict = parse_overrides(parser, args.overrides)
+    validate_scenario(parser, args.scenario, args.override_dict)
     for flag, path in (("--json", args.json), ("--rerun", args.rerun), ("--plot", args.plot)):
         validate_output(parser, flag, path)
     try:

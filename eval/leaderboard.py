@@ -11,9 +11,15 @@ without running an episode.
 
 Protocol (DESIGN.md, "Evaluation protocol"): policies come from the registry only; seeds are the
 held-out **test** range starting at `TEST_SEED_START` (development uses `DEV_SEEDS`); every row
-states its seed count (the large swarm runs fewer seeds, `SUITE`); success has a Wilson interval,
-times a bootstrap interval of the IQM over successful episodes. A policy that fails to construct
-or crashes on a scenario gets a row saying so.
+states its seed count (the large swarm runs fewer seeds, `SUITE`); success and the
+collision-episode rate have Wilson intervals, times a bootstrap interval of the IQM over
+successful episodes. A policy that fails to construct or crashes on a scenario gets a row saying
+so. Every policy runs on the same seeds, so every comparison sentence ("faster", "shorter") rests
+on the paired per-seed difference (`swarmzoo.eval.stats.paired_difference`): its bootstrap
+interval over seeds must exclude zero. Each row stores its per-episode results (``episodes``,
+column-wise, in seed order, timings left out), so ``--render-only`` recomputes the comparisons;
+``leaderboard.json`` keeps them per scenario under ``comparisons``. Each learned policy is compared
+with its scripted teacher (`LEARNED_TEACHERS`, which have their own rows) and with `BASELINE`.
 
 Reproducibility: ``leaderboard.md`` and ``leaderboard.json`` are bit-identical for the same
 seeds, policies and code, because they hold no timestamps and no timings at all. Planner CPU
@@ -33,8 +39,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from swarmzoo.eval import stats
 from swarmzoo.eval.cli import _fmt_iv, _json_safe, available_policies, available_scenarios
-from swarmzoo.eval.metrics import EpisodeRecord, aggregate
+from swarmzoo.eval.metrics import FIELD_NAMES, TIMING_FIELDS, EpisodeRecord, aggregate
 from swarmzoo.eval.runner import EpisodeError, EpisodeSpec, run_batch
 
 DEV_SEEDS = range(10_000)  # development seeds 0..9999
@@ -42,6 +49,23 @@ TEST_SEED_START = 1_000_000
 DEFAULT_SEEDS = 20
 DEFAULT_OUT = Path("eval/results")
 GAP_TARGET = 1.5
+BASELINE = "gmp_paper"
+#: learned policy -> its scripted teacher (each has its own row; both are compared per seed).
+LEARNED_TEACHERS: dict[str, str] = {
+    "learned_reassign": "learned_reassign_teacher",
+    "gmp_learned_controller": "gmp_paper",
+}
+TEACHER_NOTES = {"gmp_paper": " (the same GMP, with the scripted controller)"}
+#: The per-episode fields a row stores (``row["episodes"]``, one list per field, seed order):
+#: everything in an `EpisodeRecord` but the row's policy/scenario and the timings.
+EPISODE_FIELDS: tuple[str, ...] = tuple(f for f in FIELD_NAMES
+                                        if f not in ("policy", "scenario", *TIMING_FIELDS))
+ROLE_LABELS = {
+    "fastest": "Fastest by mission-time IQM",
+    "best_minmax": "best min-max planner by mission-time IQM",
+    "learned_vs_teacher": "learned policy vs its scripted teacher",
+    "learned_vs_baseline": f"learned policy vs {BASELINE}",
+}
 
 
 @dataclass(frozen=True)
@@ -66,7 +90,8 @@ SUITE: tuple[SuiteEntry, ...] = (
 )
 
 COLUMNS = ("policy", "success [95% CI]", "mission time IQM (s) [CI]", "time to find IQM (s) [CI]",
-           "coverage", "path length (m)", "collisions", "gap to bound (IQM)", "seeds")
+           "coverage", "path length (m)", "collisions", "collision episodes [95% CI]",
+           "drones lost (crashed, +fault)", "gap to bound (IQM)", "seeds")
 
 
 def seeds_for(entry: SuiteEntry, n: int) -> list[int]:
@@ -75,9 +100,20 @@ def seeds_for(entry: SuiteEntry, n: int) -> list[int]:
     return list(range(TEST_SEED_START, TEST_SEED_START + count))
 
 
-def _row(policy: str, entry: SuiteEntry, seeds: list[int],
-         results: list[EpisodeRecord | EpisodeError]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """(deterministic row, timing row) of one policy on one scenario."""
+def episodes_columns(records: list[EpisodeRecord]) -> dict[str, list[Any]]:
+    """The per-episode results of a row, column-wise in seed order (`EPISODE_FIELDS`)."""
+    ordered = sorted(records, key=lambda r: r.seed)
+    return {f: [getattr(r, f) for r in ordered] for f in EPISODE_FIELDS}
+
+
+def build_row(policy: str, entry: SuiteEntry, seeds: list[int],
+              results: list[EpisodeRecord | EpisodeError]
+              ) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(deterministic row, timing row) of one policy on one scenario.
+
+    The deterministic row holds the seeds, the aggregates (`swarmzoo.eval.metrics.aggregate`
+    without the CPU timing) and the per-episode results (`episodes_columns`).
+    """
     errors = [r for r in results if isinstance(r, EpisodeError)]
     records = [r for r in results if isinstance(r, EpisodeRecord)]
     row: dict[str, Any] = {"policy": policy, "scenario": entry.scenario,
@@ -93,6 +129,7 @@ def _row(policy: str, entry: SuiteEntry, seeds: list[int],
     agg = aggregate(records)
     cpu = agg.pop("plan_cpu_ms")
     row["aggregates"] = agg
+    row["episodes"] = episodes_columns(records)
     timing["plan_cpu_ms"] = cpu
     timing["episode_wall_s"] = sum(r.wall_s for r in records) / len(records)
     return row, timing
@@ -116,7 +153,7 @@ def run_leaderboard(policies: list[str], suite: tuple[SuiteEntry, ...], n_seeds:
     rows, timings = [], []
     for entry in suite:
         for pol in policies:
-            row, timing = _row(pol, entry, seeds_for(entry, n_seeds),
+            row, timing = build_row(pol, entry, seeds_for(entry, n_seeds),
                                by_key[(pol, entry.scenario)])
             rows.append(row)
             timings.append(timing)
@@ -141,6 +178,15 @@ def _sort_key(row: dict[str, Any]) -> tuple:
             row["policy"])
 
 
+def _drones_lost(a: dict[str, Any]) -> str:
+    """Mean drones crashed per episode, with the mean failed by an injected fault after it."""
+    crashed = (a.get("drones_crashed") or {}).get("estimate")
+    failed = (a.get("drones_failed") or {}).get("estimate")
+    if crashed is None:
+        return "n/a"
+    return f"{crashed:.2f}" + (f" (+{failed:.2f} fault)" if failed else "")
+
+
 def _table_line(row: dict[str, Any]) -> str:
     n = row["seeds"]["count"]
     if row.get("aggregates") is None:
@@ -152,6 +198,7 @@ def _table_line(row: dict[str, Any]) -> str:
              _fmt_iv({**a["coverage"], "lo": None}, "{:.1%}"),
              _fmt_iv({**a["path_length_m"], "lo": None}, "{:.0f}"),
              _fmt_iv({**a["collisions"], "lo": None}, "{:.2f}"),
+             _fmt_iv(a.get("collision_episodes"), "{:.0%}"), _drones_lost(a),
              _fmt_iv({**a["gap"]["iqm"], "lo": None}, "{:.2f}"), str(n)]
     return "| " + " | ".join(c.replace("|", "/") for c in cells) + " |"
 
@@ -175,55 +222,165 @@ def scenario_note(mission: str, rows: list[dict[str, Any]]) -> str:
             f"{why}.")
 
 
-def _versus(x_row: dict[str, Any], base_row: dict[str, Any], label: str) -> str:
-    x = x_row["aggregates"]["mission_time_s"]["iqm"]
-    b = base_row["aggregates"]["mission_time_s"]["iqm"]
-    change = 1.0 - x["estimate"] / b["estimate"]
-    word = "shorter" if change >= 0 else "longer"
-    overlap = not (x["hi"] < b["lo"] or b["hi"] < x["lo"])
-    return (f"{label} {x_row['policy']} vs {base_row['policy']}: mission time IQM "
-            f"{x['estimate']:.1f} s vs {b['estimate']:.1f} s ({abs(change):.0%} {word}); "
-            f"95% intervals {'overlap' if overlap else 'do not overlap'}.")
+def _per_seed(row: dict[str, Any], field: str) -> dict[int, float]:
+    """``seed -> value`` of one per-episode field of a row (``None`` -> NaN)."""
+    eps = row.get("episodes")
+    if eps is None:
+        raise ValueError(f"row {row['policy']!r} on {row.get('scenario')!r} has no per-episode "
+                         "results ('episodes'); it was written by an older "
+                         "swarmzoo-leaderboard: regenerate the leaderboard")
+    return {int(sd): (math.nan if v is None else float(v))
+            for sd, v in zip(eps["seed"], eps[field])}
 
 
-def compare(rows: list[dict[str, Any]], baseline: str = "gmp_paper") -> list[str]:
-    """The fastest policy, and the fastest min-max planner, against ``baseline``."""
+def paired_comparison(x_row: dict[str, Any], base_row: dict[str, Any],
+                      roles: list[str]) -> dict[str, Any]:
+    """Paired per-seed comparison of ``x_row``'s policy (B) with ``base_row``'s (A).
+
+    Over the seeds both rows ran: ``mission_time_s`` is the mean of ``B - A`` over the seeds
+    where both succeeded, ``success`` the difference of the success rates over all of them, each
+    with a percentile-bootstrap 95% interval over seeds (`swarmzoo.eval.stats`, seed 0).
+    """
+    tx, tb = _per_seed(x_row, "mission_time_s"), _per_seed(base_row, "mission_time_s")
+    sx, sb = _per_seed(x_row, "success"), _per_seed(base_row, "success")
+    common = sorted(set(tx) & set(tb))
+    time_d = stats.paired_difference([tb[k] for k in common], [tx[k] for k in common], seed=0)
+    succ_d = stats.paired_success_difference([sb[k] > 0.5 for k in common],
+                                             [sx[k] > 0.5 for k in common], seed=0)
+    return {"roles": list(roles), "policy": x_row["policy"], "baseline": base_row["policy"],
+            "seeds": len(common), "mission_time_s": time_d.to_dict(),
+            "success": succ_d.to_dict()}
+
+
+def _by_iqm(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
     def t(r: dict[str, Any]) -> float:
         return _est(r, "mission_time_s", "iqm", "estimate")
 
-    base = next((r for r in rows if r["policy"] == baseline), None)
     ok = [r for r in rows if math.isfinite(t(r))]
-    if base is None or base not in ok:
-        return []
+    return min(ok, key=lambda r: (t(r), r["policy"])) if ok else None
+
+
+def scenario_comparisons(rows: list[dict[str, Any]],
+                         baseline: str = BASELINE) -> list[dict[str, Any]]:
+    """The paired comparisons of one scenario's rows (see `paired_comparison`).
+
+    The fastest policy (lowest mission-time IQM) and the fastest min-max planner against
+    ``baseline``; each learned policy (`LEARNED_TEACHERS`) against its scripted teacher and
+    against ``baseline``. Rows that are missing or raised are skipped; a pair asked for by several
+    roles is compared once, with all its roles.
+    """
+    ok = {r["policy"]: r for r in rows if r.get("aggregates") is not None}
+    wanted: list[tuple[str, str, str]] = []  # (policy, baseline, role)
+    if baseline in ok:
+        best = _by_iqm(list(ok.values()))
+        if best is not None:
+            wanted.append((best["policy"], baseline, "fastest"))
+        best_mm = _by_iqm([r for r in ok.values() if "minmax" in r["policy"]])
+        if best_mm is not None:
+            wanted.append((best_mm["policy"], baseline, "best_minmax"))
+    for learned, teacher in LEARNED_TEACHERS.items():
+        wanted.append((learned, teacher, "learned_vs_teacher"))
+        wanted.append((learned, baseline, "learned_vs_baseline"))
+    pairs: dict[tuple[str, str], list[str]] = {}
+    for pol, base, role in wanted:
+        if pol != base and pol in ok and base in ok:
+            pairs.setdefault((pol, base), []).append(role)
+    return [paired_comparison(ok[p], ok[b], roles) for (p, b), roles in pairs.items()]
+
+
+def _verdict_time(c: dict[str, Any]) -> str:
+    d = c["mission_time_s"]
+    x = c["policy"]
+    if d["n"] == 0:
+        return "no seed on which both succeeded, so no mission-time comparison"
+    head = (f"mission time {x} - {c['baseline']} {d['estimate']:+.1f} s "
+            f"[{d['lo']:+.1f}, {d['hi']:+.1f}] over the {d['n']} seeds both succeeded on")
+    if d["lo"] == d["hi"] == 0.0:
+        return head + " (the same mission time on every seed)"
+    if d["significant"]:
+        return head + (f", so {x} is faster (shorter missions)" if d["estimate"] < 0 else
+                       f", so {x} is slower (longer missions)")
+    if d["n"] < stats.MIN_PAIRED_SEEDS:
+        return head + f", too few paired seeds to call (fewer than {stats.MIN_PAIRED_SEEDS})"
+    return head + ", not significant (the interval contains zero)"
+
+
+def _verdict_success(c: dict[str, Any]) -> str:
+    d = c["success"]
+    x = c["policy"]
+    head = (f"success rate {d['estimate']:+.0%} [{d['lo']:+.0%}, {d['hi']:+.0%}] over "
+            f"{d['n']} seeds")
+    if d["lo"] == d["hi"] == 0.0:
+        return head + " (the same outcome on every seed)"
+    if d["significant"]:
+        return head + (f", so {x} succeeds more often" if d["estimate"] > 0 else
+                       f", so {x} succeeds less often")
+    if d["n"] < stats.MIN_PAIRED_SEEDS:
+        return head + f", too few seeds to call (fewer than {stats.MIN_PAIRED_SEEDS})"
+    return head + ", not significant"
+
+
+def comparison_line(c: dict[str, Any]) -> str:
+    """One markdown sentence of a paired comparison (`paired_comparison`)."""
+    roles = "; ".join(ROLE_LABELS[r] for r in c["roles"])
+    roles = roles[0].upper() + roles[1:]
+    return (f"{roles}: {c['policy']} vs {c['baseline']}, paired per seed: "
+            f"{_verdict_time(c)}; {_verdict_success(c)}.")
+
+
+def compare(rows: list[dict[str, Any]], baseline: str = BASELINE,
+            comparisons: list[dict[str, Any]] | None = None) -> list[str]:
+    """The comparison sentences of one scenario (`scenario_comparisons`)."""
+    if comparisons is None:
+        comparisons = scenario_comparisons(rows, baseline)
     out = []
-    best = min(ok, key=lambda r: (t(r), r["policy"]))
-    if best is base:
-        out.append(f"Fastest: {baseline}.")
-    else:
-        out.append(_versus(best, base, "Fastest:"))
-    mm = [r for r in ok if "minmax" in r["policy"]]
-    if mm:
-        best_mm = min(mm, key=lambda r: (t(r), r["policy"]))
-        if best_mm is not best:
-            out.append(_versus(best_mm, base, "Best min-max planner:"))
+    ok = [r for r in rows if r.get("aggregates") is not None]
+    best = _by_iqm(ok)
+    if best is not None and best["policy"] == baseline:
+        out.append(f"Fastest by mission-time IQM: {baseline} (the baseline).")
+    out += [comparison_line(c) for c in comparisons]
     return out
 
 
+def all_comparisons(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...]
+                    ) -> dict[str, list[dict[str, Any]]]:
+    """``scenario -> scenario_comparisons`` for every suite entry (suite order)."""
+    return {e.scenario: scenario_comparisons([r for r in rows if r["scenario"] == e.scenario])
+            for e in suite}
+
+
 def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n_seeds: int,
-                    policies: list[str]) -> str:
+                    policies: list[str],
+                    comparisons: dict[str, list[dict[str, Any]]] | None = None) -> str:
+    if comparisons is None:
+        comparisons = all_comparisons(rows, suite)
+    teachers = "; ".join(f"`{t}`{TEACHER_NOTES.get(t, '')} is the teacher of `{learned}`"
+                         for learned, t in LEARNED_TEACHERS.items())
     lines = [
         "# swarmzoo leaderboard",
         "",
         "Generated by `swarmzoo-leaderboard` from the policy registry; do not edit by hand.",
         (f"Held-out test seeds start at {TEST_SEED_START:,}; up to {n_seeds} seeds per row "
-         "(the seed count of each row is in its last column)."),
-        ("Success: Wilson 95% interval. Times: interquartile mean over the successful episodes "
+         "(the seed count of each row is in its last column). Every policy runs on the same "
+         "seeds."),
+        ("Success and collision episodes (the fraction of episodes with at least one "
+         "collision): rates with Wilson score 95% intervals. A crashed drone fails the mission; "
+         "a drone lost to an injected fault does not (the others must finish without it). "
+         "Drones lost: mean drones crashed per episode, and after it, as \"+x fault\", the mean "
+         "lost to an injected fault. Times: interquartile mean over the successful episodes "
          "with a 95% percentile-bootstrap interval. Coverage, path length (team total) and "
          "collisions: means over all episodes. Gap: mission time / provable lower bound "
          "(`swarmzoo.eval.lower_bound`), IQM over successful episodes. Planner CPU time (process "
          "CPU time inside the policy per episode) depends on the machine, so it is in the "
-         "companion table [`leaderboard_cpu.md`](leaderboard_cpu.md), not here. A claim that one "
-         "policy beats another needs non-overlapping intervals."),
+         "companion table [`leaderboard_cpu.md`](leaderboard_cpu.md), not here."),
+        ("Comparisons are paired per seed: the mean over seeds of the per-seed difference "
+         "(policy - baseline) of mission time, over the seeds where both succeeded, and of "
+         "success, over all seeds, each with a 95% percentile-bootstrap interval over seeds. A "
+         "policy is called faster (or slower) only when that interval excludes zero, with at "
+         f"least {stats.MIN_PAIRED_SEEDS} paired seeds; otherwise the difference is reported as "
+         f"not significant. Per scenario: the fastest policy and the best min-max planner vs "
+         f"`{BASELINE}`, and each learned policy vs its scripted teacher and vs `{BASELINE}`."),
+        f"Each learned policy's scripted teacher has its own row: {teachers}.",
         "",
         f"Policies: {', '.join(policies)}.",
     ]
@@ -238,7 +395,7 @@ def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n
         lines += [_table_line(r) for r in srows]
         mission = "find_target" if entry.scenario.startswith("find_target") else "explore"
         lines += ["", scenario_note(mission, srows)]
-        for line in compare(srows):
+        for line in compare(srows, comparisons=comparisons.get(entry.scenario, [])):
             lines += ["", line]
     return "\n".join(lines) + "\n"
 
@@ -262,11 +419,32 @@ def render_cpu_markdown(timings: list[dict[str, Any]], suite: tuple[SuiteEntry, 
     return "\n".join(lines) + "\n"
 
 
+def dumps_json(x: Any, indent: int = 1, _level: int = 0) -> str:
+    """``json.dumps(x, indent=1)``, except that a list of scalars stays on one line.
+
+    Keeps the per-episode columns (``episodes``) one line each. Standard JSON, no NaN.
+    """
+    pad, inner = " " * (indent * _level), " " * (indent * (_level + 1))
+    if isinstance(x, dict):
+        if not x:
+            return "{}"
+        items = [f"{inner}{json.dumps(str(k), ensure_ascii=False)}: "
+                 f"{dumps_json(v, indent, _level + 1)}" for k, v in x.items()]
+        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+    if isinstance(x, (list, tuple)):
+        if all(not isinstance(v, (dict, list, tuple)) for v in x):
+            return json.dumps(list(x), allow_nan=False, ensure_ascii=False)
+        items = [inner + dumps_json(v, indent, _level + 1) for v in x]
+        return "[\n" + ",\n".join(items) + "\n" + pad + "]"
+    return json.dumps(x, allow_nan=False, ensure_ascii=False)
+
+
 def write_leaderboard(out: Path, rows: list[dict[str, Any]], timings: list[dict[str, Any]],
                       suite: tuple[SuiteEntry, ...], n_seeds: int, policies: list[str],
                       chart: bool = True) -> dict[str, Path]:
     """Write the md/json/png files and the machine-dependent CPU table and timings."""
     out.mkdir(parents=True, exist_ok=True)
+    comparisons = all_comparisons(rows, suite)
     doc = {
         "generator": "swarmzoo-leaderboard",
         "test_seed_start": TEST_SEED_START,
@@ -275,13 +453,14 @@ def write_leaderboard(out: Path, rows: list[dict[str, Any]], timings: list[dict[
                   for e in suite],
         "policies": policies,
         "rows": rows,
+        "comparisons": comparisons,
     }
     paths = {"md": out / "leaderboard.md", "json": out / "leaderboard.json",
              "cpu": out / "leaderboard_cpu.md", "timings": out / "leaderboard_timings.json"}
-    paths["md"].write_text(render_markdown(rows, suite, n_seeds, policies), encoding="utf-8")
+    paths["md"].write_text(render_markdown(rows, suite, n_seeds, policies, comparisons),
+                           encoding="utf-8")
     paths["cpu"].write_text(render_cpu_markdown(timings, suite, policies), encoding="utf-8")
-    paths["json"].write_text(json.dumps(_json_safe(doc), indent=1, allow_nan=False,
-                                        ensure_ascii=False) + "\n", encoding="utf-8")
+    paths["json"].write_text(dumps_json(_json_safe(doc)) + "\n", encoding="utf-8")
     paths["timings"].write_text(json.dumps(_json_safe({"rows": timings}), indent=1) + "\n")
     if chart:
         from swarmzoo.eval.plots import plot_leaderboard

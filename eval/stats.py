@@ -13,6 +13,13 @@ randomised function takes a ``seed`` (int) or a ``np.random.Generator``; nothing
 
 NaN values (e.g. the mission time of an unsuccessful episode) are dropped before aggregation;
 the returned ``n`` says how many values were used.
+
+Paired comparisons (`paired_difference`, `paired_success_difference`): every policy runs on the
+same seeds, so two policies are compared seed by seed. The mean of the per-seed differences
+``B - A`` gets a percentile-bootstrap interval that resamples seeds (whole pairs); a claim that
+one policy beats another needs that interval to exclude zero (and at least `MIN_PAIRED_SEEDS`
+paired seeds). Per-seed pairing removes the seed-to-seed spread of difficulty that both policies
+share, which two separate per-policy intervals would count twice.
 """
 
 from __future__ import annotations
@@ -200,3 +207,89 @@ def summarize(
     kw: dict = {"strata": strata, "n_resamples": n_resamples, "confidence": confidence,
                 "seed": seed}
     return {"mean": mean_ci(x, **kw).to_dict(), "iqm": iqm_ci(x, **kw).to_dict()}
+
+
+#: Fewer paired seeds than this and a paired comparison is never called significant: the
+#: percentile bootstrap of a mean over one or two values is degenerate or nearly so.
+MIN_PAIRED_SEEDS = 5
+
+
+@dataclass(frozen=True)
+class PairedDifference:
+    """Mean per-seed difference ``B - A`` with a percentile-bootstrap interval over seeds.
+
+    ``n``: paired seeds used (both values finite); ``n_seeds``: seeds offered (the aligned
+    length); ``significant``: the interval excludes zero and ``n >= min_pairs``.
+    """
+
+    estimate: float
+    lo: float
+    hi: float
+    n: int
+    n_seeds: int
+    significant: bool
+
+    def to_dict(self) -> dict[str, float | int | bool]:
+        return asdict(self)
+
+    @property
+    def excludes_zero(self) -> bool:
+        """The interval lies strictly above or strictly below zero (NaN bounds: False)."""
+        return bool(self.lo > 0.0 or self.hi < 0.0)
+
+
+def paired_difference(
+    a: Sequence[float] | np.ndarray,
+    b: Sequence[float] | np.ndarray,
+    *,
+    n_resamples: int = DEFAULT_RESAMPLES,
+    confidence: float = DEFAULT_CONFIDENCE,
+    seed: int | np.random.Generator = 0,
+    min_pairs: int = MIN_PAIRED_SEEDS,
+) -> PairedDifference:
+    """Paired comparison of two per-seed value lists aligned by seed (``a[i]``, ``b[i]``: seed i).
+
+    The per-seed differences ``d_i = b_i - a_i`` are taken over the seeds where both values are
+    finite (e.g. mission time: NaN where the episode failed, so only seeds where both
+    succeeded); the estimate is their mean and the interval the percentile bootstrap of that mean,
+    resampling *seeds* (whole pairs), ``n_resamples`` times with a generator from ``seed``.
+    """
+    _check_confidence(confidence)
+    if not isinstance(n_resamples, (int, np.integer)) or n_resamples < 1:
+        raise ValueError(f"n_resamples must be a positive int, got {n_resamples!r}")
+    xa = np.asarray(a, dtype=np.float64).ravel()
+    xb = np.asarray(b, dtype=np.float64).ravel()
+    if xa.size != xb.size:
+        raise ValueError(f"paired values: lengths {xa.size} and {xb.size} differ")
+    keep = np.isfinite(xa) & np.isfinite(xb)
+    d = xb[keep] - xa[keep]
+    if d.size == 0:
+        return PairedDifference(math.nan, math.nan, math.nan, 0, int(xa.size), False)
+    rng = _as_generator(seed)
+    idx = rng.integers(0, d.size, size=(int(n_resamples), d.size))
+    boot = d[idx].mean(axis=1)
+    alpha = 1.0 - confidence
+    lo, hi = (float(v) for v in np.quantile(boot, [alpha / 2.0, 1.0 - alpha / 2.0]))
+    est = float(d.mean())
+    # The resample means of a constant difference can differ from d.mean() in the last bit;
+    # keep the estimate inside its own interval.
+    lo, hi = min(lo, est), max(hi, est)
+    excludes = lo > 0.0 or hi < 0.0
+    return PairedDifference(est, lo, hi, int(d.size), int(xa.size),
+                            bool(excludes and d.size >= min_pairs))
+
+
+def paired_success_difference(
+    a: Sequence[bool] | np.ndarray,
+    b: Sequence[bool] | np.ndarray,
+    *,
+    n_resamples: int = DEFAULT_RESAMPLES,
+    confidence: float = DEFAULT_CONFIDENCE,
+    seed: int | np.random.Generator = 0,
+    min_pairs: int = MIN_PAIRED_SEEDS,
+) -> PairedDifference:
+    """Success rate of B minus that of A over all (aligned) seeds, bootstrap over seeds."""
+    fa = np.asarray(a, dtype=bool).ravel().astype(np.float64)
+    fb = np.asarray(b, dtype=bool).ravel().astype(np.float64)
+    return paired_difference(fa, fb, n_resamples=n_resamples, confidence=confidence, seed=seed,
+                             min_pairs=min_pairs)

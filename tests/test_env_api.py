@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from pettingzoo.test import api_test, parallel_api_test
 from swarmzoo.envs import MissionBrief, list_scenarios, uav_swarm_v1
+from swarmzoo.envs.events import EVENT_NAMES
 
 SCENARIOS = [s for s in list_scenarios() if s != "explore_swarm_256"]
 
@@ -54,18 +55,19 @@ def test_metadata_spaces_and_brief():
     assert b.zone_size == (20.0, 20.0) and b.agents == tuple(env.possible_agents)
     assert b.obstacles.shape == (11, 3) and b.takeoff_points.shape == (4, 2)
     assert b.obs_layout is env.obs_layout and b.obs_layout.size == obs["uav_0"].shape[0]
-    assert b.n_mission_points == 25 and b.scenario_id == "find_target_20x20"
-    assert not hasattr(b, "target")
+    assert b.n_mission_points == 25
+    for leak in ("target", "scenario_id", "seed", "id", "name"):
+        assert not hasattr(b, leak), leak
     L = env.obs_layout
     for i, a in enumerate(env.agents):
         assert obs[a].dtype == np.float32 and env.observation_space(a).contains(obs[a])
         assert np.allclose(L.get(obs[a], "pos")[:2], b.takeoff_point(a))
         assert L.flight_state(obs[a]) == "landed"
-    assert set(infos["uav_0"]) == {"events", "flight_state", "path_length_m", "collisions",
-                                   "metrics"}
-    assert set(infos["uav_0"]["metrics"]) == {"time_s", "coverage", "target_found",
-                                              "time_to_find_s", "success", "collisions",
-                                              "path_length_m"}
+    assert infos["uav_0"] == dict.fromkeys(EVENT_NAMES, 0)  # events only, numeric
+    assert set(env.episode_metrics()) == {"time_s", "coverage", "target_found",
+                                          "time_to_find_s", "success", "collisions",
+                                          "path_length_m", "drones_lost", "drones_crashed",
+                                          "drones_failed", "path_length_per_agent"}
     snap = env.snapshot()
     assert snap["target"].tolist() == [3.0, 15.0, 1.3]
     assert snap["coverage"].shape == snap["free_mask"].shape == (80, 80)
@@ -151,7 +153,10 @@ def test_truncation_at_step_limit():
         obs, _rew, term, trunc, _inf = env.step({a: np.zeros(4) for a in env.agents})
         assert all(trunc.values()) == (k == 6)
     assert env.agents == [] and not any(term.values())
-    assert env.obs_layout.get(obs["uav_0"], "progress")[0] == pytest.approx(1.0)
+    assert env.obs_layout.get(obs["uav_0"], "elapsed")[0] == pytest.approx(0.7)
+    ep = _inf["uav_0"]["episode"]  # the final step's infos carry the episode metrics
+    assert ep["time_s"] == pytest.approx(0.7) and ep["success"] == 0
+    assert "time_to_find_s" not in ep  # absent, not NaN: never found
 
 
 def test_render_rgb_array():
@@ -195,9 +200,9 @@ def test_success_terminates_every_agent_with_the_documented_rewards():
     for k, a0 in enumerate(plan):
         _, rew, term, trunc, inf = env.step({"uav_0": np.array(a0, np.float32),
                                              "uav_1": np.zeros(4, np.float32)})
-        m = inf["uav_1"]["metrics"]
-        team = w.coverage * (m["coverage"] - cov) + (w.detection if "target_detected"
-                                                     in inf["uav_0"]["events"] else 0.0)
+        m = env.episode_metrics()
+        team = w.coverage * (m["coverage"] - cov) + (w.detection if inf["uav_0"]["target_detected"]
+                                                     else 0.0)
         cov = m["coverage"]
         if m["success"]:
             break

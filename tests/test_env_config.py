@@ -144,7 +144,7 @@ def test_yaml_path_loads(tmp_path):
     p.write_text("mission: explore\nzone: [12, 8]\nn_agents: 3\nn_obstacles: 2\nmax_steps: 50\n")
     env = uav_swarm_v1.parallel_env(str(p))
     env.reset(seed=1)
-    assert env.brief.zone_size == (12.0, 8.0) and env.brief.scenario_id == "mine"
+    assert env.brief.zone_size == (12.0, 8.0) and env.config.id == "mine"
     assert len(env.possible_agents) == 3 and len(env.brief.obstacles) == 2
 
 

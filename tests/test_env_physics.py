@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs.events import events_of
 
 
 def make(n=1, takeoff=((2.0, 5.0),), obstacles=(), mission="explore", **kw):
@@ -16,6 +17,15 @@ def make(n=1, takeoff=((2.0, 5.0),), obstacles=(), mission="explore", **kw):
     env = uav_swarm_v1.parallel_env(ScenarioConfig.from_dict({"id": "physics", **d}))
     obs, infos = env.reset(seed=0)
     return env, obs, infos
+
+
+def flight(env, agent):
+    """Flight state of ``agent`` (privileged snapshot: tests are the judge's side)."""
+    return env.snapshot()["flight_states"][env.possible_agents.index(agent)]
+
+
+def own_collisions(env, agent):
+    return int(env.world.collisions[env.possible_agents.index(agent)])
 
 
 def act(env, v):
@@ -44,12 +54,12 @@ def test_speed_and_acceleration_limits_hold():
 def test_takeoff_climb_and_landing_transitions():
     env, obs, infos = make(collision_mode="penalty")
     L = env.obs_layout
-    assert infos["uav_0"]["flight_state"] == "landed" and L.flight_state(obs["uav_0"]) == "landed"
+    assert flight(env, "uav_0") == "landed" and L.flight_state(obs["uav_0"]) == "landed"
     # Horizontal commands alone do not move a landed drone.
     obs, *_ = env.step(act(env, [1, 0, 0, 1]))
     assert L.get(obs["uav_0"], "pos")[0] == pytest.approx(2.0)
     obs, _, _, _, inf = env.step(act(env, [0, 0, 1, 0]))
-    assert inf["uav_0"]["events"] == ["took_off"] and inf["uav_0"]["flight_state"] == "flying"
+    assert events_of(inf["uav_0"]) == ["took_off"] and flight(env, "uav_0") == "flying"
     assert L.get(obs["uav_0"], "pos")[2] == pytest.approx(0.07, abs=1e-6)  # 0.7 m/s x 0.1 s
     for _ in range(9):
         obs, *_ = env.step(act(env, [0, 0, 1, 0]))
@@ -60,17 +70,17 @@ def test_takeoff_climb_and_landing_transitions():
     events = []
     for _ in range(12):
         obs, _, _, _, inf = env.step(act(env, [1, 0, -1, 0]))
-        events += inf["uav_0"]["events"]
-    assert L.get(obs["uav_0"], "pos")[2] == 0.0 and inf["uav_0"]["flight_state"] == "flying"
+        events += events_of(inf["uav_0"])
+    assert L.get(obs["uav_0"], "pos")[2] == 0.0 and flight(env, "uav_0") == "flying"
     assert "landed" not in events
     for _ in range(10):
         obs, _, _, _, inf = env.step(act(env, [0, 0, -1, 0]))
-        events += inf["uav_0"]["events"]
-        if "landed" in inf["uav_0"]["events"]:
+        events += events_of(inf["uav_0"])
+        if "landed" in events_of(inf["uav_0"]):
             break
-    assert "landed" in events and inf["uav_0"]["flight_state"] == "landed"
+    assert "landed" in events and flight(env, "uav_0") == "landed"
     assert np.allclose(L.get(obs["uav_0"], "vel"), 0.0)
-    assert inf["uav_0"]["path_length_m"] > 0.7
+    assert env.episode_metrics()["path_length_per_agent"]["uav_0"] > 0.7
 
 
 @pytest.mark.parametrize("target, wall", [((4.0, 5.0), False), ((19.5, 5.0), True)])
@@ -81,12 +91,12 @@ def test_collision_crash_mode(target, wall):
     events = []
     for _ in range(60):
         _obs, rew, term, trunc, inf = env.step(act(env, [1, 0, 0]))
-        events += inf["uav_0"]["events"]
+        events += events_of(inf["uav_0"])
         if term["uav_0"]:
             break
     assert term["uav_0"] and not trunc["uav_0"]
     assert events == ["collision", "crashed"]
-    assert inf["uav_0"]["flight_state"] == "crashed" and inf["uav_0"]["collisions"] == 1
+    assert flight(env, "uav_0") == "crashed" and own_collisions(env, "uav_0") == 1
     assert rew["uav_0"] == pytest.approx(-1.0 - 5.0 - 0.01, abs=1e-6)
     assert env.agents == [] and env.episode_metrics()["collisions"] == 1
     x = env.snapshot()["positions"][0, 0]
@@ -103,10 +113,10 @@ def test_collision_penalty_mode_keeps_flying():
         obs, rew, term, _, inf = env.step(act(env, [1, 0, 0]))
         dist.append(np.hypot(*(env.obs_layout.get(obs["uav_0"], "pos")[:2] - (4.0, 5.0))))
         rewards.append(rew["uav_0"])
-        events += inf["uav_0"]["events"]
+        events += events_of(inf["uav_0"])
         assert not term["uav_0"]
     assert events.count("collision") == 1 and "crashed" not in events
-    assert inf["uav_0"]["collisions"] == 1 and inf["uav_0"]["flight_state"] == "flying"
+    assert own_collisions(env, "uav_0") == 1 and flight(env, "uav_0") == "flying"
     assert min(rewards) == pytest.approx(-1.01, abs=1e-6)
     # pymunk keeps it out of the obstacle (centre distance >= 0.3 + 0.2 m, up to contact slop).
     assert min(dist) >= 0.5 - 0.03
@@ -122,7 +132,7 @@ def test_drone_contacts_need_overlapping_altitudes():
     for _ in range(60):
         obs, _, _, _, inf = env.step({"uav_0": np.array([1, 0, 0, 0]),
                                       "uav_1": np.array([-1, 0, 0, 0])})
-        events += inf["uav_0"]["events"] + inf["uav_1"]["events"]
+        events += events_of(inf["uav_0"]) + events_of(inf["uav_1"])
     assert "collision" not in events
     assert env.obs_layout.get(obs["uav_0"], "pos")[0] > env.obs_layout.get(obs["uav_1"], "pos")[0]
     # Same altitude: they touch, both crash.
@@ -133,13 +143,13 @@ def test_drone_contacts_need_overlapping_altitudes():
         if any(term.values()):
             break
     assert term == {"uav_0": True, "uav_1": True}
-    assert all(inf[a]["events"] == ["collision", "crashed"] for a in inf)
+    assert all(events_of(inf[a]) == ["collision", "crashed"] for a in inf)
 
 
 def test_2d_mode_fixed_altitude_and_three_dim_actions():
     env, obs, infos = make(mode="2d")
     assert env.action_space("uav_0").shape == (3,)
-    assert infos["uav_0"]["flight_state"] == "flying"
+    assert flight(env, "uav_0") == "flying"
     z0 = env.obs_layout.get(obs["uav_0"], "pos")[2]
     assert z0 == pytest.approx(1.3)
     for _ in range(10):
@@ -157,8 +167,8 @@ def test_fault_injection_at_given_time():
             assert not any(term.values())
         if k == 20:
             assert term == {"uav_0": False, "uav_1": True, "uav_2": False}
-            assert inf["uav_1"]["events"] == ["failed"]
-            assert inf["uav_1"]["flight_state"] == "failed"
+            assert events_of(inf["uav_1"]) == ["failed"]
+            assert flight(env, "uav_1") == "failed"
     assert env.agents == ["uav_0", "uav_2"]
 
 
@@ -170,7 +180,7 @@ def test_fault_injection_random_window_is_seeded():
             _, _, term, _, inf = env.step(act(env, [0, 0, 0, 0]))
             gone = [a for a, t in term.items() if t]
             if gone:
-                assert inf[gone[0]]["events"] == ["failed"]
+                assert events_of(inf[gone[0]]) == ["failed"]
                 return k, gone
         return None
 
@@ -187,17 +197,17 @@ def test_find_target_success_requires_detection_and_landing_home():
     for _ in range(10):  # turn from +y to +x: -pi/2 in 10 steps at pi/2 rad/s
         obs, _, _, _, inf = env.step(act(env, [0, 0, 0, -1]))
     assert L.get(obs["uav_0"], "target")[0] == 1.0
-    assert inf["uav_0"]["metrics"]["target_found"]
+    assert env.episode_metrics()["target_found"]
     # Yaw 90 deg - 9 deg/step enters the 42 deg half-FOV after 6 turning steps: t = 2.5 s.
-    assert inf["uav_0"]["metrics"]["time_to_find_s"] == pytest.approx(2.5)
-    assert L.get(obs["uav_0"], "progress")[2] == 1.0
+    assert env.episode_metrics()["time_to_find_s"] == pytest.approx(2.5)
+    assert env.state()[env.state_layout["target_found"]][0] == 1.0
     seen = False
     for _ in range(40):
         obs, rew, term, _, inf = env.step(act(env, [0, 0, -1, 0]))
         if term["uav_0"]:
             seen = True
             break
-    assert seen and inf["uav_0"]["metrics"]["success"]
+    assert seen and env.episode_metrics()["success"]
     assert rew["uav_0"] > 10.0  # success + landed home
     assert env.agents == []
 
@@ -208,12 +218,12 @@ def test_explore_success_when_coverage_goal_met_and_landed():
         env.step(act(env, [0, 0, 1, 0]))
     for _ in range(40):
         _, _, term, _, inf = env.step(act(env, [0, 0, 0, 1]))
-    assert inf["uav_0"]["metrics"]["coverage"] >= 0.02 and not term["uav_0"]
+    assert env.episode_metrics()["coverage"] >= 0.02 and not term["uav_0"]
     for _ in range(40):
         _, _, term, _, inf = env.step(act(env, [0, 0, -1, 0]))
         if term["uav_0"]:
             break
-    assert term["uav_0"] and inf["uav_0"]["metrics"]["success"]
+    assert term["uav_0"] and env.episode_metrics()["success"]
 
 
 def test_vertical_contact_when_climbing_into_a_drone_above():
@@ -229,14 +239,14 @@ def test_vertical_contact_when_climbing_into_a_drone_above():
         obs, _, _, _, inf = env.step({"uav_0": np.zeros(4),
                                       "uav_1": np.array([np.clip(2 * (4.0 - x) - vx, -1, 1),
                                                          0, 0, 0])})
-        events += inf["uav_1"]["events"]
+        events += events_of(inf["uav_1"])
     p0, p1 = L.get(obs["uav_0"], "pos"), L.get(obs["uav_1"], "pos")
     assert np.hypot(*(p0[:2] - p1[:2])) < 0.3 and "collision" not in events
     for _ in range(10):  # uav_1 climbs into uav_0: one contact, counted for both
         obs, _rew, _, _, inf = env.step({"uav_0": np.zeros(4), "uav_1": np.array([0, 0, 1, 0])})
-        events += inf["uav_1"]["events"]
+        events += events_of(inf["uav_1"])
     assert events.count("collision") == 1
-    assert inf["uav_0"]["collisions"] == inf["uav_1"]["collisions"] == 1
+    assert own_collisions(env, "uav_0") == own_collisions(env, "uav_1") == 1
 
 
 def test_drone_drone_penalty_contact_counted_once_and_resolved():
@@ -248,7 +258,7 @@ def test_drone_drone_penalty_contact_counted_once_and_resolved():
                                          "uav_1": np.array([-1, 0, 0])})
         gaps.append(np.hypot(*(L.get(obs["uav_0"], "pos")[:2] - L.get(obs["uav_1"], "pos")[:2])))
         assert not any(term.values())
-    assert inf["uav_0"]["collisions"] == inf["uav_1"]["collisions"] == 1
+    assert own_collisions(env, "uav_0") == own_collisions(env, "uav_1") == 1
     assert min(gaps) >= 0.6 - 0.05  # pymunk keeps the hulls (2 x 0.3 m) apart
 
 
@@ -256,12 +266,12 @@ def test_2d_success_means_parked_at_home():
     # In 2D a drone facing +y at (2, 5) sees a target 2 m ahead; stopped at home -> success.
     env, _, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d")
     _, _, term, _, inf = env.step(act(env, [0, 0, 0]))
-    assert term["uav_0"] and inf["uav_0"]["metrics"]["success"]
-    assert inf["uav_0"]["metrics"]["time_to_find_s"] == pytest.approx(0.1)
+    assert term["uav_0"] and env.episode_metrics()["success"]
+    assert env.episode_metrics()["time_to_find_s"] == pytest.approx(0.1)
     # Moving (1 m/s with a 10 m/s^2 tracker): found but not parked -> no success; stopping
     # on the next step (still within home_radius) succeeds.
     env, _obs, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d", max_accel=10.0)
     _, _, term, _, inf = env.step(act(env, [1, 0, 0]))
-    assert inf["uav_0"]["metrics"]["target_found"] and not term["uav_0"]
+    assert env.episode_metrics()["target_found"] and not term["uav_0"]
     _, _, term, _, inf = env.step(act(env, [-1, 0, 0]))
-    assert term["uav_0"] and inf["uav_0"]["metrics"]["success"]
+    assert term["uav_0"] and env.episode_metrics()["success"]

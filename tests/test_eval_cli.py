@@ -35,7 +35,7 @@ def test_json_records_and_aggregates(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "success" in text and "mission time IQM" in text and "gap to bound" in text
     doc = json.loads(out.read_text())
-    assert set(doc) == {"policy", "scenario", "seeds", "aggregates", "records"}
+    assert set(doc) == {"policy", "scenario", "overrides", "seeds", "aggregates", "records"}
     assert doc["policy"] == "gmp_paper" and doc["scenario"] == "find_target_9x10"
     recs = [EpisodeRecord.from_dict(r) for r in doc["records"]]
     assert [r.seed for r in recs] == [5, 6]

@@ -107,3 +107,95 @@ def test_summarize_and_format():
     assert stats.Interval(1.234, 1.0, 1.5, 3).format("{:.2f}") == "1.23 [1.00, 1.50]"
     with pytest.raises(TypeError, match="seed"):
         stats.mean_ci([1.0], seed=1.5)
+
+
+def test_paired_constant_shift_gives_a_degenerate_interval_at_the_shift():
+    a = np.random.default_rng(2).uniform(20.0, 60.0, size=20)
+    d = stats.paired_difference(a, a + 2.5, seed=0)
+    assert d.estimate == pytest.approx(2.5)
+    assert d.lo == pytest.approx(2.5) and d.hi == pytest.approx(2.5)
+    assert d.lo <= d.estimate <= d.hi
+    assert (d.n, d.n_seeds, d.significant, d.excludes_zero) == (20, 20, True, True)
+    # B - A: B faster gives a negative difference.
+    faster = stats.paired_difference(a, a - 4.0, seed=0)
+    assert faster.estimate == pytest.approx(-4.0) and faster.hi < 0 and faster.significant
+    same = stats.paired_difference(a, a, seed=0)
+    assert (same.estimate, same.lo, same.hi, same.significant) == (0.0, 0.0, 0.0, False)
+
+
+def test_paired_symmetric_noise_around_zero_contains_zero():
+    a = np.random.default_rng(3).uniform(20.0, 60.0, size=30)
+    e = np.random.default_rng(4).normal(0.0, 3.0, size=15)
+    b = a + np.concatenate([e, -e])  # differences exactly symmetric about zero
+    d = stats.paired_difference(a, b, seed=0)
+    assert d.estimate == pytest.approx(0.0, abs=1e-12)
+    assert d.lo < 0.0 < d.hi and not d.significant and not d.excludes_zero
+    # Symmetric about zero, so the percentile interval is nearly symmetric too.
+    assert d.lo == pytest.approx(-d.hi, rel=0.25)
+
+
+def test_paired_interval_matches_the_normal_theory_width():
+    rng = np.random.default_rng(5)
+    a = rng.uniform(20.0, 60.0, size=2000)
+    diff = rng.normal(1.0, 2.0, size=2000)
+    d = stats.paired_difference(a, a + diff, seed=0, n_resamples=4000)
+    half = 1.959964 * diff.std(ddof=1) / math.sqrt(diff.size)
+    assert d.estimate == pytest.approx(diff.mean())
+    assert d.lo == pytest.approx(diff.mean() - half, abs=0.15 * half)
+    assert d.hi == pytest.approx(diff.mean() + half, abs=0.15 * half)
+
+
+def test_pairing_removes_the_shared_seed_difficulty():
+    # Seeds differ a lot in difficulty (20..80 s); B is 1 s faster on every seed, +-0.2 s. The
+    # two per-policy intervals overlap, but the paired difference is clearly below zero.
+    rng = np.random.default_rng(6)
+    a = rng.uniform(20.0, 80.0, size=20)
+    b = a - 1.0 + rng.uniform(-0.2, 0.2, size=20)
+    ia, ib = stats.mean_ci(a, seed=0), stats.mean_ci(b, seed=0)
+    assert ib.hi > ia.lo  # the unpaired intervals overlap
+    d = stats.paired_difference(a, b, seed=0)
+    assert -1.2 < d.lo <= d.estimate <= d.hi < -0.8 and d.significant
+
+
+def test_paired_drops_unpaired_seeds_and_checks_inputs():
+    nan = math.nan
+    a = [10.0, 11.0, nan, 13.0, 14.0, 15.0, 16.0]
+    b = [12.0, nan, 5.0, 15.0, 16.0, 17.0, 18.0]
+    d = stats.paired_difference(a, b, seed=0)
+    assert (d.n, d.n_seeds) == (5, 7) and d.estimate == pytest.approx(2.0)
+    assert d.significant  # 5 pairs, constant +2
+    few = stats.paired_difference(a[:4], b[:4], seed=0)  # 2 pairs: excludes zero, not called
+    assert few.n == 2 and few.excludes_zero and not few.significant
+    assert stats.paired_difference(a[:4], b[:4], seed=0, min_pairs=1).significant
+    empty = stats.paired_difference([nan, 1.0], [2.0, nan])
+    assert empty.n == 0 and math.isnan(empty.estimate) and not empty.significant
+    with pytest.raises(ValueError, match="lengths"):
+        stats.paired_difference([1.0, 2.0], [1.0])
+    with pytest.raises(ValueError, match="confidence"):
+        stats.paired_difference([1.0], [1.0], confidence=0.0)
+    with pytest.raises(TypeError, match="seed"):
+        stats.paired_difference([1.0], [1.0], seed=0.5)
+    x = np.random.default_rng(7).normal(size=12)
+    y = x + np.random.default_rng(8).normal(size=12)
+    assert stats.paired_difference(x, y, seed=3) == stats.paired_difference(x, y, seed=3)
+    assert stats.paired_difference(x, y, seed=np.random.default_rng(3)) == \
+        stats.paired_difference(x, y, seed=3)
+    assert stats.paired_difference(x, y, seed=3) != stats.paired_difference(x, y, seed=4)
+    assert set(d.to_dict()) == {"estimate", "lo", "hi", "n", "n_seeds", "significant"}
+
+
+def test_paired_success_difference():
+    a = [True] * 20
+    b = [True, False] * 10  # half the seeds fail
+    d = stats.paired_success_difference(a, b, seed=0, n_resamples=4000)
+    assert d.estimate == pytest.approx(-0.5) and d.n == 20
+    half = 1.959964 * math.sqrt(0.25 / 20)  # binomial standard error of the difference
+    assert d.lo == pytest.approx(-0.5 - half, abs=0.06)
+    assert d.hi == pytest.approx(-0.5 + half, abs=0.06)
+    assert d.significant
+    same = stats.paired_success_difference(b, b, seed=0)
+    assert (same.estimate, same.lo, same.hi, same.significant) == (0.0, 0.0, 0.0, False)
+    # One seed flips each way: mean zero, interval contains zero.
+    swap = stats.paired_success_difference([True, False] + [True] * 8,
+                                           [False, True] + [True] * 8, seed=0)
+    assert swap.estimate == 0.0 and swap.lo < 0.0 < swap.hi and not swap.significant

@@ -1,0 +1,58 @@
+"""No stale results: a cheap committed leaderboard row recomputed from the current code.
+
+DESIGN.md ("Evaluation protocol"): a test recomputes a cheap committed row, so results that the
+current code no longer produces cannot stay in ``eval/results/leaderboard.json``. The row is
+rebuilt with the leaderboard's own `build_row` from the same held-out seeds and compared exactly
+(every deterministic field: seeds, aggregates, per-episode results; timings are not in the row).
+If this fails after a change to the env, planners or evaluation, regenerate the leaderboard:
+``swarmzoo-leaderboard --seeds 20 --out eval/results``.
+"""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from swarmzoo.eval import leaderboard as lbm
+from swarmzoo.eval.cli import _json_safe
+from swarmzoo.eval.runner import run_many
+
+COMMITTED = Path(__file__).resolve().parents[1] / "eval" / "results" / "leaderboard.json"
+POLICY, SCENARIO = "gmp_paper", "find_target_9x10"
+REGENERATE = "stale leaderboard: regenerate it with `swarmzoo-leaderboard --seeds 20 --out " \
+             "eval/results`"
+
+
+@pytest.fixture(scope="module")
+def committed():
+    doc = json.loads(COMMITTED.read_text(encoding="utf-8"))
+    row = next((r for r in doc["rows"]
+                if r["policy"] == POLICY and r["scenario"] == SCENARIO), None)
+    assert row is not None, f"no committed {POLICY} row on {SCENARIO}; {REGENERATE}"
+    return doc, row
+
+
+def test_committed_row_uses_the_current_test_seeds(committed):
+    doc, row = committed
+    entry = next(e for e in lbm.SUITE if e.scenario == SCENARIO)
+    seeds = list(range(row["seeds"]["start"], row["seeds"]["start"] + row["seeds"]["count"]))
+    assert seeds == lbm.seeds_for(entry, doc["seeds_per_row"]), REGENERATE
+    assert POLICY in doc["policies"]
+
+
+def test_committed_row_is_what_the_current_code_produces(committed):
+    _, row = committed
+    entry = next(e for e in lbm.SUITE if e.scenario == SCENARIO)
+    seeds = list(range(row["seeds"]["start"], row["seeds"]["start"] + row["seeds"]["count"]))
+    records = run_many(POLICY, SCENARIO, seeds, workers=1, progress=False)
+    fresh, _ = lbm.build_row(POLICY, entry, seeds, records)
+    # Through JSON as the leaderboard writes it (NaN -> null, tuples -> lists).
+    fresh = json.loads(lbm.dumps_json(_json_safe(fresh)))
+    assert "error" not in fresh, fresh.get("error")
+    assert "episodes" in row, f"the committed row has no per-episode results; {REGENERATE}"
+    # Field by field first, for a readable failure.
+    for field, values in fresh["episodes"].items():
+        assert row["episodes"].get(field) == values, f"episodes.{field}: {REGENERATE}"
+    for key, value in fresh["aggregates"].items():
+        assert row["aggregates"].get(key) == value, f"aggregates.{key}: {REGENERATE}"
+    assert row == fresh, REGENERATE
