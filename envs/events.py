@@ -4,8 +4,9 @@ Every live agent's info holds every event name with an int: 1 (or, for ``collisi
 of contacts) if it happened to that agent this step, 0 otherwise. Infos hold nothing else during
 an episode, so they are numeric and have the same keys every step (TorchRL, SuperSuit and RLlib
 stack them as arrays). On the step the episode ends (success or step limit) each agent's info
-also holds ``"episode"``: the team's episode metrics (numeric; ``time_to_find_s`` absent when the
-target was never found), the same numbers as ``env.episode_metrics()``.
+also holds ``"episode_metrics"``: the team's episode metrics (numeric; ``time_to_find_s`` absent
+when the target was never found), the same numbers as ``env.episode_metrics()``. (Not
+``"episode"``: Gymnasium's and SB3's monitors own that key for ``{"r", "l", "t"}``.)
 """
 
 from __future__ import annotations

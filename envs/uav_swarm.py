@@ -112,7 +112,7 @@ class UavSwarmEnv(ParallelEnv):
     **Infos** per live agent: this step's events only, as ints (`swarmzoo.envs.events`):
     ``took_off``, ``landed``, ``collision`` (contacts), ``crashed``, ``failed`` (injected
     fault), ``target_detected`` (the first step this agent sees the target). The same keys
-    every step. On the step the episode ends each info also holds ``episode``: the numeric
+    every step. On the step the episode ends each info also holds ``episode_metrics``: the numeric
     team metrics of `episode_metrics` (``time_to_find_s`` absent if never found). After reset:
     ``env.brief`` (`MissionBrief`; no scenario id, target or seed) and ``env.obs_layout``;
     ``env.episode_metrics()`` (time_s, coverage, target_found, time_to_find_s, success,
@@ -495,7 +495,7 @@ class UavSwarmEnv(ParallelEnv):
             ep = {k: (float(v) if isinstance(v, float) else int(v)) for k, v in m.items()
                   if not (isinstance(v, float) and math.isnan(v))}
             for a in names:
-                out[a]["episode"] = dict(ep)
+                out[a]["episode_metrics"] = dict(ep)
         return out
 
     # ---- public extras ----------------------------------------------------------------------

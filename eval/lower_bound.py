@@ -16,8 +16,11 @@ Facts about the env that the argument uses (``swarmzoo.envs``):
   flying drone's position after a step (see ``swarmzoo.envs.coverage``); a target is detected
   only within ``R_t = range`` (3D distance, so the horizontal distance is at most that too);
 * Explore succeeds only once at least ``ceil(goal * n_free)`` free cells are marked and every
-  surviving drone has landed; Find Target only once the target has been detected and every
-  surviving drone has landed within ``home_radius`` of its takeoff point.
+  drone not failed by an injected fault has landed (a crashed drone fails the mission, so no
+  success ever has a crashed drone); Find Target only once the target has been detected and
+  every such drone has landed within ``home_radius`` of its takeoff point. The adversarial tests
+  (``tests/test_integrity_adversaries.py``: ram a wall after the detection, land away from home,
+  crash a drone early, fly straight at the published target) check that no success beats it.
 
 Take-off and landing cost no horizontal time (a drone moves in its take-off step), so vertical
 motion adds nothing to the bound.

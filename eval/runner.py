@@ -15,6 +15,15 @@ factories (module-level callables, so they pickle for worker processes).
 What a policy gets (DESIGN.md, "Layers"): its seed, the `MissionBrief`, each live agent's
 observation and the per-step infos (numeric events only). Never the env, ``state()``, the
 metrics or the episode seed.
+
+Trust model: the policy runs in the runner's process and is trusted code (the registry's policies
+are reviewed). What the runner hands it holds no judge state, but in-process Python can still
+reach the env by frame or ``gc`` inspection, and the published layout generator plus a search
+over the public test seed range can reproduce an episode's layout and target from the brief's
+obstacle map. A sandboxed runner (policy in its own process, seeds drawn from secret entropy and
+published after the run) would close both; it does not exist yet. The policy protocol is also
+centralised (one ``act`` for all drones): the scripted and learned policies keep team knowledge
+to their lossy channel, but nothing outside them enforces it.
 """
 
 from __future__ import annotations

@@ -154,7 +154,7 @@ def test_truncation_at_step_limit():
         assert all(trunc.values()) == (k == 6)
     assert env.agents == [] and not any(term.values())
     assert env.obs_layout.get(obs["uav_0"], "elapsed")[0] == pytest.approx(0.7)
-    ep = _inf["uav_0"]["episode"]  # the final step's infos carry the episode metrics
+    ep = _inf["uav_0"]["episode_metrics"]  # the final step's infos carry the episode metrics
     assert ep["time_s"] == pytest.approx(0.7) and ep["success"] == 0
     assert "time_to_find_s" not in ep  # absent, not NaN: never found
 
