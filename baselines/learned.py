@@ -30,6 +30,8 @@ from swarmzoo.baselines.scripted import GmpPolicy
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners import strategies
+from swarmzoo.planners.amp import AmpParams
+from swarmzoo.planners.gmp import GmpParams
 
 CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "training" / "checkpoints"
 CONTROLLER_CHECKPOINT = CHECKPOINT_DIR / "controller.zip"
@@ -82,10 +84,14 @@ class LearnedMoveController:
 
 def make_gmp_learned_controller(seed: int = 0, checkpoint: str | Path | None = None,
                                 **kwargs: Any) -> GmpPolicy:
-    """``gmp_learned_controller``: `GmpPolicy` (paper strategy) + `LearnedMoveController`."""
+    """``gmp_learned_controller``: `GmpPolicy` (paper strategy, the paper's message protocol:
+    exactly ``gmp_paper``, its scripted teacher, but for the controller) + `LearnedMoveController`.
+    """
     if checkpoint is not None:  # fail at construction, not at the first reset
         check_checkpoint_file(checkpoint)
-    kw: dict[str, Any] = {"strategy": strategies.PaperStrategy(), "name": "gmp_learned_controller"}
+    kw: dict[str, Any] = {"strategy": strategies.PaperStrategy(), "name": "gmp_learned_controller",
+                          "gmp_params": GmpParams(protocol="paper"),
+                          "amp_params": AmpParams(protocol="paper")}
     kw.update(kwargs)
     return GmpPolicy(seed=seed, move_controller_factory=lambda brief: LearnedMoveController(
         brief, checkpoint), **kw)

@@ -5,23 +5,29 @@ Every GMP-family policy is the same machinery: one `GlobalMissionPlanner`, one
 ``brief.comms``, seeded from the policy seed). They differ only in the route strategy, in
 lost-agent re-planning, and (``lawnmower``) in where the waypoints come from:
 
-=================  ================================  ===================
-name               strategy                          lost-agent re-plan
-=================  ================================  ===================
-gmp_paper          PaperStrategy (Eq. 4 + NN chain)  no (the paper)
-gmp_paper_replan   PaperStrategy                     yes
-gmp_2opt           TwoOptStrategy                    no
-gmp_balanced       BalancedStrategy                  no
-gmp_minmax         MinMaxStrategy                    no
-auction_minmax     AuctionMinMaxStrategy             yes (re-auction)
-auction_minmax_    AuctionMinMaxStrategy, scans      yes (re-auction)
+=================  ================================  ===================  ==========
+name               strategy                          lost-agent re-plan   protocol
+=================  ================================  ===================  ==========
+gmp_paper          PaperStrategy (Eq. 4 + NN chain)  no (the paper)       paper
+gmp_paper_replan   PaperStrategy                     yes                  heartbeat
+gmp_2opt           TwoOptStrategy                    no                   heartbeat
+gmp_balanced       BalancedStrategy                  no                   heartbeat
+gmp_minmax         MinMaxStrategy                    no                   heartbeat
+auction_minmax     AuctionMinMaxStrategy             yes (re-auction)     heartbeat
+auction_minmax_    AuctionMinMaxStrategy, scans      yes (re-auction)     heartbeat
   flyby            only where the camera has not
                    seen (``scan_selection``)
-lawnmower          boustrophedon strips, no scans    no
-=================  ================================  ===================
+lawnmower          boustrophedon strips, no scans    no                   heartbeat
+=================  ================================  ===================  ==========
 
-Agents missing from the observations are gone: their AMP stops (no actions, no heartbeats). An
-agent whose own observation or info says it failed or crashed sends one last `AgentLost` report.
+The protocol (``GmpParams.protocol`` = ``AmpParams.protocol``, see ``swarmzoo.planners.amp``):
+``paper`` is the paper's message discipline (availability exchange before the plan is sent,
+mission acknowledgements, reports only when a task ends or the event fires, no heartbeat);
+``heartbeat`` adds the periodic heartbeat that lost-agent detection needs.
+
+Agents missing from the observations are gone: their AMP stops (no actions, no messages). An
+agent whose own observation or info says it failed or crashed sends one last `AgentLost` report
+(heartbeat protocol only: the paper's AMP has no such message, and its GMP would ignore it).
 """
 
 from __future__ import annotations
@@ -108,6 +114,13 @@ class GmpPolicy:
         self.replan_lost_agents = bool(replan_lost_agents)
         self.gmp_params = gmp_params or GmpParams()
         self.amp_params = amp_params or AmpParams()
+        gp, ap = self.gmp_params.protocol, self.amp_params.protocol
+        if gp is not None and ap is not None and gp != ap:
+            raise ValueError(f"{name}: gmp_params.protocol={gp!r} and amp_params.protocol={ap!r} "
+                             f"must agree (the GMP and the AMPs speak one protocol)")
+        proto = gp or ap or "heartbeat"
+        self.gmp_params = dataclasses.replace(self.gmp_params, protocol=proto)
+        self.amp_params = dataclasses.replace(self.amp_params, protocol=proto)
         self.move_controller_factory = move_controller_factory
         self.sweep_spacing = sweep_spacing
         if sweep_spacing is not None and self.gmp_params.scan_selection == "coverage":
@@ -143,6 +156,10 @@ class GmpPolicy:
             mc = self.move_controller_factory(brief) if self.move_controller_factory else None
             self.amps[a] = AgentMissionPlanner(a, brief, self.channel, planner, mc,
                                                self.amp_params)
+        if self.gmp.protocol == "paper":  # the start-up exchange: every AMP reports available
+            for a, amp in self.amps.items():
+                if a in observations:
+                    amp.report_available(observations[a], self.now)
         self.gmp.send_missions(self.now)
 
     def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
@@ -164,7 +181,8 @@ class GmpPolicy:
             ev = (infos.get(a) or {}) if not gone else {}
             if not gone and (layout.flight_state(observations[a]) in ("failed", "crashed")
                              or ev.get("failed") or ev.get("crashed")):
-                self.channel.send(AgentLost(a, GMP_ADDRESS, now, a), now)  # last report
+                if self.gmp.protocol != "paper":  # the paper's AMP has no failure report
+                    self.channel.send(AgentLost(a, GMP_ADDRESS, now, a), now)  # last report
                 gone = True
             if gone:
                 amp.stop(now)
@@ -192,6 +210,7 @@ class GmpPolicy:
             "samples": p.samples, "labels": p.labels, "mission_points": p.mission_points,
             "routes": p.routes, "current_routes": current, "events": events,
             "visited": sorted(self.gmp.visited), "lost": sorted(self.gmp.lost),
+            "given_up": sorted(self.gmp.failed_points), "protocol": self.gmp.protocol,
             "plan_cpu_ms": 1000.0 * p.cpu_s, "replan_cpu_ms": 1000.0 * self.gmp.replan_cpu_s,
             "amp_states": {a: amp.state for a, amp in self.amps.items()},
         }
@@ -209,8 +228,21 @@ def _check_kwargs(name: str, kwargs: dict[str, Any], allowed: tuple[str, ...]) -
                         f"{['seed', *allowed]}")
 
 
+def _fill(name: str, params: Any, field: str, value: str) -> Any:
+    """``params`` with ``field`` set to the policy's ``value`` where it is None; a different
+    explicit choice is an error, not silently replaced."""
+    have = getattr(params, field)
+    if have is None:
+        return dataclasses.replace(params, **{field: value})
+    if have != value:
+        kind = "gmp_params" if isinstance(params, GmpParams) else "amp_params"
+        raise ValueError(f"{name}: {kind}.{field}={have!r} contradicts the policy, which uses "
+                         f"{value!r}")
+    return params
+
+
 def _gmp(name: str, strategy_cls=None, replan: bool = False, scan_selection: str = "all",
-         **fixed) -> Callable[..., GmpPolicy]:
+         protocol: str = "heartbeat", **fixed) -> Callable[..., GmpPolicy]:
     def factory(seed: int = 0, **kwargs: Any) -> GmpPolicy:
         _check_kwargs(name, kwargs, GMP_POLICY_KWARGS)
         kw = dict(replan_lost_agents=replan, name=name, **fixed)
@@ -219,13 +251,10 @@ def _gmp(name: str, strategy_cls=None, replan: bool = False, scan_selection: str
         kw.update(kwargs)
         # The scan selection is part of what the name means: user params left at None get it,
         # and a different explicit choice is an error, not silently replaced.
-        params = kw.get("gmp_params") or GmpParams()
-        if params.scan_selection is None:
-            params = dataclasses.replace(params, scan_selection=scan_selection)
-        elif params.scan_selection != scan_selection:
-            raise ValueError(f"{name}: gmp_params.scan_selection={params.scan_selection!r} "
-                             f"contradicts the policy, which uses {scan_selection!r}")
-        kw["gmp_params"] = params
+        params = _fill(name, kw.get("gmp_params") or GmpParams(), "scan_selection",
+                       scan_selection)
+        kw["gmp_params"] = _fill(name, params, "protocol", protocol)
+        kw["amp_params"] = _fill(name, kw.get("amp_params") or AmpParams(), "protocol", protocol)
         return GmpPolicy(seed=seed, **kw)
 
     factory.__name__ = f"make_{name}"
@@ -242,7 +271,7 @@ LAWNMOWER_SPACING_M = 3.5
 
 SCRIPTED_POLICIES: dict[str, Callable[..., Any]] = {
     "random": _make_random,
-    "gmp_paper": _gmp("gmp_paper", strategies.PaperStrategy),
+    "gmp_paper": _gmp("gmp_paper", strategies.PaperStrategy, protocol="paper"),
     "gmp_paper_replan": _gmp("gmp_paper_replan", strategies.PaperStrategy, replan=True),
     "gmp_2opt": _gmp("gmp_2opt", strategies.TwoOptStrategy),
     "gmp_balanced": _gmp("gmp_balanced", strategies.BalancedStrategy),

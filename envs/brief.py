@@ -22,12 +22,41 @@ MODES = ("2.5d", "2d")
 
 @dataclass(frozen=True)
 class CameraModel:
-    """Forward-looking camera of the Parrot AR.Drone 2.0.
+    """Forward-looking camera of the Parrot AR.Drone 2.0 and what it takes to read a marker.
 
-    The front camera has a 92° diagonal field of view at 1280 x 720, about 84° horizontal by
-    54° vertical. ``detection_range_m`` is how far a target marker can be recognised (and how far
-    the coverage map counts ground as "seen"); the env derives it from the marker size, see
-    ``swarmzoo.envs.sensors.detection_range``.
+    Every option defaults to today's model (so default results do not change):
+
+    * **Image width** ``width_px`` (and ``height_px``). The front camera has a 92° diagonal field
+      of view, about 84° horizontal by 54° vertical; the sensor is 1280 x 720 (default), but
+      the AR.Drone 2.0's usual video stream is 640 x 360. The field of view does not change with
+      the stream, the focal length in pixels does: ``f = (width_px / 2) / tan(hfov / 2)``, 711 px
+      at 1280 and 355 px at 640. ``detection_range_m`` follows from it (3.05 m at 1280,
+      1.52 m at 640): see that property. It bounds detection and the coverage map alike.
+    * **Facing and viewing angle**: ``marker_facing_deg`` is the world-frame yaw of the marker's
+      normal (0 = +x, counter-clockwise; the marker stands upright, so its normal is level),
+      None = a marker seen from any direction (today). ``max_view_angle_deg`` is the largest
+      angle between that normal and the line from the marker to the camera at which the marker
+      is still read, None = no limit (today). Why a limit: a planar marker seen at angle θ off
+      its normal is foreshortened by cos θ and its bit cells are skewed by perspective; ArUco's
+      corner refinement and bit sampling fail well before grazing view, and 60° (cos θ = 0.5:
+      half the marker's width) is a common practical limit. The foreshortening of the span
+      itself is not modelled (inside the limit the range is the frontal one).
+    * **Detection probability with range**: with ``sure_marker_px`` set (None = always detected
+      inside the range, today), a marker spanning ``n = f * s / d`` pixels is read with
+      probability ``p = clip((n - min_marker_px) / (sure_marker_px - min_marker_px), 0, 1)``,
+      drawn per frame (per step) from the env's seeded generator. Why: ArUco must resolve each
+      of the marker's bit cells (a 4 x 4 dictionary plus border is 6 cells across, so 35 px is
+      ~6 px per cell, the edge of reliable decoding); the decode rate rises with the pixels per
+      cell until it saturates, and a ramp in the span (which is ``1 / d``) is the simplest
+      monotone model of that. E.g. ``sure_marker_px = 70`` gives p = 1 up to half the range and
+      ``p = d_max / d - 1`` beyond: 0.33 at 0.75 ``d_max``, 0 at ``d_max``.
+    * **Position noise**: ``position_noise_px`` (default 0 = exact) is the standard deviation of
+      the error, in pixels, of the marker's measured corners. A pinhole pose estimate puts the
+      marker at depth ``d = f * s / n``, so a span error of σ px moves it by
+      ``σ_depth = d * σ / n = d² σ / (f s)`` along the line of sight, and an image-position error
+      of σ px by ``σ_lat = d σ / f`` across it; the reported offset (``target`` dx, dy, dz of the
+      observation) gets Gaussian noise with those deviations (drawn from the env's generator).
+      At 1280 px, σ = 1 px and d = 3 m: σ_depth ≈ 8.4 cm, σ_lat ≈ 0.4 cm.
     """
 
     hfov_rad: float = math.radians(84.0)
@@ -36,6 +65,36 @@ class CameraModel:
     height_px: int = 720
     marker_size_m: float = 0.15
     min_marker_px: float = 35.0
+    marker_facing_deg: float | None = None
+    max_view_angle_deg: float | None = None
+    sure_marker_px: float | None = None
+    position_noise_px: float = 0.0
+
+    def __post_init__(self) -> None:
+        def number(v) -> bool:
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                return False
+            try:
+                return math.isfinite(float(v))
+            except OverflowError:  # an int beyond the float range
+                return False
+
+        f = self.marker_facing_deg
+        if f is not None and not number(f):
+            raise ValueError(f"camera.marker_facing_deg: must be None (any direction) or a "
+                             f"finite angle in degrees, got {f!r}")
+        a = self.max_view_angle_deg
+        if a is not None and not (number(a) and 0 < a <= 90):
+            raise ValueError(f"camera.max_view_angle_deg: must be None (no limit) or an angle "
+                             f"in (0, 90] degrees, got {a!r}")
+        p = self.sure_marker_px
+        if p is not None and not (number(p) and number(self.min_marker_px)
+                                  and p > self.min_marker_px):
+            raise ValueError(f"camera.sure_marker_px: must be None (always detected) or a number "
+                             f"> min_marker_px ({self.min_marker_px!r}), got {p!r}")
+        n = self.position_noise_px
+        if not (number(n) and n >= 0):
+            raise ValueError(f"camera.position_noise_px: must be a finite number >= 0, got {n!r}")
 
     @property
     def focal_px(self) -> float:
@@ -49,9 +108,15 @@ class CameraModel:
         A square marker of side ``s`` at distance ``d`` spans ``f * s / d`` pixels in a pinhole
         camera of focal length ``f`` (pixels). ArUco detection needs the marker to span at least
         ``min_marker_px`` pixels, so ``d_max = f * s / min_marker_px``. For the AR.Drone 2.0
-        (f = 640 / tan(42°) ≈ 711 px), a 0.15 m marker and 35 px: d_max ≈ 3.05 m.
+        (f = 640 / tan(42°) ≈ 711 px), a 0.15 m marker and 35 px: d_max ≈ 3.05 m; on the
+        640 px stream (f ≈ 355 px) half of it, ≈ 1.52 m.
         """
         return self.focal_px * self.marker_size_m / self.min_marker_px
+
+    @property
+    def deterministic(self) -> bool:
+        """True when detection needs no random draw (no range ramp, no position noise)."""
+        return self.sure_marker_px is None and self.position_noise_px == 0
 
 
 #: Tracking allowance of the K rule: scans are planned with the camera range less this much.

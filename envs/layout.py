@@ -34,7 +34,7 @@ TARGET_WALL_M = 1.0          # random target distance from walls
 TARGET_TAKEOFF_M = 4.0       # random target distance from takeoff points: beyond the camera's
                              # ~3.05 m range, so no drone sees it from its takeoff point
 GRID_RES_M = 0.1             # resolution of the reachability grid
-MAX_TRIES = 60
+MAX_TRIES = 60               # layout redraws per reset (bounded: reset never hangs)
 
 
 @dataclass(frozen=True)
@@ -144,8 +144,18 @@ def draw_obstacles(rng: np.random.Generator, n: int, zone: tuple[float, float], 
             if len(pts):
                 d2 = ((cand[:, None, :] - pts[None, :, :]) ** 2).sum(-1)
                 ok &= (d2 >= dmin * dmin).all(axis=1)
-        for c in cand[ok]:
-            if k and (((placed[:k] - c) ** 2).sum(1) < spacing * spacing).any():
+        cand = cand[ok]
+        if k and len(cand):
+            # Vectorised pre-filter against the obstacles placed before this batch: the same
+            # test, pair by pair, as the sequential loop below, so the same layout results.
+            far = np.ones(len(cand), dtype=bool)
+            for j0 in range(0, k, 2048):
+                d2 = ((placed[j0:min(k, j0 + 2048)][None, :, :] - cand[:, None, :]) ** 2).sum(-1)
+                far &= ~(d2 < spacing * spacing).any(axis=1)
+            cand = cand[far]
+        k0 = k
+        for c in cand:
+            if k > k0 and (((placed[k0:k] - c) ** 2).sum(1) < spacing * spacing).any():
                 continue
             placed[k] = c
             k += 1
@@ -239,3 +249,27 @@ def validate_static_geometry(cfg: ScenarioConfig) -> None:
     elif cfg.random is None and cfg.n_obstacles > 0:
         # Feasibility of the count: one seeded draw must succeed (raises naming n_obstacles).
         generate(cfg, np.random.default_rng(0))
+    if cfg.random is not None:
+        _check_random_feasible(cfg, tk)
+    elif cfg.target == "random":
+        draw_target(np.random.default_rng(0), zone, tk, cfg.cruise_altitude)
+
+
+def _check_random_feasible(cfg: ScenarioConfig, tk: np.ndarray) -> None:
+    """The ``random`` scenario's hardest draw works: the smallest zone with the highest density
+    (and a random target in it). Raises ValueError naming the ``random`` field."""
+    lo = cfg.random.zone_m[0]
+    dhi = cfg.random.obstacles_per_100m2[1]
+    rng = np.random.default_rng(0)
+    try:
+        target = None
+        if isinstance(cfg.target, str):
+            target = draw_target(rng, (lo, lo), tk, cfg.cruise_altitude)
+        clear = [(tk, TAKEOFF_CLEAR_M + cfg.obstacle_radius)]
+        if target is not None:
+            clear.append((target[None, :2], TARGET_CLEAR_M))
+        n = round(dhi * lo * lo / 100.0)
+        draw_obstacles(rng, n, (lo, lo), cfg.obstacle_radius, cfg.physics.drone_radius, clear)
+    except ValueError as exc:
+        raise ValueError(f"random: the smallest zone ({lo:g} x {lo:g} m) at the highest density "
+                         f"({dhi:g} per 100 m^2) cannot be drawn: {exc}") from None

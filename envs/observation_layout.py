@@ -16,6 +16,7 @@ name               size   meaning
 ``lidar``          K      range of each ray (m), ray i at yaw + 2*pi*i/K; max range = no hit
 ``teammates``      4*M    per nearest teammate: dx, dy, dz (m, relative), valid (0/1);
                           sorted by distance, zero-padded when fewer teammates are alive
+                          within the proximity sensor's range (the lidar range)
 ``target``         4      visible (0/1), dx, dy, dz (m, relative) of the target when the
                           camera sees it this step, zeros otherwise
 ``elapsed``        1      time since the mission started (s): the drone's own clock

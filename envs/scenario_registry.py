@@ -1,9 +1,18 @@
-"""Registered scenarios: YAML files in ``envs/scenarios/``, read with a ``yaml.SafeLoader``
-that also rejects duplicate keys.
+"""Registered scenarios: YAML files in ``envs/scenarios/``, read with a strict ``yaml.SafeLoader``.
 
 ``list_scenarios()`` returns the ids; ``load_scenario(id_or_path, **overrides)`` returns a
 validated `ScenarioConfig`. A scenario file is a flat mapping of `ScenarioConfig` and `EnvConfig`
 keys (see `swarmzoo.envs.config`); unknown keys and impossible values raise ValueError.
+
+What a scenario file may be (anything else is a ValueError naming the file):
+
+* a regular file of at most `MAX_FILE_BYTES` (128 KiB), text in UTF-8 (an optional UTF-8 BOM)
+  or UTF-16 with a byte-order mark; a directory, a missing file, undecodable bytes or UTF-32
+  are errors;
+* YAML without aliases or anchors (``&a`` / ``*a``: a few hundred bytes of aliases expand to
+  gigabytes, the "billion laughs"), nested at most `MAX_DEPTH` (16) levels, with string mapping
+  keys, no key twice in a mapping, integers of at most `MAX_INT_DIGITS` (30) digits, and only the
+  safe YAML tags (``!!python/...`` is refused).
 """
 
 from __future__ import annotations
@@ -15,22 +24,111 @@ from typing import Any
 
 import yaml
 from swarmzoo.envs.config import ScenarioConfig
+from swarmzoo.envs.validation import clip, short
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
 
-class _StrictLoader(yaml.SafeLoader):
-    """``yaml.SafeLoader`` that rejects a key given twice in one mapping (YAML keeps the last)."""
+MAX_FILE_BYTES = 128 * 1024
+MAX_DEPTH = 16
+MAX_INT_DIGITS = 30
+
+
+#: libyaml's parser when PyYAML has it (10x faster on a file at the size limit), else PyYAML's.
+_BASE_LOADER = yaml.CSafeLoader if getattr(yaml, "__with_libyaml__", False) else yaml.SafeLoader
+
+
+def _check_events(text: str) -> None:
+    """Refuse aliases, anchors and nesting deeper than `MAX_DEPTH` from the event stream, before
+    anything is composed (so no alias is ever expanded)."""
+    depth = 0
+    for ev in yaml.parse(text, Loader=_BASE_LOADER):
+        if isinstance(ev, yaml.AliasEvent) or getattr(ev, "anchor", None) is not None:
+            kind = "alias *" if isinstance(ev, yaml.AliasEvent) else "anchor &"
+            raise yaml.composer.ComposerError(
+                None, None, f"{kind}{str(ev.anchor)[:40]} refused: scenario files may not use "
+                "anchors or aliases", ev.start_mark)
+        if isinstance(ev, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise yaml.composer.ComposerError(
+                    None, None, f"nested deeper than {MAX_DEPTH} levels", ev.start_mark)
+        elif isinstance(ev, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+            depth -= 1
+
+
+class _StrictLoader(_BASE_LOADER):
+    """A ``yaml.SafeLoader`` (libyaml's when available) that refuses non-string or duplicate
+    mapping keys and integers longer than `MAX_INT_DIGITS` digits. Aliases, anchors and depth are
+    refused before it runs (`_check_events`)."""
+
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
+        digits = sum(c.isalnum() for c in str(node.value))
+        if digits > MAX_INT_DIGITS:
+            raise yaml.constructor.ConstructorError(
+                None, None, f"integer of {digits} digits refused (at most {MAX_INT_DIGITS})",
+                node.start_mark)
+        return super().construct_yaml_int(node)
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        if not isinstance(node, yaml.MappingNode):
+            return super().construct_mapping(node, deep=deep)  # raises its own error
         seen = set()
         for key_node, _ in node.value:
             key = self.construct_object(key_node, deep=deep)
+            if not isinstance(key, str):
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"mapping keys must be strings, got {short(key, 60)} "
+                    f"({type(key).__name__})", key_node.start_mark)
             if key in seen:
                 raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {key!r}", key_node.start_mark)
+                    None, None, f"duplicate key {short(key, 60)}", key_node.start_mark)
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_constructor("tag:yaml.org,2002:int", _StrictLoader.construct_yaml_int)
+
+
+def _decode(raw: bytes, p: Path) -> str:
+    """UTF-8 (optional BOM) or BOM-marked UTF-16; anything else a ValueError naming ``p``."""
+    if raw.startswith((b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff")):
+        raise ValueError(f"scenario file {p}: UTF-32 text is not supported; allowed encodings: "
+                         "UTF-8, or UTF-16 with a byte-order mark")
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        enc = "utf-16"
+    else:
+        enc = "utf-8-sig"
+    try:
+        return raw.decode(enc)
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"scenario file {p}: not valid {enc.replace('-sig', '')} text (byte "
+                         f"{exc.start}: {exc.reason}); allowed encodings: UTF-8, or UTF-16 with a "
+                         "byte-order mark") from None
+
+
+def _exists(p: Path) -> bool:
+    try:
+        return p.exists()
+    except (OSError, ValueError):  # e.g. an embedded NUL byte, a name too long
+        return False
+
+
+def _read_bytes(p: Path) -> bytes:
+    if not _exists(p):
+        raise ValueError(f"scenario file {p} does not exist")
+    if p.is_dir():
+        raise ValueError(f"scenario file {p} is a directory, not a YAML file")
+    if not p.is_file():
+        raise ValueError(f"scenario file {p} is not a regular file")
+    try:
+        with open(p, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except OSError as exc:
+        raise ValueError(f"scenario file {p}: cannot be read ({exc.strerror or exc})") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ValueError(f"scenario file {p}: larger than the {MAX_FILE_BYTES} byte limit")
+    return raw
 
 
 @functools.lru_cache(maxsize=1)
@@ -46,18 +144,23 @@ def list_scenarios() -> list[str]:
 def read_scenario_file(path: str | os.PathLike) -> ScenarioConfig:
     """Parse and validate one scenario YAML file."""
     p = Path(path)
+    text = _decode(_read_bytes(p), p)
     try:
-        with open(p, encoding="utf-8") as f:
-            data = yaml.load(f, Loader=_StrictLoader)  # a SafeLoader
+        _check_events(text)
+        data = yaml.load(text, Loader=_StrictLoader)  # a SafeLoader
     except yaml.YAMLError as e:
-        raise ValueError(f"scenario file {p}: not valid YAML: {e}") from None
+        raise ValueError(f"scenario file {p}: not valid YAML: {clip(str(e), 400)}") from None
+    except (RecursionError, MemoryError, OverflowError, ValueError, TypeError) as e:
+        # Backstop: the loader's own limits should make these unreachable.
+        raise ValueError(f"scenario file {p}: not accepted ({type(e).__name__}: "
+                         f"{clip(str(e), 200)})") from None
     if not isinstance(data, dict):
         raise ValueError(f"scenario file {p}: top level must be a mapping of keys, got "  # noqa: TRY004
                          f"{type(data).__name__}")
     data.setdefault("id", p.stem)
     try:
         return ScenarioConfig.from_dict(data)
-    except ValueError as e:
+    except (ValueError, TypeError) as e:
         raise ValueError(f"scenario file {p}: {e}") from None
 
 
@@ -78,10 +181,11 @@ def load_scenario(id_or_path: str | os.PathLike | ScenarioConfig = "explore_20x3
     elif isinstance(id_or_path, str) and id_or_path in _index():
         cfg = _load_registered(id_or_path)
     elif isinstance(id_or_path, (str, os.PathLike)) and str(id_or_path).endswith((".yaml", ".yml")):
-        if not Path(id_or_path).is_file():
-            raise ValueError(f"scenario: file {id_or_path} does not exist")
-        cfg = read_scenario_file(id_or_path)
+        p = Path(id_or_path)
+        if not _exists(p):
+            raise ValueError(f"scenario: file {short(str(id_or_path))} does not exist")
+        cfg = read_scenario_file(p)
     else:
-        raise ValueError(f"scenario: unknown id {id_or_path!r}; registered ids: "
+        raise ValueError(f"scenario: unknown id {short(id_or_path)}; registered ids: "
                          f"{list_scenarios()} (or give a path to a .yaml file)")
     return cfg.with_overrides(**overrides)

@@ -264,12 +264,37 @@ class SensorSuite:
 
     # --- camera ---------------------------------------------------------------------------
     def target_visible(
-        self, pos3: np.ndarray, yaw: np.ndarray, target3: np.ndarray | None, active: np.ndarray
+        self, pos3: np.ndarray, yaw: np.ndarray, target3: np.ndarray | None, active: np.ndarray,
+        rng: np.random.Generator | None = None, facing_rad: float | None = None,
     ) -> np.ndarray:
-        """``(N,)`` bool: the active drone's camera detects the target (range, FOV, line of sight)."""
+        """``(N,)`` bool: the active drone's camera detects the target (range, FOV, line of
+        sight; with the camera's options also viewing angle and detection probability).
+
+        ``rng`` (the env's seeded generator) is needed only when the camera draws random numbers
+        (``camera.deterministic`` is False); ``facing_rad`` overrides the camera's
+        ``marker_facing_deg`` for this target. The defaults reproduce the v1 sensor exactly.
+        """
         return self._camera.visible(
-            np.asarray(pos3, dtype=np.float64), np.asarray(yaw, dtype=np.float64), target3, np.asarray(active, dtype=bool)
+            np.asarray(pos3, dtype=np.float64), np.asarray(yaw, dtype=np.float64), target3,
+            np.asarray(active, dtype=bool), rng, facing_rad,
         )
+
+    def target_observation(
+        self, pos3: np.ndarray, yaw: np.ndarray, target3: np.ndarray | None, active: np.ndarray,
+        rng: np.random.Generator | None = None, facing_rad: float | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(visible (N,), offset (N, 3))``: `target_visible` plus the target's offset from each
+        drone as its camera reports it (zeros where not visible; noisy with
+        ``camera.position_noise_px``), for the observation's ``target`` field."""
+        return self._camera.observe(
+            np.asarray(pos3, dtype=np.float64), np.asarray(yaw, dtype=np.float64), target3,
+            np.asarray(active, dtype=bool), rng, facing_rad,
+        )
+
+    @property
+    def camera_is_deterministic(self) -> bool:
+        """True when the camera needs no generator (no detection ramp, no position noise)."""
+        return self._camera.camera.deterministic
 
     # --- teammates ------------------------------------------------------------------------
     def nearest_teammates(self, pos3: np.ndarray, active: np.ndarray) -> np.ndarray:

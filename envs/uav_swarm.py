@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, ClassVar
 
@@ -77,7 +78,8 @@ class UavSwarmEnv(ParallelEnv):
     `ObsLayout` (``env.obs_layout``, also ``brief.obs_layout``): pos(3), yaw(1), vel(3),
     yaw_rate(1), flight_state one-hot(4: landed, flying, crashed, failed), lidar(16 ranges, m,
     against obstacles, walls and flying drones), teammates(4 x 3: dx, dy, dz, valid of the
-    nearest alive (landed or flying) drones: a proximity sensor), target(4: visible, dx, dy, dz:
+    nearest alive (landed or flying) drones within ``lidar_range``: a proximity sensor; farther
+    ones are not reported), target(4: visible, dx, dy, dz:
     what the camera sees this step), elapsed(1: s since the start, the drone's clock). SI
     units, world frame. Team knowledge (coverage, who found the target) is not observed: it
     travels through the planners' channel. Bounds: pos in ``[0, W] x [0, H] x [0,
@@ -137,7 +139,9 @@ class UavSwarmEnv(ParallelEnv):
       found by anyone") became ``elapsed`` (s). Infos hold numeric per-step events only (no
       ``metrics``, no strings, no NaN); episode metrics add ``drones_lost`` /
       ``drones_crashed`` / ``drones_failed``. The brief lost ``scenario_id``. ``state()`` /
-      ``state_space`` added for centralised training. ``n_mission_points`` defaults to a rule
+      ``state_space`` added for centralised training. Teammates are reported only within the
+      proximity sensor's range (``lidar_range``; v0 had no limit, so a drone knew where every
+      teammate was). ``n_mission_points`` defaults to a rule
       from the free area and the camera range instead of 8.
     * v0 — first release.
     """
@@ -160,6 +164,9 @@ class UavSwarmEnv(ParallelEnv):
         self.obs_layout = ObsLayout(ph.lidar_rays, ph.n_teammates)
         self._act_dim = 3 if ph.mode == "2d" else 4
         self._obs_space, self._low, self._high = self._make_obs_space()
+        # The marker's facing is a property of the (hidden) target, not of the camera: the brief's
+        # camera model leaves it out; the env's own sensors keep it.
+        self._brief_camera = dataclasses.replace(ph.camera, marker_facing_deg=None)
         self.state_layout = state_layout(n)
         self.state_space = self._make_state_space()
         self._act_space = spaces.Box(-1.0, 1.0, (self._act_dim,), dtype=np.float32)
@@ -245,13 +252,17 @@ class UavSwarmEnv(ParallelEnv):
         self.sensors.reset()
         self._target = lay.target
         self._faults = self._draw_faults(rng)
+        # A camera with a detection ramp or position noise draws from its own stream, spawned
+        # here (after everything else, so the default, exact camera leaves the stream as it was).
+        self._sensor_rng = (None if self.sensors.camera_is_deterministic
+                            else np.random.default_rng(int(rng.integers(2**63))))
         k = cfg.n_mission_points
         if k is None or cfg.random is not None:  # the rule, on the drawn zone for ``random``
             k = default_mission_points(lay.zone, lay.obstacles, ph.camera.detection_range_m)
         self.brief = MissionBrief(
             mission=cfg.mission, zone_size=lay.zone, agents=tuple(self.possible_agents),
             takeoff_points=lay.takeoff, obstacles=lay.obstacles,
-            cruise_altitude_m=cfg.cruise_altitude, camera=ph.camera, dt=ph.dt,
+            cruise_altitude_m=cfg.cruise_altitude, camera=self._brief_camera, dt=ph.dt,
             max_steps=cfg.max_steps, drone_radius_m=ph.drone_radius, max_speed_mps=ph.max_speed,
             max_vz_mps=ph.max_vz, max_yaw_rate_rps=ph.max_yaw_rate, max_accel_mps2=ph.max_accel,
             home_radius_m=cfg.home_radius, coverage_goal=cfg.coverage_goal, n_mission_points=k,
@@ -276,6 +287,7 @@ class UavSwarmEnv(ParallelEnv):
         self._weights = ph.rewards
         self._no_target = np.zeros((self.n, 4))
         self._elapsed = np.zeros((self.n, 1))
+        self._mate_range2 = float(ph.lidar_range) ** 2
         obs = self._observe()
         infos = self._infos(None, self.agents, None)
         return {a: obs[i] for i, a in enumerate(self.agents)}, infos
@@ -291,25 +303,46 @@ class UavSwarmEnv(ParallelEnv):
     # ---- step -------------------------------------------------------------------------------
 
     def _parse_actions(self, actions: dict[str, Any]) -> np.ndarray:
+        """The ``(N, 4)`` command array of ``actions``, or a ValueError naming the agent.
+
+        Accepted per live agent (`swarmzoo.envs.validation.action_vector`): a numpy array of
+        integer or float dtype (or an object with ``__array__`` that converts to one, e.g. a CPU
+        tensor), or a list/tuple of Python or numpy ints/floats, of shape ``(act_dim,)``.
+        Refused with ValueError: strings (numeric ones too), bools and bool arrays, complex
+        numbers, None and other objects, ints too large for a float (``10**400``), NaN/inf, a
+        wrong shape, a missing live agent, an unknown agent name. ``actions`` not a dict:
+        TypeError. Finite values outside [-1, 1] are clipped.
+        """
         live = self.agents
         if not isinstance(actions, dict):
             raise TypeError(f"actions: must be a dict {{agent: action}}, got "
                             f"{type(actions).__name__}")
         try:
-            arr = np.array([actions[a] for a in live], dtype=np.float64)
-        except (KeyError, ValueError, TypeError):
-            arr = None
+            vals = [actions[a] for a in live]
+        except KeyError:
+            vals = None
+        arr = None
+        if vals is not None and all(type(v) is np.ndarray and v.dtype.kind in "iuf"
+                                    for v in vals):
+            try:
+                arr = np.array(vals, dtype=np.float64)
+            except ValueError:  # ragged shapes
+                arr = None
         if arr is None or arr.shape != (len(live), self._act_dim):
-            self._explain_bad_actions(actions)
+            arr = self._explain_bad_actions(actions)
         if len(actions) != len(live):
             for a in actions:
                 if a not in self._index:
-                    raise ValueError(f"actions: unknown agent {a!r}; agents are "
-                                     f"{self.possible_agents}")
+                    from swarmzoo.envs.validation import short
+
+                    raise ValueError(f"actions: unknown agent {short(a, 60)}; agents are "
+                                     f"{self.possible_agents[:16]}")
         if np.count_nonzero(np.isfinite(arr)) != arr.size:
+            from swarmzoo.envs.validation import short
+
             bad = live[int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])]
-            raise ValueError(f"actions[{bad!r}]: NaN or inf in {actions[bad]!r}; actions must be "
-                             f"finite (values outside [-1, 1] are clipped)")
+            raise ValueError(f"actions[{bad!r}]: NaN or inf in {short(actions[bad])}; actions "
+                             f"must be finite (values outside [-1, 1] are clipped)")
         np.minimum(arr, 1.0, out=arr)
         np.maximum(arr, -1.0, out=arr)
         if len(live) == self.n and self._act_dim == 4:
@@ -323,20 +356,42 @@ class UavSwarmEnv(ParallelEnv):
             cmd[self._live, 3] = arr[:, 2]
         return cmd
 
-    def _explain_bad_actions(self, actions: dict[str, Any]) -> None:
+    def _explain_bad_actions(self, actions: dict[str, Any]) -> np.ndarray:
+        """The slow path of `_parse_actions`: check each live agent's action in turn and return
+        the stacked float64 array, or raise a ValueError naming the first bad agent."""
+        from swarmzoo.envs.validation import action_vector
+
+        rows = []
         for a in self.agents:
             if a not in actions:
                 raise ValueError(f"actions: missing action for live agent {a!r}; every agent in "
                                  f"env.agents needs one")
-            try:
-                v = np.asarray(actions[a], dtype=np.float64)
-            except (ValueError, TypeError):
-                raise ValueError(f"actions[{a!r}]: not numeric: {actions[a]!r}") from None
-            if v.shape != (self._act_dim,):
-                names = "[vx, vy, yaw_rate]" if self._act_dim == 3 else "[vx, vy, vz, yaw_rate]"
-                raise ValueError(f"actions[{a!r}]: shape {v.shape}, expected "
-                                 f"({self._act_dim},) = {names}")
-        raise ValueError("actions: could not be stacked into an array")  # pragma: no cover
+            rows.append(action_vector(actions[a], a, self._act_dim))
+        return np.stack(rows) if rows else np.zeros((0, self._act_dim))
+
+    # ---- copying --------------------------------------------------------------------------
+
+    def __reduce__(self) -> tuple:
+        """Pickle / ``copy.copy`` / ``copy.deepcopy`` support, before the first reset only.
+
+        Before `reset` the env is its config: a copy is a fresh env built from the same
+        `ScenarioConfig` and ``render_mode``. After `reset` it holds a pymunk space (C objects
+        that cannot be copied or pickled faithfully), so copying raises TypeError: give worker
+        processes a constructor instead (``functools.partial(uav_swarm_v1.parallel_env,
+        scenario, **overrides)``) and reset each copy with its own seed; the same seed gives the
+        same episode bit for bit.
+        """
+        if getattr(self, "brief", None) is not None or hasattr(self, "world"):
+            raise TypeError(
+                f"{type(self).__name__} cannot be pickled or copied after reset(): it holds a "
+                "pymunk space (C objects). Copy or pickle it before the first reset, or pass a "
+                "constructor to workers instead, e.g. functools.partial(uav_swarm_v1."
+                "parallel_env, scenario, **overrides), and reset each env with its own seed")
+        return (type(self), (self.config, self.render_mode))
+
+    def __deepcopy__(self, memo: dict) -> UavSwarmEnv:
+        cls, args = self.__reduce__()
+        return cls(*args)
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         if not self.agents:
@@ -419,19 +474,29 @@ class UavSwarmEnv(ParallelEnv):
         active = w.flying
         pos3 = np.concatenate((w.pos, w.z[:, None]), axis=1)
         lidar = s.lidar(w.pos, w.yaw, active)
-        vis = None
+        vis = rel = None
         if self._target is not None:
-            vis = s.target_visible(pos3, w.yaw, self._target, active)
+            if self._sensor_rng is None:  # the default camera: exact, no draw
+                vis = s.target_visible(pos3, w.yaw, self._target, active)
+            else:
+                vis, rel = s.target_observation(pos3, w.yaw, self._target, active,
+                                                rng=self._sensor_rng)
         self._vis = vis
         if w.n_landed < self.n:
             s.update_coverage(w.pos, w.yaw, active)
         mates = s.nearest_teammates(pos3, w.state <= FLYING)
+        # A proximity sensor: teammates beyond its range (the lidar's) are not reported.
+        d2 = np.einsum("nmk,nmk->nm", mates[..., :3], mates[..., :3])
+        far = d2 > self._mate_range2
+        if np.count_nonzero(far):
+            mates[far] = 0.0
         seen = vis is not None and np.count_nonzero(vis) > 0
         if seen:
             tgt = np.zeros((self.n, 4))
             tgt[:, 0] = vis
-            rel = self._target[None, :] - pos3
-            rel[~vis] = 0.0
+            if rel is None:
+                rel = self._target[None, :] - pos3
+                rel[~vis] = 0.0
             tgt[:, 1:] = rel
         else:
             tgt = self._no_target
@@ -560,3 +625,4 @@ class UavSwarmEnv(ParallelEnv):
 
     def close(self) -> None:
         pass
+

@@ -86,6 +86,7 @@ SUITE: tuple[SuiteEntry, ...] = (
     SuiteEntry("explore_20x30_clustered", "clustered takeoff"),
     SuiteEntry("explore_20x30_failure", "one drone fails mid-mission"),
     SuiteEntry("explore_20x30_lossy", "30% message loss"),
+    SuiteEntry("find_target_20x20_harsh_camera", "640 px stream, 60° marker viewing limit"),
     SuiteEntry("explore_swarm_64", "large swarm (64 drones)", max_seeds=5),
 )
 

@@ -16,16 +16,33 @@ The AMP knows its mission, never the mission kind. It
 
 It reads only the brief, its own observation and its messages: never the world or the target.
 
-**Protocol under delay and loss** (the channel may drop any message):
+**Protocol under delay and loss** (the channel may drop any message). ``AmpParams.protocol``
+picks one of two disciplines; both share the rules after them.
 
-* every ``heartbeat_s`` the AMP sends a `Heartbeat` (position, mission id, tasks done): it is
-  the GMP's proof of life, its view of progress (so lost `TaskCompleted` messages do not matter)
-  and its acknowledgement of the mission (the GMP re-sends a mission until a heartbeat carries
-  its id);
-* with no mission, the AMP sends `MissionRequest` every ``retry_s`` (landed: it stays landed;
-  airborne: it hovers);
+* ``"heartbeat"`` (default; beyond the paper): every ``heartbeat_s`` the AMP sends a
+  `Heartbeat` (position, mission id, tasks done, tasks given up): it is the GMP's proof of life,
+  its view of progress (so lost `TaskCompleted` messages do not matter) and its acknowledgement
+  of the mission (the GMP re-sends a mission until a heartbeat carries its id). With no
+  mission, the AMP sends `MissionRequest` every ``retry_s``.
+* ``"paper"`` (``gmp_paper``; paper III-B/C): the AMP speaks only when it must. At start-up it
+  reports `AgentAvailable` (re-sent every ``retry_s`` while it has no mission); it acknowledges
+  each mission with `MissionAck` (and every duplicate of it: a lost acknowledgement costs one
+  more re-send); it reports each task with `TaskCompleted` and the event with `ObjectFound`. No
+  heartbeat. Consequences under loss: the GMP has no proof of life (a dead or silent agent is
+  never detected) and never learns a position; a lost `TaskCompleted` is made up by the next one
+  (each report covers every earlier task of the mission), but the last one of a mission (the
+  Land) has no successor, so the GMP may not learn that the mission finished. The env judges
+  success, so nothing of the flight depends on that knowledge.
+
+Shared rules:
+
+* landed without a mission the AMP stays landed; airborne it hovers;
+* a MoveToPoint / ReturnHome not reached within ``give_up_s`` is given up: the AMP reports it
+  with ``TaskCompleted(failed=True)`` (and lists it in ``given_up`` of every later report of the
+  mission) and goes on with the next task; the GMP does not count the point as visited;
 * after an event it re-sends `ObjectFound` every ``retry_s`` until a newer mission arrives;
-* a `MissionAssigned` whose id is not newer than the current mission is a duplicate and ignored;
+* a `MissionAssigned` whose id is not newer than the current mission is a duplicate and ignored
+  (paper protocol: acknowledged again);
 * a detection stays pending until the GMP answers it with a mission that no longer monitors
   the event: a newer mission that crossed the report (e.g. a re-assignment) is broken at once.
 
@@ -44,7 +61,9 @@ from swarmzoo.planners.comms import Channel
 from swarmzoo.planners.flight_controller import MoveController, PathFollower, wrap_angle
 from swarmzoo.planners.messages import (
     GMP_ADDRESS,
+    AgentAvailable,
     Heartbeat,
+    MissionAck,
     MissionAssigned,
     MissionRequest,
     ObjectFound,
@@ -64,11 +83,17 @@ from swarmzoo.planners.tasks import (
 )
 
 IDLE, EXECUTING, BROKEN, FINISHED, STOPPED = "idle", "executing", "broken", "finished", "stopped"
+#: Message disciplines (see the module docstring); the GMP's ``GmpParams.protocol`` must match.
+PROTOCOLS = ("heartbeat", "paper")
 
 
 @dataclass(frozen=True)
 class AmpParams:
-    """Tolerances and timings of task execution and of the protocol."""
+    """Tolerances and timings of task execution and of the protocol.
+
+    ``protocol``: "heartbeat", "paper" or None (the policy's choice; "heartbeat" when the AMP
+    is used directly). ``heartbeat_s`` applies to the heartbeat protocol only.
+    """
 
     pos_tol_m: float = 0.2
     speed_tol_mps: float = 0.3
@@ -79,11 +104,17 @@ class AmpParams:
     retry_s: float = 1.0
     stuck_s: float = 8.0
     give_up_s: float = 60.0
+    protocol: str | None = None
 
     def __post_init__(self) -> None:
         for name, v in vars(self).items():
+            if name == "protocol":
+                continue
             if not (math.isfinite(float(v)) and float(v) > 0):
                 raise ValueError(f"AmpParams.{name} must be finite and > 0, got {v!r}")
+        if self.protocol is not None and self.protocol not in PROTOCOLS:
+            raise ValueError(f"AmpParams.protocol must be None or one of {PROTOCOLS}, "
+                             f"got {self.protocol!r}")
 
 
 class _Exec:
@@ -101,6 +132,7 @@ class _Exec:
         self.best_t = now
         self.turned, self.last_yaw = 0.0, self.yaw0
         self.aligned = False
+        self.gave_up = False  # a MoveToPoint/ReturnHome that ended without reaching its goal
         t = task
         if isinstance(t, (MoveToPoint, ReturnHome)):
             goal = t.point if isinstance(t, MoveToPoint) else (*t.home, t.altitude_m)
@@ -198,6 +230,7 @@ class _Exec:
             self.best, self.best_t = d, now
         if now - self.t0 > p.give_up_s:
             self.amp.log(now, f"gave up {type(self.task).__name__} at {d:.2f} m")
+            self.gave_up = True
             return self._hold(obs, pos), True
         act = self.amp.move_controller.command(obs, self.amp.layout, self.goal, None,
                                                path=self.path)
@@ -234,7 +267,9 @@ class AgentMissionPlanner:
         self.move_controller = (move_controller if move_controller is not None
                                 else PathFollower(brief))
         self.params = params or AmpParams()
+        self.protocol = self.params.protocol or "heartbeat"
         self.mission: Mission | None = None
+        self.given_up: list[int] = []  # indices of the current mission's tasks given up
         self.task_index = 0
         self.state = IDLE
         self._exec: _Exec | None = None
@@ -270,13 +305,25 @@ class AgentMissionPlanner:
         if self.state == STOPPED:
             return np.zeros(4, dtype=np.float32)
         for msg in self.channel.receive(self.agent, now):
-            if isinstance(msg, MissionAssigned) and msg.mission.mission_id > self.mission_id:
+            if not isinstance(msg, MissionAssigned):
+                continue
+            mid = msg.mission.mission_id
+            if mid > self.mission_id:
                 self._switch(msg.mission, obs, now)
+            if self.protocol == "paper" and mid == self.mission_id:
+                self._send(MissionAck(self.agent, GMP_ADDRESS, now, mid), now)
         if self.state == EXECUTING and self._event(obs, now):
             self._break(obs, now)
         act = self._act(obs, now)
         self._talk(obs, now)
         return act
+
+    def report_available(self, obs: np.ndarray, now: float) -> None:
+        """Paper protocol, start-up: tell the GMP this agent is up (re-sent every ``retry_s``
+        by `step` while there is no mission)."""
+        pos = tuple(float(v) for v in self.layout.get(obs, "pos"))
+        self._send(AgentAvailable(self.agent, GMP_ADDRESS, now, pos), now)
+        self._last_retry = now
 
     def stop(self, now: float) -> None:
         """The agent is gone (failed, crashed, left the episode): no more actions or messages."""
@@ -286,6 +333,7 @@ class AgentMissionPlanner:
 
     def _switch(self, mission: Mission, obs: np.ndarray, now: float) -> None:
         self.mission, self.task_index, self.state = mission, 0, EXECUTING
+        self.given_up = []
         if "target_detected" not in mission.monitor_events:
             self._found = None  # the GMP's answer to the event (or a mission without it)
         # else: a detection not yet answered (the new mission crossed our report) stays pending
@@ -323,8 +371,12 @@ class AgentMissionPlanner:
             if done:
                 task = self._exec.task
                 pid = task.point_id if isinstance(task, MoveToPoint) else -1
+                failed = self._exec.gave_up
+                if failed:
+                    self.given_up.append(self.task_index)
                 self._send(TaskCompleted(self.agent, GMP_ADDRESS, now, self.mission_id,
-                                         self.task_index, pid), now)
+                                         self.task_index, pid, failed, tuple(self.given_up)),
+                           now)
                 self.task_index += 1
                 self._start_task(obs, now)
             return act
@@ -338,13 +390,17 @@ class AgentMissionPlanner:
 
     def _talk(self, obs: np.ndarray, now: float) -> None:
         p = self.params
-        if now - self._last_hb >= p.heartbeat_s:
+        paper = self.protocol == "paper"
+        if not paper and now - self._last_hb >= p.heartbeat_s:
             pos = tuple(float(v) for v in self.layout.get(obs, "pos"))
             self._send(Heartbeat(self.agent, GMP_ADDRESS, now, pos, self.mission_id,
-                                 self.task_index, self.state == FINISHED), now)
+                                 self.task_index, self.state == FINISHED,
+                                 tuple(self.given_up)), now)
             self._last_hb = now
         if now - self._last_retry >= p.retry_s:
-            if self.state == IDLE:
+            if self.state == IDLE and paper:
+                self.report_available(obs, now)
+            elif self.state == IDLE:
                 self._send(MissionRequest(self.agent, GMP_ADDRESS, now, self.mission_id), now)
                 self._last_retry = now
             elif self.state == BROKEN and self._found is not None:

@@ -4,17 +4,30 @@
 then
 
 8. `GlobalMissionPlanner.send_missions` ("Send each Mission ... through the Agent Mission
-   Planner") — dispatch through the lossy, delayed channel, re-sent until a heartbeat confirms;
+   Planner") — dispatch through the lossy, delayed channel, re-sent until acknowledged;
 9. `GlobalMissionPlanner.replan_object_found` ("Mission re-planning", Find Target, paper IV-B)
    — the finder shows, inspects, returns home and lands; every other UAV returns home and lands.
 
-Beyond the paper (its future work; only with ``replan_lost_agents``, never in ``gmp_paper``):
-an agent silent for ``heartbeat_timeout_s``, or reported failed, is lost, and
-`GlobalMissionPlanner.replan_lost_agent` hands its unvisited points to the survivors.
+Two message disciplines (``GmpParams.protocol``; the AMPs' ``AmpParams.protocol`` must match):
+
+* ``"paper"`` (``gmp_paper``): the GMP waits until every agent has reported `AgentAvailable`
+  (paper III-B: the agents "report their available state to the GMP"), or
+  ``availability_timeout_s``, then sends the plan (re-planned over the available agents if some
+  never reported); a mission is re-sent every ``resend_s`` until its `MissionAck` (or any report
+  on it) arrives. No heartbeat, so no lost-agent detection (``replan_lost_agents`` is refused).
+* ``"heartbeat"`` (default; every other planner): missions go out at once and are re-sent until a
+  `Heartbeat` carries their id. Beyond the paper (its future work; only with
+  ``replan_lost_agents``): an agent silent for ``heartbeat_timeout_s``, or reported failed, is
+  lost, and `GlobalMissionPlanner.replan_lost_agent` hands its unvisited points to the survivors.
+
+A point counts as visited once its MoveToPoint and scan are reported done and the MoveToPoint
+was not given up (``TaskCompleted.given_up``): a given-up point stays unvisited, so re-planning
+hands it on. The paper-fidelity table of every step is ``planners/FIDELITY.md``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -53,6 +66,10 @@ __all__ = [
 class GlobalMissionPlanner:
     """The online GMP: plans, dispatches, keeps missions acknowledged, re-plans on events.
 
+    With ``params.protocol="paper"`` the plan is sent only after the availability exchange
+    (module docstring); ``self.available`` holds who reported, ``self.dispatched`` whether the
+    plan went out.
+
     Args:
         brief: the mission brief.
         channel: the GMP <-> AMP channel (`GMP_ADDRESS` is the GMP's address).
@@ -77,6 +94,11 @@ class GlobalMissionPlanner:
         self.params = params or GmpParams()
         self.seed = int(seed)
         self.replan_lost_agents = bool(replan_lost_agents)
+        self.protocol = self.params.protocol or "heartbeat"
+        if self.protocol == "paper" and self.replan_lost_agents:
+            raise ValueError("GlobalMissionPlanner.replan_lost_agents: the paper protocol "
+                             "(params.protocol='paper') has no heartbeat to detect a lost agent; "
+                             "use protocol='heartbeat' to re-plan lost agents")
         self.heartbeat_timeout_s, self.resend_s = float(heartbeat_timeout_s), float(resend_s)
         self.ctx = route_context(brief, self.params, self.seed)
         self.plan = plan if plan is not None else plan_mission(
@@ -99,6 +121,11 @@ class GlobalMissionPlanner:
         self.finder: str | None = None
         self.events: list[tuple[float, str]] = []
         self.replan_cpu_s = 0.0
+        self.given_up: dict[tuple[str, int], set[int]] = {}  # (agent, mission id) -> task idx
+        self.failed_points: set[int] = set()  # mission points whose MoveToPoint was given up
+        self.available: set[str] = set()
+        self.dispatched = self.protocol == "heartbeat"
+        self._wait_since: float | None = None
 
     def log(self, now: float, text: str) -> None:
         self.events.append((round(now, 3), f"gmp: {text}"))
@@ -109,11 +136,55 @@ class GlobalMissionPlanner:
         self.last_sent[agent] = now
 
     def send_missions(self, now: float) -> None:
-        """Send every agent its mission (re-sent later until a heartbeat confirms it)."""
+        """Send every agent its mission (re-sent later until acknowledged). Paper protocol: start
+        waiting for the agents' availability instead; `step` sends once they have reported."""
+        if self.protocol == "paper" and not self.dispatched:
+            if self._wait_since is None:
+                self._wait_since = now
+                self.log(now, f"waiting for {self.brief.n_agents} agents to report available")
+            self._dispatch_when_ready(now)
+            return
         for agent in self.brief.agents:
             if agent not in self.lost:
                 self._send(agent, now)
         self.log(now, f"missions sent to {len(self.brief.agents) - len(self.lost)} agents")
+
+    def _dispatch_when_ready(self, now: float) -> None:
+        """Paper protocol: plan and send once every agent reported available, or after
+        ``availability_timeout_s`` with those that did (the others get an empty mission)."""
+        if self._wait_since is None:
+            self._wait_since = now
+        everyone = len(self.available) == self.brief.n_agents
+        late = now - self._wait_since >= self.params.availability_timeout_s
+        if not (everyone or (late and self.available)):
+            return
+        self.dispatched = True
+        if not everyone:
+            self._plan_for_available(now)
+        for agent in self.brief.agents:
+            if agent in self.available:
+                self._send(agent, now)
+        self.log(now, f"{len(self.available)} agents available: missions sent")
+
+    def _plan_for_available(self, now: float) -> None:
+        """Steps 1-7 again over the agents that reported available (the paper plans for the
+        agents the Communication System reports); the others get an empty mission."""
+        t0 = time.perf_counter()
+        avail = [a for a in self.brief.agents if a in self.available]
+        sub = dataclasses.replace(self.brief, agents=tuple(avail), takeoff_points=np.array(
+            [self.brief.takeoff_point(a) for a in avail]))
+        plan = plan_mission(sub, self.strategy, np.random.default_rng(self.seed), self.params,
+                            self.seed)
+        routes = iter(plan.routes)
+        empty = np.zeros(0, dtype=np.intp)
+        plan.routes = [next(routes) if a in self.available else empty for a in self.brief.agents]
+        plan.missions = {a: plan.missions.get(a, Mission(0, ())) for a in self.brief.agents}
+        self.plan = plan
+        self.assigned = dict(plan.missions)
+        self.history = {a: {0: mis} for a, mis in self.assigned.items()}
+        missing = sorted(set(self.brief.agents) - self.available)
+        self.log(now, f"no availability from {missing}: re-planned over {len(avail)} agents")
+        self.replan_cpu_s += time.perf_counter() - t0
 
     def _assign(self, agent: str, tasks: list[Task], now: float, monitor: bool) -> None:
         mid = self.assigned[agent].mission_id + 1
@@ -123,15 +194,35 @@ class GlobalMissionPlanner:
         self._send(agent, now)
 
     # --- monitoring ------------------------------------------------------------------------
-    def _visited_in(self, mission: Mission, tasks_done: int) -> list[int]:
-        """Points whose MoveToPoint and following scan are both done."""
+    def _visited_in(self, mission: Mission, tasks_done: int,
+                    given_up: set[int] | frozenset[int] = frozenset()) -> list[int]:
+        """Points whose MoveToPoint and following scan are both done, the MoveToPoint not
+        given up (task indices in ``given_up``)."""
         out = []
         for i, t in enumerate(mission.tasks):
-            if isinstance(t, MoveToPoint) and t.point_id >= 0:
+            if isinstance(t, MoveToPoint) and t.point_id >= 0 and i not in given_up:
                 scanned = i + 1 < len(mission) and isinstance(mission.tasks[i + 1], TurnInYaw)
                 if tasks_done >= i + (2 if scanned else 1):
                     out.append(t.point_id)
         return out
+
+    def _progress(self, a: str, mission_id: int, tasks_done: int, given_up) -> None:
+        """Record a progress report: given-up tasks first, then the points it proves visited."""
+        mission = self.history[a].get(mission_id)
+        if mission is None:
+            return
+        gone = self.given_up.setdefault((a, mission_id), set())
+        for i in given_up:
+            i = int(i)
+            if i in gone or not 0 <= i < len(mission):
+                continue
+            gone.add(i)
+            t = mission.tasks[i]
+            if isinstance(t, MoveToPoint) and t.point_id >= 0:
+                self.failed_points.add(t.point_id)
+                self.log(self.last_seen[a], f"{a} gave up mission point {t.point_id}: "
+                         f"not visited")
+        self.visited.update(self._visited_in(mission, tasks_done, gone))
 
     def remaining_points(self, agent: str) -> list[int]:
         """Ids of the agent's assigned mission points not yet visited (in route order)."""
@@ -151,19 +242,31 @@ class GlobalMissionPlanner:
                 continue
             back = a in self.lost and a not in self.reported_lost
             self.last_seen[a] = max(self.last_seen[a], msg.time_s)
+            paper = self.protocol == "paper"
             if isinstance(msg, m.Heartbeat):
                 self.position[a] = np.asarray(msg.position[:2], dtype=np.float64)
                 self.acked[a] = max(self.acked[a], msg.mission_id)
-                mission = self.history[a].get(msg.mission_id)
-                if mission is not None:
-                    self.visited.update(self._visited_in(mission, msg.tasks_done))
+                self._progress(a, msg.mission_id, msg.tasks_done, msg.given_up)
                 if msg.finished and msg.mission_id == self.assigned[a].mission_id:
                     self.finished.add(a)
             elif isinstance(msg, m.TaskCompleted):
-                mission = self.history[a].get(msg.mission_id)
-                if mission is not None:
-                    self.visited.update(self._visited_in(mission, msg.task_index + 1))
+                if paper:  # a report on a mission proves it arrived
+                    self.acked[a] = max(self.acked[a], msg.mission_id)
+                self._progress(a, msg.mission_id, msg.task_index + 1, msg.given_up)
+                cur = self.assigned[a]
+                if msg.mission_id == cur.mission_id and msg.task_index == len(cur) - 1:
+                    self.finished.add(a)
+            elif isinstance(msg, m.MissionAck):
+                self.acked[a] = max(self.acked[a], msg.mission_id)
+            elif isinstance(msg, m.AgentAvailable):
+                self.available.add(a)
+                self.position[a] = np.asarray(msg.position[:2], dtype=np.float64)
+                if self.dispatched and self.acked[a] < self.assigned[a].mission_id and \
+                        now - self.last_sent[a] >= 0.5 * self.resend_s:
+                    self._send(a, now)  # its mission (or its ack) was lost: send it again
             elif isinstance(msg, m.ObjectFound):
+                if paper:
+                    self.acked[a] = max(self.acked[a], msg.mission_id)
                 if self.target_estimate is None:
                     self.replan_object_found(a, msg.position, now)
                 elif now - self.last_sent[a] >= self.resend_s:
@@ -174,6 +277,10 @@ class GlobalMissionPlanner:
                 self._send(a, now)
             if back:
                 self.take_back_agent(a, now)
+        if not self.dispatched:
+            self._dispatch_when_ready(now)
+            if not self.dispatched:
+                return
         for a in self.brief.agents:
             if a in self.lost:
                 continue

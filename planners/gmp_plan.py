@@ -3,7 +3,8 @@ mission per UAV, before anything is sent.
 
 Each step of the paper is a function of its own, under the paper's name:
 
-1. `sample_mission_zone` ("Sample the Mission Zone") — random points over the zone;
+1. `sample_mission_zone` ("Sample the Mission Zone") — random points over the zone (by default
+   not near obstacles; ``GmpParams(sampling="paper")`` is the paper's whole-zone sampling);
 2. `cluster_mission_zone` — k-means until convergence: Eq. 1 (assignment step), Eq. 2 (update
    step), Eq. 3 (the objective; converged when assignments no longer change); the clusters are
    a Voronoi partition of the zone;
@@ -54,13 +55,27 @@ from swarmzoo.planners.tasks import (
 
 #: How the GMP decides which mission points get a 360° scan.
 SCAN_SELECTIONS = ("all", "coverage")
+#: Where step 1 draws its samples: "free" (default: not within r + clearance of an obstacle, so
+#: centroids gravitate to free space) or "paper" (uniform over the whole zone, as the paper says).
+SAMPLINGS = ("free", "paper")
+#: GMP <-> AMP message discipline (``swarmzoo.planners.messages``): "heartbeat" (beyond the
+#: paper) or "paper" (no heartbeat; availability exchange and explicit mission acknowledgement).
+PROTOCOLS = ("heartbeat", "paper")
 
 
 @dataclass(frozen=True)
 class GmpParams:
     """Knobs of the plan. ``clearance_margin_m`` is added to the drone radius for paths and
     mission points; the sample count is S = clip(K * samples_per_point, min_samples, max_samples)
-    (the cap keeps k-means on 10,000 clusters within the planning-time budget)."""
+    (the cap keeps k-means on 10,000 clusters within the planning-time budget).
+
+    ``sampling`` (step 1): "free" (default) rejects samples within an obstacle's radius plus the
+    clearance; "paper" samples the whole zone uniformly (centroids inside inflated obstacles are
+    then moved out by step 3, as in both cases). ``protocol``: the message discipline, None = the
+    policy's choice ("heartbeat" when the GMP is used directly); it must match the AMPs'
+    ``AmpParams.protocol``. ``availability_timeout_s`` (paper protocol only): how long the GMP
+    waits for every agent to report available before it plans with those that did.
+    """
 
     samples_per_point: int = 20
     min_samples: int = 400
@@ -77,8 +92,22 @@ class GmpParams:
     # (the paper's "all" when planning directly).
     scan_selection: str | None = None
     scan_min_gain_frac: float = 0.15  # "coverage": scan a point that adds this much of its disk
+    sampling: str = "free"
+    protocol: str | None = None
+    availability_timeout_s: float = 10.0
 
     def __post_init__(self) -> None:
+        if self.sampling not in SAMPLINGS:
+            raise ValueError(f"GmpParams.sampling must be one of {SAMPLINGS}, "
+                             f"got {self.sampling!r}")
+        if self.protocol is not None and self.protocol not in PROTOCOLS:
+            raise ValueError(f"GmpParams.protocol must be None or one of {PROTOCOLS}, "
+                             f"got {self.protocol!r}")
+        v = self.availability_timeout_s
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                math.isfinite(v) and v > 0):
+            raise ValueError(f"GmpParams.availability_timeout_s must be finite and > 0, "
+                             f"got {v!r}")
         for name in ("samples_per_point", "min_samples", "max_samples", "kmeans_max_iter",
                      "scan_steps"):
             v = getattr(self, name)
@@ -103,8 +132,13 @@ class GmpParams:
 
 # --- the paper's steps -----------------------------------------------------------------------
 def sample_mission_zone(brief: MissionBrief, n_samples: int, rng: np.random.Generator,
-                        clearance: float = 0.0) -> np.ndarray:
-    """Step 1: ``n_samples`` random points over the Mission Zone (outside inflated obstacles)."""
+                        clearance: float = 0.0, mode: str = "free") -> np.ndarray:
+    """Step 1: ``n_samples`` random points over the Mission Zone: outside inflated obstacles
+    (``mode="free"``) or uniform over the whole zone, obstacles ignored (``mode="paper"``)."""
+    if mode not in SAMPLINGS:
+        raise ValueError(f"sample_mission_zone: mode must be one of {SAMPLINGS}, got {mode!r}")
+    if mode == "paper":
+        return sampling.sample_zone(brief.zone_size, n_samples, rng)
     return sampling.sample_zone(brief.zone_size, n_samples, rng, brief.obstacles, clearance)
 
 
@@ -332,7 +366,7 @@ def plan_mission(brief: MissionBrief, strategy: RouteStrategy, rng: np.random.Ge
     n_samples = int(np.clip(params.samples_per_point * k, params.min_samples,
                             max(params.max_samples, params.min_samples)))
     t = t0
-    samples = sample_mission_zone(brief, n_samples, rng, clearance)
+    samples = sample_mission_zone(brief, n_samples, rng, clearance, params.sampling)
     t = lap("sample", t)
     centroids, labels = cluster_mission_zone(samples, k, rng, params.kmeans_max_iter)
     t = lap("kmeans", t)

@@ -3,7 +3,15 @@
 Addresses are agent names (``uav_0``, ...) and `GMP_ADDRESS`. Every message carries its source,
 destination and send time; the `Channel` (``swarmzoo.planners.comms``) may delay or drop any of
 them, so the protocol built on them (see ``swarmzoo.planners.amp``) never waits for a single
-message: missions are re-sent until a heartbeat confirms them, requests and reports are retried.
+message: missions are re-sent until they are acknowledged, requests and reports are retried.
+
+Two protocols share these messages (``AmpParams.protocol`` / ``GmpParams.protocol``):
+
+* ``"heartbeat"`` (beyond the paper; every planner but ``gmp_paper``): a periodic `Heartbeat`
+  is proof of life, progress report and mission acknowledgement;
+* ``"paper"`` (``gmp_paper``): an AMP speaks only when it must — `AgentAvailable` at start-up
+  (and while it has no mission), `MissionAck` for each mission received, `TaskCompleted` per
+  task (with the given-up flag), `ObjectFound` on the event. No heartbeat.
 """
 
 from __future__ import annotations
@@ -49,12 +57,20 @@ class MissionRequest(Message):
 
 @dataclass(frozen=True)
 class TaskCompleted(Message):
-    """AMP -> GMP: task ``task_index`` of mission ``mission_id`` is done (``point_id`` >= 0 when
-    it was a mission point's MoveToPoint)."""
+    """AMP -> GMP: task ``task_index`` of mission ``mission_id`` is over (``point_id`` >= 0 when
+    it was a mission point's MoveToPoint).
+
+    ``failed``: the AMP gave the task up (a MoveToPoint or ReturnHome that did not reach its goal
+    within ``AmpParams.give_up_s``) and went on with the next one. ``given_up``: the indices of
+    every task of this mission given up so far (this one included), so a later report still tells
+    the GMP about a failure whose own report was lost.
+    """
 
     mission_id: int
     task_index: int
     point_id: int = -1
+    failed: bool = False
+    given_up: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -70,6 +86,25 @@ class Heartbeat(Message):
     mission_id: int
     tasks_done: int
     finished: bool = False
+    given_up: tuple[int, ...] = ()  # indices of the mission's tasks given up (`TaskCompleted`)
+
+
+@dataclass(frozen=True)
+class AgentAvailable(Message):
+    """AMP -> GMP, paper protocol: I am up and available (paper III-B: "the agents ... report
+    their available state to the GMP"). Sent at start-up and re-sent every ``retry_s`` while the
+    AMP has no mission; the GMP plans once every agent of the brief has reported (or after
+    ``GmpParams.availability_timeout_s``)."""
+
+    position: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class MissionAck(Message):
+    """AMP -> GMP, paper protocol: mission ``mission_id`` arrived (sent on receipt, and again for
+    every duplicate of it, so a lost acknowledgement only costs one more re-send)."""
+
+    mission_id: int
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,8 @@ TABLE_I = {
 EXPECTED_IDS = {"find_target_9x10", "find_target_20x20", "explore_20x30",
                 "find_target_9x10_random_target", "find_target_20x20_random_target",
                 "find_target_20x20_clustered", "explore_20x30_clustered", "explore_20x30_failure",
-                "explore_20x30_lossy", "explore_swarm_64", "explore_swarm_256", "random"}
+                "explore_20x30_lossy", "explore_swarm_64", "explore_swarm_256", "random",
+                "find_target_20x20_harsh_camera"}
 
 
 def test_registered_ids():

@@ -186,3 +186,17 @@ def test_the_v0_entry_point_names_its_replacement():
     assert uav_swarm_v1.parallel_env().metadata["name"] == "uav_swarm_v1"
     assert "v1" in uav_swarm_v1.UavSwarmEnv.__doc__.split("Version history")[1]
     assert math.isfinite(uav_swarm_v1.parallel_env().config.max_steps)
+
+
+def test_teammates_are_reported_only_within_the_proximity_range():
+    """v0 reported the nearest teammates at any distance: a global position broadcast."""
+    env = uav_swarm_v1.parallel_env("explore_20x30")
+    obs, _ = env.reset(seed=0)
+    L, r = env.obs_layout, env.config.physics.lidar_range
+    pos = env.world.pos
+    for i, a in enumerate(env.agents):
+        mates = L.teammates(obs[a])
+        d = np.hypot(*(np.delete(pos, i, axis=0) - pos[i]).T)
+        assert int(mates[:, 3].sum()) == min(int(np.sum(d <= r)), L.n_teammates)
+        assert np.all(np.hypot(mates[:, 0], mates[:, 1]) <= r + 1e-6)
+    assert any(L.teammates(obs[a])[:, 3].sum() < L.n_teammates for a in env.agents)

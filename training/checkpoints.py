@@ -12,10 +12,14 @@ the policy class of the requested algorithm, the *expected* observation/action s
 values for the training-loop state (last observation, episode buffers, rollout buffer class,
 schedules, which SB3 rebuilds). A checkpoint carrying any other pickled entry is refused.
 
-Validation before loading, each failure a ``ValueError`` naming the problem: the file exists and
-is a zip; it has SB3's ``data`` and ``policy.pth`` entries; ``data`` is JSON; its observation and
-action spaces match the expected ones (compared through SB3's own readable space description,
-so no unpickling is needed to compare); the weights fit the network (shape mismatch).
+Validation before loading, each failure a ``ValueError`` naming the file and the problem: the
+whole archive is checked by `swarmzoo.baselines.learned_actor.read_checkpoint` (size limits and
+declared uncompressed sizes before inflating, known entries, CRCs, ``data`` a JSON object, every
+``.pth`` a plain tensor archive read with ``weights_only=True``, ``policy.pth`` a mapping of names
+to finite float32 tensors); the observation and action spaces match the expected ones (compared
+through SB3's own readable space description, so no unpickling is needed to compare); the
+weights fit the network (SB3's exact-match load; a missing, extra or misshapen tensor). SB3 is
+then given the validated bytes (an in-memory copy), never the file again.
 """
 
 from __future__ import annotations
@@ -26,7 +30,9 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from gymnasium import spaces
+from swarmzoo.baselines.learned_actor import CheckpointContents, read_checkpoint
 
 ALGOS = ("ppo", "maskable_ppo")
 
@@ -89,7 +95,7 @@ def describe_space(space: spaces.Space) -> dict[str, Any]:
 
 def _check_space(name: str, entry: Any, expected: spaces.Space) -> None:
     if not isinstance(entry, dict):
-        raise ValueError(f"checkpoint {name}: missing or not a serialized space")
+        raise ValueError(f"checkpoint {name}: missing or not a serialized space")  # noqa: TRY004
     want = describe_space(expected)
     got = {k: v for k, v in entry.items() if k not in _IGNORED_FIELDS} | {
         ":type:": entry.get(":type:")
@@ -101,51 +107,104 @@ def _check_space(name: str, entry: Any, expected: spaces.Space) -> None:
 
 
 def read_data(path: str | Path) -> dict[str, Any]:
-    """The parsed ``data`` JSON of a checkpoint after the structural checks (no unpickling)."""
-    path = Path(path)
-    if not path.exists():
-        raise ValueError(f"checkpoint {str(path)!r} does not exist")
-    if not path.is_file():
-        raise ValueError(f"checkpoint {str(path)!r} is not a file")
-    if not zipfile.is_zipfile(path):
-        raise ValueError(f"checkpoint {str(path)!r} is not a zip file (corrupt or wrong format)")
-    try:
-        with zipfile.ZipFile(path) as zf:
-            names = set(zf.namelist())
-            for entry in ("data", "policy.pth"):
-                if entry not in names:
-                    raise ValueError(
-                        f"checkpoint {str(path)!r} lacks SB3's {entry!r} entry (has {sorted(names)})"
-                    )
-            bad = zf.testzip()
-            if bad is not None:
-                raise ValueError(f"checkpoint {str(path)!r}: entry {bad!r} is corrupt (CRC)")
-            raw = zf.read("data")
-    except zipfile.BadZipFile as exc:
-        raise ValueError(f"checkpoint {str(path)!r} is a corrupt zip: {exc}") from None
-    try:
-        data = json.loads(raw)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"checkpoint {str(path)!r}: 'data' is not valid JSON ({exc})") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"checkpoint {str(path)!r}: 'data' is not a JSON object")
-    return data
+    """The parsed ``data`` JSON of a checkpoint after the full structural checks (no unpickling)."""
+    return read_checkpoint(path).data
+
+
+#: Rollout-buffer budget of a loaded model: n_steps * n_envs transitions and their bytes.
+MAX_ROLLOUT_TRANSITIONS = 2**20
+MAX_ROLLOUT_BYTES = 512 * 1024 * 1024
+MAX_LAYER_WIDTH = 8192
+MAX_LAYERS = 16
+_POLICY_KWARGS = ("net_arch", "ortho_init", "log_std_init", "squash_output", "full_std",
+                  "use_expln", "share_features_extractor", "normalize_images")
+
+
+def _widths(sd: dict, prefix: str) -> list[int]:
+    out = []
+    for k in sorted((k for k in sd if re.fullmatch(rf"{prefix}\.\d+\.weight", k)),
+                    key=lambda k: int(k.split(".")[-2])):
+        out.append(int(sd[k].shape[0]))
+    return out
+
+
+def _check_hyperparameters(ck: CheckpointContents, observation_space: spaces.Space,
+                           action_space: spaces.Space) -> None:
+    """What SB3 builds from ``data`` before loading weights stays small and fits the weights:
+    ``net_arch`` matches the state dict's layer widths, the rollout buffer fits its budget."""
+    data, sd = ck.data, ck.state_dict
+
+    def fail(msg: str) -> ValueError:
+        return ValueError(f"checkpoint {str(ck.path)[:200]!r}: {msg}")
+
+    pk = data.get("policy_kwargs", {})
+    if pk is None:
+        pk = {}
+    if not isinstance(pk, dict):
+        raise fail(f"'data' policy_kwargs must be a JSON object, got {type(pk).__name__}")
+    if ":serialized:" not in pk:
+        bad = [k for k in pk if k not in _POLICY_KWARGS]
+        if bad:
+            raise fail(f"policy_kwargs keys {str(bad)[:200]} not supported; allowed: "
+                       f"{list(_POLICY_KWARGS)}")
+        arch = pk.get("net_arch", None)
+        if arch is not None:
+            pi, vf = (arch.get("pi"), arch.get("vf")) if isinstance(arch, dict) else (arch, arch)
+            for name, widths, prefix in (("pi", pi, "mlp_extractor.policy_net"),
+                                         ("vf", vf, "mlp_extractor.value_net")):
+                ok = (isinstance(widths, list) and len(widths) <= MAX_LAYERS
+                      and all(isinstance(w, int) and not isinstance(w, bool)
+                              and 1 <= w <= MAX_LAYER_WIDTH for w in widths))
+                if not ok:
+                    raise fail(f"policy_kwargs net_arch {name} must be a list of at most "
+                               f"{MAX_LAYERS} ints in [1, {MAX_LAYER_WIDTH}], got "
+                               f"{str(widths)[:100]}")
+                if widths != _widths(sd, prefix):
+                    raise fail(f"weights do not fit the policy: net_arch {name} {widths} does "
+                               f"not match the layers of policy.pth ({_widths(sd, prefix)})")
+    counts = {}
+    for k in ("n_steps", "n_envs", "batch_size", "n_epochs"):
+        v = data.get(k, 1)
+        if not (isinstance(v, int) and not isinstance(v, bool) and 1 <= v <= 2**31):
+            raise fail(f"'data' {k} must be an int in [1, 2**31], got {str(v)[:60]}")
+        counts[k] = v
+    n = counts["n_steps"] * counts["n_envs"]
+    per = 4 * (int(np.prod(observation_space.shape or (1,))) + 2 * int(
+        np.prod(action_space.shape or (1,))) + 8)
+    if n > MAX_ROLLOUT_TRANSITIONS or n * per > MAX_ROLLOUT_BYTES:
+        raise fail(f"n_steps * n_envs = {n} transitions (~{n * per // 2**20} MiB of rollout "
+                   f"buffer); the budget is {MAX_ROLLOUT_TRANSITIONS} transitions and "
+                   f"{MAX_ROLLOUT_BYTES // 2**20} MiB")
+
+
+def _validate(path: str | Path, observation_space: spaces.Space,
+              action_space: spaces.Space) -> CheckpointContents:
+    ck = read_checkpoint(path)
+    for name, space in (("observation_space", observation_space),
+                        ("action_space", action_space)):
+        try:
+            _check_space(name, ck.data.get(name), space)
+        except ValueError as exc:
+            raise ValueError(f"checkpoint {str(ck.path)[:200]!r}: {exc}") from None
+    _check_hyperparameters(ck, observation_space, action_space)
+    return ck
 
 
 def validate_checkpoint(
     path: str | Path, observation_space: spaces.Space, action_space: spaces.Space
 ) -> dict[str, Any]:
     """Check ``path`` without unpickling; return its ``data`` JSON. Raises ``ValueError``."""
-    data = read_data(path)
-    _check_space("observation_space", data.get("observation_space"), observation_space)
-    _check_space("action_space", data.get("action_space"), action_space)
-    return data
+    return _validate(path, observation_space, action_space).data
 
 
 def _schedule_value(entry: Any, default: float) -> float:
-    text = json.dumps(entry)
-    found = re.search(r"ConstantSchedule\(val=([0-9.eE+-]+)\)", text)
-    return float(found.group(1)) if found else default
+    text = json.dumps(entry)[:100_000]
+    found = re.search(r"ConstantSchedule\(val=([0-9.eE+-]{1,40})\)", text)
+    try:
+        v = float(found.group(1)) if found else default
+    except ValueError:
+        return default
+    return v if 0.0 < v < 10.0 else default
 
 
 def trusted_objects(
@@ -192,11 +251,14 @@ def load_checkpoint(
         kwargs: attributes to set on the loaded model (e.g. ``tensorboard_log``).
     """
     cls = algo_class(algo)
-    data = validate_checkpoint(path, observation_space, action_space)
-    custom = trusted_objects(data, algo, observation_space, action_space)
+    ck = _validate(path, observation_space, action_space)
+    custom = trusted_objects(ck.data, algo, observation_space, action_space)
     try:
-        return cls.load(path, env=env, device=device, custom_objects=custom, **kwargs)
+        return cls.load(ck.as_zip(), env=env, device=device, custom_objects=custom, **kwargs)
     except RuntimeError as exc:  # state-dict mismatch, unreadable tensors
-        raise ValueError(f"checkpoint {str(path)!r}: weights do not fit the policy ({exc})") from None
-    except (zipfile.BadZipFile, EOFError, KeyError, json.JSONDecodeError) as exc:
-        raise ValueError(f"checkpoint {str(path)!r} is corrupt: {exc}") from None
+        raise ValueError(f"checkpoint {str(path)[:200]!r}: weights do not fit the policy "
+                         f"({str(exc)[:300]})") from None
+    except (zipfile.BadZipFile, EOFError, KeyError, json.JSONDecodeError, TypeError,
+            AttributeError, IndexError) as exc:
+        raise ValueError(f"checkpoint {str(path)[:200]!r} does not fit the {algo} policy "
+                         f"({type(exc).__name__}: {str(exc)[:300]})") from None
