@@ -67,9 +67,12 @@ class UavSwarmEnv(ParallelEnv):
     ``[vx, vy, vz, yaw_rate]`` scaled by ``max_speed`` (1 m/s), ``max_vz`` (0.7 m/s),
     ``max_yaw_rate`` (pi/2 rad/s); in ``mode="2d"`` ``(3,)`` = ``[vx, vy, yaw_rate]``. The
     horizontal command's norm is clipped to ``max_speed`` and tracked with ``max_accel``
-    (2 m/s^2). Out-of-range finite values are clipped to [-1, 1]; NaN/inf, a wrong shape, a
-    missing action of a live agent or an unknown agent name raise ValueError; ``actions`` that
-    is not a dict raises TypeError. Actions for agents that already terminated are ignored, so
+    (2 m/s^2). Each action is a real numpy array (int or float dtype, or an ``__array__`` object
+    such as a CPU tensor) or a list/tuple of real numbers; out-of-range finite values are
+    clipped to [-1, 1]; strings (numeric ones too), bools, complex numbers, other objects, ints
+    beyond the float range, NaN/inf, a wrong shape, a missing action of a live agent or an
+    unknown agent name raise ValueError naming the agent; ``actions`` that is not a dict raises
+    TypeError. Actions for agents that already terminated are ignored, so
     a policy may act on the last observation dict it was given. A landed drone takes off when
     commanded vz > 0 and ignores the other components; a flying drone lands when it reaches
     z = 0 with horizontal speed <= ``land_speed`` (0.2 m/s).
@@ -127,6 +130,14 @@ class UavSwarmEnv(ParallelEnv):
     entropy if never seeded), as in Gymnasium. No reset ``options`` are defined; any given are
     ignored. ``snapshot()``, ``episode_metrics()`` and ``render()`` before the first reset raise
     RuntimeError.
+
+    **Copying**: before the first reset the env pickles and (deep-)copies as its config (a fresh
+    env); after it, copying raises TypeError (pymunk's C objects): give workers a constructor
+    (``functools.partial(uav_swarm_v1.parallel_env, scenario, **overrides)``).
+
+    **Limits** (bad input is a ValueError naming the field, within a second): see the budgets in
+    `swarmzoo.envs.config` (grid cells, lidar rays, obstacle packing, ``random`` ranges) and
+    `swarmzoo.envs.scenario_registry` (YAML size, depth, no anchors or aliases).
 
     **Performance**: one pymunk world (4 substeps per step), every sensor batched over drones
     in numpy; ``python -m swarmzoo.eval.bench_env`` measures env- and agent-steps/s.
