@@ -30,6 +30,7 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.planners import messages as m
 from swarmzoo.planners.gmp import GlobalMissionPlanner, GmpParams, Plan, plan_mission
@@ -98,10 +99,13 @@ class DispatchGmp(GlobalMissionPlanner):
         xs, ys = np.arange(_CELL_M / 2, W, _CELL_M), np.arange(_CELL_M / 2, H, _CELL_M)
         self.cells = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
         self.seen = np.zeros(len(self.cells), dtype=bool)
+        # Cells whose centre lies inside an obstacle are not free (a KD-tree query per obstacle:
+        # no cells x obstacles matrix, which is 200 MB on the 256-drone preset).
+        self.free_cells = np.ones(len(self.cells), dtype=bool)
         obs = brief.obstacles
-        d2 = ((self.cells[:, None, :] - obs[None, :, :2]) ** 2).sum(-1) if len(obs) else None
-        self.free_cells = (np.ones(len(self.cells), dtype=bool) if d2 is None
-                           else (d2 > obs[None, :, 2] ** 2).all(axis=1))
+        if len(obs):
+            for idx in cKDTree(self.cells).query_ball_point(obs[:, :2], obs[:, 2]):
+                self.free_cells[idx] = False
         self.scan_r = _SCAN_R_FRAC * brief.camera.detection_range_m
 
     # --- monitoring -------------------------------------------------------------------------

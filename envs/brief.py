@@ -13,7 +13,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from swarmzoo.envs.observation_layout import ObsLayout
 
 MISSIONS = ("find_target", "explore")

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-DEV_SEEDS = range(0, 10_000)
+DEV_SEEDS = range(10_000)
 TRAIN_SEEDS = range(10_000, 1_000_000)
 TEST_SEEDS = range(1_000_000, 2_000_000)
 

@@ -50,8 +50,8 @@ def bench_brief(n_agents: int, n_points: int, zone: tuple[float, float], n_obsta
 
 
 SIZES: dict[str, dict[str, Any]] = {
-    "small": dict(n_agents=6, n_points=100, zone=(20.0, 30.0), n_obstacles=12),
-    "large": dict(n_agents=1000, n_points=10_000, zone=(400.0, 400.0), n_obstacles=1000),
+    "small": {"n_agents": 6, "n_points": 100, "zone": (20.0, 30.0), "n_obstacles": 12},
+    "large": {"n_agents": 1000, "n_points": 10_000, "zone": (400.0, 400.0), "n_obstacles": 1000},
 }
 
 
@@ -68,8 +68,8 @@ def time_plan(brief: MissionBrief, repeats: int, seed: int = 0,
         steps.append(plan.timings)
     step_med = {k: statistics.median(s[k] for s in steps) for k in steps[0]}
     return {"median_s": statistics.median(totals), "min_s": min(totals), "runs": repeats,
-            "steps_s": step_med, "n_samples": int(len(plan.samples)),
-            "n_points": int(len(plan.mission_points)), "n_agents": brief.n_agents}
+            "steps_s": step_med, "n_samples": len(plan.samples),
+            "n_points": len(plan.mission_points), "n_agents": brief.n_agents}
 
 
 def run_planner_bench(repeats_small: int = 21, repeats_large: int = 3,
@@ -94,8 +94,8 @@ def run_planner_bench(repeats_small: int = 21, repeats_large: int = 3,
 def format_planner_bench(result: dict[str, Any]) -> str:
     """A short table of the bench result."""
     lines = ["GMP full plan (sample, k-means, mission points, distribute+arrange, tasks, missions)",
-             f"{'size':<6} {'UAVs':>5} {'points':>6} {'samples':>7} {'median':>10} {'target':>8}"
-             f"  ok   slowest step"]
+             (f"{'size':<6} {'UAVs':>5} {'points':>6} {'samples':>7} {'median':>10} {'target':>8}"
+             f"  ok   slowest step")]
     for name, r in result.items():
         slow = max(r["steps_s"], key=r["steps_s"].get)
         lines.append(

@@ -77,8 +77,8 @@ def summary_rows(agg: dict[str, Any]) -> list[tuple[str, str]]:
         ("collisions", _fmt_iv(agg["collisions"], "{:.2f}")),
         ("collision episodes", _fmt_iv(agg.get("collision_episodes"), "{:.0%}")),
         ("drones crashed / failed (mean)",
-         f"{_fmt_iv(agg.get('drones_crashed'), '{:.2f}')} / "
-         f"{_fmt_iv(agg.get('drones_failed'), '{:.2f}')}"),
+         (f"{_fmt_iv(agg.get('drones_crashed'), '{:.2f}')} / "
+         f"{_fmt_iv(agg.get('drones_failed'), '{:.2f}')}")),
         ("lower bound mean (s)", _fmt_iv(agg["lower_bound_s"])),
         ("gap to bound IQM", _fmt_iv(agg["gap"]["iqm"], "{:.2f}")),
         ("planner CPU (ms/episode)", f"{agg['plan_cpu_ms']:.1f}"),
@@ -234,9 +234,8 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def check_run_args(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Usage errors (exit 2) for the run options shared with ``swarmzoo-faultsweep``."""
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
     if args.seed_start < 0:
@@ -245,6 +244,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--workers must be >= 1, got {args.workers}")
     if args.max_steps is not None and args.max_steps < 1:
         parser.error(f"--max-steps must be >= 1, got {args.max_steps}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    check_run_args(parser, args)
     validate_names(parser, args.policy, args.scenario)
     args.override_dict = parse_overrides(parser, args.overrides)
     validate_scenario(parser, args.scenario, args.override_dict)

@@ -29,7 +29,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from swarmzoo.eval.cli import _fmt_iv, _json_safe
+from swarmzoo.eval.cli import _fmt_iv, _json_safe, check_run_args
 from swarmzoo.eval.metrics import aggregate
 from swarmzoo.eval.runner import run_many
 
@@ -138,14 +138,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.seeds < 1:
-        parser.error(f"--seeds must be >= 1, got {args.seeds}")
-    if args.seed_start < 0:
-        parser.error(f"--seed-start must be >= 0, got {args.seed_start}")
-    if args.workers is not None and args.workers < 1:
-        parser.error(f"--workers must be >= 1, got {args.workers}")
-    if args.max_steps is not None and args.max_steps < 1:
-        parser.error(f"--max-steps must be >= 1, got {args.max_steps}")
+    check_run_args(parser, args)
     policies = [s for s in args.policies.split(",") if s]
     levels = [s for s in args.levels.split(",") if s]
     from swarmzoo.eval.cli import available_policies

@@ -406,9 +406,9 @@ def render_cpu_markdown(timings: list[dict[str, Any]], suite: tuple[SuiteEntry, 
     """The planner-CPU companion table: mean CPU ms per episode, policy x scenario."""
     tmap = {(t["policy"], t["scenario"]): t.get("plan_cpu_ms") for t in timings}
     lines = ["# swarmzoo leaderboard: planner CPU time", "",
-             "Mean process CPU time spent inside the policy (`reset` + every `act`) per episode, "
+             ("Mean process CPU time spent inside the policy (`reset` + every `act`) per episode, "
              "in ms, from the run that produced [`leaderboard.md`](leaderboard.md). A timing: it "
-             "depends on the machine and its load, so this table is not bit-reproducible.", "",
+             "depends on the machine and its load, so this table is not bit-reproducible."), "",
              "| policy | " + " | ".join(f"`{e.scenario}`" for e in suite) + " |",
              "|---|" + "---|" * len(suite)]
     for pol in policies:

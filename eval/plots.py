@@ -20,12 +20,11 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")  # files only, never a window
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Circle  # noqa: E402
-
-from swarmzoo.envs.events import events_of  # noqa: E402
-from swarmzoo.eval.metrics import EpisodeRecord  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.patches import Circle
+from swarmzoo.envs.events import events_of
+from swarmzoo.eval.metrics import EpisodeRecord
 
 
 @dataclass

@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from swarmzoo.envs.events import events_of
 from swarmzoo.eval.metrics import EpisodeRecord
 

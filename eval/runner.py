@@ -38,7 +38,6 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-
 from swarmzoo.envs.seeding import policy_seed
 from swarmzoo.eval.metrics import EpisodeRecord
 

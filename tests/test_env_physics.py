@@ -52,7 +52,7 @@ def test_speed_and_acceleration_limits_hold():
 
 
 def test_takeoff_climb_and_landing_transitions():
-    env, obs, infos = make(collision_mode="penalty")
+    env, obs, _infos = make(collision_mode="penalty")
     L = env.obs_layout
     assert flight(env, "uav_0") == "landed" and L.flight_state(obs["uav_0"]) == "landed"
     # Horizontal commands alone do not move a landed drone.
@@ -147,7 +147,7 @@ def test_drone_contacts_need_overlapping_altitudes():
 
 
 def test_2d_mode_fixed_altitude_and_three_dim_actions():
-    env, obs, infos = make(mode="2d")
+    env, obs, _infos = make(mode="2d")
     assert env.action_space("uav_0").shape == (3,)
     assert flight(env, "uav_0") == "flying"
     z0 = env.obs_layout.get(obs["uav_0"], "pos")[2]
@@ -203,7 +203,7 @@ def test_find_target_success_requires_detection_and_landing_home():
     assert env.state()[env.state_layout["target_found"]][0] == 1.0
     seen = False
     for _ in range(40):
-        obs, rew, term, _, inf = env.step(act(env, [0, 0, -1, 0]))
+        obs, rew, term, _, _inf = env.step(act(env, [0, 0, -1, 0]))
         if term["uav_0"]:
             seen = True
             break
@@ -217,10 +217,10 @@ def test_explore_success_when_coverage_goal_met_and_landed():
     for _ in range(19):
         env.step(act(env, [0, 0, 1, 0]))
     for _ in range(40):
-        _, _, term, _, inf = env.step(act(env, [0, 0, 0, 1]))
+        _, _, term, _, _inf = env.step(act(env, [0, 0, 0, 1]))
     assert env.episode_metrics()["coverage"] >= 0.02 and not term["uav_0"]
     for _ in range(40):
-        _, _, term, _, inf = env.step(act(env, [0, 0, -1, 0]))
+        _, _, term, _, _inf = env.step(act(env, [0, 0, -1, 0]))
         if term["uav_0"]:
             break
     assert term["uav_0"] and env.episode_metrics()["success"]
@@ -254,7 +254,7 @@ def test_drone_drone_penalty_contact_counted_once_and_resolved():
     L = env.obs_layout
     gaps = []
     for _ in range(40):
-        obs, _, term, _, inf = env.step({"uav_0": np.array([1, 0, 0]),
+        obs, _, term, _, _inf = env.step({"uav_0": np.array([1, 0, 0]),
                                          "uav_1": np.array([-1, 0, 0])})
         gaps.append(np.hypot(*(L.get(obs["uav_0"], "pos")[:2] - L.get(obs["uav_1"], "pos")[:2])))
         assert not any(term.values())
@@ -271,7 +271,7 @@ def test_2d_success_means_parked_at_home():
     # Moving (1 m/s with a 10 m/s^2 tracker): found but not parked -> no success; stopping
     # on the next step (still within home_radius) succeeds.
     env, _obs, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d", max_accel=10.0)
-    _, _, term, _, inf = env.step(act(env, [1, 0, 0]))
+    _, _, term, _, _inf = env.step(act(env, [1, 0, 0]))
     assert env.episode_metrics()["target_found"] and not term["uav_0"]
-    _, _, term, _, inf = env.step(act(env, [-1, 0, 0]))
+    _, _, term, _, _inf = env.step(act(env, [-1, 0, 0]))
     assert term["uav_0"] and env.episode_metrics()["success"]

@@ -4,7 +4,6 @@ import json
 import math
 
 import pytest
-
 from swarmzoo.eval import leaderboard as lbm
 from swarmzoo.eval.metrics import EpisodeRecord
 

@@ -12,7 +12,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from swarmzoo.eval import leaderboard as lbm
 from swarmzoo.eval.cli import _json_safe
 from swarmzoo.eval.runner import run_many

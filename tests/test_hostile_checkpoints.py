@@ -94,15 +94,20 @@ def test_pickle_payload_is_refused_and_never_runs(tmp_path, capsys):
     assert "pwned" not in capsys.readouterr().out
 
 
-def test_corrupt_deflate_stream(tmp_path):
-    p = _write(tmp_path / "d.zip", _entries(), zipfile.ZIP_DEFLATED)
+def _corrupt_entry(p, entry: str, skip: int, n: int):
+    """Zero ``n`` bytes of ``entry``'s compressed stream, ``skip`` bytes into it."""
     raw = bytearray(p.read_bytes())
     with zipfile.ZipFile(p) as zf:
-        info = zf.getinfo("policy.pth")
-    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 100
-    raw[start:start + 64] = bytes(64)
+        info = zf.getinfo(entry)
+    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + skip
+    raw[start:start + n] = bytes(n)
     p.write_bytes(bytes(raw))
-    refused(p, "entry 'policy.pth' is corrupt")
+    return p
+
+
+def test_corrupt_deflate_stream(tmp_path):
+    p = _write(tmp_path / "d.zip", _entries(), zipfile.ZIP_DEFLATED)
+    refused(_corrupt_entry(p, "policy.pth", 100, 64), "entry 'policy.pth' is corrupt")
 
 
 def test_zip_bomb_refused_before_inflating(tmp_path):
@@ -254,13 +259,8 @@ def test_sb3_load_refuses_pickle_payload_and_corrupt_deflate(tmp_path, sb3_ckpt)
     e["policy.optimizer.pth"] = pickle.dumps(_Evil())
     with pytest.raises(ValueError, match="policy.optimizer.pth"):
         load_checkpoint(_write(tmp_path / "p.zip", e), "ppo", o, a)
-    p = _write(tmp_path / "z.zip", _entries(path), zipfile.ZIP_DEFLATED)
-    raw = bytearray(p.read_bytes())
-    with zipfile.ZipFile(p) as zf:
-        info = zf.getinfo("policy.pth")
-    start = info.header_offset + 30 + len(info.filename) + len(info.extra) + 50
-    raw[start:start + 32] = bytes(32)
-    p.write_bytes(bytes(raw))
+    p = _corrupt_entry(_write(tmp_path / "z.zip", _entries(path), zipfile.ZIP_DEFLATED),
+                       "policy.pth", 50, 32)
     with pytest.raises(ValueError, match="corrupt"):
         load_checkpoint(p, "ppo", o, a)
     assert load_checkpoint(path, "ppo", o, a).policy is not None

@@ -55,7 +55,7 @@ def test_a_policy_gets_its_own_seed_the_brief_observations_and_numeric_events_on
     assert rec.steps == 30
     kind, got_seed = log[0]
     assert kind == "seed" and got_seed == policy_seed(seed) and got_seed != seed
-    _, brief, obs0, infos0 = log[1]
+    _, brief, _obs0, infos0 = log[1]
     assert type(brief) is MissionBrief
     env = uav_swarm_v1.parallel_env("find_target_20x20")
     for name in ("target", "scenario_id", "seed", "id"):
@@ -179,7 +179,7 @@ def test_mission_point_rule_matches_the_table_i_files_and_fixes_custom_zones():
 
 
 def test_the_v0_entry_point_names_its_replacement():
-    import swarmzoo.envs as envs
+    from swarmzoo import envs
 
     with pytest.raises(AttributeError, match="uav_swarm_v1"):
         envs.uav_swarm_v0  # noqa: B018

@@ -55,7 +55,6 @@ from swarmzoo.planners.paths import PathPlanner
 from swarmzoo.planners.sampling import project_to_free, sample_zone
 
 
-
 @dataclass(frozen=True)
 class ControllerRewards:
     """Reward weights of the controller task (see the module docstring).
@@ -372,7 +371,7 @@ def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
                 X.append(obs[a])
                 Y.append(y)
                 acts[a] = np.clip(y + rng.normal(0.0, noise, 4), -1, 1).astype(np.float32)
-            obs, rew, _, _, infos = env.step(acts)
+            obs, rew, _, _, _infos = env.step(acts)
             for a, r in rew.items():
                 rews[a].append(r)
         R.extend([0.0] * (len(X) - len(R)))
@@ -409,7 +408,7 @@ def pretrain(model: Any, env_cfg: dict[str, Any], seed: int, samples: int = 1000
     import torch as th
 
     X, Y, R = collect_demonstrations(env_cfg, samples, seed, noise, model.gamma)
-    lay = make_env(env_cfg, list(env_cfg.get("scenarios", ["random"]))[0]).layout
+    lay = make_env(env_cfg, next(iter(env_cfg.get("scenarios", ["random"])))).layout
     W = _near_mate_weights(X, lay.n_lidar_rays, lay.n_teammates, near_mate_m, near_mate_weight)
     pol = model.policy
     opt = th.optim.Adam(pol.parameters(), lr=lr)

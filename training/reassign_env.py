@@ -34,7 +34,6 @@ from swarmzoo.envs import uav_swarm_v1
 from swarmzoo.envs.seeding import draw_train_seed, policy_seed
 
 
-
 class ReassignEnv(gym.Env):
     """One decision per step over the real env (see the module docstring).
 
