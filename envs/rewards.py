@@ -15,7 +15,8 @@ Success needs at least one drone that did not fail.
 
 Rewards (weights: `swarmzoo.envs.config.RewardWeights`).
 
-Every agent that acted this step receives
+Every agent that acted this step receives (all functions work on ``(B, n)`` arrays of ``B``
+worlds, `swarmzoo.envs.batch_world`)
 
     r_i = team + individual_i
 
@@ -42,62 +43,65 @@ loses 0.01 per agent-step, so a 200 s mission costs 20 per agent: finishing fast
 from __future__ import annotations
 
 import numpy as np
+from swarmzoo.envs.batch_world import CRASHED, FAILED, FLYING, LANDED, BatchWorld
 from swarmzoo.envs.config import RewardWeights
-from swarmzoo.envs.world import CRASHED, FAILED, FLYING, LANDED, World
 
 
-def goal_met(mission: str, target_found: bool, coverage: float, coverage_goal: float) -> bool:
-    """Find Target: target found; Explore: coverage goal reached."""
-    return target_found if mission == "find_target" else coverage >= coverage_goal
+def goal_met(mission: str, target_found: np.ndarray, coverage: np.ndarray,
+             coverage_goal: float) -> np.ndarray:
+    """``(B,)``: Find Target: target found; Explore: coverage goal reached."""
+    return target_found.copy() if mission == "find_target" else coverage >= coverage_goal
 
 
-def parked(world: World, mode_2d: bool) -> np.ndarray:
-    """(N,) bool: landed (2.5D) or flying with horizontal speed <= land_speed (2D)."""
+def parked(world: BatchWorld, mode_2d: bool) -> np.ndarray:
+    """(B, n) bool: landed (2.5D) or flying with horizontal speed <= land_speed (2D)."""
     if not mode_2d:
         return world.state == LANDED
     v = world.vel
-    return (world.state == FLYING) & (np.hypot(v[:, 0], v[:, 1]) <= world.cfg.land_speed)
+    return (world.state == FLYING) & (np.hypot(v[..., 0], v[..., 1]) <= world.cfg.land_speed)
 
 
 def at_home(pos: np.ndarray, takeoff: np.ndarray, home_radius: float) -> np.ndarray:
-    """(N,) bool: within ``home_radius`` of the own takeoff point."""
+    """(..., n) bool: within ``home_radius`` of the own takeoff point."""
     d = pos - takeoff
-    return np.hypot(d[:, 0], d[:, 1]) <= home_radius
+    return np.hypot(d[..., 0], d[..., 1]) <= home_radius
 
 
-def success(world: World, mission: str, mode_2d: bool, takeoff: np.ndarray,
-            home_radius: float) -> bool:
-    """No drone crashed, and every drone not failed by a fault parked (at home for Find Target).
-
-    Call once the goal is met.
-    """
-    if not mode_2d and world.n_landed == 0:
-        return False
+def success(world: BatchWorld, mission: str, mode_2d: bool, takeoff: np.ndarray,
+            home_radius: float) -> np.ndarray:
+    """``(B,)``: no drone crashed, and every drone not failed by a fault parked (at home for
+    Find Target). Call for the worlds whose goal is met (``takeoff``: ``(B, n, 2)``)."""
     state = world.state
-    if np.count_nonzero(state == CRASHED):
-        return False
     must = state != FAILED
-    if not must.any():
-        return False
     ok = parked(world, mode_2d)
     if mission == "find_target":
         ok &= at_home(world.pos, takeoff, home_radius)
-    return bool(ok[must].all())
+    out = np.logical_and.reduce(ok | ~must, axis=1)
+    out &= np.logical_or.reduce(must, axis=1)
+    out &= ~np.logical_or.reduce(state == CRASHED, axis=1)
+    if not mode_2d:
+        out &= world.n_landed > 0
+    return out
 
 
-def step_rewards(w: RewardWeights, new_coverage_frac: float, first_detection: bool,
-                 success: bool, collisions: np.ndarray, crashed: np.ndarray,
-                 landed_goal: np.ndarray) -> np.ndarray:
-    """(N,) rewards for all drones (the env keeps the entries of the agents that acted)."""
+def step_rewards(w: RewardWeights, new_coverage_frac: np.ndarray, first_detection: np.ndarray,
+                 success: np.ndarray, collisions: np.ndarray | None,
+                 crashed: np.ndarray | None, landed_goal: np.ndarray | None,
+                 shape: tuple[int, int]) -> np.ndarray:
+    """``(B, n)`` rewards for all drones of every world (the env keeps the entries of the
+    agents that acted). ``None`` event arrays mean no such event this step."""
     team = w.coverage * new_coverage_frac
-    if first_detection:
-        team += w.detection
-    if success:
-        team += w.success
-    r = w.collision * collisions.astype(np.float64)
-    r += team + w.time
-    if np.count_nonzero(crashed):
+    if first_detection.any():
+        team = np.where(first_detection, team + w.detection, team)
+    if success.any():
+        team = np.where(success, team + w.success, team)
+    if collisions is None:
+        r = np.full(shape, w.collision * 0.0)
+    else:
+        r = w.collision * collisions.astype(np.float64)
+    r += (team + w.time)[:, None]
+    if crashed is not None:
         r += w.crash * crashed
-    if np.count_nonzero(landed_goal):
+    if landed_goal is not None:
         r += w.landed_home * landed_goal
     return r

@@ -9,21 +9,16 @@ from typing import Any, ClassVar
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
-from swarmzoo.envs import layout as layout_mod
-from swarmzoo.envs import rewards as mission
-from swarmzoo.envs.brief import CommsConfig, MissionBrief, default_mission_points
+from swarmzoo.envs.batch_world import WorldView
+from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.config import ScenarioConfig
 from swarmzoo.envs.events import EVENT_NAMES
-from swarmzoo.envs.observation_layout import FLIGHT_STATES, ObsLayout
-from swarmzoo.envs.rewards import step_rewards
+from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.envs.scenario_registry import load_scenario
-from swarmzoo.envs.sensors import SensorSuite
-from swarmzoo.envs.world import CRASHED, FAILED, FLYING, STATE_NAMES, World
+from swarmzoo.envs.swarm_core import STATE_PER_DRONE as _STATE_PER_DRONE
+from swarmzoo.envs.swarm_core import SwarmCore
 
-_ONE_HOT = np.eye(len(FLIGHT_STATES))
 _NO_EVENTS = dict.fromkeys(EVENT_NAMES, 0)
-#: Global-state entries per drone: pos(3), yaw(1), vel(3), flight_state one-hot(4).
-_STATE_PER_DRONE = 11
 
 
 def state_layout(n_agents: int) -> dict[str, slice]:
@@ -58,7 +53,8 @@ class UavSwarmEnv(ParallelEnv):
     ``scenario`` is a registered id (`swarmzoo.envs.list_scenarios()`), a YAML path or a
     `ScenarioConfig`; ``overrides`` are flat keys of `ScenarioConfig`/`EnvConfig`, e.g.
     ``n_agents=3, collision_mode="penalty", mode="2d", max_steps=500, faults=[...]``. Unknown
-    keys and impossible values raise ValueError. ``render_mode``: None or ``"rgb_array"``.
+    keys and impossible values raise ValueError. ``render_mode``: None, ``"rgb_array"`` (`render`
+    returns a frame) or ``"human"`` (a pygame window, drawn at every reset and step).
 
     **Agents**: ``uav_0 ... uav_{N-1}``; a crashed or failed agent terminates and leaves
     ``env.agents``; success terminates all; the step limit truncates all.
@@ -139,8 +135,11 @@ class UavSwarmEnv(ParallelEnv):
     `swarmzoo.envs.config` (grid cells, lidar rays, obstacle packing, ``random`` ranges) and
     `swarmzoo.envs.scenario_registry` (YAML size, depth, no anchors or aliases).
 
-    **Performance**: one pymunk world (4 substeps per step), every sensor batched over drones
-    in numpy; ``python -m swarmzoo.eval.bench_env`` measures env- and agent-steps/s.
+    **Performance**: this env is the one-world view of the batched core
+    (`swarmzoo.envs.swarm_core.SwarmCore`, pymunk physics with 4 substeps per step, every sensor
+    batched over drones in numpy); ``uav_swarm_v1.vector_env(scenario, num_envs=B)`` steps ``B``
+    worlds of the same core together, and its world ``b`` plays bit for bit the episode this env
+    plays from the same seed. ``swarmzoo-bench [--vector]`` measures env- and agent-steps/s.
 
     **Version history**:
 
@@ -157,13 +156,15 @@ class UavSwarmEnv(ParallelEnv):
     * v0 — first release.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"name": "uav_swarm_v1", "render_modes": ["rgb_array"],
+    metadata: ClassVar[dict[str, Any]] = {"name": "uav_swarm_v1",
+                                          "render_modes": ["human", "rgb_array"],
                                           "render_fps": 10, "is_parallelizable": True}
 
     def __init__(self, scenario: str | ScenarioConfig = "explore_20x30",
                  render_mode: str | None = None, **overrides: Any) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode: {render_mode!r} is not one of [None, 'rgb_array']")
+        if render_mode not in (None, "human", "rgb_array"):
+            raise ValueError(f"render_mode: {render_mode!r} is not one of [None, 'human', "
+                             f"'rgb_array']")
         self.render_mode = render_mode
         self.config = cfg = load_scenario(scenario, **overrides)
         ph = cfg.physics
@@ -181,8 +182,7 @@ class UavSwarmEnv(ParallelEnv):
         self.state_layout = state_layout(n)
         self.state_space = self._make_state_space()
         self._act_space = spaces.Box(-1.0, 1.0, (self._act_dim,), dtype=np.float32)
-        self._rng: np.random.Generator | None = None
-        self._sensor_key: tuple | None = None
+        self._core: SwarmCore | None = None
         self.brief: MissionBrief | None = None
 
     # ---- spaces -----------------------------------------------------------------------------
@@ -241,80 +241,37 @@ class UavSwarmEnv(ParallelEnv):
     def reset(self, seed: int | None = None,
               options: dict | None = None) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
         # ``options``: none are defined; accepted and ignored as PettingZoo's API test expects.
-        if seed is not None:
-            if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) \
-                    or seed < 0:
-                raise ValueError(f"reset: seed must be an int >= 0 or None, got {seed!r}")
-            self._rng = np.random.default_rng(seed)
-        elif self._rng is None:
-            self._rng = np.random.default_rng()
-        rng = self._rng
-        cfg, ph = self.config, self.config.physics
-        lay_rng = rng if cfg.layout_seed is None else np.random.default_rng(cfg.layout_seed)
-        lay = layout_mod.generate(cfg, lay_rng)
-        self._layout = lay
-        self.world = World(lay.zone, lay.obstacles, lay.takeoff, ph, cfg.cruise_altitude)
-        key = (lay.zone, lay.obstacles.tobytes())
-        if key != self._sensor_key:
-            self.sensors = SensorSuite(lay.zone, lay.obstacles, ph.camera, ph.lidar_rays,
-                                       ph.lidar_range, ph.drone_radius, ph.coverage_cell,
-                                       ph.n_teammates)
-            self._sensor_key = key
-        self.sensors.reset()
-        self._target = lay.target
-        self._faults = self._draw_faults(rng)
-        # A camera with a detection ramp or position noise draws from its own stream, spawned
-        # here (after everything else, so the default, exact camera leaves the stream as it was).
-        self._sensor_rng = (None if self.sensors.camera_is_deterministic
-                            else np.random.default_rng(int(rng.integers(2**63))))
-        k = cfg.n_mission_points
-        if k is None or cfg.random is not None:  # the rule, on the drawn zone for ``random``
-            k = default_mission_points(lay.zone, lay.obstacles, ph.camera.detection_range_m)
-        self.brief = MissionBrief(
-            mission=cfg.mission, zone_size=lay.zone, agents=tuple(self.possible_agents),
-            takeoff_points=lay.takeoff, obstacles=lay.obstacles,
-            cruise_altitude_m=cfg.cruise_altitude, camera=self._brief_camera, dt=ph.dt,
-            max_steps=cfg.max_steps, drone_radius_m=ph.drone_radius, max_speed_mps=ph.max_speed,
-            max_vz_mps=ph.max_vz, max_yaw_rate_rps=ph.max_yaw_rate, max_accel_mps2=ph.max_accel,
-            home_radius_m=cfg.home_radius, coverage_goal=cfg.coverage_goal, n_mission_points=k,
-            obs_layout=self.obs_layout, mode=ph.mode,
-            comms=CommsConfig(cfg.comms_latency_s, cfg.comms_loss_prob),
-            lidar_range_m=ph.lidar_range)
+        if seed is not None and (isinstance(seed, (bool, np.bool_))
+                                 or not isinstance(seed, (int, np.integer)) or seed < 0):
+            raise ValueError(f"reset: seed must be an int >= 0 or None, got {seed!r}")
+        core = self._core
+        if core is None:
+            core = self._core = SwarmCore(self.config, 1, self._low, self._high,
+                                          self._brief_camera, self.obs_layout)
+        core.reset_world(0, None if seed is None else int(seed))
+        self.brief = core.brief(0, tuple(self.possible_agents))
         self.agents = list(self.possible_agents)
-        self._live = np.ones(self.n, dtype=bool)
-        self._steps = 0
-        self._target_found = False
-        self._time_to_find = math.nan
-        self._success = False
-        self._seen_target = np.zeros(self.n, dtype=bool)
-        self._goal_landed = np.zeros(self.n, dtype=bool)
-        self._end_step = np.full(self.n, -1)
-        self._traj = np.empty((256, self.n, 2), dtype=np.float32)
-        self._traj[0] = self.world.pos
-        self._traj_len = 1
-        self._cmd = np.zeros((self.n, 4))
-        self._dt = ph.dt
-        self._max_steps = cfg.max_steps
-        self._weights = ph.rewards
-        self._no_target = np.zeros((self.n, 4))
-        self._elapsed = np.zeros((self.n, 1))
-        self._mate_range2 = float(ph.lidar_range) ** 2
-        obs = self._observe()
+        self._cmd = np.zeros((1, self.n, 4))
+        obs = core.observe()[0]
         infos = self._infos(None, self.agents, None)
+        if self.render_mode == "human":
+            self.render()
         return {a: obs[i] for i, a in enumerate(self.agents)}, infos
 
-    def _draw_faults(self, rng: np.random.Generator) -> list[tuple[float, int]]:
-        out = []
-        for f in self.config.faults:
-            t = f.time_s if f.time_s is not None else float(rng.uniform(*f.window_s))
-            i = f.agent if f.agent is not None else int(rng.integers(self.n))
-            out.append((t, i))
-        return sorted(out)
+    @property
+    def world(self) -> WorldView:
+        """The physical world of the current episode (read-only view; privileged)."""
+        self._need_reset("world")
+        return WorldView(self._core.world, 0)
+
+    @property
+    def _layout(self):
+        return self._core.layouts[0]
 
     # ---- step -------------------------------------------------------------------------------
 
     def _parse_actions(self, actions: dict[str, Any]) -> np.ndarray:
-        """The ``(N, 4)`` command array of ``actions``, or a ValueError naming the agent.
+        """The ``(1, N, 4)`` command array of ``actions``, or a ValueError naming the agent.
 
         Accepted per live agent (`swarmzoo.envs.validation.action_vector`): a numpy array of
         integer or float dtype (or an object with ``__array__`` that converts to one, e.g. a CPU
@@ -357,14 +314,15 @@ class UavSwarmEnv(ParallelEnv):
         np.minimum(arr, 1.0, out=arr)
         np.maximum(arr, -1.0, out=arr)
         if len(live) == self.n and self._act_dim == 4:
-            return arr
+            return arr[None]
         cmd = self._cmd
         cmd.fill(0.0)
+        lv = self._core.live[0]
         if self._act_dim == 4:
-            cmd[self._live] = arr
+            cmd[0, lv] = arr
         else:
-            cmd[self._live, 0:2] = arr[:, 0:2]
-            cmd[self._live, 3] = arr[:, 2]
+            cmd[0, lv, 0:2] = arr[:, 0:2]
+            cmd[0, lv, 3] = arr[:, 2]
         return cmd
 
     def _explain_bad_actions(self, actions: dict[str, Any]) -> np.ndarray:
@@ -392,7 +350,7 @@ class UavSwarmEnv(ParallelEnv):
         scenario, **overrides)``) and reset each copy with its own seed; the same seed gives the
         same episode bit for bit.
         """
-        if getattr(self, "brief", None) is not None or hasattr(self, "world"):
+        if getattr(self, "brief", None) is not None or getattr(self, "_core", None) is not None:
             raise TypeError(
                 f"{type(self).__name__} cannot be pickled or copied after reset(): it holds a "
                 "pymunk space (C objects). Copy or pickle it before the first reset, or pass a "
@@ -409,154 +367,39 @@ class UavSwarmEnv(ParallelEnv):
             raise RuntimeError("step() called with no live agents (before reset() or after the "
                                "episode ended); call reset()")
         cmd = self._parse_actions(actions)
-        w = self.world
-        took_off, landed, coll, crashed = w.step(cmd)
-        self._steps += 1
-        t = self._steps * self._dt
-        failed = None
-        while self._faults and self._faults[0][0] <= t + 1e-9:
-            _, i = self._faults.pop(0)
-            if w.fail(i):
-                failed = np.zeros(self.n, dtype=bool) if failed is None else failed
-                failed[i] = True
-        cov_before = self.sensors.coverage_fraction
-        obs = self._observe()
-        new_cov = self.sensors.coverage_fraction - cov_before
-        first_det = False
-        vis = self._vis
-        newly_seen = None
-        if vis is not None and np.count_nonzero(vis):
-            if not self._target_found:
-                self._target_found, first_det, self._time_to_find = True, True, t
-            newly_seen = vis & ~self._seen_target
-            self._seen_target |= vis
-        no = w.no_events
-        goal_landed, success = no, False
-        if self._goal_met():
-            goal_landed = self._landed_goal(landed)
-            success = self._check_success()
-        self._success = success
-        rew = step_rewards(self._weights, new_cov, first_det, success, coll, crashed,
-                           goal_landed)
-        self._record_traj()
-        # Events: an (N, len(EVENT_NAMES)) int table, built only on steps that have some.
-        events = None
-        if (took_off is not no or landed is not no or coll is not w.no_collisions
-                or failed is not None or newly_seen is not None):
-            events = np.zeros((self.n, len(EVENT_NAMES)), dtype=np.int64)
-            for k, arr in enumerate((took_off, landed, coll, crashed, failed, newly_seen)):
-                if arr is not None and arr is not no and arr is not w.no_collisions:
-                    events[:, k] = arr
+        r = self._core.step(cmd)
         live_names = self.agents
-        truncate = self._steps >= self._max_steps
-        out_now = None
-        if crashed is not no or failed is not None:
-            out_now = (w.state >= CRASHED) & self._live
-        rl = rew.tolist()
-        if out_now is None and len(live_names) == self.n:
+        index = self._index
+        obs, rl = r.obs[0], r.rewards[0].tolist()
+        success, truncate = bool(r.success[0]), bool(r.truncated[0])
+        out = r.out[0]
+        if len(live_names) == self.n and not out.any():
             terminations = dict.fromkeys(live_names, success)
             truncations = dict.fromkeys(live_names, truncate and not success)
             rewards = dict(zip(live_names, rl))
             observations = dict(zip(live_names, obs))
         else:
-            idx = [self._index[a] for a in live_names]
-            out_list = out_now.tolist() if out_now is not None else [False] * self.n
+            idx = [index[a] for a in live_names]
+            out_list = out.tolist()
             terminations = {a: success or out_list[i] for a, i in zip(live_names, idx)}
             truncations = {a: truncate and not terminations[a] for a in live_names}
             rewards = {a: rl[i] for a, i in zip(live_names, idx)}
             observations = {a: obs[i] for a, i in zip(live_names, idx)}
-        ended = success or truncate or (out_now is not None
-                                        and not np.count_nonzero(self._live & ~out_now))
+        ended = bool(r.ended[0])
+        events = None if r.events is None else r.events[0]
         infos = self._infos(events, live_names, ended)
-        if success or truncate:
-            self._end_step[self._live] = self._traj_len
-            self._live[:] = False
+        if ended:
             self.agents = []
-        elif out_now is not None and out_now.any():
-            self._end_step[out_now] = self._traj_len
-            self._live &= ~out_now
-            self.agents = [a for a in live_names if not out_list[self._index[a]]]
+        elif out.any():
+            self.agents = [a for a in live_names if not out[index[a]]]
+        if self.render_mode == "human":
+            self.render()
         return observations, rewards, terminations, truncations, infos
 
     # ---- helpers ----------------------------------------------------------------------------
 
-    def _observe(self) -> np.ndarray:
-        w, s = self.world, self.sensors
-        active = w.flying
-        pos3 = np.concatenate((w.pos, w.z[:, None]), axis=1)
-        lidar = s.lidar(w.pos, w.yaw, active)
-        vis = rel = None
-        if self._target is not None:
-            if self._sensor_rng is None:  # the default camera: exact, no draw
-                vis = s.target_visible(pos3, w.yaw, self._target, active)
-            else:
-                vis, rel = s.target_observation(pos3, w.yaw, self._target, active,
-                                                rng=self._sensor_rng)
-        self._vis = vis
-        if w.n_landed < self.n:
-            s.update_coverage(w.pos, w.yaw, active)
-        mates = s.nearest_teammates(pos3, w.state <= FLYING)
-        # A proximity sensor: teammates beyond its range (the lidar's) are not reported.
-        d2 = np.einsum("nmk,nmk->nm", mates[..., :3], mates[..., :3])
-        far = d2 > self._mate_range2
-        if np.count_nonzero(far):
-            mates[far] = 0.0
-        seen = vis is not None and np.count_nonzero(vis) > 0
-        if seen:
-            tgt = np.zeros((self.n, 4))
-            tgt[:, 0] = vis
-            if rel is None:
-                rel = self._target[None, :] - pos3
-                rel[~vis] = 0.0
-            tgt[:, 1:] = rel
-        else:
-            tgt = self._no_target
-        el = self._elapsed
-        el.fill(self._steps * self._dt)
-        o = np.concatenate((pos3, w.yaw[:, None], w.vel, w.vz[:, None], w.yaw_rate[:, None],
-                            _ONE_HOT[w.state], lidar, mates.reshape(self.n, -1), tgt, el),
-                           axis=1, dtype=np.float32)
-        np.minimum(o, self._high, out=o)
-        np.maximum(o, self._low, out=o)
-        return o
-
-    def _goal_met(self) -> bool:
-        return mission.goal_met(self.config.mission, self._target_found,
-                                self.sensors.coverage_fraction, self.config.coverage_goal)
-
-    def _landed_goal(self, landed: np.ndarray) -> np.ndarray:
-        """Agents parked where the mission wants them for the first time (goal already met)."""
-        w, cfg = self.world, self.config
-        if cfg.physics.mode == "2d":
-            landed = mission.parked(w, True)
-        if cfg.mission == "find_target":
-            landed = landed & mission.at_home(w.pos, self._layout.takeoff, cfg.home_radius)
-        new = landed & ~self._goal_landed & self._live
-        self._goal_landed |= new
-        return new
-
-    def _check_success(self) -> bool:
-        cfg = self.config
-        return mission.success(self.world, cfg.mission, cfg.physics.mode == "2d",
-                               self._layout.takeoff, cfg.home_radius)
-
-    def _record_traj(self) -> None:
-        if self._traj_len == len(self._traj):
-            self._traj = np.concatenate([self._traj, np.empty_like(self._traj)])
-        self._traj[self._traj_len] = self.world.pos
-        self._traj_len += 1
-
     def _metrics(self) -> dict[str, Any]:
-        w = self.world
-        crashed = int(np.count_nonzero(w.state == CRASHED))
-        failed = int(np.count_nonzero(w.state == FAILED))
-        return {"time_s": self._steps * self._dt,
-                "coverage": self.sensors.coverage_fraction,
-                "target_found": self._target_found, "time_to_find_s": self._time_to_find,
-                "success": self._success, "collisions": w.total_collisions,
-                "path_length_m": float(w.path_length.sum()),
-                "drones_lost": crashed + failed, "drones_crashed": crashed,
-                "drones_failed": failed}
+        return self._core.metrics(0)
 
     def _infos(self, events: np.ndarray | None, names: list[str],
                final: bool | None) -> dict[str, dict]:
@@ -585,46 +428,20 @@ class UavSwarmEnv(ParallelEnv):
         self._need_reset("episode_metrics")
         m = self._metrics()
         m["path_length_per_agent"] = dict(zip(self.possible_agents,
-                                              self.world.path_length.tolist()))
+                                              self._core.world.path_length[0].tolist()))
         return m
 
     def state(self) -> np.ndarray:
         """The global state (training-time only: a centralised critic's input; see the class
         docstring and `state_layout`). Never for a policy acting in evaluation."""
         self._need_reset("state")
-        w, S = self.world, self.state_layout
-        per = np.concatenate((w.pos, w.z[:, None], w.yaw[:, None], w.vel, w.vz[:, None],
-                              _ONE_HOT[w.state]), axis=1)
-        out = np.zeros(S.size, dtype=np.float64)
-        out[:self.n * _STATE_PER_DRONE] = per.ravel()
-        out[S["elapsed_frac"]] = self._steps / self._max_steps
-        out[S["coverage"]] = self.sensors.coverage_fraction
-        out[S["target_found"]] = 1.0 if self._target_found else 0.0
-        if self._target is not None:
-            out[S["target_present"]] = 1.0
-            out[S["target_xyz"]] = self._target
-        lo, hi = self.state_space.low, self.state_space.high
-        return np.clip(out, lo, hi).astype(np.float32)
+        S, sp = self.state_layout, self.state_space
+        return self._core.state(S, S.size, sp.low, sp.high)[0]
 
     def snapshot(self) -> dict[str, Any]:
         """Privileged world state (metrics and rendering only, never for policies)."""
         self._need_reset("snapshot")
-        w, s = self.world, self.sensors
-        end = np.where(self._end_step < 0, self._traj_len, self._end_step)
-        return {
-            "zone_size": self._layout.zone, "obstacles": self._layout.obstacles.copy(),
-            "positions": np.column_stack((w.pos, w.z)), "yaws": w.yaw.copy(),
-            "flight_states": [STATE_NAMES[k] for k in w.state.tolist()],
-            "trajectories": [self._traj[:end[i], i].astype(np.float64) for i in range(self.n)],
-            "coverage": s.coverage.copy(), "free_mask": s.free_mask.copy(),
-            "cell_size": s.cell_size,
-            "target": None if self._target is None else self._target.copy(),
-            "target_found": self._target_found, "takeoff_points": self._layout.takeoff.copy(),
-            "camera_hfov": self.config.physics.camera.hfov_rad,
-            "camera_range": float(s.detection_range),
-            "drone_radius": self.config.physics.drone_radius,
-            "time_s": self._steps * self.config.physics.dt, "agents": list(self.possible_agents),
-        }
+        return self._core.snapshot(0, self.possible_agents)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
@@ -632,8 +449,20 @@ class UavSwarmEnv(ParallelEnv):
         self._need_reset("render")
         from swarmzoo.envs.render import render_frame
 
-        return render_frame(self.snapshot())
+        frame = render_frame(self.snapshot())
+        if self.render_mode != "human":
+            return frame
+        # "human": draw into a pygame window (swarmzoo.envs.render_window), return None.
+        if getattr(self, "_window", None) is None:
+            from swarmzoo.envs.render_window import RenderWindow
+
+            self._window = RenderWindow(fps=self.metadata.get("render_fps", 10))
+        self._window.show(frame)
+        return None
 
     def close(self) -> None:
-        pass
+        window = getattr(self, "_window", None)
+        if window is not None:
+            window.close()
+            self._window = None
 

@@ -2,7 +2,9 @@
 
 ``parallel_env(scenario="explore_20x30", render_mode=None, **overrides)`` -> `UavSwarmEnv`
 (ParallelEnv, the native API); ``env(...)`` -> AEC env through PettingZoo's ``parallel_to_aec``
-(order enforcing); ``raw_env(...)`` -> the AEC env without the order-enforcing wrapper. See
+(order enforcing); ``raw_env(...)`` -> the AEC env without the order-enforcing wrapper;
+``vector_env(scenario, num_envs=B, **overrides)`` -> `UavSwarmVectorEnv`, ``B`` worlds stepped
+together as arrays (the batched core the parallel env is the one-world view of). See
 `swarmzoo.envs.uav_swarm.UavSwarmEnv` for the documentation page.
 """
 
@@ -12,8 +14,9 @@ from typing import Any
 
 from pettingzoo.utils.conversions import parallel_to_aec, parallel_to_aec_wrapper
 from swarmzoo.envs.uav_swarm import UavSwarmEnv
+from swarmzoo.envs.vector_env import UavSwarmVectorEnv
 
-__all__ = ["UavSwarmEnv", "env", "parallel_env", "raw_env"]
+__all__ = ["UavSwarmEnv", "UavSwarmVectorEnv", "env", "parallel_env", "raw_env", "vector_env"]
 
 
 def parallel_env(scenario: Any = "explore_20x30", render_mode: str | None = None,
@@ -30,3 +33,10 @@ def env(scenario: Any = "explore_20x30", render_mode: str | None = None, **overr
 def raw_env(scenario: Any = "explore_20x30", render_mode: str | None = None, **overrides: Any):
     """The AEC version without the order-enforcing wrapper."""
     return parallel_to_aec_wrapper(parallel_env(scenario, render_mode=render_mode, **overrides))
+
+
+def vector_env(scenario: Any = "explore_20x30", num_envs: int = 1,
+               autoreset_mode: str = "same_step", **overrides: Any) -> UavSwarmVectorEnv:
+    """``num_envs`` worlds stepped together (see `swarmzoo.envs.vector_env`)."""
+    return UavSwarmVectorEnv(scenario, num_envs=num_envs, autoreset_mode=autoreset_mode,
+                             **overrides)

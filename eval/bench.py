@@ -1,9 +1,11 @@
 """``swarmzoo-bench``: the env throughput bench and, with ``--planners``, the GMP planner bench.
 
     swarmzoo-bench [--planners] [--quick] [--json PATH]
+    swarmzoo-bench --vector [--peers] [--train] [--quick] [--json PATH]
 
 The benches live in `swarmzoo.eval.bench_env` (``run_env_bench`` / ``format_env_bench``) and
-`swarmzoo.eval.bench_planners` (``run_planner_bench`` / ``format_planner_bench``); they are
+`swarmzoo.eval.bench_planners` (``run_planner_bench`` / ``format_planner_bench``) and
+`swarmzoo.eval.bench_vector` (the batched core; ``--peers`` adds MPE2 and VMAS); they are
 imported only when run, so a missing one is reported clearly instead of breaking the command.
 """
 
@@ -13,8 +15,8 @@ import argparse
 import importlib
 import json
 import sys
-from pathlib import Path
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 
@@ -30,10 +32,25 @@ def _load(module: str, *names: str) -> tuple[Callable[..., Any], ...]:
     return tuple(getattr(mod, n) for n in names)
 
 
-def run(planners: bool, quick: bool) -> tuple[dict[str, Any], list[str]]:
+def run(planners: bool, quick: bool, vector: bool = False,
+        peers: bool = False, train: bool = False) -> tuple[dict[str, Any], list[str]]:
     """Run the selected benches; returns (results, text blocks)."""
     results: dict[str, Any] = {}
     texts: list[str] = []
+    if vector:
+        run_v, fmt_v = _load("swarmzoo.eval.bench_vector", "run_vector_bench",
+                             "format_vector_bench")
+        v_kw: dict[str, Any] = ({"sizes": (1, 16), "seconds": 0.3, "rounds": 1, "swarm": False}
+                                if quick else {})
+        results["vector"] = run_v(peers=peers, **v_kw)
+        texts.append(fmt_v(results["vector"]))
+        if train:
+            run_t, fmt_t = _load("swarmzoo.eval.bench_vector", "run_train_bench",
+                                 "format_train_bench")
+            t_kw: dict[str, Any] = {"n_worlds": 4, "timesteps": 1024} if quick else {}
+            results["train"] = run_t(**t_kw)
+            texts.append(fmt_t(results["train"]))
+        return results, texts
     run_env, fmt_env = _load("swarmzoo.eval.bench_env", "run_env_bench", "format_env_bench")
     env_kw: dict[str, Any] = {"seconds_per_case": 0.5, "sizes": (6, 64)} if quick else {}
     results["env"] = run_env(**env_kw)
@@ -52,10 +69,18 @@ def main(argv: list[str] | None = None) -> int:
                                 description="Env throughput bench (and the planner bench).")
     p.add_argument("--planners", action="store_true", help="also run the GMP planner bench")
     p.add_argument("--quick", action="store_true", help="short runs (smoke test)")
+    p.add_argument("--vector", action="store_true",
+                   help="bench the batched core (vector_env) instead of the one-world env")
+    p.add_argument("--peers", action="store_true",
+                   help="with --vector: also MPE2 simple_spread and VMAS navigation")
+    p.add_argument("--train", action="store_true",
+                   help="with --vector: also SB3 PPO throughput, batched adapter vs ParallelVecEnv")
     p.add_argument("--json", type=Path, default=None, help="write the results to this file")
     args = p.parse_args(argv)
     try:
-        results, texts = run(args.planners, args.quick)
+        if (args.peers or args.train) and not args.vector:
+            p.error("--peers and --train need --vector")
+        results, texts = run(args.planners, args.quick, args.vector, args.peers, args.train)
     except RuntimeError as exc:
         print(f"swarmzoo-bench: {exc}", file=sys.stderr)
         return 1

@@ -76,11 +76,11 @@ def _breakdown(env: Any, pool: list[dict], k0: int, n_steps: int) -> dict[str, f
 
         setattr(obj, name, timed)
 
-    s = env.sensors
+    s, world = env._core.sensors, env._core.world
     for name, key in (("lidar", "lidar"), ("update_coverage", "coverage"),
                       ("target_visible", "target"), ("nearest_teammates", "teammates")):
         wrap(s, name, key)
-    wrap(env.world, "step", "world_step")
+    wrap(world, "step", "world_step")
     t0 = clock()
     for k in range(n_steps):
         env.step(pool[(k0 + k) % 64])
@@ -88,7 +88,7 @@ def _breakdown(env: Any, pool: list[dict], k0: int, n_steps: int) -> dict[str, f
             env.reset()
     total = clock() - t0
     for obj, names in ((s, ("lidar", "update_coverage", "target_visible", "nearest_teammates")),
-                       (env.world, ("step",))):
+                       (world, ("step",))):
         for name in names:
             if name in vars(obj):
                 delattr(obj, name)
@@ -127,7 +127,7 @@ def bench_case(scenario: str, overrides: dict[str, Any], seconds: float,
     wall = time.perf_counter() - t_wall
     cpu = time.process_time() - t_cpu
     breakdown = _breakdown(env, pool, steps, max(50, min(steps // 4, 20000 // n)))
-    bare = _timed(env.world.bare_step, max(5, int(2000 / n)))
+    bare = _timed(env._core.world.bare_step, max(5, int(2000 / n)))
     breakdown["pymunk_step"] = bare * 1e6
     return {
         "scenario": scenario, "overrides": {k: v for k, v in overrides.items()},

@@ -44,7 +44,8 @@ def test_raw_env_is_aec_of_the_same_env():
 def test_metadata_spaces_and_brief():
     env = uav_swarm_v1.parallel_env("find_target_20x20")
     assert env.metadata["name"] == "uav_swarm_v1" and env.metadata["is_parallelizable"]
-    assert env.metadata["render_modes"] == ["rgb_array"] and env.metadata["render_fps"] == 10
+    assert env.metadata["render_modes"] == ["human", "rgb_array"]
+    assert env.metadata["render_fps"] == 10
     assert env.possible_agents == ["uav_0", "uav_1", "uav_2", "uav_3"]
     assert env.observation_space("uav_0") is env.observation_space("uav_3")
     assert env.action_space("uav_0") is env.action_space("uav_1")
@@ -181,7 +182,7 @@ def test_render_rgb_array():
         assert tuple(frame[r, c]) == OBSTACLE
     assert uav_swarm_v1.parallel_env("find_target_9x10").render() is None
     with pytest.raises(ValueError, match="render_mode"):
-        uav_swarm_v1.parallel_env("find_target_9x10", render_mode="human")
+        uav_swarm_v1.parallel_env("find_target_9x10", render_mode="ansi")
 
 
 def test_success_terminates_every_agent_with_the_documented_rewards():

@@ -50,11 +50,11 @@ def _zero(env):
 def test_hostile_action_is_a_named_value_error(env, bad, match):
     a = _zero(env)
     a["uav_1"] = bad
-    steps = env._steps
+    steps = int(env._core.steps[0])
     with pytest.raises(ValueError, match=match) as e:
         env.step(a)
     assert "uav_1" in str(e.value) and len(str(e.value)) < 600
-    assert env._steps == steps and env.agents == ["uav_0", "uav_1"]
+    assert int(env._core.steps[0]) == steps and env.agents == ["uav_0", "uav_1"]
 
 
 def test_accepted_action_kinds(env):

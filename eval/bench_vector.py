@@ -1,0 +1,300 @@
+"""``swarmzoo-bench --vector [--peers]``: throughput of the batched core, and of its peers.
+
+Cases (one process; numpy and, for the peers, torch on one thread each):
+
+- ``explore_20x30`` (6 drones, every sensor) through `uav_swarm_v1.vector_env` for
+  ``B`` in ``sizes`` (default 1, 64, 256, 1024), and through the PettingZoo ``parallel_env`` (the
+  ``B = 1`` dict API a PettingZoo user steps);
+- ``explore_swarm_256`` at ``B = 16``;
+- with ``peers``: MPE2 ``simple_spread_v3`` (N = 6, the PettingZoo parallel API) and VMAS
+  ``navigation`` (N = 6, its default lidar of 12 rays, CPU, continuous actions) at 1 and 1,024
+  envs, when those packages are installed (the ``peers`` extra).
+
+Settings shared with `swarmzoo.eval.bench_env`: uniform random actions from a fixed pool,
+``collision_mode="penalty"`` and no step limit, so drones fly the whole run (no resets inside
+the timing; a crash would take a drone out of the work). Each case is timed for ``seconds``
+per round; the rounds run every case in turn (interleaved) and the figure is the median over
+rounds, so a slow spell of a shared machine hits every case alike. ``env-steps/s`` counts one
+step of one world; ``agent-steps/s`` the live agents of those steps. Memory: the resident-set
+growth of building and resetting ``B`` = max(sizes) worlds, divided by ``B``.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+SCENARIO = "explore_20x30"
+_KW = {"collision_mode": "penalty", "max_steps": 10**7}
+
+
+def _rss_bytes() -> int:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def _timed(step: Callable[[], int], seconds: float) -> tuple[float, float]:
+    """(steps/s, agent-steps/s) of ``step`` (returns the agent-steps it did) over ``seconds``."""
+    n = agents = 0
+    t0 = time.perf_counter()
+    deadline = t0 + seconds
+    while True:
+        for _ in range(4):
+            agents += step()
+            n += 1
+        if time.perf_counter() >= deadline:
+            break
+    wall = time.perf_counter() - t0
+    return n / wall, agents / wall
+
+
+def _vector_case(scenario: str, B: int, seed: int = 0) -> tuple[Callable[[], int], int]:
+    from swarmzoo.envs import uav_swarm_v1
+
+    venv = uav_swarm_v1.vector_env(scenario, num_envs=B, **_KW)
+    venv.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    pool = rng.uniform(-1.0, 1.0, (16, B, venv.n_agents, venv.act_dim))
+    k = [0]
+
+    def step() -> int:
+        live = int(np.count_nonzero(venv._core.live))
+        venv.step(pool[k[0] % 16])
+        k[0] += 1
+        return live
+
+    for _ in range(50):  # warm-up: drones take off and spread
+        step()
+    return step, B
+
+
+def _parallel_case(scenario: str, seed: int = 0) -> tuple[Callable[[], int], int]:
+    from swarmzoo.envs import uav_swarm_v1
+
+    env = uav_swarm_v1.parallel_env(scenario, **_KW)
+    env.reset(seed=seed)
+    dim = env.action_space("uav_0").shape[0]
+    rng = np.random.default_rng(seed)
+    pool = [{a: rng.uniform(-1.0, 1.0, dim).astype(np.float32) for a in env.possible_agents}
+            for _ in range(64)]
+    k = [0]
+
+    def step() -> int:
+        live = len(env.agents)
+        env.step(pool[k[0] % 64])
+        k[0] += 1
+        if not env.agents:
+            env.reset()
+        return live
+
+    for _ in range(50):
+        step()
+    return step, 1
+
+
+def _mpe_case(seed: int = 0) -> tuple[Callable[[], int], int] | None:
+    try:
+        from mpe2 import simple_spread_v3
+    except ImportError:
+        return None
+    env = simple_spread_v3.parallel_env(N=6, max_cycles=10**9, continuous_actions=True)
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    pool = [{a: rng.uniform(0.0, 1.0, 5).astype(np.float32) for a in env.possible_agents}
+            for _ in range(64)]
+    k = [0]
+
+    def step() -> int:
+        live = len(env.agents)
+        env.step(pool[k[0] % 64])
+        k[0] += 1
+        if not env.agents:
+            env.reset()
+        return live
+
+    return step, 1
+
+
+def _vmas_case(B: int, seed: int = 0) -> tuple[Callable[[], int], int] | None:
+    try:
+        import torch
+        import vmas
+    except ImportError:
+        return None
+    env = vmas.make_env("navigation", num_envs=B, device="cpu", continuous_actions=True,
+                        n_agents=6, seed=seed, max_steps=None)
+    env.reset()
+    g = torch.Generator().manual_seed(seed)
+    pool = [[torch.rand(B, 2, generator=g) * 2 - 1 for _ in range(6)] for _ in range(16)]
+    k = [0]
+
+    def step() -> int:
+        env.step(pool[k[0] % 16])
+        k[0] += 1
+        return 6 * B
+
+    for _ in range(10):
+        step()
+    return step, B
+
+
+def run_vector_bench(sizes: tuple[int, ...] = (1, 64, 256, 1024), seconds: float = 2.0,
+                     rounds: int = 3, peers: bool = False, swarm: bool = True) -> dict[str, Any]:
+    """Measure every case (see the module docstring); returns a JSON-ready dict."""
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:
+        pass
+    cases: dict[str, tuple[Callable[[], int], int]] = {}
+    meta: dict[str, dict[str, Any]] = {}
+    rss0 = _rss_bytes()
+    big = max(sizes)
+    cases[f"swarmzoo vector B={big}"] = _vector_case(SCENARIO, big)
+    mem_per_world = (_rss_bytes() - rss0) / big
+    for B in sorted(sizes):
+        if B != big:
+            cases[f"swarmzoo vector B={B}"] = _vector_case(SCENARIO, B)
+    cases["swarmzoo parallel_env (PettingZoo)"] = _parallel_case(SCENARIO)
+    if swarm:
+        cases["swarmzoo vector explore_swarm_256 B=16"] = _vector_case("explore_swarm_256", 16)
+    missing = []
+    if peers:
+        for name, make in (("MPE2 simple_spread N=6", _mpe_case),
+                           ("VMAS navigation N=6 envs=1", lambda: _vmas_case(1)),
+                           ("VMAS navigation N=6 envs=1024", lambda: _vmas_case(1024))):
+            c = make()
+            if c is None:
+                missing.append(name)
+            else:
+                cases[name] = c
+    samples: dict[str, list[tuple[float, float]]] = {k: [] for k in cases}
+    for _ in range(rounds):
+        for name, (step, B) in cases.items():
+            sps, aps = _timed(step, seconds)
+            samples[name].append((sps * B, aps))
+    for name, (_, B) in cases.items():
+        env_sps = statistics.median(s[0] for s in samples[name])
+        ag_sps = statistics.median(s[1] for s in samples[name])
+        meta[name] = {"num_envs": B, "env_steps_per_s": env_sps, "agent_steps_per_s": ag_sps,
+                      "rounds": [s[0] for s in samples[name]]}
+    out: dict[str, Any] = {"cases": meta, "seconds_per_round": seconds, "rounds": rounds,
+                           "memory_bytes_per_world": mem_per_world, "memory_worlds": big,
+                           "cpu": _cpu_name(), "missing_peers": missing}
+    ref = meta.get(f"swarmzoo vector B={big}", {}).get("env_steps_per_s")
+    ratios = {}
+    for peer in ("VMAS navigation N=6 envs=1024", "VMAS navigation N=6 envs=1",
+                 "MPE2 simple_spread N=6"):
+        if peer in meta and ref:
+            ratios[f"vector B={big} / {peer}"] = ref / meta[peer]["env_steps_per_s"]
+    pz = meta.get("swarmzoo parallel_env (PettingZoo)", {}).get("env_steps_per_s")
+    if pz and "MPE2 simple_spread N=6" in meta:
+        ratios["parallel_env / MPE2 simple_spread N=6"] = pz / meta["MPE2 simple_spread N=6"][
+            "env_steps_per_s"]
+    out["ratios"] = ratios
+    return out
+
+
+def _cpu_name() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return f"{line.split(':', 1)[1].strip()} ({os.cpu_count()} cores)"
+    except OSError:
+        pass
+    return f"unknown ({os.cpu_count()} cores)"
+
+
+def format_vector_bench(r: dict[str, Any]) -> str:
+    """A markdown table of `run_vector_bench`'s results."""
+    lines = [(f"Vector bench on {r['cpu']}: median of {r['rounds']} interleaved rounds of "
+              f"{r['seconds_per_round']:g} s, one thread."), "",
+             "| case | envs | env-steps/s | agent-steps/s |", "|---|---:|---:|---:|"]
+    for name, m in r["cases"].items():
+        lines.append(f"| {name} | {m['num_envs']} | {m['env_steps_per_s']:,.0f} | "
+                     f"{m['agent_steps_per_s']:,.0f} |")
+    lines.append("")
+    lines.append(f"Memory: {r['memory_bytes_per_world'] / 1024:,.0f} KiB per world "
+                 f"({r['memory_worlds']} worlds of {SCENARIO}: "
+                 f"{r['memory_bytes_per_world'] * r['memory_worlds'] / 2**20:,.0f} MiB).")
+    for k, v in r["ratios"].items():
+        lines.append(f"Ratio {k}: {v:.2f}x")
+    if r["missing_peers"]:
+        lines.append(f"Not measured (package missing; install the 'peers' extra): "
+                     f"{', '.join(r['missing_peers'])}")
+    return "\n".join(lines)
+
+
+def run_train_bench(n_worlds: int = 32, timesteps: int = 24_576, scenario: str = SCENARIO,
+                    seed: int = 0) -> dict[str, Any]:
+    """SB3 PPO throughput through the batched adapter (`MaskedPPO` on `BatchedVecEnv`) and
+    through `ParallelVecEnv` (plain PPO, as before), same hyperparameters and worlds.
+
+    Both train ``timesteps`` row-steps (``n_worlds`` worlds x ``n`` drones rows) of
+    ``scenario`` with drones that crash (``collision_mode="crash"``), so rows die and worlds
+    reset; ``live agent-steps/s`` counts the rows that were live when they acted, per second
+    of ``learn()`` wall time (simulation, inference and the gradient updates).
+    """
+    import torch
+    from stable_baselines3 import PPO
+    from swarmzoo.envs import uav_swarm_v1
+    from swarmzoo.training.batched_vec import BatchedVecEnv
+    from swarmzoo.training.masked_ppo import MaskedPPO
+    from swarmzoo.training.vec_adapter import ParallelVecEnv
+
+    torch.set_num_threads(1)
+    hp = {"n_steps": 64, "batch_size": 1024, "n_epochs": 2, "learning_rate": 3e-4,
+          "device": "cpu", "seed": seed, "verbose": 0}
+    kw = {"max_steps": 600}
+    out: dict[str, Any] = {"n_worlds": n_worlds, "timesteps": timesteps, "scenario": scenario,
+                           "hyperparameters": {k: v for k, v in hp.items() if k != "verbose"}}
+    makers = {
+        "BatchedVecEnv + MaskedPPO": lambda: (BatchedVecEnv(uav_swarm_v1.vector_env(
+            scenario, num_envs=n_worlds, **kw)), MaskedPPO),
+        "ParallelVecEnv + PPO": lambda: (ParallelVecEnv(
+            [lambda: uav_swarm_v1.parallel_env(scenario, **kw)] * n_worlds), PPO),
+    }
+    for name, make in makers.items():
+        env, algo = make()
+        env.seed(10_000 + seed)
+        live = [0]
+        orig = env.step_wait
+
+        def counted(orig=orig, env=env, live=live) -> Any:
+            live[0] += int(np.count_nonzero(env.acted_mask))
+            return orig()
+
+        env.step_wait = counted
+        model = algo("MlpPolicy", env, **hp)
+        t0 = time.perf_counter()
+        model.learn(timesteps)
+        wall = time.perf_counter() - t0
+        out[name] = {"rows": env.num_envs, "wall_s": wall, "row_steps": model.num_timesteps,
+                     "row_steps_per_s": model.num_timesteps / wall,
+                     "live_agent_steps_per_s": live[0] / wall,
+                     "live_fraction": live[0] / max(model.num_timesteps, 1)}
+        env.close()
+    a, b = out["BatchedVecEnv + MaskedPPO"], out["ParallelVecEnv + PPO"]
+    out["ratio_live_agent_steps"] = a["live_agent_steps_per_s"] / b["live_agent_steps_per_s"]
+    return out
+
+
+def format_train_bench(r: dict[str, Any]) -> str:
+    lines = [(f"PPO training throughput on {r['scenario']} ({r['n_worlds']} worlds, "
+              f"{r['timesteps']:,} row-steps, hyperparameters {r['hyperparameters']}):"), "",
+             "| adapter | rows | wall s | row-steps/s | live agent-steps/s | live share |",
+             "|---|---:|---:|---:|---:|---:|"]
+    for name in ("BatchedVecEnv + MaskedPPO", "ParallelVecEnv + PPO"):
+        m = r[name]
+        lines.append(f"| {name} | {m['rows']} | {m['wall_s']:.1f} | {m['row_steps_per_s']:,.0f} "
+                     f"| {m['live_agent_steps_per_s']:,.0f} | {m['live_fraction']:.0%} |")
+    lines.append("")
+    lines.append(f"Ratio of live agent-steps/s: {r['ratio_live_agent_steps']:.2f}x")
+    return "\n".join(lines)
