@@ -34,7 +34,7 @@ import numpy as np
 from gymnasium import spaces
 from swarmzoo.baselines.learned_actor import CheckpointContents, read_checkpoint
 
-ALGOS = ("ppo", "maskable_ppo")
+ALGOS = ("ppo", "masked_ppo", "maskable_ppo")
 
 #: Serialized ``data`` entries that are training-loop state; SB3 rebuilds them (set to None).
 _REBUILT = (
@@ -51,11 +51,16 @@ _IGNORED_FIELDS = (":serialized:", "_np_random", ":type:")
 
 
 def algo_class(algo: str) -> type:
-    """The SB3 algorithm class for ``algo`` (``"ppo"`` or ``"maskable_ppo"``)."""
+    """The SB3 algorithm class for ``algo`` (``"ppo"``, ``"masked_ppo"`` or
+    ``"maskable_ppo"``)."""
     if algo == "ppo":
         from stable_baselines3 import PPO
 
         return PPO
+    if algo == "masked_ppo":
+        from swarmzoo.training.masked_ppo import MaskedPPO
+
+        return MaskedPPO
     if algo == "maskable_ppo":
         from sb3_contrib import MaskablePPO
 
@@ -64,7 +69,7 @@ def algo_class(algo: str) -> type:
 
 
 def _policy_class(algo: str) -> type:
-    if algo == "ppo":
+    if algo in ("ppo", "masked_ppo"):
         from stable_baselines3.common.policies import ActorCriticPolicy
 
         return ActorCriticPolicy
@@ -244,7 +249,7 @@ def load_checkpoint(
 
     Args:
         path: the ``.zip``.
-        algo: ``"ppo"`` or ``"maskable_ppo"``.
+        algo: ``"ppo"``, ``"masked_ppo"`` or ``"maskable_ppo"``.
         observation_space, action_space: what the caller's env uses; must match the file's.
         env: optional env to attach (needed to continue training).
         device: torch device.

@@ -106,6 +106,7 @@ class ParallelVecEnv(VecEnv):
 
         n = self.num_envs
         self.active_mask = np.zeros(n, dtype=bool)
+        self.acted_mask = np.zeros(n, dtype=bool)
         self._returns = np.zeros(n, dtype=np.float64)
         self._lengths = np.zeros(n, dtype=np.int64)
         self._starts = np.zeros(n, dtype=np.float64)
@@ -175,6 +176,7 @@ class ParallelVecEnv(VecEnv):
                 f"ParallelVecEnv.step: got {actions.shape[0]} action rows, expected {self.num_envs}"
             )
         self._actions = actions
+        self.acted_mask = self.active_mask.copy()  # rows live when these actions are taken
 
     def step_wait(self) -> VecEnvStepReturn:
         if self._actions is None:
