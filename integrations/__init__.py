@@ -1,0 +1,16 @@
+"""Adapters to the MARL stacks researchers train with (each imports its library lazily).
+
+- `swarmzoo.integrations.torchrl_env.pettingzoo_env`: TorchRL ``PettingZooWrapper`` over the
+  parallel env with the right arguments (extra ``torchrl``).
+- `swarmzoo.integrations.torchrl_native.SwarmzooVecEnv`: a native TorchRL ``EnvBase`` over the
+  batched core (``uav_swarm_v1.vector_env``), batch size ``[B]`` (extra ``torchrl``).
+- `swarmzoo.integrations.death_padding.death_padded`: dead drones kept as zero observations until
+  their world's episode ends, for SuperSuit's ``pettingzoo_env_to_vec_env_v1`` and SB3 (extra
+  ``supersuit``).
+- `swarmzoo.integrations.benchmarl_task.SwarmzooTask`: a BenchMARL task (extra ``benchmarl``).
+- `swarmzoo.integrations.rllib_train` / ``swarmzoo-rllib``: multi-agent PPO on RLlib's new API
+  stack, exported to a registry policy (`swarmzoo.integrations.rllib_policy`; extra ``rllib``).
+- `swarmzoo.integrations.numeric_infos.FixedInfoKeys`: the same numeric info keys every step
+  (what tensor-based stacks need), used by the TorchRL and BenchMARL adapters.
+- ``python -m swarmzoo.integrations.bench``: env steps/s through each stack.
+"""

@@ -1,0 +1,122 @@
+"""A registry policy from an exported RLlib PPO actor (`swarmzoo.integrations.rllib_export`).
+
+    from swarmzoo.integrations.rllib_policy import register_rllib_policy
+    register_rllib_policy("rllib_ppo", "rllib_ppo.npz")   # POLICIES["rllib_ppo"] for eval
+    from swarmzoo.eval.runner import run_episode
+    run_episode("rllib_ppo", "find_target_9x10", seed=0)
+
+The file is validated before use (format, layer shapes chaining, finite weights, activation) and
+read with ``allow_pickle=False``. Each drone acts on its own observation only (the mean of the
+Gaussian, clipped to [-1, 1]); no torch or Ray at evaluation time.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from swarmzoo.integrations.rllib_export import ACTIVATIONS, FORMAT
+
+_MAX_BYTES = 64 * 2**20
+
+
+class MlpActor:
+    """The exported actor: ``mean = chain(obs)[:act_dim]``."""
+
+    def __init__(self, path: str | Path) -> None:
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"rllib policy file not found: {path}")
+        if path.stat().st_size > _MAX_BYTES:
+            raise ValueError(f"{path}: larger than {_MAX_BYTES} bytes; not an exported actor")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+            header = json.loads(str(data["header"]))
+        except (ValueError, KeyError, OSError) as e:
+            raise ValueError(f"{path}: not a swarmzoo RLlib export ({e})") from e
+        if not isinstance(header, dict) or header.get("format") != FORMAT:
+            raise ValueError(f"{path}: format is not {FORMAT!r}")
+        if header.get("activation") not in ACTIVATIONS:
+            raise ValueError(f"{path}: activation must be one of {ACTIVATIONS}")
+        n = header.get("n_layers")
+        if not isinstance(n, int) or not 1 <= n <= 64:
+            raise ValueError(f"{path}: n_layers must be an int in [1, 64]")
+        self.layers = []
+        width = header.get("obs_dim")
+        for i in range(n):
+            w, b = data.get(f"w{i}"), data.get(f"b{i}")
+            if w is None or b is None or w.ndim != 2 or b.shape != (w.shape[0],) \
+                    or w.shape[1] != width or w.dtype.kind != "f" or b.dtype.kind != "f":
+                raise ValueError(f"{path}: layer {i} has bad shapes or dtype")
+            if not (np.isfinite(w).all() and np.isfinite(b).all()):
+                raise ValueError(f"{path}: layer {i} holds NaN or inf")
+            self.layers.append((w.astype(np.float64), b.astype(np.float64)))
+            width = w.shape[0]
+        self.act_dim = header.get("act_dim")
+        if width != 2 * self.act_dim:
+            raise ValueError(f"{path}: the last layer has {width} outputs, expected 2 x act_dim")
+        self.obs_dim = header["obs_dim"]
+        self.header = header
+        self._act = np.tanh if header["activation"] == "tanh" else (lambda x: np.maximum(x, 0))
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        x = np.asarray(obs, dtype=np.float64)
+        for i, (w, b) in enumerate(self.layers):
+            x = x @ w.T + b
+            if i < len(self.layers) - 1:
+                x = self._act(x)
+        return np.clip(x[..., :self.act_dim], -1.0, 1.0)
+
+
+class RllibPolicy:
+    """The `Policy` protocol over `MlpActor` (decentralised: one shared actor per drone)."""
+
+    def __init__(self, path: str | Path, seed: int = 0) -> None:
+        self.actor = MlpActor(path)
+        self.seed = seed
+
+    def reset(self, brief: Any, observations: dict[str, np.ndarray],
+              infos: dict[str, dict[str, Any]]) -> None:
+        dim = brief.obs_layout.size
+        if dim != self.actor.obs_dim:
+            raise ValueError(f"rllib policy: trained on observations of size "
+                             f"{self.actor.obs_dim}, this env has {dim}")
+        act = 3 if brief.mode == "2d" else 4
+        if act != self.actor.act_dim:
+            raise ValueError(f"rllib policy: trained with {self.actor.act_dim} action "
+                             f"components, this env takes {act}")
+
+    def act(self, observations: dict[str, np.ndarray],
+            infos: dict[str, dict[str, Any]]) -> dict[str, np.ndarray]:
+        if not observations:
+            return {}
+        names = list(observations)
+        out = self.actor(np.stack([observations[a] for a in names])).astype(np.float32)
+        return dict(zip(names, out))
+
+
+def make_rllib_policy(seed: int = 0, path: str | Path | None = None) -> RllibPolicy:
+    """Registry factory: ``path`` is an exported ``.npz``."""
+    if path is None:
+        raise ValueError("make_rllib_policy: path (an exported .npz) is required")
+    return RllibPolicy(path, seed=seed)
+
+
+def register_rllib_policy(name: str, path: str | Path) -> str:
+    """Add ``name`` -> this export to `swarmzoo.baselines.registry.POLICIES` (this process)."""
+    from swarmzoo.baselines.registry import POLICIES
+
+    if not isinstance(name, str) or not name.isidentifier():
+        raise ValueError(f"register_rllib_policy: name must be an identifier, got {name!r}")
+    MlpActor(path)  # validate now
+    p = str(Path(path).resolve())
+
+    def factory(seed: int = 0, **kwargs: Any) -> RllibPolicy:
+        return make_rllib_policy(seed=seed, path=kwargs.pop("path", p))
+
+    factory.__name__ = f"rllib_policy_{name}"
+    POLICIES[name] = factory
+    return name
