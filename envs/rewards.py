@@ -95,11 +95,11 @@ def step_rewards(w: RewardWeights, new_coverage_frac: np.ndarray, first_detectio
         team = np.where(first_detection, team + w.detection, team)
     if success.any():
         team = np.where(success, team + w.success, team)
-    if collisions is None:
-        r = np.full(shape, w.collision * 0.0)
+    if collisions is None:  # w.collision * 0 + x == x bit for bit: one broadcast suffices
+        r = np.repeat((team + w.time)[:, None], shape[1], axis=1)
     else:
         r = w.collision * collisions.astype(np.float64)
-    r += (team + w.time)[:, None]
+        r += (team + w.time)[:, None]
     if crashed is not None:
         r += w.crash * crashed
     if landed_goal is not None:

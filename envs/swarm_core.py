@@ -93,6 +93,8 @@ class SwarmCore:
         self._random_camera = False
         self._no_out = np.zeros((B, n), dtype=bool)
         self._no_out.setflags(write=False)
+        self._no_world = np.zeros(B, dtype=bool)
+        self._no_world.setflags(write=False)
 
     # ---- reset ------------------------------------------------------------------------------
 
@@ -184,7 +186,7 @@ class SwarmCore:
         obs = self.observe()
         new_cov = self.sensors.coverage_fraction() - cov_before
         vis = self._vis
-        first_det = np.zeros(self.B, dtype=bool)
+        first_det = self._no_world
         newly_seen = None
         if vis is not None and np.count_nonzero(vis):
             any_vis = np.logical_or.reduce(vis, axis=1)
@@ -195,13 +197,13 @@ class SwarmCore:
             self.seen_target |= vis
         goal = mission.goal_met(cfg.mission, self.target_found, self.sensors.coverage_fraction(),
                                 cfg.coverage_goal)
-        success = np.zeros(self.B, dtype=bool)
+        success = self._no_world
         goal_landed = None
         if goal.any():
             goal_landed = self._landed_goal(landed, goal)
             success = goal & mission.success(w, cfg.mission, self._mode_2d, self.takeoff,
                                              cfg.home_radius)
-        self.success = success
+        self.success[:] = success
         rew = mission.step_rewards(self._weights, new_cov, first_det, success, coll, crashed,
                                    goal_landed, (self.B, self.n))
         self._record_traj()

@@ -20,14 +20,15 @@ def test_human_mode_draws_the_rgb_frame_into_a_window():
     ref = uav_swarm_v1.parallel_env("find_target_9x10", render_mode="rgb_array")
     env.reset(seed=1)
     ref.reset(seed=1)
-    for _ in range(3):
+    win = env._window  # human mode draws at reset and at every step, as PettingZoo's envs do
+    assert win.is_open and win.frames_shown == 1
+    for k in range(3):
         acts = {a: np.array([0.5, 0.2, 1.0, 0.0], np.float32) for a in env.agents}
         env.step(acts)
         ref.step(acts)
-        assert env.render() is None
-    win = env._window
-    assert win.is_open and win.frames_shown == 3
-    np.testing.assert_array_equal(win.pixels(), ref.render())
+        assert win.frames_shown == 2 + k
+        np.testing.assert_array_equal(win.pixels(), ref.render())
+    assert env.render() is None and win.frames_shown == 5
     env.close()
     assert not win.is_open and getattr(env, "_window", None) is None
 

@@ -10,7 +10,7 @@
 #   bc               optional imitation warm start before PPO (the trainer's `pretrain` kwargs)
 
 controller:
-  algo: ppo
+  algo: masked_ppo
   total_timesteps: 1200000
   checkpoint_every: 200000
   n_envs: 6
