@@ -20,7 +20,9 @@ computed together here:
 Every value is computed with the same floating-point operations, in the same order, as the
 one-world `SensorSuite` computes it (min-reductions are exact whatever their order), so a world
 reads the same sensors whatever the batch around it. Worlds outside the dense regime (large
-swarms) call their `SensorSuite` one world at a time: their drones are already vectorised.
+swarms) call their `SensorSuite` one world at a time: their drones are already vectorised. So does
+a batch of one world (the PettingZoo env): the suite's kernels compute the same numbers in fewer
+numpy calls. `tests/test_env_vector.py` checks the two paths against each other bit for bit.
 """
 
 from __future__ import annotations
@@ -77,7 +79,8 @@ class BatchSensors:
             s = self.suites[b] = self._suite(zone, obstacles)
             self._keys[b] = key
             c = s._circles
-            self.dense[b] = s._dense(self.n)
+            # A single world runs its suite's own kernels (the same numbers, fewer calls).
+            self.dense[b] = s._dense(self.n) and self.B > 1
             self.half[b] = s._half_size
             if c.n > self._m:
                 grow = c.n - self._m
@@ -129,6 +132,8 @@ class BatchSensors:
         sel = slice(None) if ix is None else ix
         if self._all_dense:
             return self._lidar_dense(pos, yaw, flying, sel)
+        if self.B == 1:
+            return self.suites[0].lidar(pos[0], yaw[0], flying[0])[None]
         dense = self.dense[sel]
         worlds = np.arange(self.B) if ix is None else np.asarray(ix)
         out = np.empty((len(pos), self.n, self.n_rays))
@@ -182,6 +187,8 @@ class BatchSensors:
         drones of the same world (sorted by 3D distance; missing rows all zero), for worlds
         ``ix`` (all when None)."""
         B, n, m = len(pos3), self.n, self.n_teammates
+        if self.B == 1:
+            return self.suites[0].nearest_teammates(pos3[0], alive[0])[None]
         out = np.zeros((B, n, m, 4))
         if n <= 1 or m == 0:
             return out
@@ -216,6 +223,10 @@ class BatchSensors:
                         ix: np.ndarray | None = None) -> None:
         """Mark the free cells the flying drones' cameras see, in worlds ``ix`` (all when
         None; the arrays hold those worlds' rows)."""
+        if self.B == 1:
+            self.suites[0].update_coverage(pos[0], yaw[0], flying[0])
+            self._frac[0] = self.suites[0].coverage_fraction
+            return
         worlds = None if ix is None else np.asarray(ix)
         if self._all_dense:
             local, drone = np.nonzero(flying)
@@ -260,6 +271,10 @@ class BatchSensors:
                        ix: np.ndarray | None = None) -> np.ndarray:
         """``(b, n)`` bool: the flying drone's camera detects its world's target (exact camera;
         see `SensorSuite.target_visible`), for worlds ``ix`` (all when None)."""
+        if self.B == 1:
+            if not has_target[0]:
+                return np.zeros(flying.shape, dtype=bool)
+            return self.suites[0].target_visible(pos3[0], yaw[0], targets[0], flying[0])[None]
         worlds = np.arange(self.B) if ix is None else np.asarray(ix)
         out = np.zeros(flying.shape, dtype=bool)
         rel = targets[:, None, :] - pos3
@@ -298,6 +313,12 @@ def _ray_pairs(wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, reach_cc: np.ndar
     nb, n, K = cc.shape
     R = dx.shape[1]
     if nb * n * K * R <= DENSE_MAX_ELEMENTS:
+        # Circles out of every drone's reach cannot change a clipped result: drop them first.
+        keep = np.logical_or.reduce(cc <= reach_cc[:, None, None], axis=(0, 1)).nonzero()[0]
+        if len(keep) == 0:
+            return np.full((nb * n, R), np.inf)
+        if len(keep) < K:
+            wx, wy, cc = wx[..., keep], wy[..., keep], cc[..., keep]
         return _ray_dense(wx, wy, cc, dx, dy)
     out = np.full(nb * n * R, np.inf)
     sel = cc <= reach_cc[:, None, None]

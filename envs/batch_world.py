@@ -298,7 +298,7 @@ class BatchWorld:
         cfg = self.cfg
         dt = cfg.dt
         took_off = None
-        if self.n_landed.any():
+        if np.count_nonzero(self.n_landed):
             to = self.state == LANDED
             to &= cmd[..., 2] > 0.0
             if np.count_nonzero(to):

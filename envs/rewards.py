@@ -71,6 +71,8 @@ def success(world: BatchWorld, mission: str, mode_2d: bool, takeoff: np.ndarray,
             home_radius: float) -> np.ndarray:
     """``(B,)``: no drone crashed, and every drone not failed by a fault parked (at home for
     Find Target). Call for the worlds whose goal is met (``takeoff``: ``(B, n, 2)``)."""
+    if not mode_2d and not np.count_nonzero(world.n_landed):
+        return np.zeros(len(world.n_landed), dtype=bool)  # nobody landed: no world succeeds
     state = world.state
     must = state != FAILED
     ok = parked(world, mode_2d)
@@ -91,9 +93,9 @@ def step_rewards(w: RewardWeights, new_coverage_frac: np.ndarray, first_detectio
     """``(B, n)`` rewards for all drones of every world (the env keeps the entries of the
     agents that acted). ``None`` event arrays mean no such event this step."""
     team = w.coverage * new_coverage_frac
-    if first_detection.any():
+    if np.count_nonzero(first_detection):
         team = np.where(first_detection, team + w.detection, team)
-    if success.any():
+    if np.count_nonzero(success):
         team = np.where(success, team + w.success, team)
     if collisions is None:  # w.collision * 0 + x == x bit for bit: one broadcast suffices
         r = np.repeat((team + w.time)[:, None], shape[1], axis=1)

@@ -172,7 +172,7 @@ class SwarmCore:
         self.steps += 1
         t = self.steps * self._dt
         failed = None
-        if self._has_faults and (due := self._next_fault <= t + 1e-9).any():
+        if self._has_faults and np.count_nonzero(due := self._next_fault <= t + 1e-9):
             for b in np.flatnonzero(due).tolist():
                 q = self.faults[b]
                 while q and q[0][0] <= t[b] + 1e-9:
@@ -199,7 +199,7 @@ class SwarmCore:
                                 cfg.coverage_goal)
         success = self._no_world
         goal_landed = None
-        if goal.any():
+        if np.count_nonzero(goal):
             goal_landed = self._landed_goal(landed, goal)
             success = goal & mission.success(w, cfg.mission, self._mode_2d, self.takeoff,
                                              cfg.home_radius)
@@ -222,25 +222,25 @@ class SwarmCore:
             self._retire(out, ended)
         else:
             out = self._no_out
-            if ended.any():
+            if np.count_nonzero(ended):
                 self._retire(out, ended)
         return StepResult(obs, rew, live, out, success, truncated, ended, events)
 
     def _retire(self, out: np.ndarray, ended: np.ndarray) -> None:
         """Drones out this step, and every live drone of a world whose episode ended, leave."""
         gone = out | (ended[:, None] & self.live)
-        if gone.any():
+        if np.count_nonzero(gone):
             b, i = np.nonzero(gone)
             self.end_step[b, i] = self.traj_len[b]
             self.live &= ~gone
 
-    def _landed_goal(self, landed: np.ndarray | None, goal: np.ndarray) -> np.ndarray:
+    def _landed_goal(self, landed: np.ndarray | None, goal: np.ndarray) -> np.ndarray | None:
         """Drones parked where the mission wants them for the first time (goal already met)."""
         w, cfg = self.world, self.cfg
         if self._mode_2d:
             landed = mission.parked(w, True)
         elif landed is None:
-            return np.zeros((self.B, self.n), dtype=bool)
+            return None
         if cfg.mission == "find_target":
             landed = landed & mission.at_home(w.pos, self.takeoff, cfg.home_radius)
         new = landed & ~self.goal_landed & self.live & goal[:, None]
@@ -272,7 +272,7 @@ class SwarmCore:
         lidar = s.lidar(pos, yaw, flying, ix)
         vis = rel = None
         has_target, targets = self.has_target[sel], self.targets[sel]
-        if has_target.any():
+        if np.count_nonzero(has_target):
             if not self._random_camera:  # the default camera: exact, no draw
                 vis = s.target_visible(pos3, yaw, flying, targets, has_target, ix)
             else:
@@ -283,7 +283,7 @@ class SwarmCore:
                         pos3[j], yaw[j], targets[j], flying[j],
                         rng=self.sensor_rngs[worlds[j]])
         self._vis = vis
-        if (w.n_landed[sel] < n).any():
+        if np.count_nonzero(w.n_landed[sel] < n):
             s.update_coverage(pos, yaw, flying, ix)
         mates = s.nearest_teammates(pos3, state <= FLYING, ix)
         # A proximity sensor: teammates beyond its range (the lidar's) are not reported.

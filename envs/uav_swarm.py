@@ -373,7 +373,7 @@ class UavSwarmEnv(ParallelEnv):
         obs, rl = r.obs[0], r.rewards[0].tolist()
         success, truncate = bool(r.success[0]), bool(r.truncated[0])
         out = r.out[0]
-        if len(live_names) == self.n and not out.any():
+        if len(live_names) == self.n and not np.count_nonzero(out):
             terminations = dict.fromkeys(live_names, success)
             truncations = dict.fromkeys(live_names, truncate and not success)
             rewards = dict(zip(live_names, rl))
@@ -390,7 +390,7 @@ class UavSwarmEnv(ParallelEnv):
         infos = self._infos(events, live_names, ended)
         if ended:
             self.agents = []
-        elif out.any():
+        elif np.count_nonzero(out):
             self.agents = [a for a in live_names if not out[index[a]]]
         if self.render_mode == "human":
             self.render()
