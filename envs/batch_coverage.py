@@ -14,7 +14,7 @@ duplicates of a cell, exactly one entry reads its own index back). The marked ce
 from __future__ import annotations
 
 import numpy as np
-from swarmzoo.envs.coverage import CoverageGrid, _flat_offsets, grid_shape
+from swarmzoo.envs.coverage import CoverageGrid, _flat_offsets, grid_shape, snap_poses
 
 
 class BatchCoverage:
@@ -102,16 +102,10 @@ class BatchCoverage:
         if len(pos) == 0:
             return new_per_world
         q = self.q
-        sub = (pos * (q / self.cell_size)).astype(np.intp)
-        np.maximum(sub, 0, out=sub)
-        np.minimum(sub, self.sub_max[world], out=sub)
-        cell = sub // q
-        yb = np.rint(yaw * (self.n_yaw / (2.0 * np.pi))).astype(np.intp)
-        yb %= self.n_yaw
-        variant = (sub % q) @ self._sub_weights
-        variant += yb * (q * q)
-        base = cell @ self._cell_weights
-        base += self._origin + world * self.S
+        sub, yb, variant, base = snap_poses(pos, yaw, q, self.cell_size, self.n_yaw,
+                                            self.sub_max[world], self._sub_weights,
+                                            self._cell_weights,
+                                            self._origin + world * self.S)
         flat = self._offsets[variant]
         flat += base[:, None]
         fresh = ~self.done[flat]

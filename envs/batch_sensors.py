@@ -30,6 +30,7 @@ from __future__ import annotations
 import numpy as np
 from swarmzoo.envs.batch_coverage import BatchCoverage, max_zone_of
 from swarmzoo.envs.config import ScenarioConfig
+from swarmzoo.envs.lidar import cone_rays
 from swarmzoo.envs.sensors import DRONE_TREE_MIN_N, SensorSuite
 
 
@@ -337,17 +338,9 @@ def _ray_pairs(wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, reach_cc: np.ndar
         rel = np.remainder(rel, 2.0 * np.pi)
     else:
         rel = np.remainder(rel + start + np.pi, 2.0 * np.pi) - np.pi - start
-    lo = np.ceil((rel - half) / step).astype(np.intp)
-    hi = np.floor((rel + half) / step).astype(np.intp)
-    if not wrap:
-        np.maximum(lo, 0, out=lo)
-        np.minimum(hi, R - 1, out=hi)
-    cnt = hi - lo + 1
-    np.clip(cnt, 0, R, out=cnt)
-    total = int(cnt.sum())
-    if total:
-        rep = np.repeat(np.arange(len(drone)), cnt)
-        k = lo[rep] + (np.arange(total) - (np.cumsum(cnt) - cnt)[rep])
+    cone = cone_rays(rel / step, half / step, R, clip=not wrap)
+    if cone is not None:
+        rep, k = cone
         if wrap:
             k %= R
         f = drone[rep]

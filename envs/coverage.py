@@ -99,6 +99,27 @@ def _flat_offsets(stencil_key: tuple, stride: int) -> np.ndarray:
     return off
 
 
+def snap_poses(pos: np.ndarray, yaw: np.ndarray, q: int, cell_size: float, n_yaw: int,
+               sub_max: np.ndarray, sub_weights: np.ndarray, cell_weights: np.ndarray,
+               origin: int | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Snap poses to stencil variants (see `CoverageGrid.snap`): ``(sub-cell index (n, 2),
+    yaw_bin (n,), variant (n,), base flat index (n,))``. ``sub_max``: the largest sub-cell
+    index per axis (``(2,)`` or one row per pose); ``sub_weights``: ``(1, q)``;
+    ``cell_weights``: ``(1, stride)``;
+    ``origin``: the flat index of cell (0, 0) (per pose for a batch of grids)."""
+    sub = (pos * (q / cell_size)).astype(np.intp)  # sub-cell grid index
+    np.maximum(sub, 0, out=sub)
+    np.minimum(sub, sub_max, out=sub)
+    cell = sub // q
+    yb = np.rint(yaw * (n_yaw / (2.0 * np.pi))).astype(np.intp)
+    yb %= n_yaw
+    variant = (sub % q) @ sub_weights
+    variant += yb * (q * q)
+    base = cell @ cell_weights
+    base += origin
+    return sub, yb, variant, base
+
+
 class CoverageGrid:
     """Seen/free cells of the zone, updated from drone poses through sector stencils."""
 
@@ -170,18 +191,8 @@ class CoverageGrid:
 
         A position outside the zone snaps to the nearest sub-cell inside it.
         """
-        q = self.q
-        sub = (pos * (q / self.cell_size)).astype(np.intp)  # sub-cell grid index
-        np.maximum(sub, 0, out=sub)
-        np.minimum(sub, self._sub_max, out=sub)
-        cell = sub // q
-        yb = np.rint(yaw * (self.n_yaw / (2.0 * np.pi))).astype(np.intp)
-        yb %= self.n_yaw
-        variant = (sub % q) @ self._sub_weights
-        variant += yb * (q * q)
-        base = cell @ self._cell_weights
-        base += self._pad * (self._stride + 1)
-        return sub, yb, variant, base
+        return snap_poses(pos, yaw, self.q, self.cell_size, self.n_yaw, self._sub_max,
+                          self._sub_weights, self._cell_weights, self._pad * (self._stride + 1))
 
     def update(self, pos: np.ndarray, yaw: np.ndarray, occlusion: Occlusion | None = None) -> int:
         """Mark the free cells seen from ``pos`` ``(n, 2)`` / ``yaw`` ``(n,)`` (active drones only).

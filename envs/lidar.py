@@ -92,17 +92,9 @@ def fan_pair_hits(
         rel = (rel + np.pi) % (2.0 * np.pi) - np.pi
     u = (rel - start) / step
     half = np.arcsin(np.sqrt(r2 / d2)) / step
-    lo = np.ceil(u - half).astype(np.intp)
-    hi = np.floor(u + half).astype(np.intp)
-    if not wrap:
-        np.maximum(lo, 0, out=lo)
-        np.minimum(hi, n_rays - 1, out=hi)
-    cnt = hi - lo + 1
-    np.clip(cnt, 0, n_rays, out=cnt)
-    total = int(cnt.sum())
-    if total:
-        rep = np.repeat(np.arange(len(i)), cnt)
-        k = lo[rep] + (np.arange(total) - (np.cumsum(cnt) - cnt)[rep])
+    cone = cone_rays(u, half, n_rays, clip=not wrap)
+    if cone is not None:
+        rep, k = cone
         fan = i[rep]
         theta = yaw[fan] + (start + step * k)
         b = wx[rep] * np.cos(theta) + wy[rep] * np.sin(theta)
@@ -116,6 +108,26 @@ def fan_pair_hits(
     if inside_rows is not None:
         out[inside_rows] = 0.0
     return out
+
+
+def cone_rays(u: np.ndarray, half: np.ndarray, n_rays: int,
+              clip: bool) -> tuple[np.ndarray, np.ndarray] | None:
+    """The rays inside each pair's cone: pair ``p`` spans ray positions ``u[p] +/- half[p]`` (in
+    ray steps). Returns ``(rep, k)``: for every ray to solve, its pair and its ray index (not
+    wrapped; ``clip`` keeps indices in ``[0, n_rays)`` for a fan that is not a full circle), or
+    None when no ray falls in any cone."""
+    lo = np.ceil(u - half).astype(np.intp)
+    hi = np.floor(u + half).astype(np.intp)
+    if clip:
+        np.maximum(lo, 0, out=lo)
+        np.minimum(hi, n_rays - 1, out=hi)
+    cnt = hi - lo + 1
+    np.clip(cnt, 0, n_rays, out=cnt)
+    total = int(cnt.sum())
+    if not total:
+        return None
+    rep = np.repeat(np.arange(len(u)), cnt)
+    return rep, lo[rep] + (np.arange(total) - (np.cumsum(cnt) - cnt)[rep])
 
 
 def wall_distances(pos: np.ndarray, d: np.ndarray, half_size: np.ndarray) -> np.ndarray:

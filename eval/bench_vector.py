@@ -73,6 +73,21 @@ def _vector_case(scenario: str, B: int, seed: int = 0) -> tuple[Callable[[], int
     return step, B
 
 
+def _dict_stepper(env, pool: list[dict[str, np.ndarray]]) -> Callable[[], int]:
+    """A step function for a PettingZoo parallel env over an action pool (resets when done)."""
+    k = [0]
+
+    def step() -> int:
+        live = len(env.agents)
+        env.step(pool[k[0] % len(pool)])
+        k[0] += 1
+        if not env.agents:
+            env.reset()
+        return live
+
+    return step
+
+
 def _parallel_case(scenario: str, seed: int = 0) -> tuple[Callable[[], int], int]:
     from swarmzoo.envs import uav_swarm_v1
 
@@ -80,18 +95,8 @@ def _parallel_case(scenario: str, seed: int = 0) -> tuple[Callable[[], int], int
     env.reset(seed=seed)
     dim = env.action_space("uav_0").shape[0]
     rng = np.random.default_rng(seed)
-    pool = [{a: rng.uniform(-1.0, 1.0, dim).astype(np.float32) for a in env.possible_agents}
-            for _ in range(64)]
-    k = [0]
-
-    def step() -> int:
-        live = len(env.agents)
-        env.step(pool[k[0] % 64])
-        k[0] += 1
-        if not env.agents:
-            env.reset()
-        return live
-
+    step = _dict_stepper(env, [{a: rng.uniform(-1.0, 1.0, dim).astype(np.float32)
+                                for a in env.possible_agents} for _ in range(64)])
     for _ in range(50):
         step()
     return step, 1
@@ -105,19 +110,8 @@ def _mpe_case(seed: int = 0) -> tuple[Callable[[], int], int] | None:
     env = simple_spread_v3.parallel_env(N=6, max_cycles=10**9, continuous_actions=True)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    pool = [{a: rng.uniform(0.0, 1.0, 5).astype(np.float32) for a in env.possible_agents}
-            for _ in range(64)]
-    k = [0]
-
-    def step() -> int:
-        live = len(env.agents)
-        env.step(pool[k[0] % 64])
-        k[0] += 1
-        if not env.agents:
-            env.reset()
-        return live
-
-    return step, 1
+    return _dict_stepper(env, [{a: rng.uniform(0.0, 1.0, 5).astype(np.float32)
+                                for a in env.possible_agents} for _ in range(64)]), 1
 
 
 def _vmas_case(B: int, seed: int = 0) -> tuple[Callable[[], int], int] | None:

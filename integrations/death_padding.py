@@ -31,9 +31,10 @@ from typing import Any
 
 import numpy as np
 from pettingzoo import ParallelEnv
+from swarmzoo.integrations.forwarding import Forwarding
 
 
-class DeathPadded(ParallelEnv):
+class DeathPadded(Forwarding):
     """See the module docstring; build it with `death_padded`."""
 
     def __init__(self, env: ParallelEnv) -> None:
@@ -47,29 +48,6 @@ class DeathPadded(ParallelEnv):
         self.agents: list[str] = []
         self._dead: set[str] = set()
         self._zero: dict[str, np.ndarray] = {}
-
-    @property
-    def unwrapped(self) -> ParallelEnv:
-        return self.env.unwrapped
-
-    @property
-    def state_space(self):
-        return self.env.state_space
-
-    def state(self) -> np.ndarray:
-        return self.env.state()
-
-    def observation_space(self, agent: str):
-        return self.env.observation_space(agent)
-
-    def action_space(self, agent: str):
-        return self.env.action_space(agent)
-
-    def render(self):
-        return self.env.render()
-
-    def close(self) -> None:
-        self.env.close()
 
     def reset(self, seed: int | None = None, options: dict | None = None):
         obs, infos = self.env.reset(seed=seed, options=options)

@@ -15,13 +15,14 @@ from typing import Any
 
 import numpy as np
 from pettingzoo import ParallelEnv
+from swarmzoo.integrations.forwarding import Forwarding
 
 
 def _scalar_keys(metrics: dict[str, Any]) -> list[str]:
     return [k for k, v in metrics.items() if isinstance(v, (bool, int, float, np.number))]
 
 
-class FixedInfoKeys(ParallelEnv):
+class FixedInfoKeys(Forwarding):
     """Wrap a swarmzoo parallel env so every info holds the same flat numeric keys."""
 
     def __init__(self, env: ParallelEnv) -> None:
@@ -36,31 +37,8 @@ class FixedInfoKeys(ParallelEnv):
 
     # forwarding
     @property
-    def unwrapped(self) -> ParallelEnv:
-        return self.env.unwrapped
-
-    @property
     def agents(self) -> list[str]:
         return self.env.agents
-
-    @property
-    def state_space(self):
-        return self.env.state_space
-
-    def state(self) -> np.ndarray:
-        return self.env.state()
-
-    def observation_space(self, agent: str):
-        return self.env.observation_space(agent)
-
-    def action_space(self, agent: str):
-        return self.env.action_space(agent)
-
-    def render(self):
-        return self.env.render()
-
-    def close(self) -> None:
-        self.env.close()
 
     # the infos
     def _flat(self, info: dict[str, Any], ended: bool) -> dict[str, float]:
