@@ -35,6 +35,7 @@ objects during a step, which this module never does). Callbacks only run on cont
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import pymunk
@@ -54,6 +55,16 @@ _TWO_PI = 2.0 * math.pi
 _SET_FN = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
 _GET_FN = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
 _SLACK = 4  # spare floats per read buffer: pymunk's push grows an array 2 floats before full
+
+
+class WorldEvents(NamedTuple):
+    """What happened to the drones in one `BatchWorld.step`: ``(B, n)`` arrays, each None when
+    no drone of any world had that event this step."""
+
+    took_off: np.ndarray | None     # bool: left the ground
+    landed: np.ndarray | None       # bool: touched down nearly still
+    collisions: np.ndarray | None   # int: contacts counted this step
+    crashed: np.ndarray | None      # bool: crashed by a contact (collision_mode "crash")
 
 
 class _Slot:
@@ -286,14 +297,11 @@ class BatchWorld:
 
     # ---- step -------------------------------------------------------------------------------
 
-    def step(self, cmd: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None,
-                                             np.ndarray | None, np.ndarray | None]:
+    def step(self, cmd: np.ndarray) -> WorldEvents:
         """Advance every world one ``dt`` under normalised commands ``cmd`` ``(B, n, 4)`` = vx,
         vy, vz, yaw rate (finite, clipped to [-1, 1]; rows of out drones are ignored).
 
-        Returns ``(took_off, landed, collisions, crashed)``, ``(B, n)`` bool, bool, int
-        (counted contacts this step), bool, each None when no drone of any world has that
-        event this step.
+        Returns the step's `WorldEvents`.
         """
         cfg = self.cfg
         dt = cfg.dt
@@ -386,7 +394,7 @@ class BatchWorld:
                     landed = low
                     for b, i in zip(*np.nonzero(low)):
                         self._deactivate(int(b), int(i), LANDED)
-        return took_off, landed, coll, crashed
+        return WorldEvents(took_off, landed, coll, crashed)
 
     def _physics(self) -> None:
         """Write velocities, run the substeps, read positions and velocities: every world."""

@@ -22,7 +22,7 @@ import numpy as np
 from swarmzoo.envs import layout as layout_mod
 from swarmzoo.envs import rewards as mission
 from swarmzoo.envs.batch_sensors import BatchSensors
-from swarmzoo.envs.batch_world import CRASHED, FAILED, FLYING, STATE_NAMES, BatchWorld
+from swarmzoo.envs.batch_world import CRASHED, FAILED, FLYING, STATE_NAMES, BatchWorld, WorldEvents
 from swarmzoo.envs.brief import CommsConfig, MissionBrief, default_mission_points
 from swarmzoo.envs.config import ScenarioConfig
 from swarmzoo.envs.events import EVENT_NAMES
@@ -165,59 +165,29 @@ class SwarmCore:
 
     def step(self, cmd: np.ndarray) -> StepResult:
         """Advance every world one step under ``cmd`` ``(B, n, 4)`` (finite, in [-1, 1]; rows of
-        drones that are out are ignored). Worlds whose episode ended must be reset first."""
-        w, cfg = self.world, self.cfg
+        drones that are out are ignored). Worlds whose episode ended must be reset first.
+
+        Phases: physics (`BatchWorld.step`), injected faults, sensing (`observe`), the target's
+        first sightings, the judge (goal, landings, success), rewards, the events table and the
+        episode ends."""
         live = self.live.copy()
-        took_off, landed, coll, crashed = w.step(cmd)
+        ev = self.world.step(cmd)
         self.steps += 1
         t = self.steps * self._dt
-        failed = None
-        if self._has_faults and np.count_nonzero(due := self._next_fault <= t + 1e-9):
-            for b in np.flatnonzero(due).tolist():
-                q = self.faults[b]
-                while q and q[0][0] <= t[b] + 1e-9:
-                    _, i = q.pop(0)
-                    if w.fail(b, i):
-                        failed = np.zeros((self.B, self.n), dtype=bool) if failed is None \
-                            else failed
-                        failed[b, i] = True
-                self._next_fault[b] = q[0][0] if q else np.inf
+        failed = self._inject_faults(t) if self._has_faults else None
         cov_before = self.sensors.coverage_fraction().copy()
         obs = self.observe()
         new_cov = self.sensors.coverage_fraction() - cov_before
-        vis = self._vis
-        first_det = self._no_world
-        newly_seen = None
-        if vis is not None and np.count_nonzero(vis):
-            any_vis = np.logical_or.reduce(vis, axis=1)
-            first_det = any_vis & ~self.target_found
-            self.time_to_find[first_det] = t[first_det]
-            self.target_found |= any_vis
-            newly_seen = vis & ~self.seen_target
-            self.seen_target |= vis
-        goal = mission.goal_met(cfg.mission, self.target_found, self.sensors.coverage_fraction(),
-                                cfg.coverage_goal)
-        success = self._no_world
-        goal_landed = None
-        if np.count_nonzero(goal):
-            goal_landed = self._landed_goal(landed, goal)
-            success = goal & mission.success(w, cfg.mission, self._mode_2d, self.takeoff,
-                                             cfg.home_radius)
-        self.success[:] = success
-        rew = mission.step_rewards(self._weights, new_cov, first_det, success, coll, crashed,
-                                   goal_landed, (self.B, self.n))
+        first_det, newly_seen = self._sightings(t)
+        success, goal_landed = self._judge(ev.landed)
+        rew = mission.step_rewards(self._weights, new_cov, first_det, success, ev.collisions,
+                                   ev.crashed, goal_landed, (self.B, self.n))
         self._record_traj()
-        events = None
-        if (took_off is not None or landed is not None or coll is not None
-                or failed is not None or newly_seen is not None):
-            events = np.zeros((self.B, self.n, len(EVENT_NAMES)), dtype=np.int64)
-            for k, arr in enumerate((took_off, landed, coll, crashed, failed, newly_seen)):
-                if arr is not None:
-                    events[..., k] = arr
+        events = _events_table(ev, failed, newly_seen, (self.B, self.n))
         truncated = self.steps >= self._max_steps
         ended = success | truncated  # every world had a live drone at the start of the step
-        if crashed is not None or failed is not None:
-            out = (w.state >= CRASHED) & live
+        if ev.crashed is not None or failed is not None:
+            out = (self.world.state >= CRASHED) & live
             ended |= ~np.logical_or.reduce(live & ~out, axis=1)
             self._retire(out, ended)
         else:
@@ -225,6 +195,49 @@ class SwarmCore:
             if np.count_nonzero(ended):
                 self._retire(out, ended)
         return StepResult(obs, rew, live, out, success, truncated, ended, events)
+
+    def _inject_faults(self, t: np.ndarray) -> np.ndarray | None:
+        """Fail the drones whose fault time has come; ``(B, n)`` newly failed, or None."""
+        failed = None
+        due = self._next_fault <= t + 1e-9
+        if np.count_nonzero(due):
+            for b in np.flatnonzero(due).tolist():
+                q = self.faults[b]
+                while q and q[0][0] <= t[b] + 1e-9:
+                    _, i = q.pop(0)
+                    if self.world.fail(b, i):
+                        if failed is None:
+                            failed = np.zeros((self.B, self.n), dtype=bool)
+                        failed[b, i] = True
+                self._next_fault[b] = q[0][0] if q else np.inf
+        return failed
+
+    def _sightings(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Target sightings of this step's camera: ``(first detection per world (B,), drones
+        seeing it for the first time (B, n) or None)``."""
+        vis = self._vis
+        if vis is None or not np.count_nonzero(vis):
+            return self._no_world, None
+        any_vis = np.logical_or.reduce(vis, axis=1)
+        first_det = any_vis & ~self.target_found
+        self.time_to_find[first_det] = t[first_det]
+        self.target_found |= any_vis
+        newly_seen = vis & ~self.seen_target
+        self.seen_target |= vis
+        return first_det, newly_seen
+
+    def _judge(self, landed: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(success (B,), drones parked where the mission wants them for the first time)``."""
+        cfg = self.cfg
+        goal = mission.goal_met(cfg.mission, self.target_found, self.sensors.coverage_fraction(),
+                                cfg.coverage_goal)
+        success, goal_landed = self._no_world, None
+        if np.count_nonzero(goal):
+            goal_landed = self._landed_goal(landed, goal)
+            success = goal & mission.success(self.world, cfg.mission, self._mode_2d,
+                                             self.takeoff, cfg.home_radius)
+        self.success[:] = success
+        return success, goal_landed
 
     def _retire(self, out: np.ndarray, ended: np.ndarray) -> None:
         """Drones out this step, and every live drone of a world whose episode ended, leave."""
@@ -363,3 +376,16 @@ class SwarmCore:
             "drone_radius": ph.drone_radius, "time_s": int(self.steps[b]) * ph.dt,
             "agents": list(agents),
         }
+
+
+def _events_table(ev: WorldEvents, failed: np.ndarray | None, newly_seen: np.ndarray | None,
+                  shape: tuple[int, int]) -> np.ndarray | None:
+    """``(B, n, len(EVENT_NAMES))`` ints of this step's events, or None on a step without any."""
+    cols = (ev.took_off, ev.landed, ev.collisions, ev.crashed, failed, newly_seen)
+    if all(c is None for c in cols):
+        return None
+    events = np.zeros((*shape, len(EVENT_NAMES)), dtype=np.int64)
+    for k, arr in enumerate(cols):
+        if arr is not None:
+            events[..., k] = arr
+    return events
