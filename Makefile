@@ -18,6 +18,8 @@ demo: $(STAMP)
 	$(BIN)/python -m swarmzoo.eval.demo --out demo_out
 
 test: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	cd tests && ../$(BIN)/pytest -x -p no:cacheprovider
 
 bench: $(STAMP)

@@ -15,6 +15,7 @@ to use another one.
 from __future__ import annotations
 
 import functools
+import importlib.resources
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +34,8 @@ from swarmzoo.planners import strategies
 from swarmzoo.planners.amp import AmpParams
 from swarmzoo.planners.gmp import GmpParams
 
-CHECKPOINT_DIR = Path(__file__).resolve().parent.parent / "training" / "checkpoints"
+#: The shipped checkpoints, package data of ``swarmzoo.training`` (found wherever it is installed).
+CHECKPOINT_DIR = importlib.resources.files("swarmzoo.training") / "checkpoints"
 CONTROLLER_CHECKPOINT = CHECKPOINT_DIR / "controller.zip"
 REASSIGN_CHECKPOINT = CHECKPOINT_DIR / "reassign.zip"
 
@@ -51,15 +53,23 @@ class LearnedMoveController:
     policy chooses its own heading and speed.
     """
 
-    def __init__(self, brief: MissionBrief, checkpoint: str | Path | None = None,
-                 advance_radius_m: float = 0.25) -> None:
+    def __init__(
+        self,
+        brief: MissionBrief,
+        checkpoint: str | Path | None = None,
+        advance_radius_m: float = 0.25,
+    ) -> None:
         self.brief = brief
         layout = brief.obs_layout
         path = str(checkpoint or CONTROLLER_CHECKPOINT)
         self.actor = _actor(path, n_features(layout), "box", 4)
         self.advance_radius_m = float(advance_radius_m)
-        self._scale = (brief.max_speed_mps, brief.max_vz_mps, brief.max_yaw_rate_rps,
-                       brief.lidar_range_m)
+        self._scale = (
+            brief.max_speed_mps,
+            brief.max_vz_mps,
+            brief.max_yaw_rate_rps,
+            brief.lidar_range_m,
+        )
         self._tracker: WaypointTracker | None = None
         self._path_id: int | None = None
 
@@ -67,9 +77,15 @@ class LearnedMoveController:
         self._tracker = None
         self._path_id = None
 
-    def command(self, obs: np.ndarray, layout: ObsLayout, target_xyz: np.ndarray,
-                yaw_target: float | None = None, path: np.ndarray | None = None,
-                speed_scale: float = 1.0) -> np.ndarray:
+    def command(
+        self,
+        obs: np.ndarray,
+        layout: ObsLayout,
+        target_xyz: np.ndarray,
+        yaw_target: float | None = None,
+        path: np.ndarray | None = None,
+        speed_scale: float = 1.0,
+    ) -> np.ndarray:
         target = np.asarray(target_xyz, dtype=np.float64)
         if path is None or len(path) < 2:
             path = np.array([layout.get(obs, "pos")[:2], target[:2]], dtype=np.float64)
@@ -82,25 +98,30 @@ class LearnedMoveController:
         return heading_to_world(act, float(layout.get(obs, "yaw")[0]))
 
 
-def make_gmp_learned_controller(seed: int = 0, checkpoint: str | Path | None = None,
-                                **kwargs: Any) -> GmpPolicy:
+def make_gmp_learned_controller(
+    seed: int = 0, checkpoint: str | Path | None = None, **kwargs: Any
+) -> GmpPolicy:
     """``gmp_learned_controller``: `GmpPolicy` (paper strategy, the paper's message protocol:
     exactly ``gmp_paper``, its scripted teacher, but for the controller) + `LearnedMoveController`.
     """
     if checkpoint is not None:  # fail at construction, not at the first reset
         check_checkpoint_file(checkpoint)
-    kw: dict[str, Any] = {"strategy": strategies.PaperStrategy(), "name": "gmp_learned_controller",
-                          "gmp_params": GmpParams(protocol="paper"),
-                          "amp_params": AmpParams(protocol="paper")}
+    kw: dict[str, Any] = {
+        "strategy": strategies.PaperStrategy(),
+        "name": "gmp_learned_controller",
+        "gmp_params": GmpParams(protocol="paper"),
+        "amp_params": AmpParams(protocol="paper"),
+    }
     kw.update(kwargs)
-    return GmpPolicy(seed=seed, move_controller_factory=lambda brief: LearnedMoveController(
-        brief, checkpoint), **kw)
+    return GmpPolicy(
+        seed=seed,
+        move_controller_factory=lambda brief: LearnedMoveController(brief, checkpoint),
+        **kw,
+    )
 
 
-def make_learned_reassign(seed: int = 0, checkpoint: str | Path | None = None,
-                          **kwargs: Any):
+def make_learned_reassign(seed: int = 0, checkpoint: str | Path | None = None, **kwargs: Any):
     """``learned_reassign``: see `swarmzoo.baselines.learned_reassign.LearnedReassignPolicy`."""
     from swarmzoo.baselines.learned_reassign import LearnedReassignPolicy
 
-    return LearnedReassignPolicy(seed=seed, checkpoint=checkpoint or REASSIGN_CHECKPOINT,
-                                 **kwargs)
+    return LearnedReassignPolicy(seed=seed, checkpoint=checkpoint or REASSIGN_CHECKPOINT, **kwargs)

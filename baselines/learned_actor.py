@@ -44,8 +44,10 @@ import numpy as np
 
 _LAYER = re.compile(r"mlp_extractor\.policy_net\.(\d+)\.(weight|bias)")
 #: State-dict keys of SB3's MlpPolicy (actor and critic); anything else is refused.
-_KNOWN_KEY = re.compile(r"(mlp_extractor\.(policy|value)_net\.\d+\.(weight|bias)"
-                        r"|(action|value)_net\.(weight|bias)|log_std)")
+_KNOWN_KEY = re.compile(
+    r"(mlp_extractor\.(policy|value)_net\.\d+\.(weight|bias)"
+    r"|(action|value)_net\.(weight|bias)|log_std)"
+)
 
 MAX_FILE_BYTES = 64 * 1024 * 1024
 MAX_ENTRIES = 16
@@ -54,8 +56,14 @@ MAX_TOTAL_BYTES = 96 * 1024 * 1024
 MAX_DATA_BYTES = 4 * 1024 * 1024
 MAX_TENSOR_ENTRIES = 4096
 #: Entries SB3 writes; ``.pth`` ones are torch archives.
-SB3_ENTRIES = ("data", "policy.pth", "policy.optimizer.pth", "pytorch_variables.pth",
-               "_stable_baselines3_version", "system_info.txt")
+SB3_ENTRIES = (
+    "data",
+    "policy.pth",
+    "policy.optimizer.pth",
+    "pytorch_variables.pth",
+    "_stable_baselines3_version",
+    "system_info.txt",
+)
 REQUIRED_ENTRIES = ("data", "policy.pth")
 
 
@@ -96,11 +104,13 @@ def check_checkpoint_file(path: str | Path) -> Path:
             raise ValueError(f"checkpoint {str(path)[:200]!r} is not a file")
         raise ValueError(f"checkpoint {str(path)[:200]!r} does not exist")
     if path.stat().st_size > MAX_FILE_BYTES:
-        raise _fail(path, f"file of {path.stat().st_size} bytes exceeds the {MAX_FILE_BYTES} byte "
-                          "limit")
+        raise _fail(
+            path, f"file of {path.stat().st_size} bytes exceeds the {MAX_FILE_BYTES} byte limit"
+        )
     if not zipfile.is_zipfile(path):
-        raise ValueError(f"checkpoint {str(path)[:200]!r} is not a zip file (corrupt or wrong "
-                         "format)")
+        raise ValueError(
+            f"checkpoint {str(path)[:200]!r} is not a zip file (corrupt or wrong format)"
+        )
     return path
 
 
@@ -115,21 +125,35 @@ def _read_entry(zf: zipfile.ZipFile, info: zipfile.ZipInfo, path: Path) -> bytes
                 out += chunk
                 if len(out) > info.file_size:
                     raise _fail(path, f"entry {info.filename!r} inflates past its declared size")
-    except (zipfile.BadZipFile, zlib.error, EOFError, OSError, NotImplementedError,
-            RuntimeError) as exc:
-        raise _fail(path, f"entry {info.filename!r} is corrupt ({type(exc).__name__}: "
-                          f"{str(exc)[:200]})") from None
+    except (
+        zipfile.BadZipFile,
+        zlib.error,
+        EOFError,
+        OSError,
+        NotImplementedError,
+        RuntimeError,
+    ) as exc:
+        raise _fail(
+            path, f"entry {info.filename!r} is corrupt ({type(exc).__name__}: {str(exc)[:200]})"
+        ) from None
     if len(out) != info.file_size:
-        raise _fail(path, f"entry {info.filename!r} holds {len(out)} bytes, declared "
-                          f"{info.file_size}")
+        raise _fail(
+            path, f"entry {info.filename!r} holds {len(out)} bytes, declared {info.file_size}"
+        )
     return bytes(out)
 
 
 def _read_entries(path: Path) -> dict[str, bytes]:
     try:
         zf = zipfile.ZipFile(path)
-    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, ValueError, EOFError,
-            NotImplementedError) as exc:
+    except (
+        zipfile.BadZipFile,
+        zipfile.LargeZipFile,
+        OSError,
+        ValueError,
+        EOFError,
+        NotImplementedError,
+    ) as exc:
         raise _fail(path, f"is a corrupt zip ({type(exc).__name__}: {str(exc)[:200]})") from None
     with zf:
         infos = zf.infolist()
@@ -144,21 +168,32 @@ def _read_entries(path: Path) -> dict[str, bytes]:
         total = 0
         for i in infos:
             if i.filename not in SB3_ENTRIES:
-                raise _fail(path, f"unexpected entry {i.filename[:100]!r}; allowed entries: "
-                                  f"{list(SB3_ENTRIES)}")
+                raise _fail(
+                    path,
+                    f"unexpected entry {i.filename[:100]!r}; allowed entries: {list(SB3_ENTRIES)}",
+                )
             if i.compress_type not in (zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED):
-                raise _fail(path, f"entry {i.filename!r} uses compression method "
-                                  f"{i.compress_type}; allowed: stored or deflated")
+                raise _fail(
+                    path,
+                    f"entry {i.filename!r} uses compression method "
+                    f"{i.compress_type}; allowed: stored or deflated",
+                )
             if i.flag_bits & 0x1:
                 raise _fail(path, f"entry {i.filename!r} is encrypted")
             limit = MAX_DATA_BYTES if i.filename == "data" else MAX_ENTRY_BYTES
             if i.file_size > limit:
-                raise _fail(path, f"entry {i.filename!r} declares {i.file_size} bytes "
-                                  f"uncompressed; the limit is {limit}")
+                raise _fail(
+                    path,
+                    f"entry {i.filename!r} declares {i.file_size} bytes "
+                    f"uncompressed; the limit is {limit}",
+                )
             total += i.file_size
         if total > MAX_TOTAL_BYTES:
-            raise _fail(path, f"entries declare {total} bytes uncompressed in all; the limit is "
-                              f"{MAX_TOTAL_BYTES} (a zip bomb?)")
+            raise _fail(
+                path,
+                f"entries declare {total} bytes uncompressed in all; the limit is "
+                f"{MAX_TOTAL_BYTES} (a zip bomb?)",
+            )
         return {i.filename: _read_entry(zf, i, path) for i in infos}
 
 
@@ -166,8 +201,9 @@ def _parse_data(raw: bytes, path: Path) -> dict:
     try:
         data = json.loads(raw.decode("utf-8"))
     except (ValueError, UnicodeDecodeError, RecursionError) as exc:
-        raise _fail(path, f"'data' is not valid JSON ({type(exc).__name__}: "
-                          f"{str(exc)[:200]})") from None
+        raise _fail(
+            path, f"'data' is not valid JSON ({type(exc).__name__}: {str(exc)[:200]})"
+        ) from None
     if not isinstance(data, dict):
         raise _fail(path, f"'data' is not a JSON object (got {type(data).__name__})")
     return data
@@ -184,35 +220,46 @@ def _torch_load(raw: bytes, name: str, path: Path) -> Any:
                 raise _fail(path, f"entry {name!r}: {len(infos)} records, too many")
             for i in infos:
                 if i.compress_type != zipfile.ZIP_STORED or i.file_size > len(raw):
-                    raise _fail(path, f"entry {name!r}: record {i.filename[:80]!r} is compressed "
-                                      "or larger than the entry; a torch archive stores records")
+                    raise _fail(
+                        path,
+                        f"entry {name!r}: record {i.filename[:80]!r} is compressed "
+                        "or larger than the entry; a torch archive stores records",
+                    )
     except zipfile.BadZipFile:
-        raise _fail(path, f"entry {name!r} is not a torch zip archive (torch.save format)") from None
+        raise _fail(
+            path, f"entry {name!r} is not a torch zip archive (torch.save format)"
+        ) from None
     try:
         return torch.load(io.BytesIO(raw), map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - UnpicklingError (a pickle payload), corrupt data
-        raise _fail(path, f"entry {name!r} is not a plain tensor file ({type(exc).__name__}: "
-                          f"{str(exc)[:200]}); only tensors and plain containers are read, "
-                          "nothing is unpickled") from None
+        raise _fail(
+            path,
+            f"entry {name!r} is not a plain tensor file ({type(exc).__name__}: "
+            f"{str(exc)[:200]}); only tensors and plain containers are read, "
+            "nothing is unpickled",
+        ) from None
 
 
 def _check_state_dict(sd: Any, path: Path) -> dict:
     import torch
 
     if not isinstance(sd, dict):
-        raise _fail(path, f"'policy.pth' must hold a mapping of names to tensors, got "
-                          f"{type(sd).__name__}")
+        raise _fail(
+            path, f"'policy.pth' must hold a mapping of names to tensors, got {type(sd).__name__}"
+        )
     if len(sd) > MAX_TENSOR_ENTRIES:
         raise _fail(path, f"'policy.pth' holds {len(sd)} tensors; at most {MAX_TENSOR_ENTRIES}")
     for k, v in sd.items():
         if not isinstance(k, str):
             raise _fail(path, f"'policy.pth' key {str(k)[:60]!r} is not a string")
         if not isinstance(v, torch.Tensor):
-            raise _fail(path, f"'policy.pth' entry {k[:80]!r} is a {type(v).__name__}, not a "
-                              "tensor")
+            raise _fail(
+                path, f"'policy.pth' entry {k[:80]!r} is a {type(v).__name__}, not a tensor"
+            )
         if v.dtype != torch.float32:
-            raise _fail(path, f"'policy.pth' entry {k[:80]!r} has dtype {v.dtype}; float32 "
-                              "expected")
+            raise _fail(
+                path, f"'policy.pth' entry {k[:80]!r} has dtype {v.dtype}; float32 expected"
+            )
         if v.layout != torch.strided or v.is_sparse or v.is_quantized:
             raise _fail(path, f"'policy.pth' entry {k[:80]!r} is not a dense tensor")
         if not bool(torch.isfinite(v).all()):
@@ -241,7 +288,9 @@ def _space_info(entry: object, name: str, path: Path | None = None) -> dict:
     if not isinstance(entry, dict) or not isinstance(entry.get(":type:"), str):
         raise ValueError(  # noqa: TRY004 - the documented error type of a bad checkpoint
             f"checkpoint {str(path)[:200]!r}: {name}: missing space description"
-            if path is not None else f"checkpoint {name}: missing space description")
+            if path is not None
+            else f"checkpoint {name}: missing space description"
+        )
     return entry
 
 
@@ -255,8 +304,10 @@ def _actor_layers(sd: dict, obs_dim: int, act_dim: int, path: Path) -> tuple[lis
     """The actor's ``(weight, bias)`` layers and head, their keys and shapes checked."""
     for k in sd:
         if not _KNOWN_KEY.fullmatch(k):
-            raise _fail(path, f"'policy.pth' has unexpected entry {k[:80]!r} (not an SB3 "
-                              "MlpPolicy parameter)")
+            raise _fail(
+                path,
+                f"'policy.pth' has unexpected entry {k[:80]!r} (not an SB3 MlpPolicy parameter)",
+            )
     idx = sorted({int(m.group(1)) for k in sd if (m := _LAYER.fullmatch(k))})
     layers = []
     width = obs_dim
@@ -264,16 +315,22 @@ def _actor_layers(sd: dict, obs_dim: int, act_dim: int, path: Path) -> tuple[lis
         w = _tensor(sd, f"mlp_extractor.policy_net.{i}.weight", path)
         b = _tensor(sd, f"mlp_extractor.policy_net.{i}.bias", path)
         if w.ndim != 2 or w.shape[1] != width or b.shape != (w.shape[0],):
-            raise _fail(path, f"layer mlp_extractor.policy_net.{i}: weight {tuple(w.shape)}, bias "
-                              f"{tuple(b.shape)}; expected weight (h, {width}) and bias (h,)")
+            raise _fail(
+                path,
+                f"layer mlp_extractor.policy_net.{i}: weight {tuple(w.shape)}, bias "
+                f"{tuple(b.shape)}; expected weight (h, {width}) and bias (h,)",
+            )
         layers.append((w, b))
         width = w.shape[0]
     w = _tensor(sd, "action_net.weight", path)
     b = _tensor(sd, "action_net.bias", path)
     if w.shape != (act_dim, width) or b.shape != (act_dim,):
-        raise _fail(path, f"action_net: weight {tuple(w.shape)}, bias {tuple(b.shape)}; "
-                          f"expected ({act_dim}, {width}) and ({act_dim},): the network maps "
-                          f"{obs_dim} -> {act_dim}")
+        raise _fail(
+            path,
+            f"action_net: weight {tuple(w.shape)}, bias {tuple(b.shape)}; "
+            f"expected ({act_dim}, {width}) and ({act_dim},): the network maps "
+            f"{obs_dim} -> {act_dim}",
+        )
     return layers, (w, b)
 
 
@@ -284,20 +341,30 @@ def _bounds(act: dict, key: str, act_dim: int, path: Path) -> np.ndarray:
             raise ValueError("not a string")
         vals = np.array(json.loads(_np_list(text)), dtype=np.float32)
     except (ValueError, TypeError, OverflowError, RecursionError):
-        raise _fail(path, f"action_space {key!r}: {str(text)[:80]!r} is not a list of numbers") \
-            from None
+        raise _fail(
+            path, f"action_space {key!r}: {str(text)[:80]!r} is not a list of numbers"
+        ) from None
     if vals.shape != (act_dim,) or not np.isfinite(vals).all():
-        raise _fail(path, f"action_space {key!r}: {vals.shape[0] if vals.ndim else 0} values, "
-                          f"expected {act_dim} finite ones")
+        raise _fail(
+            path,
+            f"action_space {key!r}: {vals.shape[0] if vals.ndim else 0} values, "
+            f"expected {act_dim} finite ones",
+        )
     return vals
 
 
 class TorchActor:
     """The deterministic actor of an SB3 ``MlpPolicy`` checkpoint."""
 
-    def __init__(self, layers: list[tuple[np.ndarray, np.ndarray]], head: tuple, kind: str,
-                 low: np.ndarray | None = None, high: np.ndarray | None = None,
-                 activation: str = "tanh") -> None:
+    def __init__(
+        self,
+        layers: list[tuple[np.ndarray, np.ndarray]],
+        head: tuple,
+        kind: str,
+        low: np.ndarray | None = None,
+        high: np.ndarray | None = None,
+        activation: str = "tanh",
+    ) -> None:
         import torch
 
         self._torch = torch
@@ -330,8 +397,9 @@ class TorchActor:
             raise _fail(path, f"action space {t[:80]}, expected {act_kind}")
         pk = data.get("policy_kwargs")
         if isinstance(pk, dict) and "activation_fn" in pk and "Tanh" not in str(pk)[:10000]:
-            raise _fail(path, "policy_kwargs sets an activation_fn; only SB3's default tanh is "
-                              "supported")
+            raise _fail(
+                path, "policy_kwargs sets an activation_fn; only SB3's default tanh is supported"
+            )
         layers, head = _actor_layers(sd, obs_dim, act_dim, path)
         low = high = None
         if kind == "box":

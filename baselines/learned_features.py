@@ -21,17 +21,21 @@ wp_far         1     min(distance, 5 m) / 5 m
 wp_near        2     offset to the waypoint clipped to +-1 m (fine resolution for stopping)
 wp_dz          1     goal altitude - altitude, clipped to +-1 m
 wp_final       1     1 if the current waypoint is the goal (the controller must stop there)
-xtrack         2     offset to the closest point of the current leg, clipped to +-1 m
 next_dir       2     unit vector of the next path leg (zeros at the goal)
 next_len       1     min(next leg length, 5 m) / 5 m
 remaining      1     min(path length after the current waypoint, 10 m) / 10 m
-vel            3     vx, vy (heading frame) / max speed; vz / max vz
+vel_xy         2     vx, vy (heading frame) / max speed
+vel_z          1     vz / max vz
 yaw_rate       1     / max yaw rate
 altitude       1     z / 3 m
+xtrack         2     offset to the closest point of the current leg, clipped to +-1 m
 lidar          K     range / lidar range (rays are already relative to the heading)
 teammates      4*M   dx, dy (heading frame) / 4 m, dz / 1 m (clipped), valid
 flying         1     1 if flying
 =============  ====  ==========================================================================
+
+The fields are in this order (`controller_layout` gives their slices by name); the order is the
+shipped checkpoint's contract.
 
 The env's absolute position, target and mission-progress fields are left out on purpose: a
 flight controller should not depend on where in the zone it is, and leaving them out is what lets
@@ -43,19 +47,49 @@ heading frame; `heading_to_world` rotates it into the env's world-frame command.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
+from swarmzoo.baselines.feature_layout import FeatureLayout
 from swarmzoo.envs.observation_layout import ObsLayout
+from swarmzoo.planners.amp import AmpParams
 
-N_WAYPOINT_FEATURES = 18  # waypoint, own motion and altitude features before the lidar
-#: Arrival test of the AMP's MoveToPoint (`swarmzoo.planners.amp.AmpParams` defaults).
-ARRIVE_POS_M, ARRIVE_SPEED_MPS, ARRIVE_DZ_M = 0.2, 0.3, 0.12
+#: The waypoint, own-motion and altitude fields, before the lidar (module docstring).
+WAYPOINT_FIELDS = (
+    ("wp_dir", 2),
+    ("wp_far", 1),
+    ("wp_near", 2),
+    ("wp_dz", 1),
+    ("wp_final", 1),
+    ("next_dir", 2),
+    ("next_len", 1),
+    ("remaining", 1),
+    ("vel_xy", 2),
+    ("vel_z", 1),
+    ("yaw_rate", 1),
+    ("altitude", 1),
+    ("xtrack", 2),
+)
+N_WAYPOINT_FEATURES = sum(n for _, n in WAYPOINT_FIELDS)
+#: Arrival test of the AMP's MoveToPoint (the `swarmzoo.planners.amp.AmpParams` defaults).
+ARRIVE_POS_M = AmpParams.pos_tol_m
+ARRIVE_SPEED_MPS = AmpParams.speed_tol_mps
+ARRIVE_DZ_M = AmpParams.alt_tol_m
+_I = {name: sl.start for name, sl in FeatureLayout(WAYPOINT_FIELDS).slices.items()}
+
+
+@functools.lru_cache(maxsize=32)
+def controller_layout(n_lidar_rays: int, n_teammates: int) -> FeatureLayout:
+    """The controller's feature layout for ``n_lidar_rays`` rays and ``n_teammates`` teammates."""
+    return FeatureLayout(
+        (*WAYPOINT_FIELDS, ("lidar", n_lidar_rays), ("teammates", 4 * n_teammates), ("flying", 1))
+    )
 
 
 def n_features(layout: ObsLayout) -> int:
     """Length of the controller's feature vector for an env observation layout."""
-    return N_WAYPOINT_FEATURES + layout.n_lidar_rays + 4 * layout.n_teammates + 1
+    return controller_layout(layout.n_lidar_rays, layout.n_teammates).size
 
 
 class WaypointTracker:
@@ -67,8 +101,13 @@ class WaypointTracker:
         advance_radius_m: distance at which an intermediate waypoint counts as passed.
     """
 
-    def __init__(self, path: np.ndarray, altitude_m: float, advance_radius_m: float = 0.25,
-                 pass_radius_m: float = 0.6):
+    def __init__(
+        self,
+        path: np.ndarray,
+        altitude_m: float,
+        advance_radius_m: float = 0.25,
+        pass_radius_m: float = 0.6,
+    ):
         p = np.asarray(path, dtype=np.float64).reshape(-1, 2)
         if len(p) == 0:
             raise ValueError("WaypointTracker.path: needs at least one waypoint")
@@ -130,50 +169,57 @@ def _rot(x: float, y: float, c: float, s: float) -> tuple[float, float]:
     return c * x + s * y, -s * x + c * y
 
 
-def controller_features(obs: np.ndarray, layout: ObsLayout, tracker: WaypointTracker,
-                        max_speed: float, max_vz: float, max_yaw_rate: float,
-                        lidar_range: float) -> np.ndarray:
+def controller_features(
+    obs: np.ndarray,
+    layout: ObsLayout,
+    tracker: WaypointTracker,
+    max_speed: float,
+    max_vz: float,
+    max_yaw_rate: float,
+    lidar_range: float,
+) -> np.ndarray:
     """The controller's feature vector (see the module docstring) for one agent."""
     pos = layout.get(obs, "pos").tolist()
     yaw = float(layout.get(obs, "yaw")[0])
     c, s = math.cos(yaw), math.sin(yaw)
-    f = np.zeros(n_features(layout), dtype=np.float32)
+    fl = controller_layout(layout.n_lidar_rays, layout.n_teammates)
+    f = np.zeros(fl.size, dtype=np.float32)
+    i = _I
     wp = tracker.path[tracker.index]
     dx, dy = _rot(float(wp[0] - pos[0]), float(wp[1] - pos[1]), c, s)
     d = math.hypot(dx, dy)
     if d > 1e-9:
-        f[0], f[1] = dx / d, dy / d
-    f[2] = min(d, 5.0) / 5.0
-    f[3], f[4] = _c(dx), _c(dy)
-    f[5] = _c(tracker.altitude_m - float(pos[2]))
-    f[6] = 1.0 if tracker.is_final else 0.0
+        f[i["wp_dir"]], f[i["wp_dir"] + 1] = dx / d, dy / d
+    f[i["wp_far"]] = min(d, 5.0) / 5.0
+    f[i["wp_near"]], f[i["wp_near"] + 1] = _c(dx), _c(dy)
+    f[i["wp_dz"]] = _c(tracker.altitude_m - float(pos[2]))
+    f[i["wp_final"]] = 1.0 if tracker.is_final else 0.0
     xt = tracker.cross_track(np.array(pos[:2]))
     xx, xy = _rot(float(xt[0]), float(xt[1]), c, s)
-    f[16], f[17] = _c(xx), _c(xy)
+    f[i["xtrack"]], f[i["xtrack"] + 1] = _c(xx), _c(xy)
     if not tracker.is_final:
         nxt = tracker.path[tracker.index + 1] - wp
         nx, ny = _rot(float(nxt[0]), float(nxt[1]), c, s)
         n = math.hypot(nx, ny)
         if n > 1e-9:
-            f[7], f[8] = nx / n, ny / n
-        f[9] = min(n, 5.0) / 5.0
-    f[10] = min(tracker.tail_length, 10.0) / 10.0
+            f[i["next_dir"]], f[i["next_dir"] + 1] = nx / n, ny / n
+        f[i["next_len"]] = min(n, 5.0) / 5.0
+    f[i["remaining"]] = min(tracker.tail_length, 10.0) / 10.0
     vel = layout.get(obs, "vel")
     vx, vy = _rot(float(vel[0]), float(vel[1]), c, s)
-    f[11], f[12] = vx / max_speed, vy / max_speed
-    f[13] = float(vel[2]) / max_vz
-    f[14] = float(layout.get(obs, "yaw_rate")[0]) / max_yaw_rate
-    f[15] = float(pos[2]) / 3.0
+    f[i["vel_xy"]], f[i["vel_xy"] + 1] = vx / max_speed, vy / max_speed
+    f[i["vel_z"]] = float(vel[2]) / max_vz
+    f[i["yaw_rate"]] = float(layout.get(obs, "yaw_rate")[0]) / max_yaw_rate
+    f[i["altitude"]] = float(pos[2]) / 3.0
     lid = layout.get(obs, "lidar")
-    j = N_WAYPOINT_FEATURES
-    f[j:j + len(lid)] = np.minimum(lid, lidar_range) / lidar_range
-    j += len(lid)
+    f[fl["lidar"]] = np.minimum(lid, lidar_range) / lidar_range
+    j = fl.index("teammates")
     for m_dx, m_dy, m_dz, valid in layout.teammates(obs).tolist():
         if valid > 0.5:
             tx, ty = _rot(float(m_dx), float(m_dy), c, s)
-            f[j:j + 4] = (_c(tx / 4.0), _c(ty / 4.0), _c(float(m_dz)), 1.0)
+            f[j : j + 4] = (_c(tx / 4.0), _c(ty / 4.0), _c(float(m_dz)), 1.0)
         j += 4
-    f[j] = 1.0 if layout.flight_state(obs) == "flying" else 0.0
+    f[fl.index("flying")] = 1.0 if layout.flight_state(obs) == "flying" else 0.0
     np.clip(f, -1.0, 1.0, out=f)
     return f
 

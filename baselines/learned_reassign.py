@@ -1,6 +1,6 @@
 """``learned_reassign``: the swarm picks its next mission point one decision at a time.
 
-`DispatchGmp` (``swarmzoo.baselines.learned_dispatch``) runs the paper's mission points and
+`DispatchGmp` (``swarmzoo.planners.dispatch``) runs the paper's mission points and
 hands them out one at a time; this module holds what the chooser sees and the policy around it.
 `ReassignTeam` is the machinery both the policy and the training env
 (``swarmzoo.training.reassign_env``) drive: the dispatching GMP, one AMP per drone with the
@@ -31,26 +31,58 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from swarmzoo.baselines.learned_dispatch import STOP_MARGIN, DispatchGmp
-from swarmzoo.baselines.protocol import action_dim
+from swarmzoo.baselines.feature_layout import FeatureLayout
 from swarmzoo.envs.brief import MissionBrief
-from swarmzoo.planners.amp import STOPPED, AgentMissionPlanner, AmpParams
-from swarmzoo.planners.comms import Channel
+from swarmzoo.planners.amp import AmpParams
+from swarmzoo.planners.dispatch import STOP_MARGIN, DispatchGmp
 from swarmzoo.planners.gmp import GmpParams
-from swarmzoo.planners.messages import GMP_ADDRESS, AgentLost
-from swarmzoo.planners.paths import PathPlanner
+from swarmzoo.planners.team import Team
 
 N_CANDIDATES = 8
 N_ACTIONS = 2 * N_CANDIDATES
 N_MATES = 5
-_CAND_F = 10
-_MATE_F = 5
-_GLOBAL_F = 9
-N_DECISION_FEATURES = _GLOBAL_F + N_CANDIDATES * _CAND_F + N_MATES * _MATE_F
+#: The team-progress fields of a decision's features (module docstring), in vector order.
+GLOBAL = FeatureLayout(
+    (
+        ("pos", 2),
+        ("points_left", 1),
+        ("free_points", 1),
+        ("live", 1),
+        ("time", 1),
+        ("explore", 1),
+        ("landed", 1),
+        ("coverage", 1),
+    )
+)
+#: One candidate point's fields (nearest candidate first; zeros for a missing one).
+CANDIDATE = FeatureLayout(
+    (
+        ("valid", 1),
+        ("offset", 2),
+        ("distance", 1),
+        ("mate_advantage", 1),
+        ("density", 1),
+        ("isolation", 1),
+        ("home_distance", 1),
+        ("unseen", 1),
+        ("flown", 1),
+    )
+)
+#: One teammate's fields (nearest first; zeros for a missing one).
+MATE = FeatureLayout((("valid", 1), ("offset", 2), ("claim_offset", 2)))
+#: The whole decision vector: the global fields, the candidates, the teammates.
+DECISION = FeatureLayout(
+    (
+        *((name, sl.stop - sl.start) for name, sl in GLOBAL.slices.items()),
+        ("candidates", N_CANDIDATES * CANDIDATE.size),
+        ("mates", N_MATES * MATE.size),
+    )
+)
+N_DECISION_FEATURES = DECISION.size
 
 
 def decision_features(gmp: DispatchGmp, a: str, now: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(features, mask)`` of ``a``'s decision (see the module docstring)."""
+    """``(features, mask)`` of ``a``'s decision (see the module docstring and `DECISION`)."""
     b = gmp.brief
     W, H = b.zone_size
     S = max(W, H)
@@ -60,40 +92,51 @@ def decision_features(gmp: DispatchGmp, a: str, now: float) -> tuple[np.ndarray,
     free = gmp.free_points()
     cands = gmp.candidates(a, N_CANDIDATES)
     mates = [m for m in gmp.live() if m != a]
-    anchors = np.array([pts[gmp.claims[m]] if gmp.claims[m] is not None else gmp.position[m]
-                        for m in mates]).reshape(-1, 2)
+    anchors = np.array(
+        [pts[gmp.claims[m]] if gmp.claims[m] is not None else gmp.position[m] for m in mates]
+    ).reshape(-1, 2)
     f = np.zeros(N_DECISION_FEATURES, dtype=np.float32)
-    f[0:_GLOBAL_F] = (pos[0] / W, pos[1] / H, (k - len(gmp.scanned)) / k, len(free) / k,
-                      len(gmp.live()) / b.n_agents, min(now / (b.max_steps * b.dt), 1.0),
-                      1.0 if b.mission == "explore" else 0.0,
-                      1.0 if gmp.needs_takeoff[a] else 0.0, gmp.coverage)
+    f[DECISION["pos"]] = pos[0] / W, pos[1] / H
+    f[DECISION["points_left"]] = (k - len(gmp.scanned)) / k
+    f[DECISION["free_points"]] = len(free) / k
+    f[DECISION["live"]] = len(gmp.live()) / b.n_agents
+    f[DECISION["time"]] = min(now / (b.max_steps * b.dt), 1.0)
+    f[DECISION["explore"]] = 1.0 if b.mission == "explore" else 0.0
+    f[DECISION["landed"]] = 1.0 if gmp.needs_takeoff[a] else 0.0
+    f[DECISION["coverage"]] = gmp.coverage
     mask = np.zeros(N_ACTIONS, dtype=bool)
     free_pts = pts[free] if free else np.zeros((0, 2))
     home = np.asarray(b.takeoff_point(a))
-    j = _GLOBAL_F
+    cand = DECISION.get(f, "candidates").reshape(N_CANDIDATES, CANDIDATE.size)  # a view of f
     for r, pid in enumerate(cands):
         c = pts[pid]
         d = float(np.hypot(*(c - pos)))
         mate_d = float(np.min(np.hypot(*(anchors - c).T))) if len(anchors) else S
         dd = np.hypot(*(free_pts - c).T)
         others = dd[dd > 1e-9]
-        f[j:j + _CAND_F] = (1.0, (c[0] - pos[0]) / S, (c[1] - pos[1]) / S, d / S,
-                            np.clip((mate_d - d) / S, -1, 1), np.sum(dd < 4.0) / 8.0,
-                            (others.min() if others.size else S) / S,
-                            float(np.hypot(*(c - home))) / S, gmp.unseen_near(c),
-                            1.0 if pid in gmp.flown else 0.0)
+        row = cand[r]
+        row[CANDIDATE["valid"]] = 1.0
+        row[CANDIDATE["offset"]] = (c[0] - pos[0]) / S, (c[1] - pos[1]) / S
+        row[CANDIDATE["distance"]] = d / S
+        row[CANDIDATE["mate_advantage"]] = np.clip((mate_d - d) / S, -1, 1)
+        row[CANDIDATE["density"]] = np.sum(dd < 4.0) / 8.0
+        row[CANDIDATE["isolation"]] = (others.min() if others.size else S) / S
+        row[CANDIDATE["home_distance"]] = float(np.hypot(*(c - home))) / S
+        row[CANDIDATE["unseen"]] = gmp.unseen_near(c)
+        row[CANDIDATE["flown"]] = 1.0 if pid in gmp.flown else 0.0
         mask[r] = True
         mask[r + N_CANDIDATES] = not gmp.reopened
-        j += _CAND_F
-    j = _GLOBAL_F + N_CANDIDATES * _CAND_F
-    order = np.argsort(np.hypot(*(np.array([gmp.position[m] for m in mates]).reshape(-1, 2)
-                                  - pos).T)) if mates else []
-    for m_i in list(order)[:N_MATES]:
-        m = mates[int(m_i)]
-        mp, an = gmp.position[m], anchors[int(m_i)]
-        f[j:j + _MATE_F] = (1.0, (mp[0] - pos[0]) / S, (mp[1] - pos[1]) / S,
-                            (an[0] - pos[0]) / S, (an[1] - pos[1]) / S)
-        j += _MATE_F
+    rows = DECISION.get(f, "mates").reshape(N_MATES, MATE.size)  # a view of f
+    order = (
+        np.argsort(np.hypot(*(np.array([gmp.position[m] for m in mates]).reshape(-1, 2) - pos).T))
+        if mates
+        else []
+    )
+    for row, m_i in zip(rows, list(order)[:N_MATES]):
+        mp, an = gmp.position[mates[int(m_i)]], anchors[int(m_i)]
+        row[MATE["valid"]] = 1.0
+        row[MATE["offset"]] = (mp[0] - pos[0]) / S, (mp[1] - pos[1]) / S
+        row[MATE["claim_offset"]] = (an[0] - pos[0]) / S, (an[1] - pos[1]) / S
     np.clip(f, -1.0, 1.0, out=f)
     return f, mask
 
@@ -101,14 +144,14 @@ def decision_features(gmp: DispatchGmp, a: str, now: float) -> tuple[np.ndarray,
 Chooser = Callable[[np.ndarray, np.ndarray], int]
 
 
-def value_greedy(f: np.ndarray, mask: np.ndarray, d0: float = 0.1,
-                 scan_above: float = 0.5) -> int:
+def value_greedy(f: np.ndarray, mask: np.ndarray, d0: float = 0.1, scan_above: float = 0.5) -> int:
     """Scripted ablation: the candidate with the most estimated unseen area per distance,
     scanned only where more than ``scan_above`` of its surroundings is unseen."""
-    c = f[_GLOBAL_F:_GLOBAL_F + N_CANDIDATES * _CAND_F].reshape(N_CANDIDATES, _CAND_F)
-    score = np.where(mask[:N_CANDIDATES], (c[:, 8] + 1e-3) / (c[:, 3] + d0), -np.inf)
+    c = DECISION.get(f, "candidates").reshape(N_CANDIDATES, CANDIDATE.size)
+    unseen, dist = c[:, CANDIDATE.index("unseen")], c[:, CANDIDATE.index("distance")]
+    score = np.where(mask[:N_CANDIDATES], (unseen + 1e-3) / (dist + d0), -np.inf)
     r = int(np.argmax(score))
-    return r if (c[r, 8] > scan_above or not mask[r + N_CANDIDATES]) else r + N_CANDIDATES
+    return r if (unseen[r] > scan_above or not mask[r + N_CANDIDATES]) else r + N_CANDIDATES
 
 
 def teacher_choice(f: np.ndarray, mask: np.ndarray) -> int:
@@ -116,46 +159,36 @@ def teacher_choice(f: np.ndarray, mask: np.ndarray) -> int:
     ``learned_reassign_teacher``): the point with the most estimated unseen area per metre
     (`value_greedy`); on Explore scanned where more than 85% of its surroundings is unseen, on
     Find Target always flown through (until flown points are re-opened)."""
-    return value_greedy(f, mask, scan_above=0.85 if f[6] > 0.5 else 2.0)
+    explore = f[DECISION.index("explore")] > 0.5
+    return value_greedy(f, mask, scan_above=0.85 if explore else 2.0)
 
 
-class ReassignTeam:
-    """`DispatchGmp` + one AMP per agent + the channel: the machinery both the policy and the
-    training env drive. ``begin_step`` handles lost agents and GMP messages; ``pending`` lists
-    the decisions due; ``decide`` applies one; ``actions`` runs the AMPs."""
+class ReassignTeam(Team):
+    """A `Team` around `DispatchGmp` with the scripted flight controller: the machinery both the
+    policy and the training env drive. ``begin_step`` handles lost agents and GMP messages;
+    ``pending`` lists the decisions due; ``decide`` applies one; ``actions`` runs the AMPs."""
 
-    def __init__(self, brief: MissionBrief, seed: int = 0, gmp_params: GmpParams | None = None,
-                 amp_params: AmpParams | None = None) -> None:
-        self.brief = brief
-        self._dim = action_dim(brief)
-        self.now = 0.0
-        self._steps = 0
-        chan_seed, _ = np.random.SeedSequence(int(seed)).spawn(2)
-        self.channel = Channel(brief.comms.latency_s, brief.comms.loss_prob,
-                               np.random.default_rng(chan_seed))
-        self.gmp = DispatchGmp(brief, self.channel, seed, gmp_params)
-        clearance = brief.drone_radius_m + self.gmp.params.clearance_margin_m
-        planner = PathPlanner(brief.obstacles, brief.zone_size, clearance)
-        self.amps = {a: AgentMissionPlanner(a, brief, self.channel, planner, None, amp_params)
-                     for a in brief.agents}
+    def __init__(
+        self,
+        brief: MissionBrief,
+        seed: int = 0,
+        gmp_params: GmpParams | None = None,
+        amp_params: AmpParams | None = None,
+    ) -> None:
+        super().__init__(
+            brief, seed, lambda channel: DispatchGmp(brief, channel, seed, gmp_params), amp_params
+        )
 
     def begin_step(self, observations: dict, infos: dict) -> None:
-        now, layout = self.now, self.brief.obs_layout
-        for a, amp in self.amps.items():
-            if amp.state == STOPPED:
-                continue
-            gone = a not in observations
-            ev = (infos.get(a) or {}) if not gone else {}
-            if not gone and (layout.flight_state(observations[a]) in ("failed", "crashed")
-                             or ev.get("failed") or ev.get("crashed")):
-                self.channel.send(AgentLost(a, GMP_ADDRESS, now, a), now)
-                gone = True
-            if gone:
-                amp.stop(now)
+        now = self.now
+        self.drop_lost(observations, infos)
         self.gmp.step(now)
         self.gmp.coverage = self.gmp.estimated_coverage()
-        if (self.brief.mission == "explore" and not self.gmp.search_over
-                and self.gmp.coverage >= min(1.0, self.brief.coverage_goal + STOP_MARGIN)):
+        if (
+            self.brief.mission == "explore"
+            and not self.gmp.search_over
+            and self.gmp.coverage >= min(1.0, self.brief.coverage_goal + STOP_MARGIN)
+        ):
             self.gmp.stop_search(now)
 
     def pending(self) -> list[str]:
@@ -169,27 +202,26 @@ class ReassignTeam:
         cands = self.gmp.candidates(a, N_CANDIDATES)
         rank, scan = int(action) % N_CANDIDATES, int(action) < N_CANDIDATES
         if not 0 <= int(action) < N_ACTIONS or rank >= len(cands):
-            raise ValueError(f"decision for {a}: action {action} invalid with {len(cands)} "
-                             f"candidates (allowed: rank < {len(cands)}, +{N_CANDIDATES} to fly "
-                             "through)")
+            raise ValueError(
+                f"decision for {a}: action {action} invalid with {len(cands)} "
+                f"candidates (allowed: rank < {len(cands)}, +{N_CANDIDATES} to fly "
+                "through)"
+            )
         self.gmp.assign_point(a, cands[rank], self.now, scan=scan)
-
-    def actions(self, observations: dict) -> dict[str, np.ndarray]:
-        out = {}
-        for a, obs in observations.items():
-            act = self.amps[a].step(obs, self.now) if a in self.amps else np.zeros(4, np.float32)
-            out[a] = act if self._dim == 4 else act[[0, 1, 3]]
-        self._steps += 1
-        self.now = self._steps * self.brief.dt
-        return out
 
 
 class LearnedReassignPolicy:
     """``learned_reassign``: `ReassignTeam` with the learned chooser (or ``chooser="greedy"``)."""
 
-    def __init__(self, seed: int = 0, checkpoint: str | Path | None = None,
-                 chooser: str | Chooser = "learned", gmp_params: GmpParams | None = None,
-                 amp_params: AmpParams | None = None, name: str = "learned_reassign") -> None:
+    def __init__(
+        self,
+        seed: int = 0,
+        checkpoint: str | Path | None = None,
+        chooser: str | Chooser = "learned",
+        gmp_params: GmpParams | None = None,
+        amp_params: AmpParams | None = None,
+        name: str = "learned_reassign",
+    ) -> None:
         self.seed, self.name = int(seed), name
         self.checkpoint = checkpoint
         self.gmp_params, self.amp_params = gmp_params, amp_params
@@ -211,8 +243,10 @@ class LearnedReassignPolicy:
         elif callable(chooser):
             self._choose = chooser
         else:
-            raise ValueError(f"chooser: {chooser!r}; allowed 'learned', 'greedy', 'value', "
-                             f"'teacher', 'noscan' or a callable")
+            raise ValueError(
+                f"chooser: {chooser!r}; allowed 'learned', 'greedy', 'value', "
+                f"'teacher', 'noscan' or a callable"
+            )
         self.team: ReassignTeam | None = None
 
     def reset(self, brief: MissionBrief, observations: dict, infos: dict) -> None:
@@ -232,19 +266,28 @@ class LearnedReassignPolicy:
         if self.team is None:
             return {}
         g = self.team.gmp
-        events = sorted(list(g.events) + [e for amp in self.team.amps.values() for e in amp.events],
-                        key=lambda e: e[0])
-        return {"samples": g.plan.samples, "labels": g.plan.labels,
-                "mission_points": g.plan.mission_points, "routes": g.plan.routes,
-                "events": events, "visited": sorted(g.scanned | g.flown), "lost": sorted(g.lost),
-                "claims": dict(g.claims), "plan_cpu_ms": 1000.0 * g.plan.cpu_s}
+        events = self.team.events()
+        return {
+            "samples": g.plan.samples,
+            "labels": g.plan.labels,
+            "mission_points": g.plan.mission_points,
+            "routes": g.plan.routes,
+            "events": events,
+            "visited": sorted(g.scanned | g.flown),
+            "lost": sorted(g.lost),
+            "claims": dict(g.claims),
+            "plan_cpu_ms": 1000.0 * g.plan.cpu_s,
+        }
 
 
 def make_learned_reassign_teacher(seed: int = 0, **kwargs: Any) -> LearnedReassignPolicy:
     """``learned_reassign_teacher``: `ReassignTeam` driven by `teacher_choice` (no torch)."""
     unknown = sorted(set(kwargs) - {"gmp_params", "amp_params"})
     if unknown:
-        raise TypeError(f"learned_reassign_teacher: unknown keyword arguments {unknown}; "
-                        f"allowed: ['seed', 'gmp_params', 'amp_params']")
-    return LearnedReassignPolicy(seed=seed, chooser="teacher", name="learned_reassign_teacher",
-                                 **kwargs)
+        raise TypeError(
+            f"learned_reassign_teacher: unknown keyword arguments {unknown}; "
+            f"allowed: ['seed', 'gmp_params', 'amp_params']"
+        )
+    return LearnedReassignPolicy(
+        seed=seed, chooser="teacher", name="learned_reassign_teacher", **kwargs
+    )

@@ -18,13 +18,18 @@ from swarmzoo.envs.brief import MissionBrief
 class Policy(Protocol):
     """A team policy for the PettingZoo parallel env."""
 
-    def reset(self, brief: MissionBrief, observations: dict[str, np.ndarray],
-              infos: dict[str, dict[str, Any]]) -> None:
+    def reset(
+        self,
+        brief: MissionBrief,
+        observations: dict[str, np.ndarray],
+        infos: dict[str, dict[str, Any]],
+    ) -> None:
         """Start an episode."""
         ...
 
-    def act(self, observations: dict[str, np.ndarray],
-            infos: dict[str, dict[str, Any]]) -> dict[str, np.ndarray]:
+    def act(
+        self, observations: dict[str, np.ndarray], infos: dict[str, dict[str, Any]]
+    ) -> dict[str, np.ndarray]:
         """One action per agent in ``observations``."""
         ...
 

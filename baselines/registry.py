@@ -28,13 +28,15 @@ def _lazy(module: str, attr: str) -> PolicyFactory:
 
 
 POLICIES: dict[str, PolicyFactory] = dict(scripted.SCRIPTED_POLICIES)
-POLICIES["gmp_learned_controller"] = _lazy("swarmzoo.baselines.learned",
-                                           "make_gmp_learned_controller")
+POLICIES["gmp_learned_controller"] = _lazy(
+    "swarmzoo.baselines.learned", "make_gmp_learned_controller"
+)
 POLICIES["learned_reassign"] = _lazy("swarmzoo.baselines.learned", "make_learned_reassign")
 # The scripted teacher of learned_reassign's warm start, on the leaderboard beside it (the
 # teacher of gmp_learned_controller is the scripted path follower: that is gmp_paper).
-POLICIES["learned_reassign_teacher"] = _lazy("swarmzoo.baselines.learned_reassign",
-                                             "make_learned_reassign_teacher")
+POLICIES["learned_reassign_teacher"] = _lazy(
+    "swarmzoo.baselines.learned_reassign", "make_learned_reassign_teacher"
+)
 
 
 def list_policies() -> list[str]:

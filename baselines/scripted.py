@@ -25,15 +25,13 @@ The protocol (``GmpParams.protocol`` = ``AmpParams.protocol``, see ``swarmzoo.pl
 mission acknowledgements, reports only when a task ends or the event fires, no heartbeat);
 ``heartbeat`` adds the periodic heartbeat that lost-agent detection needs.
 
-Agents missing from the observations are gone: their AMP stops (no actions, no messages). An
-agent whose own observation or info says it failed or crashed sends one last `AgentLost` report
-(heartbeat protocol only: the paper's AMP has no such message, and its GMP would ignore it).
+The GMP, the AMPs and the channel are a `swarmzoo.planners.team.Team`, which also holds the
+lost-agent rule (an agent missing from the observations, failed or crashed stops its AMP).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Callable
 from typing import Any
 
@@ -41,18 +39,11 @@ import numpy as np
 from swarmzoo.baselines.protocol import action_dim
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.planners import strategies
-from swarmzoo.planners.amp import STOPPED, AgentMissionPlanner, AmpParams
+from swarmzoo.planners.amp import AgentMissionPlanner, AmpParams
 from swarmzoo.planners.comms import Channel
-from swarmzoo.planners.gmp import (
-    GlobalMissionPlanner,
-    GmpParams,
-    Plan,
-    generate_mission,
-    generate_tasks,
-)
-from swarmzoo.planners.lawnmower import lawnmower_routes
-from swarmzoo.planners.messages import GMP_ADDRESS, AgentLost
-from swarmzoo.planners.paths import PathPlanner
+from swarmzoo.planners.gmp import GlobalMissionPlanner, GmpParams
+from swarmzoo.planners.lawnmower import lawnmower_plan
+from swarmzoo.planners.team import Team
 
 
 class RandomPolicy:
@@ -72,23 +63,7 @@ class RandomPolicy:
     def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
         if self._dim is None:
             raise RuntimeError("random: act() before reset()")
-        return {a: self._rng.uniform(-1.0, 1.0, self._dim).astype(np.float32)
-                for a in observations}
-
-
-def lawnmower_plan(brief: MissionBrief, params: GmpParams, sweep_spacing: float) -> Plan:
-    """A `Plan` of boustrophedon sweeps: every lane end is a waypoint, flown without scans."""
-    t0 = time.perf_counter()
-    margin = brief.drone_radius_m + params.clearance_margin_m
-    routes_xy = lawnmower_routes(brief.zone_size, brief.takeoff_points, brief.obstacles,
-                                 sweep_spacing, margin)
-    points = np.vstack([r.reshape(-1, 2) for r in routes_xy])
-    bounds = np.cumsum([0] + [len(r) for r in routes_xy])
-    routes = [np.arange(bounds[i], bounds[i + 1]) for i in range(len(routes_xy))]
-    missions = {a: generate_mission(0, generate_tasks(points[r], r, brief, params, scan=False),
-                                    brief) for a, r in zip(brief.agents, routes)}
-    return Plan(np.zeros((0, 2)), np.zeros(0, dtype=np.intp), points, routes, missions,
-                time.perf_counter() - t0, scan=(False,) * len(points))
+        return {a: self._rng.uniform(-1.0, 1.0, self._dim).astype(np.float32) for a in observations}
 
 
 class GmpPolicy:
@@ -105,10 +80,17 @@ class GmpPolicy:
         name: the registry name (for logs).
     """
 
-    def __init__(self, seed: int = 0, strategy=None, replan_lost_agents: bool = False,
-                 gmp_params: GmpParams | None = None, amp_params: AmpParams | None = None,
-                 move_controller_factory: Callable[[MissionBrief], Any] | None = None,
-                 sweep_spacing: float | None = None, name: str = "gmp") -> None:
+    def __init__(
+        self,
+        seed: int = 0,
+        strategy=None,
+        replan_lost_agents: bool = False,
+        gmp_params: GmpParams | None = None,
+        amp_params: AmpParams | None = None,
+        move_controller_factory: Callable[[MissionBrief], Any] | None = None,
+        sweep_spacing: float | None = None,
+        name: str = "gmp",
+    ) -> None:
         self.seed = int(seed)
         self.strategy = strategy if strategy is not None else strategies.PaperStrategy()
         self.replan_lost_agents = bool(replan_lost_agents)
@@ -116,46 +98,63 @@ class GmpPolicy:
         self.amp_params = amp_params or AmpParams()
         gp, ap = self.gmp_params.protocol, self.amp_params.protocol
         if gp is not None and ap is not None and gp != ap:
-            raise ValueError(f"{name}: gmp_params.protocol={gp!r} and amp_params.protocol={ap!r} "
-                             f"must agree (the GMP and the AMPs speak one protocol)")
+            raise ValueError(
+                f"{name}: gmp_params.protocol={gp!r} and amp_params.protocol={ap!r} "
+                f"must agree (the GMP and the AMPs speak one protocol)"
+            )
         proto = gp or ap or "heartbeat"
         self.gmp_params = dataclasses.replace(self.gmp_params, protocol=proto)
         self.amp_params = dataclasses.replace(self.amp_params, protocol=proto)
         self.move_controller_factory = move_controller_factory
         self.sweep_spacing = sweep_spacing
         if sweep_spacing is not None and self.gmp_params.scan_selection == "coverage":
-            raise ValueError(f"{name}: lawnmower sweeps (sweep_spacing) never scan, so "
-                             f"gmp_params.scan_selection='coverage' cannot apply")
+            raise ValueError(
+                f"{name}: lawnmower sweeps (sweep_spacing) never scan, so "
+                f"gmp_params.scan_selection='coverage' cannot apply"
+            )
         self.name = name
-        self.gmp: GlobalMissionPlanner | None = None
-        self.amps: dict[str, AgentMissionPlanner] = {}
+        self.team: Team | None = None
+
+    @property
+    def gmp(self) -> GlobalMissionPlanner | None:
+        return self.team.gmp if self.team is not None else None
+
+    @property
+    def amps(self) -> dict[str, AgentMissionPlanner]:
+        return self.team.amps if self.team is not None else {}
+
+    @property
+    def channel(self) -> Channel | None:
+        return self.team.channel if self.team is not None else None
+
+    @property
+    def now(self) -> float:
+        return self.team.now if self.team is not None else 0.0
 
     def reset(self, brief: MissionBrief, observations: dict, infos: dict) -> None:
         if not isinstance(brief, MissionBrief):
-            raise TypeError(f"{self.name}.reset: brief must be a MissionBrief, "
-                            f"got {type(brief).__name__}")
+            raise TypeError(
+                f"{self.name}.reset: brief must be a MissionBrief, got {type(brief).__name__}"
+            )
         if brief.n_agents < 1:
             raise ValueError(f"{self.name}.reset: brief.agents is empty; need at least one UAV")
         self.brief = brief
-        self._dim = action_dim(brief)
-        self.now = 0.0
-        self._steps = 0
-        ss = np.random.SeedSequence(self.seed)
-        chan_seed, _ = ss.spawn(2)
-        self.channel = Channel(brief.comms.latency_s, brief.comms.loss_prob,
-                               np.random.default_rng(chan_seed))
         plan = None
         if self.sweep_spacing is not None:
             plan = lawnmower_plan(brief, self.gmp_params, self.sweep_spacing)
-        self.gmp = GlobalMissionPlanner(brief, self.channel, self.strategy, self.seed,
-                                        self.gmp_params, self.replan_lost_agents, plan=plan)
-        clearance = brief.drone_radius_m + self.gmp_params.clearance_margin_m
-        planner = PathPlanner(brief.obstacles, brief.zone_size, clearance)  # shared map cache
-        self.amps = {}
-        for a in brief.agents:
-            mc = self.move_controller_factory(brief) if self.move_controller_factory else None
-            self.amps[a] = AgentMissionPlanner(a, brief, self.channel, planner, mc,
-                                               self.amp_params)
+
+        def make_gmp(channel: Channel) -> GlobalMissionPlanner:
+            return GlobalMissionPlanner(
+                brief,
+                channel,
+                self.strategy,
+                self.seed,
+                self.gmp_params,
+                self.replan_lost_agents,
+                plan=plan,
+            )
+
+        self.team = Team(brief, self.seed, make_gmp, self.amp_params, self.move_controller_factory)
         if self.gmp.protocol == "paper":  # the start-up exchange: every AMP reports available
             for a, amp in self.amps.items():
                 if a in observations:
@@ -165,53 +164,44 @@ class GmpPolicy:
     def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
         if self.gmp is None:
             raise RuntimeError(f"{self.name}: act() before reset()")
-        now = self.now
         layout = self.brief.obs_layout
         for a, obs in observations.items():
             if a not in self.amps:
-                raise ValueError(f"{self.name}.act: observation for unknown agent {a!r}; "
-                                 f"the brief's agents are {list(self.amps)}")
+                raise ValueError(
+                    f"{self.name}.act: observation for unknown agent {a!r}; "
+                    f"the brief's agents are {list(self.amps)}"
+                )
             if np.shape(obs) != (layout.size,):
-                raise ValueError(f"{self.name}.act: observations[{a!r}] has shape "
-                                 f"{np.shape(obs)}, expected ({layout.size},)")
-        for a, amp in self.amps.items():
-            if amp.state == STOPPED:
-                continue
-            gone = a not in observations
-            ev = (infos.get(a) or {}) if not gone else {}
-            if not gone and (layout.flight_state(observations[a]) in ("failed", "crashed")
-                             or ev.get("failed") or ev.get("crashed")):
-                if self.gmp.protocol != "paper":  # the paper's AMP has no failure report
-                    self.channel.send(AgentLost(a, GMP_ADDRESS, now, a), now)  # last report
-                gone = True
-            if gone:
-                amp.stop(now)
-        self.gmp.step(now)
-        out = {}
-        for a, obs in observations.items():
-            act = self.amps[a].step(obs, now)
-            out[a] = act if self._dim == 4 else act[[0, 1, 3]]
-        self._steps += 1
-        self.now = self._steps * self.brief.dt
-        return out
+                raise ValueError(
+                    f"{self.name}.act: observations[{a!r}] has shape "
+                    f"{np.shape(obs)}, expected ({layout.size},)"
+                )
+        self.team.drop_lost(observations, infos)
+        self.gmp.step(self.now)
+        return self.team.actions(observations)
 
     def debug_state(self) -> dict[str, Any]:
         """Plan and event log for plots and recordings."""
         if self.gmp is None:
             return {}
         p = self.gmp.plan
-        events = list(self.gmp.events)
-        for amp in self.amps.values():
-            events += amp.events
-        events.sort(key=lambda e: e[0])
-        current = [np.asarray(self.gmp.assigned[a].point_ids(), dtype=np.intp)
-                   for a in self.brief.agents]
+        events = self.team.events()
+        current = [
+            np.asarray(self.gmp.assigned[a].point_ids(), dtype=np.intp) for a in self.brief.agents
+        ]
         return {
-            "samples": p.samples, "labels": p.labels, "mission_points": p.mission_points,
-            "routes": p.routes, "current_routes": current, "events": events,
-            "visited": sorted(self.gmp.visited), "lost": sorted(self.gmp.lost),
-            "given_up": sorted(self.gmp.failed_points), "protocol": self.gmp.protocol,
-            "plan_cpu_ms": 1000.0 * p.cpu_s, "replan_cpu_ms": 1000.0 * self.gmp.replan_cpu_s,
+            "samples": p.samples,
+            "labels": p.labels,
+            "mission_points": p.mission_points,
+            "routes": p.routes,
+            "current_routes": current,
+            "events": events,
+            "visited": sorted(self.gmp.visited),
+            "lost": sorted(self.gmp.lost),
+            "given_up": sorted(self.gmp.failed_points),
+            "protocol": self.gmp.protocol,
+            "plan_cpu_ms": 1000.0 * p.cpu_s,
+            "replan_cpu_ms": 1000.0 * self.gmp.replan_cpu_s,
             "amp_states": {a: amp.state for a, amp in self.amps.items()},
         }
 
@@ -224,8 +214,9 @@ GMP_POLICY_KWARGS = ("gmp_params", "amp_params", "move_controller_factory")
 def _check_kwargs(name: str, kwargs: dict[str, Any], allowed: tuple[str, ...]) -> None:
     unknown = sorted(set(kwargs) - set(allowed))
     if unknown:
-        raise TypeError(f"{name}: unknown keyword arguments {unknown}; allowed: "
-                        f"{['seed', *allowed]}")
+        raise TypeError(
+            f"{name}: unknown keyword arguments {unknown}; allowed: {['seed', *allowed]}"
+        )
 
 
 def _fill(name: str, params: Any, field: str, value: str) -> Any:
@@ -236,13 +227,20 @@ def _fill(name: str, params: Any, field: str, value: str) -> Any:
         return dataclasses.replace(params, **{field: value})
     if have != value:
         kind = "gmp_params" if isinstance(params, GmpParams) else "amp_params"
-        raise ValueError(f"{name}: {kind}.{field}={have!r} contradicts the policy, which uses "
-                         f"{value!r}")
+        raise ValueError(
+            f"{name}: {kind}.{field}={have!r} contradicts the policy, which uses {value!r}"
+        )
     return params
 
 
-def _gmp(name: str, strategy_cls=None, replan: bool = False, scan_selection: str = "all",
-         protocol: str = "heartbeat", **fixed) -> Callable[..., GmpPolicy]:
+def _gmp(
+    name: str,
+    strategy_cls=None,
+    replan: bool = False,
+    scan_selection: str = "all",
+    protocol: str = "heartbeat",
+    **fixed,
+) -> Callable[..., GmpPolicy]:
     def factory(seed: int = 0, **kwargs: Any) -> GmpPolicy:
         _check_kwargs(name, kwargs, GMP_POLICY_KWARGS)
         kw = dict(replan_lost_agents=replan, name=name, **fixed)
@@ -251,8 +249,7 @@ def _gmp(name: str, strategy_cls=None, replan: bool = False, scan_selection: str
         kw.update(kwargs)
         # The scan selection is part of what the name means: user params left at None get it,
         # and a different explicit choice is an error, not silently replaced.
-        params = _fill(name, kw.get("gmp_params") or GmpParams(), "scan_selection",
-                       scan_selection)
+        params = _fill(name, kw.get("gmp_params") or GmpParams(), "scan_selection", scan_selection)
         kw["gmp_params"] = _fill(name, params, "protocol", protocol)
         kw["amp_params"] = _fill(name, kw.get("amp_params") or AmpParams(), "protocol", protocol)
         return GmpPolicy(seed=seed, **kw)
@@ -277,7 +274,11 @@ SCRIPTED_POLICIES: dict[str, Callable[..., Any]] = {
     "gmp_balanced": _gmp("gmp_balanced", strategies.BalancedStrategy),
     "gmp_minmax": _gmp("gmp_minmax", strategies.MinMaxStrategy),
     "auction_minmax": _gmp("auction_minmax", strategies.AuctionMinMaxStrategy, replan=True),
-    "auction_minmax_flyby": _gmp("auction_minmax_flyby", strategies.AuctionMinMaxStrategy,
-                                 replan=True, scan_selection="coverage"),
+    "auction_minmax_flyby": _gmp(
+        "auction_minmax_flyby",
+        strategies.AuctionMinMaxStrategy,
+        replan=True,
+        scan_selection="coverage",
+    ),
     "lawnmower": _gmp("lawnmower", sweep_spacing=LAWNMOWER_SPACING_M),
 }

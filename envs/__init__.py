@@ -32,5 +32,6 @@ def __getattr__(name: str):
         raise AttributeError(
             "uav_swarm_v0 was replaced by uav_swarm_v1 (onboard-only observations, a success "
             "rule that fails the mission when a drone crashes, numeric infos, state()); use "
-            "swarmzoo.envs.uav_swarm_v1 (its docstring's version history lists the changes)")
+            "swarmzoo.envs.uav_swarm_v1 (its docstring's version history lists the changes)"
+        )
     raise AttributeError(f"module 'swarmzoo.envs' has no attribute {name!r}")

@@ -20,8 +20,14 @@ from swarmzoo.envs.coverage import CoverageGrid, _flat_offsets, grid_shape, snap
 class BatchCoverage:
     """Seen/free cells of ``B`` worlds whose zones fit in ``max_zone``."""
 
-    def __init__(self, n_worlds: int, hfov: float, view_range: float, cell_size: float,
-                 max_zone: tuple[float, float]) -> None:
+    def __init__(
+        self,
+        n_worlds: int,
+        hfov: float,
+        view_range: float,
+        cell_size: float,
+        max_zone: tuple[float, float],
+    ) -> None:
         ref = CoverageGrid(max_zone, np.zeros((0, 3)), hfov, view_range, cell_size)
         self.B = int(n_worlds)
         self.cell_size, self.q, self.n_yaw = ref.cell_size, ref.q, ref.n_yaw
@@ -53,13 +59,15 @@ class BatchCoverage:
 
     def block(self, a: np.ndarray, b: int) -> np.ndarray:
         """World ``b``'s padded ``(rows, stride)`` block of flat array ``a`` (a view)."""
-        return a[b * self.S:(b + 1) * self.S].reshape(self.rows, self.stride)
+        return a[b * self.S : (b + 1) * self.S].reshape(self.rows, self.stride)
 
     def set_world(self, b: int, zone: tuple[float, float], free_mask: np.ndarray) -> None:
         """World ``b`` gets a new zone / free mask; nothing is seen."""
         ny, nx = grid_shape(zone, self.cell_size)
         if ny > self.max_shape[0] or nx > self.max_shape[1]:
-            raise ValueError(f"BatchCoverage: zone {zone} is larger than the batch's {self.max_shape}")
+            raise ValueError(
+                f"BatchCoverage: zone {zone} is larger than the batch's {self.max_shape}"
+            )
         self.shapes[b] = (ny, nx)
         self._free[b] = free_mask
         self.sub_max[b] = (nx * self.q - 1, ny * self.q - 1)
@@ -74,13 +82,13 @@ class BatchCoverage:
         self.block(self.seen, b)[...] = False
         done = self.block(self.done, b)
         done[...] = True
-        done[p:p + ny, p:p + nx] = ~self._free[b]
+        done[p : p + ny, p : p + nx] = ~self._free[b]
         self.n_seen[b] = 0
 
     def coverage(self, b: int) -> np.ndarray:
         """World ``b``'s ``(ny, nx)`` seen cells (a view; do not write)."""
         p, (ny, nx) = self.pad, self.shapes[b]
-        return self.block(self.seen, b)[p:p + ny, p:p + nx]
+        return self.block(self.seen, b)[p : p + ny, p : p + nx]
 
     def fraction(self) -> np.ndarray:
         """``(B,)`` seen free cells / free cells (1 for a world without free cells)."""
@@ -89,8 +97,7 @@ class BatchCoverage:
         out[ok] = self.n_seen[ok] / self.n_free[ok]
         return out
 
-    def update(self, world: np.ndarray, pos: np.ndarray, yaw: np.ndarray,
-               occlusion) -> np.ndarray:
+    def update(self, world: np.ndarray, pos: np.ndarray, yaw: np.ndarray, occlusion) -> np.ndarray:
         """Mark the cells seen by drones ``(A,)`` of worlds ``world`` at ``pos`` ``(A, 2)``,
         ``yaw`` ``(A,)``; returns ``(B,)`` counts of newly seen free cells.
 
@@ -102,10 +109,17 @@ class BatchCoverage:
         if len(pos) == 0:
             return new_per_world
         q = self.q
-        sub, yb, variant, base = snap_poses(pos, yaw, q, self.cell_size, self.n_yaw,
-                                            self.sub_max[world], self._sub_weights,
-                                            self._cell_weights,
-                                            self._origin + world * self.S)
+        sub, yb, variant, base = snap_poses(
+            pos,
+            yaw,
+            q,
+            self.cell_size,
+            self.n_yaw,
+            self.sub_max[world],
+            self._sub_weights,
+            self._cell_weights,
+            self._origin + world * self.S,
+        )
         flat = self._offsets[variant]
         flat += base[:, None]
         fresh = ~self.done[flat]
@@ -148,4 +162,3 @@ def max_zone_of(cfg) -> tuple[float, float]:
         hi = float(cfg.random.zone_m[1])
         W, H = max(W, hi), max(H, hi)
     return (float(W), float(H))
-

@@ -59,8 +59,9 @@ class BatchSensors:
         suite = self._suite((1.0, 1.0), np.zeros((0, 3)))
         self.detection_range = float(suite.detection_range)
         self.cell_size = suite.cell_size
-        self.coverage_grids = BatchCoverage(B, ph.camera.hfov_rad, self.detection_range,
-                                            ph.coverage_cell, max_zone_of(cfg))
+        self.coverage_grids = BatchCoverage(
+            B, ph.camera.hfov_rad, self.detection_range, ph.coverage_cell, max_zone_of(cfg)
+        )
         self._diag = np.arange(n)
         self._all_dense = False
         self._frac = np.zeros(B)
@@ -68,8 +69,16 @@ class BatchSensors:
 
     def _suite(self, zone: tuple[float, float], obstacles: np.ndarray) -> SensorSuite:
         ph = self.ph
-        return SensorSuite(zone, obstacles, ph.camera, ph.lidar_rays, ph.lidar_range,
-                           ph.drone_radius, ph.coverage_cell, ph.n_teammates)
+        return SensorSuite(
+            zone,
+            obstacles,
+            ph.camera,
+            ph.lidar_rays,
+            ph.lidar_range,
+            ph.drone_radius,
+            ph.coverage_cell,
+            ph.n_teammates,
+        )
 
     # ---- worlds -----------------------------------------------------------------------------
 
@@ -91,7 +100,7 @@ class BatchSensors:
                 self._m = c.n
             # Padding slots: r**2 = -inf gives cc = +inf, never within reach, never hit.
             self._ox[b], self._oy[b], self._or2[b] = 0.0, 0.0, -np.inf
-            self._ox[b, :c.n], self._oy[b, :c.n], self._or2[b, :c.n] = c.x, c.y, c.r2
+            self._ox[b, : c.n], self._oy[b, : c.n], self._or2[b, : c.n] = c.x, c.y, c.r2
             self._lidar_cc[b] = s._lidar_reach_cc
             self._cam_cc[b] = s._cam_reach_cc
             self.coverage_grids.set_world(b, zone, s.free_mask)
@@ -126,8 +135,9 @@ class BatchSensors:
 
     # ---- lidar ------------------------------------------------------------------------------
 
-    def lidar(self, pos: np.ndarray, yaw: np.ndarray, flying: np.ndarray,
-              ix: np.ndarray | None = None) -> np.ndarray:
+    def lidar(
+        self, pos: np.ndarray, yaw: np.ndarray, flying: np.ndarray, ix: np.ndarray | None = None
+    ) -> np.ndarray:
         """``(b, n, n_rays)`` ranges against obstacles, walls and the other flying drones, for
         worlds ``ix`` (all when None; the arrays hold those worlds' rows)."""
         sel = slice(None) if ix is None else ix
@@ -145,8 +155,9 @@ class BatchSensors:
             out[j] = self.suites[worlds[j]].lidar(pos[j], yaw[j], flying[j])
         return out
 
-    def _lidar_dense(self, pos: np.ndarray, yaw: np.ndarray, flying: np.ndarray,
-                     idx: slice | np.ndarray) -> np.ndarray:
+    def _lidar_dense(
+        self, pos: np.ndarray, yaw: np.ndarray, flying: np.ndarray, idx: slice | np.ndarray
+    ) -> np.ndarray:
         m, n, R = self._m, self.n, self.n_rays
         nb = len(pos)
         d = np.cos(yaw[None, :, :, None] + self._ray_phase)  # (2, b, n, R): cos, sin
@@ -161,8 +172,9 @@ class BatchSensors:
         cc -= r2[:, None, :]
         cc[:, self._diag, m + self._diag] = np.inf  # a drone is not its own obstacle
         fan = (yaw.reshape(-1), 0.0, 2.0 * np.pi / R, True)
-        ranges = _ray_pairs(wx, wy, cc, self._lidar_cc[idx], d[0].reshape(nb * n, R),
-                            d[1].reshape(nb * n, R), fan).reshape(nb, n, R)
+        ranges = _ray_pairs(
+            wx, wy, cc, self._lidar_cc[idx], d[0].reshape(nb * n, R), d[1].reshape(nb * n, R), fan
+        ).reshape(nb, n, R)
         np.minimum(ranges, self._walls(pos, d, self.half[idx]), out=ranges)
         np.minimum(ranges, self.lidar_range, out=ranges)
         return ranges
@@ -182,8 +194,9 @@ class BatchSensors:
 
     # ---- teammates --------------------------------------------------------------------------
 
-    def nearest_teammates(self, pos3: np.ndarray, alive: np.ndarray,
-                          ix: np.ndarray | None = None) -> np.ndarray:
+    def nearest_teammates(
+        self, pos3: np.ndarray, alive: np.ndarray, ix: np.ndarray | None = None
+    ) -> np.ndarray:
         """``(b, n, n_teammates, 4)`` rows ``dx, dy, dz, valid`` of the nearest other alive
         drones of the same world (sorted by 3D distance; missing rows all zero), for worlds
         ``ix`` (all when None)."""
@@ -207,7 +220,8 @@ class BatchSensors:
         k = min(m, n - 1)
         order = np.argsort(d2, axis=2, kind="stable")[:, :, :k]
         bi, ii = self._mate_ix.get(B) or self._mate_ix.setdefault(
-            B, (np.arange(B)[:, None, None], np.arange(n)[None, :, None]))
+            B, (np.arange(B)[:, None, None], np.arange(n)[None, :, None])
+        )
         if all_alive:  # every slot holds a teammate: skip the validity mask
             out[:, :, :k, :3] = diff[bi, ii, order]
             out[:, :, :k, 3] = 1.0
@@ -220,8 +234,9 @@ class BatchSensors:
 
     # ---- coverage ---------------------------------------------------------------------------
 
-    def update_coverage(self, pos: np.ndarray, yaw: np.ndarray, flying: np.ndarray,
-                        ix: np.ndarray | None = None) -> None:
+    def update_coverage(
+        self, pos: np.ndarray, yaw: np.ndarray, flying: np.ndarray, ix: np.ndarray | None = None
+    ) -> None:
         """Mark the free cells the flying drones' cameras see, in worlds ``ix`` (all when
         None; the arrays hold those worlds' rows)."""
         if self.B == 1:
@@ -237,17 +252,21 @@ class BatchSensors:
             dense = self.dense[worlds]
             local, drone = np.nonzero(flying & dense[:, None])
             world = worlds[local]
-        self.coverage_grids.update(world, pos[local, drone], yaw[local, drone],
-                                   lambda rows, org, yb: self._camera_rays(world[rows], org, yb,
-                                                                           rows))
+        self.coverage_grids.update(
+            world,
+            pos[local, drone],
+            yaw[local, drone],
+            lambda rows, org, yb: self._camera_rays(world[rows], org, yb, rows),
+        )
         if not self._all_dense:
             for j in np.flatnonzero(~dense).tolist():
                 if flying[j].any():
                     self.suites[worlds[j]].update_coverage(pos[j], yaw[j], flying[j])
         self._refresh_fraction(worlds)
 
-    def _camera_rays(self, world: np.ndarray, origins: np.ndarray, yb: np.ndarray,
-                     rows: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def _camera_rays(
+        self, world: np.ndarray, origins: np.ndarray, yb: np.ndarray, rows: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray] | None:
         """Free length of each camera ray of the drones at ``origins`` (snapped) of ``world``,
         for those with an obstacle within camera reach: ``(rows among the given, free_len)``."""
         if self._m == 0:
@@ -261,15 +280,28 @@ class BatchSensors:
             return None
         g = self.coverage_grids
         fan = (g.yaw_bins[yb[has]], g.ray_start, g.ray_step, False)
-        free = _ray_pairs(wx[has, None, :], wy[has, None, :], cc[has, None, :],
-                          self._cam_cc[world[has]], g.ray_dx[yb[has]], g.ray_dy[yb[has]], fan)
+        free = _ray_pairs(
+            wx[has, None, :],
+            wy[has, None, :],
+            cc[has, None, :],
+            self._cam_cc[world[has]],
+            g.ray_dx[yb[has]],
+            g.ray_dy[yb[has]],
+            fan,
+        )
         return rows[has], free
 
     # ---- target camera ----------------------------------------------------------------------
 
-    def target_visible(self, pos3: np.ndarray, yaw: np.ndarray, flying: np.ndarray,
-                       targets: np.ndarray, has_target: np.ndarray,
-                       ix: np.ndarray | None = None) -> np.ndarray:
+    def target_visible(
+        self,
+        pos3: np.ndarray,
+        yaw: np.ndarray,
+        flying: np.ndarray,
+        targets: np.ndarray,
+        has_target: np.ndarray,
+        ix: np.ndarray | None = None,
+    ) -> np.ndarray:
         """``(b, n)`` bool: the flying drone's camera detects its world's target (exact camera;
         see `SensorSuite.target_visible`), for worlds ``ix`` (all when None)."""
         if self.B == 1:
@@ -283,8 +315,7 @@ class BatchSensors:
         r = self.detection_range
         near = flying & (d2 <= r * r) & has_target[:, None]
         for j in np.flatnonzero(np.logical_or.reduce(near, axis=1)).tolist():
-            out[j] = self.suites[worlds[j]].target_visible(pos3[j], yaw[j], targets[j],
-                                                           flying[j])
+            out[j] = self.suites[worlds[j]].target_visible(pos3[j], yaw[j], targets[j], flying[j])
         return out
 
 
@@ -296,9 +327,15 @@ DENSE_MAX_ELEMENTS = 4096
 CONE_MARGIN_RAD = 1e-7
 
 
-def _ray_pairs(wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, reach_cc: np.ndarray,
-               dx: np.ndarray, dy: np.ndarray, fan: tuple[np.ndarray, float, float, bool]
-               ) -> np.ndarray:
+def _ray_pairs(
+    wx: np.ndarray,
+    wy: np.ndarray,
+    cc: np.ndarray,
+    reach_cc: np.ndarray,
+    dx: np.ndarray,
+    dy: np.ndarray,
+    fan: tuple[np.ndarray, float, float, bool],
+) -> np.ndarray:
     """Nearest hit per ray, solving only the (drone, circle) pairs within reach and, of each
     pair, only the rays inside the circle's tangent cone.
 
@@ -362,8 +399,9 @@ def _ray_pairs(wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, reach_cc: np.ndar
     return out
 
 
-def _ray_dense(wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, dx: np.ndarray,
-               dy: np.ndarray) -> np.ndarray:
+def _ray_dense(
+    wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, dx: np.ndarray, dy: np.ndarray
+) -> np.ndarray:
     """`_ray_pairs` for small batches: every ray against every candidate circle (the formula of
     `swarmzoo.envs.lidar.dense_ray_hits`). Circles out of reach or outside a ray's cone cannot
     change a result that the caller clips to the sensor's range, so both paths agree."""

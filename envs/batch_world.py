@@ -61,17 +61,23 @@ class WorldEvents(NamedTuple):
     """What happened to the drones in one `BatchWorld.step`: ``(B, n)`` arrays, each None when
     no drone of any world had that event this step."""
 
-    took_off: np.ndarray | None     # bool: left the ground
-    landed: np.ndarray | None       # bool: touched down nearly still
-    collisions: np.ndarray | None   # int: contacts counted this step
-    crashed: np.ndarray | None      # bool: crashed by a contact (collision_mode "crash")
+    took_off: np.ndarray | None  # bool: left the ground
+    landed: np.ndarray | None  # bool: touched down nearly still
+    collisions: np.ndarray | None  # int: contacts counted this step
+    crashed: np.ndarray | None  # bool: crashed by a contact (collision_mode "crash")
 
 
 class _Slot:
     """One world's pymunk space and the cffi views that read and write its bodies."""
 
-    def __init__(self, space: pymunk.Space, shapes: list[pymunk.Circle], vset_row: np.ndarray,
-                 vget_row: np.ndarray, int_arr: object) -> None:
+    def __init__(
+        self,
+        space: pymunk.Space,
+        shapes: list[pymunk.Circle],
+        vset_row: np.ndarray,
+        vget_row: np.ndarray,
+        int_arr: object,
+    ) -> None:
         self.space = space
         self.cspace = space._space
         self.shapes = shapes
@@ -116,18 +122,19 @@ class BatchWorld:
         self.flying = np.zeros((B, n), dtype=bool)
         self._fly_f = np.zeros((B, n, 1))
         self.n_landed = np.zeros(B, dtype=np.int64)
-        self._rate_scale = np.array([cfg.max_speed, cfg.max_speed,
-                                     0.0 if self.mode_2d else cfg.max_vz, cfg.max_yaw_rate])
+        self._rate_scale = np.array(
+            [cfg.max_speed, cfg.max_speed, 0.0 if self.mode_2d else cfg.max_vz, cfg.max_yaw_rate]
+        )
         self._dv_lim = cfg.max_accel * cfg.dt
         self._slots: list[_Slot | None] = [None] * B
-        self._nb: int | None = None      # bodies per space (drones, plus pymunk's static body)
+        self._nb: int | None = None  # bodies per space (drones, plus pymunk's static body)
         self._rows: slice | np.ndarray = slice(0, n)
         self._vset: np.ndarray | None = None
         self._vget: np.ndarray | None = None
         self._int_arr = lib.pmIntArrayNew(4)
         self._c_slots: list[tuple | None] = [None] * B  # the cffi handles `_physics` uses
-        self._hits: list[tuple[int, int]] = []            # (world, drone) static contacts
-        self._dd_new: list[tuple[int, int, int]] = []     # (world, i, j) drone pairs touching
+        self._hits: list[tuple[int, int]] = []  # (world, drone) static contacts
+        self._dd_new: list[tuple[int, int, int]] = []  # (world, i, j) drone pairs touching
         self.built = np.zeros(B, dtype=bool)
 
     def __del__(self) -> None:
@@ -137,8 +144,9 @@ class BatchWorld:
 
     # ---- building a world -------------------------------------------------------------------
 
-    def build(self, b: int, zone: tuple[float, float], obstacles: np.ndarray,
-              takeoff: np.ndarray) -> None:
+    def build(
+        self, b: int, zone: tuple[float, float], obstacles: np.ndarray, takeoff: np.ndarray
+    ) -> None:
         """(Re)build world ``b``: a fresh space with walls, obstacles and the drones landed on
         their takeoff points (flying at the cruise altitude in 2D mode)."""
         cfg, n = self.cfg, self.n
@@ -146,12 +154,16 @@ class BatchWorld:
         space.gravity = (0.0, 0.0)
         space.damping = 1.0
         space.collision_slop = 0.005  # metres (pymunk's default 0.1 assumes pixel units)
-        space.collision_bias = 1e-6   # push overlapping shapes apart within a few substeps
+        space.collision_bias = 1e-6  # push overlapping shapes apart within a few substeps
         W, H = float(zone[0]), float(zone[1])
         sb = space.static_body
         wall_r = 0.05  # walls: thin segments on the boundary (inner face on the zone edge)
-        corners = [(-wall_r, -wall_r), (W + wall_r, -wall_r), (W + wall_r, H + wall_r),
-                   (-wall_r, H + wall_r)]
+        corners = [
+            (-wall_r, -wall_r),
+            (W + wall_r, -wall_r),
+            (W + wall_r, H + wall_r),
+            (-wall_r, H + wall_r),
+        ]
         for a, c in zip(corners, corners[1:] + corners[:1]):
             seg = pymunk.Segment(sb, a, c, wall_r)
             seg.collision_type = CT_WALL
@@ -177,12 +189,12 @@ class BatchWorld:
         self._layout_buffers(b, space, bodies)
         slot = _Slot(space, shapes, self._vset[b].reshape(-1), self._vget[b], self._int_arr)
         self._slots[b] = slot
-        self._c_slots[b] = (slot.cspace, slot.set_arr, slot.set_data, slot.get_arr,
-                            slot.get_data)
+        self._c_slots[b] = (slot.cspace, slot.set_arr, slot.set_data, slot.get_arr, slot.get_data)
         space.on_collision(CT_DRONE, CT_OBSTACLE, begin=self._on_static_hit, data=b)
         space.on_collision(CT_DRONE, CT_WALL, begin=self._on_static_hit, data=b)
-        space.on_collision(CT_DRONE, CT_DRONE, begin=self._on_drone_begin,
-                           separate=self._on_drone_separate, data=b)
+        space.on_collision(
+            CT_DRONE, CT_DRONE, begin=self._on_drone_begin, separate=self._on_drone_separate, data=b
+        )
         self.pos[b] = takeoff
         self.vel[b] = 0.0
         self.vz[b] = 0.0
@@ -221,15 +233,16 @@ class BatchWorld:
             self._vset = np.zeros((self.B, self._nb, 2))
             self._vget = np.zeros((self.B, 4 * self._nb + _SLACK))
         elif len(order) != self._nb or not _same_rows(rows, self._rows):
-            raise RuntimeError("BatchWorld: pymunk listed the bodies of two worlds in different "
-                               "orders; the batch cannot share one row map")
+            raise RuntimeError(
+                "BatchWorld: pymunk listed the bodies of two worlds in different "
+                "orders; the batch cannot share one row map"
+            )
 
     # ---- collision callbacks ----------------------------------------------------------------
 
     def _on_static_hit(self, arbiter: pymunk.Arbiter, space: pymunk.Space, b: int) -> None:
         s1, s2 = arbiter.shapes
-        self._hits.append((b, s1.drone_index if s1.collision_type == CT_DRONE
-                           else s2.drone_index))
+        self._hits.append((b, s1.drone_index if s1.collision_type == CT_DRONE else s2.drone_index))
 
     def _on_drone_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, b: int) -> None:
         # Two hulls start to overlap in xy. At overlapping altitudes it is a contact (counted,
@@ -336,7 +349,7 @@ class BatchWorld:
         self._hits.clear()
         self._dd_new.clear()
         self._physics()
-        pv = self._vget[:, :4 * self._nb].reshape(self.B, self._nb, 4)[:, self._rows]
+        pv = self._vget[:, : 4 * self._nb].reshape(self.B, self._nb, 4)[:, self._rows]
         old_pos = self.pos
         self.pos = pos = np.ascontiguousarray(pv[..., :2])
         self.vel = vel = np.ascontiguousarray(pv[..., 2:4])  # out drones have no contacts: 0
@@ -401,8 +414,10 @@ class BatchWorld:
         each, step_c = lib.cpSpaceEachBody, lib.cpSpaceStep
         sub_dt, n_sub = self._sub_dt, self._n_sub
         if not self.built.all():
-            raise RuntimeError(f"BatchWorld.step: worlds {np.flatnonzero(~self.built)[:8]} "
-                               "were never built (reset them first)")
+            raise RuntimeError(
+                f"BatchWorld.step: worlds {np.flatnonzero(~self.built)[:8]} "
+                "were never built (reset them first)"
+            )
         if n_sub == 4:  # the default: unrolled (this loop is the per-world cost of a step)
             for cs, sa, sd, ga, gd in self._c_slots:
                 sa.num = 0

@@ -80,17 +80,24 @@ class CameraModel:
 
         f = self.marker_facing_deg
         if f is not None and not number(f):
-            raise ValueError(f"camera.marker_facing_deg: must be None (any direction) or a "
-                             f"finite angle in degrees, got {f!r}")
+            raise ValueError(
+                f"camera.marker_facing_deg: must be None (any direction) or a "
+                f"finite angle in degrees, got {f!r}"
+            )
         a = self.max_view_angle_deg
         if a is not None and not (number(a) and 0 < a <= 90):
-            raise ValueError(f"camera.max_view_angle_deg: must be None (no limit) or an angle "
-                             f"in (0, 90] degrees, got {a!r}")
+            raise ValueError(
+                f"camera.max_view_angle_deg: must be None (no limit) or an angle "
+                f"in (0, 90] degrees, got {a!r}"
+            )
         p = self.sure_marker_px
-        if p is not None and not (number(p) and number(self.min_marker_px)
-                                  and p > self.min_marker_px):
-            raise ValueError(f"camera.sure_marker_px: must be None (always detected) or a number "
-                             f"> min_marker_px ({self.min_marker_px!r}), got {p!r}")
+        if p is not None and not (
+            number(p) and number(self.min_marker_px) and p > self.min_marker_px
+        ):
+            raise ValueError(
+                f"camera.sure_marker_px: must be None (always detected) or a number "
+                f"> min_marker_px ({self.min_marker_px!r}), got {p!r}"
+            )
         n = self.position_noise_px
         if not (number(n) and n >= 0):
             raise ValueError(f"camera.position_noise_px: must be a finite number >= 0, got {n!r}")
@@ -122,8 +129,9 @@ class CameraModel:
 SCAN_MARGIN_M = 0.25
 
 
-def default_mission_points(zone: tuple[float, float], obstacles: np.ndarray,
-                           detection_range_m: float) -> int:
+def default_mission_points(
+    zone: tuple[float, float], obstacles: np.ndarray, detection_range_m: float
+) -> int:
     """The default number of mission points K for a zone: ``ceil(free area / a)``.
 
     A 360° scan at a mission point sees a disc of radius ``r = detection_range - SCAN_MARGIN_M``
@@ -215,7 +223,9 @@ class MissionBrief:
         if self.obstacles.size == 0:
             object.__setattr__(self, "obstacles", np.zeros((0, 3)))
         if self.obstacles.ndim != 2 or self.obstacles.shape[1] != 3:
-            raise ValueError(f"MissionBrief.obstacles: shape {self.obstacles.shape}, expected (M, 3)")
+            raise ValueError(
+                f"MissionBrief.obstacles: shape {self.obstacles.shape}, expected (M, 3)"
+            )
 
     @property
     def n_agents(self) -> int:

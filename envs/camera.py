@@ -58,8 +58,10 @@ def segment_blocked(
 def _check_rng(rng, camera: CameraModel) -> None:
     if rng is None:
         opt = "sure_marker_px" if camera.sure_marker_px is not None else "position_noise_px"
-        raise ValueError(f"camera.{opt}: this camera option draws random numbers, so the caller "
-                         f"(the env) must pass its seeded generator as rng=")
+        raise ValueError(
+            f"camera.{opt}: this camera option draws random numbers, so the caller "
+            f"(the env) must pass its seeded generator as rng="
+        )
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng: expected numpy.random.Generator, got {type(rng).__name__}")
 
@@ -72,10 +74,14 @@ class TargetCamera:
         self.range = detection_range(camera)
         self.half_hfov = camera.hfov_rad / 2.0
         self.half_vfov = camera.vfov_rad / 2.0
-        self.facing_rad = (None if camera.marker_facing_deg is None
-                           else math.radians(camera.marker_facing_deg))
-        self.cos_max_view = (None if camera.max_view_angle_deg is None
-                             else math.cos(math.radians(camera.max_view_angle_deg)))
+        self.facing_rad = (
+            None if camera.marker_facing_deg is None else math.radians(camera.marker_facing_deg)
+        )
+        self.cos_max_view = (
+            None
+            if camera.max_view_angle_deg is None
+            else math.cos(math.radians(camera.max_view_angle_deg))
+        )
         self._obstacles = obstacles
         self._cached_target: tuple[float, float] | None = None
         self._blockers: tuple[np.ndarray, np.ndarray, np.ndarray] = (np.zeros(0),) * 3
@@ -90,9 +96,15 @@ class TargetCamera:
             self._cached_target = key
         return self._blockers
 
-    def visible(self, pos3: np.ndarray, yaw: np.ndarray, target3: np.ndarray | None,
-                active: np.ndarray, rng: np.random.Generator | None = None,
-                facing_rad: float | None = None) -> np.ndarray:
+    def visible(
+        self,
+        pos3: np.ndarray,
+        yaw: np.ndarray,
+        target3: np.ndarray | None,
+        active: np.ndarray,
+        rng: np.random.Generator | None = None,
+        facing_rad: float | None = None,
+    ) -> np.ndarray:
         """``(N,)`` bool: drone ``n`` (active) sees the target this step.
 
         ``facing_rad``: the marker's facing (yaw of its normal) for this target, overriding
@@ -105,8 +117,9 @@ class TargetCamera:
             _check_rng(rng, self.camera)
             u = rng.random(len(pos3))  # always N draws: the stream does not depend on `out`
             if np.count_nonzero(out):
-                out &= u < self.detect_prob(np.linalg.norm(
-                    np.asarray(target3, dtype=np.float64)[None, :] - pos3, axis=1))
+                out &= u < self.detect_prob(
+                    np.linalg.norm(np.asarray(target3, dtype=np.float64)[None, :] - pos3, axis=1)
+                )
         return out
 
     def detect_prob(self, dist: np.ndarray) -> np.ndarray:
@@ -118,12 +131,19 @@ class TargetCamera:
         if cam.sure_marker_px is None:
             return np.ones_like(d)
         span = cam.focal_px * cam.marker_size_m / d
-        return np.clip((span - cam.min_marker_px) / (cam.sure_marker_px - cam.min_marker_px),
-                       0.0, 1.0)
+        return np.clip(
+            (span - cam.min_marker_px) / (cam.sure_marker_px - cam.min_marker_px), 0.0, 1.0
+        )
 
-    def observe(self, pos3: np.ndarray, yaw: np.ndarray, target3: np.ndarray | None,
-                active: np.ndarray, rng: np.random.Generator | None = None,
-                facing_rad: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def observe(
+        self,
+        pos3: np.ndarray,
+        yaw: np.ndarray,
+        target3: np.ndarray | None,
+        active: np.ndarray,
+        rng: np.random.Generator | None = None,
+        facing_rad: float | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``(visible (N,) bool, offset (N, 3))``: the detection of `visible` and the target's
         offset from the drone as the camera reports it (zeros where not visible; with
         ``camera.position_noise_px`` > 0 plus the pose-estimate noise of `CameraModel`, drawn
@@ -147,8 +167,14 @@ class TargetCamera:
         rel[~vis] = 0.0
         return vis, rel
 
-    def _geometric(self, pos3: np.ndarray, yaw: np.ndarray, target3: np.ndarray | None,
-                   active: np.ndarray, facing_rad: float | None) -> np.ndarray:
+    def _geometric(
+        self,
+        pos3: np.ndarray,
+        yaw: np.ndarray,
+        target3: np.ndarray | None,
+        active: np.ndarray,
+        facing_rad: float | None,
+    ) -> np.ndarray:
         """Range, field of view, viewing angle and line of sight (no random draw)."""
         out = np.zeros(len(pos3), dtype=bool)
         if target3 is None or len(pos3) == 0:
@@ -169,8 +195,9 @@ class TargetCamera:
         if facing is not None and self.cos_max_view is not None:
             # Angle between the marker's (level) normal and the line marker -> camera.
             dist = np.sqrt(d2[cand])
-            cos_view = -(rel[:, 0] * math.cos(facing) + rel[:, 1] * math.sin(facing)) / \
-                np.maximum(dist, 1e-12)
+            cos_view = -(rel[:, 0] * math.cos(facing) + rel[:, 1] * math.sin(facing)) / np.maximum(
+                dist, 1e-12
+            )
             ok &= cos_view >= self.cos_max_view - 1e-12
         cand = cand[ok]
         if cand.size == 0:

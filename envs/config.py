@@ -94,8 +94,11 @@ class RewardWeights:
         _plain_numbers(self)
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
-            _check(_finite(v) and abs(v) <= MAX_REWARD, f"rewards.{f.name}",
-                   f"must be a finite number in [-{MAX_REWARD:g}, {MAX_REWARD:g}], got {_short(v)}")
+            _check(
+                _finite(v) and abs(v) <= MAX_REWARD,
+                f"rewards.{f.name}",
+                f"must be a finite number in [-{MAX_REWARD:g}, {MAX_REWARD:g}], got {_short(v)}",
+            )
 
 
 @dataclass(frozen=True)
@@ -149,15 +152,26 @@ class EnvConfig:
 
     def __post_init__(self) -> None:
         _plain_numbers(self)
-        for name, hi in (("drone_radius", 5.0), ("max_speed", 100.0), ("max_vz", 100.0),
-                         ("max_yaw_rate", 100.0), ("max_accel", 1000.0), ("max_altitude", 1000.0),
-                         ("land_speed", 100.0), ("lidar_range", MAX_LIDAR_RANGE_M),
-                         ("coverage_cell", MAX_COVERAGE_CELL_M), ("drone_overlap_dz", 1000.0)):
+        for name, hi in (
+            ("drone_radius", 5.0),
+            ("max_speed", 100.0),
+            ("max_vz", 100.0),
+            ("max_yaw_rate", 100.0),
+            ("max_accel", 1000.0),
+            ("max_altitude", 1000.0),
+            ("land_speed", 100.0),
+            ("lidar_range", MAX_LIDAR_RANGE_M),
+            ("coverage_cell", MAX_COVERAGE_CELL_M),
+            ("drone_overlap_dz", 1000.0),
+        ):
             _check_real(getattr(self, name), name, 0.0, hi)
         _check_real(self.dt, "dt", MIN_DT, 0.5, lo_open=False)
-        _check(self.max_speed * self.dt < self.drone_radius, "max_speed",
-               f"max_speed * dt must stay below drone_radius (no tunnelling), got "
-               f"{self.max_speed} * {self.dt}")
+        _check(
+            self.max_speed * self.dt < self.drone_radius,
+            "max_speed",
+            f"max_speed * dt must stay below drone_radius (no tunnelling), got "
+            f"{self.max_speed} * {self.dt}",
+        )
         _check_int(self.lidar_rays, "lidar_rays", 1, MAX_LIDAR_RAYS)
         _check_int(self.n_teammates, "n_teammates", 0, MAX_TEAMMATES)
         _check_int(self.substeps, "substeps", 1, 64)
@@ -167,10 +181,13 @@ class EnvConfig:
         _check_camera(self.camera)
         q = self.camera.detection_range_m / self.coverage_cell
         ratio = math.ceil(q) if math.isfinite(q) else math.inf  # a tiny cell overflows to inf
-        _check(ratio <= MAX_STENCIL_RATIO, "coverage_cell",
-               f"camera detection range {self.camera.detection_range_m:.3g} m / coverage_cell "
-               f"{self.coverage_cell:.3g} m = {ratio} cells; the coverage stencil budget allows at "
-               f"most {MAX_STENCIL_RATIO} (raise coverage_cell or shorten the camera range)")
+        _check(
+            ratio <= MAX_STENCIL_RATIO,
+            "coverage_cell",
+            f"camera detection range {self.camera.detection_range_m:.3g} m / coverage_cell "
+            f"{self.coverage_cell:.3g} m = {ratio} cells; the coverage stencil budget allows at "
+            f"most {MAX_STENCIL_RATIO} (raise coverage_cell or shorten the camera range)",
+        )
         _check(isinstance(self.rewards, RewardWeights), "rewards", "must be a RewardWeights")
 
 
@@ -190,18 +207,28 @@ class FaultSpec:
     def __post_init__(self) -> None:
         _plain_numbers(self)
         if self.agent is not None:
-            _check(isinstance(self.agent, int) and not isinstance(self.agent, bool)
-                   and self.agent >= 0, "faults.agent",
-                   f"must be a drone index >= 0 or null, got {_short(self.agent)}")
-        _check((self.time_s is None) != (self.window_s is None), "faults",
-               "give exactly one of time_s or window_s")
+            _check(
+                isinstance(self.agent, int)
+                and not isinstance(self.agent, bool)
+                and self.agent >= 0,
+                "faults.agent",
+                f"must be a drone index >= 0 or null, got {_short(self.agent)}",
+            )
+        _check(
+            (self.time_s is None) != (self.window_s is None),
+            "faults",
+            "give exactly one of time_s or window_s",
+        )
         if self.time_s is not None:
             _check_real(self.time_s, "faults.time_s", 0.0, MAX_TIME_S, lo_open=False)
         if self.window_s is not None:
             w = _seq(self.window_s, "faults.window_s", "must be [t0, t1]", 2)
-            _check(len(w) == 2 and all(_finite(x) for x in w) and 0 <= w[0] <= w[1] <= MAX_TIME_S,
-                   "faults.window_s", f"must be [t0, t1] with 0 <= t0 <= t1 <= {MAX_TIME_S:g}, "
-                   f"got {_short(self.window_s)}")
+            _check(
+                len(w) == 2 and all(_finite(x) for x in w) and 0 <= w[0] <= w[1] <= MAX_TIME_S,
+                "faults.window_s",
+                f"must be [t0, t1] with 0 <= t0 <= t1 <= {MAX_TIME_S:g}, "
+                f"got {_short(self.window_s)}",
+            )
             object.__setattr__(self, "window_s", (float(w[0]), float(w[1])))
 
     @classmethod
@@ -211,7 +238,11 @@ class FaultSpec:
         _check(isinstance(d, Mapping), "faults", f"each fault must be a mapping, got {_short(d)}")
         allowed = {f.name for f in dataclasses.fields(cls)}
         unknown = [k for k in d if not (isinstance(k, str) and k in allowed)]
-        _check(not unknown, "faults", f"unknown keys {_short(unknown, 300)}; allowed: {sorted(allowed)}")
+        _check(
+            not unknown,
+            "faults",
+            f"unknown keys {_short(unknown, 300)}; allowed: {sorted(allowed)}",
+        )
         return cls(**d)
 
 
@@ -229,13 +260,19 @@ class RandomRanges:
     def __post_init__(self) -> None:
         for name in ("zone_m", "obstacles_per_100m2"):
             v = _seq(getattr(self, name), f"random.{name}", "must be [lo, hi]", 2)
-            _check(len(v) == 2 and all(_finite(x) for x in v) and 0 <= v[0] <= v[1],
-                   f"random.{name}", f"must be [lo, hi] with 0 <= lo <= hi, got {_short(v)}")
+            _check(
+                len(v) == 2 and all(_finite(x) for x in v) and 0 <= v[0] <= v[1],
+                f"random.{name}",
+                f"must be [lo, hi] with 0 <= lo <= hi, got {_short(v)}",
+            )
             object.__setattr__(self, name, (float(v[0]), float(v[1])))
         _check(self.zone_m[0] >= MIN_ZONE_M, "random.zone_m", f"lo must be >= {MIN_ZONE_M} m")
         hi = math.sqrt(MAX_GRID_CELLS) * 0.1  # square zones of the reachability grid budget
-        _check(self.zone_m[1] <= hi, "random.zone_m",
-               f"hi must be <= {hi:g} m (cell budget), got {self.zone_m[1]:g}")
+        _check(
+            self.zone_m[1] <= hi,
+            "random.zone_m",
+            f"hi must be <= {hi:g} m (cell budget), got {self.zone_m[1]:g}",
+        )
         # The density's feasibility against the packing limit is checked by ScenarioConfig,
         # which knows the obstacle and drone radii.
 
@@ -291,19 +328,31 @@ class ScenarioConfig:
 
     def __post_init__(self) -> None:
         _plain_numbers(self)
-        _check(isinstance(self.id, str) and 0 < len(self.id) <= 200, "id",
-               f"must be a non-empty string of at most 200 characters, got {_short(self.id)}")
+        _check(
+            isinstance(self.id, str) and 0 < len(self.id) <= 200,
+            "id",
+            f"must be a non-empty string of at most 200 characters, got {_short(self.id)}",
+        )
         _one_of(self.mission, "mission", MISSIONS)
         _check(isinstance(self.physics, EnvConfig), "physics", "must be an EnvConfig")
         z = tuple(self.zone) if isinstance(self.zone, (list, tuple)) and len(self.zone) == 2 else ()
-        _check(len(z) == 2 and all(_finite(v) for v in z), "zone",
-               f"must be [W, H] in metres, got {_short(self.zone)}")
-        _check(min(z) >= MIN_ZONE_M, "zone", f"zone too small: {_short(z)}; each side must be >= "
-               f"{MIN_ZONE_M} m")
+        _check(
+            len(z) == 2 and all(_finite(v) for v in z),
+            "zone",
+            f"must be [W, H] in metres, got {_short(self.zone)}",
+        )
+        _check(
+            min(z) >= MIN_ZONE_M,
+            "zone",
+            f"zone too small: {_short(z)}; each side must be >= {MIN_ZONE_M} m",
+        )
         z = (float(z[0]), float(z[1]))
-        _check(max(z) <= MAX_ZONE_M and z[0] * z[1] <= MAX_GRID_CELLS * 0.01, "zone",
-               f"zone too large: {_short(z)}; each side must be <= {MAX_ZONE_M:g} m and the area "
-               f"<= {MAX_GRID_CELLS * 0.01:g} m^2 (cell budget: {MAX_GRID_CELLS} cells of 0.1 m)")
+        _check(
+            max(z) <= MAX_ZONE_M and z[0] * z[1] <= MAX_GRID_CELLS * 0.01,
+            "zone",
+            f"zone too large: {_short(z)}; each side must be <= {MAX_ZONE_M:g} m and the area "
+            f"<= {MAX_GRID_CELLS * 0.01:g} m^2 (cell budget: {MAX_GRID_CELLS} cells of 0.1 m)",
+        )
         object.__setattr__(self, "zone", z)
         _check_int(self.n_agents, "n_agents", 1, MAX_AGENTS)
         _check_int(self.n_obstacles, "n_obstacles", 0, MAX_OBSTACLES)
@@ -312,23 +361,36 @@ class ScenarioConfig:
         _check_int(self.max_steps, "max_steps", 1, MAX_STEPS)
         _check_real(self.obstacle_radius, "obstacle_radius", 0.0, 100.0)
         ph = self.physics
-        _check(finite_and(self.cruise_altitude, lambda v: 0 < v <= ph.max_altitude),
-               "cruise_altitude", f"must be in (0, max_altitude={ph.max_altitude}], got "
-               f"{_short(self.cruise_altitude)}")
+        _check(
+            finite_and(self.cruise_altitude, lambda v: 0 < v <= ph.max_altitude),
+            "cruise_altitude",
+            f"must be in (0, max_altitude={ph.max_altitude}], got {_short(self.cruise_altitude)}",
+        )
         _check_real(self.coverage_goal, "coverage_goal", 0.0, 1.0)
         _check_real(self.home_radius, "home_radius", 0.0, 1e4)
         _check_real(self.comms_latency_s, "comms_latency_s", 0.0, 3600.0, lo_open=False)
-        _check(finite_and(self.comms_loss_prob, lambda v: 0 <= v < 1),
-               "comms_loss_prob", f"must be in [0, 1), got {_short(self.comms_loss_prob)}")
-        _check(self.layout_seed is None or (isinstance(self.layout_seed, int)
-                                            and not isinstance(self.layout_seed, bool)
-                                            and 0 <= self.layout_seed < 2**128),
-               "layout_seed", f"must be an int in [0, 2**128) or null, got "
-               f"{_short(self.layout_seed)}")
+        _check(
+            finite_and(self.comms_loss_prob, lambda v: 0 <= v < 1),
+            "comms_loss_prob",
+            f"must be in [0, 1), got {_short(self.comms_loss_prob)}",
+        )
+        _check(
+            self.layout_seed is None
+            or (
+                isinstance(self.layout_seed, int)
+                and not isinstance(self.layout_seed, bool)
+                and 0 <= self.layout_seed < 2**128
+            ),
+            "layout_seed",
+            f"must be an int in [0, 2**128) or null, got {_short(self.layout_seed)}",
+        )
         rays = self.n_agents * ph.lidar_rays
-        _check(rays <= MAX_TOTAL_RAYS, "lidar_rays",
-               f"n_agents * lidar_rays = {self.n_agents} * {ph.lidar_rays} = {rays}; the ray "
-               f"budget is {MAX_TOTAL_RAYS}")
+        _check(
+            rays <= MAX_TOTAL_RAYS,
+            "lidar_rays",
+            f"n_agents * lidar_rays = {self.n_agents} * {ph.lidar_rays} = {rays}; the ray "
+            f"budget is {MAX_TOTAL_RAYS}",
+        )
         self._normalise_obstacles()
         self._normalise_takeoff()
         self._normalise_target()
@@ -337,8 +399,11 @@ class ScenarioConfig:
         _check(len(fl) <= MAX_FAULTS, "faults", f"at most {MAX_FAULTS} faults, got {len(fl)}")
         faults = tuple(FaultSpec.from_dict(f) for f in fl)
         for f in faults:
-            _check(f.agent is None or f.agent < self.n_agents, "faults.agent",
-                   f"drone index {f.agent} out of range for n_agents={self.n_agents}")
+            _check(
+                f.agent is None or f.agent < self.n_agents,
+                "faults.agent",
+                f"drone index {f.agent} out of range for n_agents={self.n_agents}",
+            )
         object.__setattr__(self, "faults", faults)
         if self.random is not None and not isinstance(self.random, RandomRanges):
             _check(isinstance(self.random, Mapping), "random", "must be a mapping or null")
@@ -360,9 +425,12 @@ class ScenarioConfig:
         cell = ph.coverage_cell
         pad = math.ceil(ph.camera.detection_range_m / cell) + 3
         cells = (math.ceil(W / cell) + 2 * pad) * (math.ceil(H / cell) + 2 * pad)
-        _check(cells <= MAX_GRID_CELLS, "coverage_cell",
-               f"a {W:g} x {H:g} m zone in cells of {cell:g} m needs {cells} coverage cells; the "
-               f"cell budget is {MAX_GRID_CELLS} (raise coverage_cell or shrink the zone)")
+        _check(
+            cells <= MAX_GRID_CELLS,
+            "coverage_cell",
+            f"a {W:g} x {H:g} m zone in cells of {cell:g} m needs {cells} coverage cells; the "
+            f"cell budget is {MAX_GRID_CELLS} (raise coverage_cell or shrink the zone)",
+        )
 
     def _check_packing(self) -> None:
         """Obstacle packing limit (`MAX_PACKING`) of drawn layouts: count or density."""
@@ -380,33 +448,46 @@ class ScenarioConfig:
                 reach = max(side - 2 * wall + s, 1e-9) ** 2
                 n = round(dhi * side * side / 100.0)
                 worst = max(worst, n * disc / reach if n else 0.0)
-            _check(worst <= MAX_PACKING, "random.obstacles_per_100m2",
-                   f"hi = {dhi:g} per 100 m^2 packs obstacles to {worst:.2f} of the area (spacing "
-                   f"{s:.2f} m); the packing limit is {MAX_PACKING}")
-            _check(round(dhi * hi * hi / 100.0) <= MAX_OBSTACLES, "random.obstacles_per_100m2",
-                   f"hi = {dhi:g} per 100 m^2 gives more than {MAX_OBSTACLES} obstacles in a "
-                   f"{hi:g} m zone")
+            _check(
+                worst <= MAX_PACKING,
+                "random.obstacles_per_100m2",
+                f"hi = {dhi:g} per 100 m^2 packs obstacles to {worst:.2f} of the area (spacing "
+                f"{s:.2f} m); the packing limit is {MAX_PACKING}",
+            )
+            _check(
+                round(dhi * hi * hi / 100.0) <= MAX_OBSTACLES,
+                "random.obstacles_per_100m2",
+                f"hi = {dhi:g} per 100 m^2 gives more than {MAX_OBSTACLES} obstacles in a "
+                f"{hi:g} m zone",
+            )
             return
         if self.n_obstacles == 0:
             return
         W, H = self.zone
         reach = max(W - 2 * wall + s, 0.0) * max(H - 2 * wall + s, 0.0)
         frac = self.n_obstacles * disc / reach if reach > 0 else math.inf
-        _check(frac <= MAX_PACKING, "n_obstacles",
-               f"{self.n_obstacles} obstacles (centre spacing {s:.2f} m, {wall:.2f} m from the "
-               f"walls) would fill {min(frac, 99.0):.2f} of a {W:g} x {H:g} m zone; the packing "
-               f"limit is {MAX_PACKING} (at most {int(MAX_PACKING * reach / disc)} here)")
+        _check(
+            frac <= MAX_PACKING,
+            "n_obstacles",
+            f"{self.n_obstacles} obstacles (centre spacing {s:.2f} m, {wall:.2f} m from the "
+            f"walls) would fill {min(frac, 99.0):.2f} of a {W:g} x {H:g} m zone; the packing "
+            f"limit is {MAX_PACKING} (at most {int(MAX_PACKING * reach / disc)} here)",
+        )
 
     def _normalise_obstacles(self) -> None:
         if self.obstacles is None:
             return
         rows = []
-        rows_in = _seq(self.obstacles, "obstacles", "must be a list of [x, y, r] rows",
-                       MAX_OBSTACLES)
+        rows_in = _seq(
+            self.obstacles, "obstacles", "must be a list of [x, y, r] rows", MAX_OBSTACLES
+        )
         for i, row in enumerate(rows_in):
             r = _seq(row, "obstacles", f"row {i} must be [x, y, r]", 3)
-            _check(len(r) == 3 and all(_finite(v) for v in r), "obstacles",
-                   f"row {i} must be [x, y, r], got {_short(row)}")
+            _check(
+                len(r) == 3 and all(_finite(v) for v in r),
+                "obstacles",
+                f"row {i} must be [x, y, r], got {_short(row)}",
+            )
             _check(r[2] > 0, "obstacles", f"row {i}: negative or zero radius {r[2]}")
             rows.append((float(r[0]), float(r[1]), float(r[2])))
         object.__setattr__(self, "obstacles", tuple(rows))
@@ -414,39 +495,59 @@ class ScenarioConfig:
     def _normalise_takeoff(self) -> None:
         t = self.takeoff_layout
         if isinstance(t, str):
-            _check(t in TAKEOFF_LAYOUTS, "takeoff_layout",
-                   f"{_short(t)} is not one of {TAKEOFF_LAYOUTS} or a list of [x, y]")
+            _check(
+                t in TAKEOFF_LAYOUTS,
+                "takeoff_layout",
+                f"{_short(t)} is not one of {TAKEOFF_LAYOUTS} or a list of [x, y]",
+            )
             return
         pts = []
         what = f"must be one of {TAKEOFF_LAYOUTS} or a list of [x, y]"
         seq = _seq(t, "takeoff_layout", what)
-        _check(len(seq) == self.n_agents, "takeoff_layout",
-               f"{len(seq)} points given for n_agents={self.n_agents}")
+        _check(
+            len(seq) == self.n_agents,
+            "takeoff_layout",
+            f"{len(seq)} points given for n_agents={self.n_agents}",
+        )
         for i, p in enumerate(seq):
             q = _seq(p, "takeoff_layout", f"point {i} must be [x, y]", 2)
-            _check(len(q) == 2 and all(_finite(v) for v in q), "takeoff_layout",
-                   f"point {i} must be [x, y], got {_short(p)}")
+            _check(
+                len(q) == 2 and all(_finite(v) for v in q),
+                "takeoff_layout",
+                f"point {i} must be [x, y], got {_short(p)}",
+            )
             pts.append((float(q[0]), float(q[1])))
-        _check(len(pts) == self.n_agents, "takeoff_layout",
-               f"{len(pts)} points given for n_agents={self.n_agents}")
+        _check(
+            len(pts) == self.n_agents,
+            "takeoff_layout",
+            f"{len(pts)} points given for n_agents={self.n_agents}",
+        )
         object.__setattr__(self, "takeoff_layout", tuple(pts))
 
     def _normalise_target(self) -> None:
         t = self.target
         if t is None:
-            _check(self.mission != "find_target", "target",
-                   "find_target needs a target [x, y, z] or 'random'")
+            _check(
+                self.mission != "find_target",
+                "target",
+                "find_target needs a target [x, y, z] or 'random'",
+            )
             return
         if isinstance(t, str):
-            _check(t == "random", "target",
-                   f"{_short(t)}: allowed are [x, y, z], 'random' or null")
+            _check(t == "random", "target", f"{_short(t)}: allowed are [x, y, z], 'random' or null")
             return
         q = _seq(t, "target", "must be [x, y, z], 'random' or null", 3)
-        _check(len(q) == 3 and all(_finite(v) for v in q), "target",
-               f"must be [x, y, z], 'random' or null, got {_short(t)}")
+        _check(
+            len(q) == 3 and all(_finite(v) for v in q),
+            "target",
+            f"must be [x, y, z], 'random' or null, got {_short(t)}",
+        )
         W, H = self.zone
-        _check(0 < q[0] < W and 0 < q[1] < H and 0 <= q[2] <= self.physics.max_altitude,
-               "target", f"{q} lies outside the zone [0,{W}]x[0,{H}]x[0,max_altitude]")
+        _check(
+            0 < q[0] < W and 0 < q[1] < H and 0 <= q[2] <= self.physics.max_altitude,
+            "target",
+            f"{q} lies outside the zone [0,{W}]x[0,{H}]x[0,max_altitude]",
+        )
         object.__setattr__(self, "target", (float(q[0]), float(q[1]), float(q[2])))
 
     # ---- construction from plain dicts (YAML, overrides) ------------------------------------
@@ -463,11 +564,17 @@ class ScenarioConfig:
         _check(isinstance(d, Mapping), "scenario", f"must be a mapping, got {type(d).__name__}")
         allowed = cls.allowed_keys()
         unknown = [k for k in d if not (isinstance(k, str) and k in allowed)]
-        _check(not unknown, "scenario",
-               f"unknown keys {_short(unknown, 300)}; allowed keys: {list(allowed)}")
+        _check(
+            not unknown,
+            "scenario",
+            f"unknown keys {_short(unknown, 300)}; allowed keys: {list(allowed)}",
+        )
         no_default = dataclasses.MISSING
-        required = [f.name for f in dataclasses.fields(cls)
-                    if f.default is no_default and f.default_factory is no_default]
+        required = [
+            f.name
+            for f in dataclasses.fields(cls)
+            if f.default is no_default and f.default_factory is no_default
+        ]
         missing = [k for k in required if k not in d]
         _check(not missing, "scenario", f"missing required keys {missing}")
         scen_names = {f.name for f in dataclasses.fields(cls)} - {"physics"}
@@ -480,19 +587,27 @@ class ScenarioConfig:
             _check(isinstance(phys["camera"], Mapping), "camera", "must be a mapping")
             cam = dict(phys["camera"])
             for k, v in cam.items():  # before CameraModel converts them: no raw OverflowError
-                _check(not (isinstance(v, int) and abs(v) > 2**1000), f"camera.{k}",
-                       f"must be a number in a float's range, got {_short(v)}")
+                _check(
+                    not (isinstance(v, int) and abs(v) > 2**1000),
+                    f"camera.{k}",
+                    f"must be a number in a float's range, got {_short(v)}",
+                )
             for k in ("hfov_deg", "vfov_deg"):
                 if k in cam:
-                    _check(_finite(cam[k]), f"camera.{k}", f"must be a number, got {_short(cam[k])}")
+                    _check(
+                        _finite(cam[k]), f"camera.{k}", f"must be a number, got {_short(cam[k])}"
+                    )
                     cam[k.replace("_deg", "_rad")] = math.radians(cam.pop(k))
             phys["camera"] = _build(CameraModel, cam, "camera.")
         scen = {k: v for k, v in d.items() if k in scen_names}
         # Lists from YAML (zone, obstacles, takeoff_layout, target) are normalised to tuples,
         # with their shape checked, by ScenarioConfig.__post_init__.
         if "faults" in scen:
-            _check(isinstance(scen["faults"], (list, tuple)), "faults",
-                   f"must be a list, got {_short(scen['faults'])}")
+            _check(
+                isinstance(scen["faults"], (list, tuple)),
+                "faults",
+                f"must be a list, got {_short(scen['faults'])}",
+            )
             scen["faults"] = tuple(scen["faults"])
         return cls(**scen, physics=_build(EnvConfig, phys, ""))
 
@@ -509,7 +624,10 @@ class ScenarioConfig:
             return self
         d = self.to_dict()
         unknown = [k for k in overrides if k not in d]
-        _check(not unknown, "overrides",
-               f"unknown keys {_short(unknown, 300)}; allowed keys: {list(self.allowed_keys())}")
+        _check(
+            not unknown,
+            "overrides",
+            f"unknown keys {_short(unknown, 300)}; allowed keys: {list(self.allowed_keys())}",
+        )
         d.update(overrides)
         return ScenarioConfig.from_dict(d)

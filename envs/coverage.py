@@ -36,7 +36,9 @@ def grid_shape(zone_size: tuple[float, float], cell_size: float) -> tuple[int, i
     return math.ceil(h / cell_size - 1e-9), math.ceil(w / cell_size - 1e-9)
 
 
-def free_cells(zone_size: tuple[float, float], obstacles: np.ndarray, cell_size: float) -> np.ndarray:
+def free_cells(
+    zone_size: tuple[float, float], obstacles: np.ndarray, cell_size: float
+) -> np.ndarray:
     """``(ny, nx)`` bool: True where the cell centre lies outside every obstacle circle."""
     ny, nx = grid_shape(zone_size, cell_size)
     free = np.ones((ny, nx), dtype=bool)
@@ -99,9 +101,17 @@ def _flat_offsets(stencil_key: tuple, stride: int) -> np.ndarray:
     return off
 
 
-def snap_poses(pos: np.ndarray, yaw: np.ndarray, q: int, cell_size: float, n_yaw: int,
-               sub_max: np.ndarray, sub_weights: np.ndarray, cell_weights: np.ndarray,
-               origin: int | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def snap_poses(
+    pos: np.ndarray,
+    yaw: np.ndarray,
+    q: int,
+    cell_size: float,
+    n_yaw: int,
+    sub_max: np.ndarray,
+    sub_weights: np.ndarray,
+    cell_weights: np.ndarray,
+    origin: int | np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Snap poses to stencil variants (see `CoverageGrid.snap`): ``(sub-cell index (n, 2),
     yaw_bin (n,), variant (n,), base flat index (n,))``. ``sub_max``: the largest sub-cell
     index per axis (``(2,)`` or one row per pose); ``sub_weights``: ``(1, q)``;
@@ -163,7 +173,9 @@ class CoverageGrid:
         self._done_flat = self._done.reshape(-1)
         self.n_seen = 0
         yaw_bins = 2.0 * np.pi * np.arange(self.n_yaw) / self.n_yaw
-        angles = yaw_bins[:, None] + (self.ray_start + self.ray_step * np.arange(self.n_rays))[None, :]
+        angles = (
+            yaw_bins[:, None] + (self.ray_start + self.ray_step * np.arange(self.n_rays))[None, :]
+        )
         self.ray_dx = np.cos(angles)  # (n_yaw, J) camera ray directions per heading bin
         self.ray_dy = np.sin(angles)
         self.yaw_bins = yaw_bins
@@ -186,13 +198,24 @@ class CoverageGrid:
         np.copyto(self._done, self._done_init)
         self.n_seen = 0
 
-    def snap(self, pos: np.ndarray, yaw: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def snap(
+        self, pos: np.ndarray, yaw: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Snap poses to stencil variants: ``(sub-cell index (n, 2), yaw_bin (n,), variant, base flat index)``.
 
         A position outside the zone snaps to the nearest sub-cell inside it.
         """
-        return snap_poses(pos, yaw, self.q, self.cell_size, self.n_yaw, self._sub_max,
-                          self._sub_weights, self._cell_weights, self._pad * (self._stride + 1))
+        return snap_poses(
+            pos,
+            yaw,
+            self.q,
+            self.cell_size,
+            self.n_yaw,
+            self._sub_max,
+            self._sub_weights,
+            self._cell_weights,
+            self._pad * (self._stride + 1),
+        )
 
     def update(self, pos: np.ndarray, yaw: np.ndarray, occlusion: Occlusion | None = None) -> int:
         """Mark the free cells seen from ``pos`` ``(n, 2)`` / ``yaw`` ``(n,)`` (active drones only).
@@ -212,7 +235,11 @@ class CoverageGrid:
         if not np.logical_or.reduce(fresh, axis=None):
             return 0  # every cell in view is already seen (or blocked): no need to cast rays
         # Rays start at the snapped point the stencil was computed from.
-        occ = occlusion((sub + 0.5) * (self.cell_size / self.q), yb) if occlusion is not None else None
+        occ = (
+            occlusion((sub + 0.5) * (self.cell_size / self.q), yb)
+            if occlusion is not None
+            else None
+        )
         if occ is not None:
             rows, free_len = occ
             if rows is None:

@@ -25,16 +25,16 @@ from scipy import ndimage
 if TYPE_CHECKING:
     from swarmzoo.envs.config import ScenarioConfig
 
-PASS_MARGIN_M = 0.3          # spare clearance on each side of a drone squeezing through a gap
-TAKEOFF_SPACING_M = 1.2      # distance between neighbouring takeoff points
-TAKEOFF_WALL_M = 1.0         # first takeoff row / column distance from the wall
-TAKEOFF_CLEAR_M = 1.5        # obstacle centre <-> takeoff point
-TARGET_CLEAR_M = 1.2         # obstacle centre <-> target (surface ~1 m away)
-TARGET_WALL_M = 1.0          # random target distance from walls
-TARGET_TAKEOFF_M = 4.0       # random target distance from takeoff points: beyond the camera's
-                             # ~3.05 m range, so no drone sees it from its takeoff point
-GRID_RES_M = 0.1             # resolution of the reachability grid
-MAX_TRIES = 60               # layout redraws per reset (bounded: reset never hangs)
+PASS_MARGIN_M = 0.3  # spare clearance on each side of a drone squeezing through a gap
+TAKEOFF_SPACING_M = 1.2  # distance between neighbouring takeoff points
+TAKEOFF_WALL_M = 1.0  # first takeoff row / column distance from the wall
+TAKEOFF_CLEAR_M = 1.5  # obstacle centre <-> takeoff point
+TARGET_CLEAR_M = 1.2  # obstacle centre <-> target (surface ~1 m away)
+TARGET_WALL_M = 1.0  # random target distance from walls
+TARGET_TAKEOFF_M = 4.0  # random target distance from takeoff points: beyond the camera's
+# ~3.05 m range, so no drone sees it from its takeoff point
+GRID_RES_M = 0.1  # resolution of the reachability grid
+MAX_TRIES = 60  # layout redraws per reset (bounded: reset never hangs)
 
 
 @dataclass(frozen=True)
@@ -65,7 +65,8 @@ def takeoff_points(layout: str | tuple, n: int, zone: tuple[float, float]) -> np
         if W / per_row < TAKEOFF_SPACING_M - 1e-9 or y_last > H / 2:
             raise ValueError(
                 f"n_agents: {n} drones do not fit in an 'edge' takeoff layout of a {W} x {H} m "
-                f"zone (rows of {per_row}, {TAKEOFF_SPACING_M} m apart, in the lower half)")
+                f"zone (rows of {per_row}, {TAKEOFF_SPACING_M} m apart, in the lower half)"
+            )
         pts = []
         for r in range(rows):
             k = min(per_row, n - r * per_row)
@@ -78,11 +79,18 @@ def takeoff_points(layout: str | tuple, n: int, zone: tuple[float, float]) -> np
         span_x = TAKEOFF_WALL_M + (cols - 1) * TAKEOFF_SPACING_M
         span_y = TAKEOFF_WALL_M + (rows - 1) * TAKEOFF_SPACING_M
         if span_x > W - TAKEOFF_WALL_M or span_y > H - TAKEOFF_WALL_M:
-            raise ValueError(f"n_agents: {n} drones do not fit in a 'clustered' takeoff layout "
-                             f"of a {W} x {H} m zone")
+            raise ValueError(
+                f"n_agents: {n} drones do not fit in a 'clustered' takeoff layout "
+                f"of a {W} x {H} m zone"
+            )
         i = np.arange(n)
-        return np.stack([TAKEOFF_WALL_M + (i % cols) * TAKEOFF_SPACING_M,
-                         TAKEOFF_WALL_M + (i // cols) * TAKEOFF_SPACING_M], axis=1).astype(float)
+        return np.stack(
+            [
+                TAKEOFF_WALL_M + (i % cols) * TAKEOFF_SPACING_M,
+                TAKEOFF_WALL_M + (i // cols) * TAKEOFF_SPACING_M,
+            ],
+            axis=1,
+        ).astype(float)
     raise ValueError(f"takeoff_layout: {layout!r} is not 'edge', 'clustered' or a list of [x, y]")
 
 
@@ -92,8 +100,9 @@ def obstacle_spacing(obstacle_radius: float, drone_radius: float) -> tuple[float
     return 2.0 * obstacle_radius + gap, obstacle_radius + gap
 
 
-def reachable(zone: tuple[float, float], obstacles: np.ndarray, drone_radius: float,
-              points: np.ndarray) -> bool:
+def reachable(
+    zone: tuple[float, float], obstacles: np.ndarray, drone_radius: float, points: np.ndarray
+) -> bool:
     """True when the drone-centre free space is one 4-connected component holding ``points``."""
     W, H = zone
     nx, ny = math.ceil(W / GRID_RES_M), math.ceil(H / GRID_RES_M)
@@ -119,8 +128,14 @@ def reachable(zone: tuple[float, float], obstacles: np.ndarray, drone_radius: fl
     return bool(free[iy, ix].all())
 
 
-def draw_obstacles(rng: np.random.Generator, n: int, zone: tuple[float, float], radius: float,
-                   drone_radius: float, keep_clear: list[tuple[np.ndarray, float]]) -> np.ndarray:
+def draw_obstacles(
+    rng: np.random.Generator,
+    n: int,
+    zone: tuple[float, float],
+    radius: float,
+    drone_radius: float,
+    keep_clear: list[tuple[np.ndarray, float]],
+) -> np.ndarray:
     """``n`` obstacle rows ``(x, y, r)`` by rejection sampling under the spacing rules.
 
     ``keep_clear`` lists ``(points (P,2), min centre distance)``. Raises ValueError naming
@@ -131,8 +146,10 @@ def draw_obstacles(rng: np.random.Generator, n: int, zone: tuple[float, float], 
     if n == 0:
         return np.zeros((0, 3))
     if W - 2 * wall <= 0 or H - 2 * wall <= 0:
-        raise ValueError(f"n_obstacles: a {W} x {H} m zone has no room for obstacles "
-                         f"({wall:.2f} m from the walls)")
+        raise ValueError(
+            f"n_obstacles: a {W} x {H} m zone has no room for obstacles "
+            f"({wall:.2f} m from the walls)"
+        )
     placed = np.empty((n, 2))
     k = 0
     budget = 200 * n + 1000
@@ -150,7 +167,7 @@ def draw_obstacles(rng: np.random.Generator, n: int, zone: tuple[float, float], 
             # test, pair by pair, as the sequential loop below, so the same layout results.
             far = np.ones(len(cand), dtype=bool)
             for j0 in range(0, k, 2048):
-                d2 = ((placed[j0:min(k, j0 + 2048)][None, :, :] - cand[:, None, :]) ** 2).sum(-1)
+                d2 = ((placed[j0 : min(k, j0 + 2048)][None, :, :] - cand[:, None, :]) ** 2).sum(-1)
                 far &= ~(d2 < spacing * spacing).any(axis=1)
             cand = cand[far]
         k0 = k
@@ -162,21 +179,25 @@ def draw_obstacles(rng: np.random.Generator, n: int, zone: tuple[float, float], 
             if k == n:
                 break
     if k < n:
-        raise ValueError(f"n_obstacles: could only place {k} of {n} obstacles in a {W} x {H} m "
-                         f"zone with {spacing:.2f} m spacing; lower n_obstacles or enlarge zone")
+        raise ValueError(
+            f"n_obstacles: could only place {k} of {n} obstacles in a {W} x {H} m "
+            f"zone with {spacing:.2f} m spacing; lower n_obstacles or enlarge zone"
+        )
     return np.column_stack([placed, np.full(n, radius)])
 
 
-def draw_target(rng: np.random.Generator, zone: tuple[float, float], takeoff: np.ndarray,
-                altitude: float) -> np.ndarray:
+def draw_target(
+    rng: np.random.Generator, zone: tuple[float, float], takeoff: np.ndarray, altitude: float
+) -> np.ndarray:
     """A random target position away from the walls and the takeoff points."""
     W, H = zone
     for _ in range(1000):
         p = rng.uniform((TARGET_WALL_M, TARGET_WALL_M), (W - TARGET_WALL_M, H - TARGET_WALL_M))
-        if (((takeoff - p) ** 2).sum(1) >= TARGET_TAKEOFF_M ** 2).all():
+        if (((takeoff - p) ** 2).sum(1) >= TARGET_TAKEOFF_M**2).all():
             return np.array([p[0], p[1], altitude])
-    raise ValueError(f"target: no free spot {TARGET_TAKEOFF_M} m from every takeoff point in "
-                     f"a {W} x {H} m zone")
+    raise ValueError(
+        f"target: no free spot {TARGET_TAKEOFF_M} m from every takeoff point in a {W} x {H} m zone"
+    )
 
 
 def generate(cfg: ScenarioConfig, rng: np.random.Generator) -> Layout:
@@ -206,8 +227,10 @@ def generate(cfg: ScenarioConfig, rng: np.random.Generator) -> Layout:
         obstacles = draw_obstacles(rng, n_obs, zone, cfg.obstacle_radius, dr, clear)
         if reachable(zone, obstacles, dr, takeoff):
             return Layout(zone, takeoff, obstacles, target)
-    raise ValueError(f"n_obstacles: no layout with connected free space found in {MAX_TRIES} "
-                     f"tries for {n_obs} obstacles in {zone}")
+    raise ValueError(
+        f"n_obstacles: no layout with connected free space found in {MAX_TRIES} "
+        f"tries for {n_obs} obstacles in {zone}"
+    )
 
 
 def validate_static_geometry(cfg: ScenarioConfig) -> None:
@@ -221,14 +244,19 @@ def validate_static_geometry(cfg: ScenarioConfig) -> None:
     tk = takeoff_points(cfg.takeoff_layout, cfg.n_agents, zone)
     if not isinstance(cfg.takeoff_layout, str):
         if ((tk < dr) | (tk > np.array([W, H]) - dr)).any():
-            raise ValueError(f"takeoff_layout: every point must be at least drone_radius={dr} m "
-                             f"inside the {W} x {H} m zone")
+            raise ValueError(
+                f"takeoff_layout: every point must be at least drone_radius={dr} m "
+                f"inside the {W} x {H} m zone"
+            )
         d = np.sqrt(((tk[:, None] - tk[None]) ** 2).sum(-1)) + np.eye(len(tk)) * 1e9
         if (d < 2 * dr).any():
-            raise ValueError(f"takeoff_layout: takeoff points closer than 2 * drone_radius = "
-                             f"{2 * dr} m overlap")
-    if isinstance(cfg.target, tuple) and (
-            ((tk - np.asarray(cfg.target[:2])) ** 2).sum(1) < dr * dr).any():
+            raise ValueError(
+                f"takeoff_layout: takeoff points closer than 2 * drone_radius = {2 * dr} m overlap"
+            )
+    if (
+        isinstance(cfg.target, tuple)
+        and (((tk - np.asarray(cfg.target[:2])) ** 2).sum(1) < dr * dr).any()
+    ):
         raise ValueError("target: lies on a takeoff point")
     if cfg.obstacles is not None:
         obs = np.asarray(cfg.obstacles, dtype=float).reshape(-1, 3)
@@ -238,14 +266,20 @@ def validate_static_geometry(cfg: ScenarioConfig) -> None:
             d = np.sqrt(((tk - (x, y)) ** 2).sum(1))
             if (d < r + dr + 0.1).any():
                 j = int(np.argmin(d))
-                raise ValueError(f"obstacles: row {i} ({x}, {y}, r={r}) is on takeoff point {j} "
-                                 f"{tuple(tk[j])}; keep centres >= r + drone_radius + 0.1 m away")
-            if isinstance(cfg.target, tuple) and math.hypot(x - cfg.target[0],
-                                                            y - cfg.target[1]) < r:
+                raise ValueError(
+                    f"obstacles: row {i} ({x}, {y}, r={r}) is on takeoff point {j} "
+                    f"{tuple(tk[j])}; keep centres >= r + drone_radius + 0.1 m away"
+                )
+            if (
+                isinstance(cfg.target, tuple)
+                and math.hypot(x - cfg.target[0], y - cfg.target[1]) < r
+            ):
                 raise ValueError(f"obstacles: row {i} contains the target {cfg.target}")
         if not reachable(zone, obs, dr, tk):
-            raise ValueError("obstacles: the layout splits the free space or blocks a takeoff "
-                             "point; a drone of drone_radius must be able to reach every cell")
+            raise ValueError(
+                "obstacles: the layout splits the free space or blocks a takeoff "
+                "point; a drone of drone_radius must be able to reach every cell"
+            )
     elif cfg.random is None and cfg.n_obstacles > 0:
         # Feasibility of the count: one seeded draw must succeed (raises naming n_obstacles).
         generate(cfg, np.random.default_rng(0))
@@ -271,5 +305,7 @@ def _check_random_feasible(cfg: ScenarioConfig, tk: np.ndarray) -> None:
         n = round(dhi * lo * lo / 100.0)
         draw_obstacles(rng, n, (lo, lo), cfg.obstacle_radius, cfg.physics.drone_radius, clear)
     except ValueError as exc:
-        raise ValueError(f"random: the smallest zone ({lo:g} x {lo:g} m) at the highest density "
-                         f"({dhi:g} per 100 m^2) cannot be drawn: {exc}") from None
+        raise ValueError(
+            f"random: the smallest zone ({lo:g} x {lo:g} m) at the highest density "
+            f"({dhi:g} per 100 m^2) cannot be drawn: {exc}"
+        ) from None

@@ -21,7 +21,9 @@ from scipy.spatial import cKDTree
 BRUTE_FORCE_MAX_CIRCLES = 48
 
 
-def dense_ray_hits(wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+def dense_ray_hits(
+    wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, dx: np.ndarray, dy: np.ndarray
+) -> np.ndarray:
     """Distance along each ray to the nearest circle it hits (``inf`` when none).
 
     Args:
@@ -110,8 +112,9 @@ def fan_pair_hits(
     return out
 
 
-def cone_rays(u: np.ndarray, half: np.ndarray, n_rays: int,
-              clip: bool) -> tuple[np.ndarray, np.ndarray] | None:
+def cone_rays(
+    u: np.ndarray, half: np.ndarray, n_rays: int, clip: bool
+) -> tuple[np.ndarray, np.ndarray] | None:
     """The rays inside each pair's cone: pair ``p`` spans ray positions ``u[p] +/- half[p]`` (in
     ray steps). Returns ``(rep, k)``: for every ray to solve, its pair and its ray index (not
     wrapped; ``clip`` keeps indices in ``[0, n_rays)`` for a fan that is not a full circle), or
@@ -170,11 +173,15 @@ class CircleIndex:
         may come within ``reach`` of it (centre within ``reach + max_r``), centre distance ``d``."""
         if self.tree is None:
             return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp), np.zeros(0)
-        sdm = drone_tree.sparse_distance_matrix(self.tree, reach + self.max_r + 1e-9, output_type="ndarray")
+        sdm = drone_tree.sparse_distance_matrix(
+            self.tree, reach + self.max_r + 1e-9, output_type="ndarray"
+        )
         return sdm["i"].astype(np.intp), sdm["j"].astype(np.intp), sdm["v"]
 
     def near(self, point: np.ndarray, reach: float) -> np.ndarray:
         """Indices of circles whose boundary may come within ``reach`` of one ``point``."""
         if self.tree is None:
             return np.zeros(0, dtype=np.intp)
-        return np.asarray(self.tree.query_ball_point(point, reach + self.max_r + 1e-9), dtype=np.intp)
+        return np.asarray(
+            self.tree.query_ball_point(point, reach + self.max_r + 1e-9), dtype=np.intp
+        )

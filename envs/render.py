@@ -28,13 +28,33 @@ FAILED = (130, 130, 130)
 HEADING = (20, 20, 20)
 LANDED_CORE = (255, 255, 255)
 _TAB10 = [
-    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
-    (140, 86, 75), (227, 119, 194), (23, 190, 207), (188, 189, 34), (0, 90, 60),
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (23, 190, 207),
+    (188, 189, 34),
+    (0, 90, 60),
 ]
 REQUIRED_KEYS = (
-    "zone_size", "obstacles", "positions", "yaws", "flight_states", "trajectories", "coverage",
-    "free_mask", "cell_size", "target", "target_found", "takeoff_points", "camera_hfov",
-    "camera_range", "drone_radius",
+    "zone_size",
+    "obstacles",
+    "positions",
+    "yaws",
+    "flight_states",
+    "trajectories",
+    "coverage",
+    "free_mask",
+    "cell_size",
+    "target",
+    "target_found",
+    "takeoff_points",
+    "camera_hfov",
+    "camera_range",
+    "drone_radius",
 )
 
 
@@ -67,7 +87,13 @@ class Canvas:
         c, r = self.to_px(np.asarray(xy))
         return min(int(r), self.height_px - 1), min(int(c), self.width_px - 1)
 
-    def put(self, cols: np.ndarray, rows: np.ndarray, color: tuple[int, int, int] | np.ndarray, width: int = 1) -> None:
+    def put(
+        self,
+        cols: np.ndarray,
+        rows: np.ndarray,
+        color: tuple[int, int, int] | np.ndarray,
+        width: int = 1,
+    ) -> None:
         """Set the pixels at continuous ``(cols, rows)``; ``width`` > 1 thickens them into squares."""
         ci = np.floor(cols).astype(np.intp)
         ri = np.floor(rows).astype(np.intp)
@@ -108,17 +134,25 @@ class Canvas:
         q = p0[rep] + t[:, None] * seg[rep]
         self.put(q[:, 0], q[:, 1], color, width)
 
-    def sector_outline(self, xy: np.ndarray, yaw: float, half_angle: float, radius_m: float, color: Any) -> None:
+    def sector_outline(
+        self, xy: np.ndarray, yaw: float, half_angle: float, radius_m: float, color: Any
+    ) -> None:
         """Outline of a circular sector (camera cone): two edges and the arc."""
         n_arc = max(8, int(radius_m * self.scale * 2.0 * half_angle / 4.0) + 2)  # ~4 px per chord
         a = yaw + np.linspace(-half_angle, half_angle, n_arc)
         arc = np.c_[xy[0] + radius_m * np.cos(a), xy[1] + radius_m * np.sin(a)]
         self.polyline(np.vstack(([xy], arc, [xy])), color)
 
-    def square_outline(self, xy: np.ndarray, half_m: float, color: Any, min_px: float = 3.0) -> None:
+    def square_outline(
+        self, xy: np.ndarray, half_m: float, color: Any, min_px: float = 3.0
+    ) -> None:
         h = max(half_m, min_px / self.scale)
         x, y = xy
-        self.polyline(np.array([[x - h, y - h], [x + h, y - h], [x + h, y + h], [x - h, y + h]]), color, closed=True)
+        self.polyline(
+            np.array([[x - h, y - h], [x + h, y - h], [x + h, y + h], [x - h, y + h]]),
+            color,
+            closed=True,
+        )
 
 
 def _check(snapshot: dict, width_px: int) -> None:
@@ -126,7 +160,9 @@ def _check(snapshot: dict, width_px: int) -> None:
         raise TypeError(f"render_frame: snapshot must be a dict, got {type(snapshot).__name__}")
     missing = [k for k in REQUIRED_KEYS if k not in snapshot]
     if missing:
-        raise ValueError(f"render_frame: snapshot lacks keys {missing}; required: {list(REQUIRED_KEYS)}")
+        raise ValueError(
+            f"render_frame: snapshot lacks keys {missing}; required: {list(REQUIRED_KEYS)}"
+        )
     if not isinstance(width_px, (int, np.integer)) or width_px < 16:
         raise ValueError(f"render_frame: width_px must be an int >= 16, got {width_px!r}")
 
@@ -135,7 +171,12 @@ def render_frame(snapshot: dict, width_px: int = 600) -> np.ndarray:
     """Draw ``env.unwrapped.snapshot()`` as a ``(H, width_px, 3)`` uint8 image, H from the zone aspect."""
     _check(snapshot, width_px)
     cv = Canvas(snapshot["zone_size"], int(width_px))
-    _draw_grid(cv, np.asarray(snapshot["coverage"], bool), np.asarray(snapshot["free_mask"], bool), float(snapshot["cell_size"]))
+    _draw_grid(
+        cv,
+        np.asarray(snapshot["coverage"], bool),
+        np.asarray(snapshot["free_mask"], bool),
+        float(snapshot["cell_size"]),
+    )
     pos = np.asarray(snapshot["positions"], dtype=np.float64).reshape(-1, 3)
     yaws = np.asarray(snapshot["yaws"], dtype=np.float64).reshape(-1)
     states = list(snapshot["flight_states"])
@@ -147,7 +188,11 @@ def render_frame(snapshot: dict, width_px: int = 600) -> np.ndarray:
         cv.square_outline(p, 0.15, colors[i] if i < len(colors) else BORDER)
     for x, y, r in np.asarray(snapshot["obstacles"], dtype=np.float64).reshape(-1, 3):
         cv.disc(np.array([x, y]), r, OBSTACLE, min_px=1.5)
-    hfov, rng_m, rad = float(snapshot["camera_hfov"]), float(snapshot["camera_range"]), float(snapshot["drone_radius"])
+    hfov, rng_m, rad = (
+        float(snapshot["camera_hfov"]),
+        float(snapshot["camera_range"]),
+        float(snapshot["drone_radius"]),
+    )
     for i in range(len(pos)):
         if states[i] in ("flying", "landed"):
             cv.sector_outline(pos[i, :2], yaws[i], hfov / 2.0, rng_m, colors[i])
@@ -176,7 +221,9 @@ def _draw_grid(cv: Canvas, coverage: np.ndarray, free: np.ndarray, cell: float) 
     cv.img[...] = palette[state[iy[:, None], ix[None, :]]]
 
 
-def _draw_drone(cv: Canvas, xy: np.ndarray, yaw: float, radius: float, color: np.ndarray, state: str) -> None:
+def _draw_drone(
+    cv: Canvas, xy: np.ndarray, yaw: float, radius: float, color: np.ndarray, state: str
+) -> None:
     r = max(radius, 3.0 / cv.scale)
     if state in ("flying", "landed"):
         tip = xy + 2.0 * r * np.array([math.cos(yaw), math.sin(yaw)])

@@ -18,8 +18,9 @@ def _pygame() -> Any:
     try:
         import pygame
     except ImportError as e:
-        raise ImportError("render_mode='human' needs pygame; install it with: pip install "
-                          "'swarmzoo[human]'") from e
+        raise ImportError(
+            "render_mode='human' needs pygame; install it with: pip install 'swarmzoo[human]'"
+        ) from e
     return pygame
 
 
@@ -44,8 +45,10 @@ class RenderWindow:
         """Draw ``frame`` into the window (opening or resizing it to the frame's size)."""
         frame = np.asarray(frame)
         if frame.ndim != 3 or frame.shape[2] != 3 or frame.dtype != np.uint8:
-            raise ValueError(f"frame: expected an (H, W, 3) uint8 image, got shape "
-                             f"{frame.shape} dtype {frame.dtype}")
+            raise ValueError(
+                f"frame: expected an (H, W, 3) uint8 image, got shape "
+                f"{frame.shape} dtype {frame.dtype}"
+            )
         pg = self._pg
         h, w = frame.shape[:2]
         if self._screen is None or self._screen.get_size() != (w, h):

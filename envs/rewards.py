@@ -47,8 +47,9 @@ from swarmzoo.envs.batch_world import CRASHED, FAILED, FLYING, LANDED, BatchWorl
 from swarmzoo.envs.config import RewardWeights
 
 
-def goal_met(mission: str, target_found: np.ndarray, coverage: np.ndarray,
-             coverage_goal: float) -> np.ndarray:
+def goal_met(
+    mission: str, target_found: np.ndarray, coverage: np.ndarray, coverage_goal: float
+) -> np.ndarray:
     """``(B,)``: Find Target: target found; Explore: coverage goal reached."""
     return target_found.copy() if mission == "find_target" else coverage >= coverage_goal
 
@@ -67,8 +68,9 @@ def at_home(pos: np.ndarray, takeoff: np.ndarray, home_radius: float) -> np.ndar
     return np.hypot(d[..., 0], d[..., 1]) <= home_radius
 
 
-def success(world: BatchWorld, mission: str, mode_2d: bool, takeoff: np.ndarray,
-            home_radius: float) -> np.ndarray:
+def success(
+    world: BatchWorld, mission: str, mode_2d: bool, takeoff: np.ndarray, home_radius: float
+) -> np.ndarray:
     """``(B,)``: no drone crashed, and every drone not failed by a fault parked (at home for
     Find Target). Call for the worlds whose goal is met (``takeoff``: ``(B, n, 2)``)."""
     if not mode_2d and not np.count_nonzero(world.n_landed):
@@ -86,10 +88,16 @@ def success(world: BatchWorld, mission: str, mode_2d: bool, takeoff: np.ndarray,
     return out
 
 
-def step_rewards(w: RewardWeights, new_coverage_frac: np.ndarray, first_detection: np.ndarray,
-                 success: np.ndarray, collisions: np.ndarray | None,
-                 crashed: np.ndarray | None, landed_goal: np.ndarray | None,
-                 shape: tuple[int, int]) -> np.ndarray:
+def step_rewards(
+    w: RewardWeights,
+    new_coverage_frac: np.ndarray,
+    first_detection: np.ndarray,
+    success: np.ndarray,
+    collisions: np.ndarray | None,
+    crashed: np.ndarray | None,
+    landed_goal: np.ndarray | None,
+    shape: tuple[int, int],
+) -> np.ndarray:
     """``(B, n)`` rewards for all drones of every world (the env keeps the entries of the
     agents that acted). ``None`` event arrays mean no such event this step."""
     team = w.coverage * new_coverage_frac

@@ -46,13 +46,18 @@ def _check_events(text: str) -> None:
         if isinstance(ev, yaml.AliasEvent) or getattr(ev, "anchor", None) is not None:
             kind = "alias *" if isinstance(ev, yaml.AliasEvent) else "anchor &"
             raise yaml.composer.ComposerError(
-                None, None, f"{kind}{str(ev.anchor)[:40]} refused: scenario files may not use "
-                "anchors or aliases", ev.start_mark)
+                None,
+                None,
+                f"{kind}{str(ev.anchor)[:40]} refused: scenario files may not use "
+                "anchors or aliases",
+                ev.start_mark,
+            )
         if isinstance(ev, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
             depth += 1
             if depth > MAX_DEPTH:
                 raise yaml.composer.ComposerError(
-                    None, None, f"nested deeper than {MAX_DEPTH} levels", ev.start_mark)
+                    None, None, f"nested deeper than {MAX_DEPTH} levels", ev.start_mark
+                )
         elif isinstance(ev, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
             depth -= 1
 
@@ -66,8 +71,11 @@ class _StrictLoader(_BASE_LOADER):
         digits = sum(c.isalnum() for c in str(node.value))
         if digits > MAX_INT_DIGITS:
             raise yaml.constructor.ConstructorError(
-                None, None, f"integer of {digits} digits refused (at most {MAX_INT_DIGITS})",
-                node.start_mark)
+                None,
+                None,
+                f"integer of {digits} digits refused (at most {MAX_INT_DIGITS})",
+                node.start_mark,
+            )
         return super().construct_yaml_int(node)
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
@@ -78,11 +86,15 @@ class _StrictLoader(_BASE_LOADER):
             key = self.construct_object(key_node, deep=deep)
             if not isinstance(key, str):
                 raise yaml.constructor.ConstructorError(
-                    None, None, f"mapping keys must be strings, got {short(key, 60)} "
-                    f"({type(key).__name__})", key_node.start_mark)
+                    None,
+                    None,
+                    f"mapping keys must be strings, got {short(key, 60)} ({type(key).__name__})",
+                    key_node.start_mark,
+                )
             if key in seen:
                 raise yaml.constructor.ConstructorError(
-                    None, None, f"duplicate key {short(key, 60)}", key_node.start_mark)
+                    None, None, f"duplicate key {short(key, 60)}", key_node.start_mark
+                )
             seen.add(key)
         return super().construct_mapping(node, deep=deep)
 
@@ -93,8 +105,10 @@ _StrictLoader.add_constructor("tag:yaml.org,2002:int", _StrictLoader.construct_y
 def _decode(raw: bytes, p: Path) -> str:
     """UTF-8 (optional BOM) or BOM-marked UTF-16; anything else a ValueError naming ``p``."""
     if raw.startswith((b"\xff\xfe\x00\x00", b"\x00\x00\xfe\xff")):
-        raise ValueError(f"scenario file {p}: UTF-32 text is not supported; allowed encodings: "
-                         "UTF-8, or UTF-16 with a byte-order mark")
+        raise ValueError(
+            f"scenario file {p}: UTF-32 text is not supported; allowed encodings: "
+            "UTF-8, or UTF-16 with a byte-order mark"
+        )
     if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
         enc = "utf-16"
     else:
@@ -102,9 +116,11 @@ def _decode(raw: bytes, p: Path) -> str:
     try:
         return raw.decode(enc)
     except UnicodeDecodeError as exc:
-        raise ValueError(f"scenario file {p}: not valid {enc.replace('-sig', '')} text (byte "
-                         f"{exc.start}: {exc.reason}); allowed encodings: UTF-8, or UTF-16 with a "
-                         "byte-order mark") from None
+        raise ValueError(
+            f"scenario file {p}: not valid {enc.replace('-sig', '')} text (byte "
+            f"{exc.start}: {exc.reason}); allowed encodings: UTF-8, or UTF-16 with a "
+            "byte-order mark"
+        ) from None
 
 
 def _exists(p: Path) -> bool:
@@ -152,11 +168,13 @@ def read_scenario_file(path: str | os.PathLike) -> ScenarioConfig:
         raise ValueError(f"scenario file {p}: not valid YAML: {clip(str(e), 400)}") from None
     except (RecursionError, MemoryError, OverflowError, ValueError, TypeError) as e:
         # Backstop: the loader's own limits should make these unreachable.
-        raise ValueError(f"scenario file {p}: not accepted ({type(e).__name__}: "
-                         f"{clip(str(e), 200)})") from None
+        raise ValueError(
+            f"scenario file {p}: not accepted ({type(e).__name__}: {clip(str(e), 200)})"
+        ) from None
     if not isinstance(data, dict):
-        raise ValueError(f"scenario file {p}: top level must be a mapping of keys, got "  # noqa: TRY004
-                         f"{type(data).__name__}")
+        raise ValueError(  # noqa: TRY004 - bad file content, not a bad argument type
+            f"scenario file {p}: top level must be a mapping of keys, got {type(data).__name__}"
+        )
     data.setdefault("id", p.stem)
     try:
         return ScenarioConfig.from_dict(data)
@@ -169,8 +187,9 @@ def _load_registered(scenario_id: str) -> ScenarioConfig:
     return read_scenario_file(_index()[scenario_id])
 
 
-def load_scenario(id_or_path: str | os.PathLike | ScenarioConfig = "explore_20x30",
-                  **overrides: Any) -> ScenarioConfig:
+def load_scenario(
+    id_or_path: str | os.PathLike | ScenarioConfig = "explore_20x30", **overrides: Any
+) -> ScenarioConfig:
     """A registered scenario by id, a YAML file by path, or a `ScenarioConfig`, with overrides.
 
     Overrides are flat keys of `ScenarioConfig` / `EnvConfig` (``n_agents=3``,
@@ -186,6 +205,8 @@ def load_scenario(id_or_path: str | os.PathLike | ScenarioConfig = "explore_20x3
             raise ValueError(f"scenario: file {short(str(id_or_path))} does not exist")
         cfg = read_scenario_file(p)
     else:
-        raise ValueError(f"scenario: unknown id {short(id_or_path)}; registered ids: "
-                         f"{list_scenarios()} (or give a path to a .yaml file)")
+        raise ValueError(
+            f"scenario: unknown id {short(id_or_path)}; registered ids: "
+            f"{list_scenarios()} (or give a path to a .yaml file)"
+        )
     return cfg.with_overrides(**overrides)

@@ -26,8 +26,9 @@ POLICY_SPAWN_KEY = 0x706F6C696379
 
 def policy_seed(episode_seed: int) -> int:
     """The seed a policy gets for the episode seeded ``episode_seed`` (an int >= 0)."""
-    if isinstance(episode_seed, (bool, np.bool_)) or not isinstance(episode_seed,
-                                                                    (int, np.integer)):
+    if isinstance(episode_seed, (bool, np.bool_)) or not isinstance(
+        episode_seed, (int, np.integer)
+    ):
         raise TypeError(f"episode_seed must be an int, got {type(episode_seed).__name__}")
     if episode_seed < 0:
         raise ValueError(f"episode_seed must be >= 0, got {episode_seed}")

@@ -93,7 +93,9 @@ class SensorSuite:
         # The camera's recognition range (derived from the marker size in CameraModel, see
         # camera.detection_range) is also how far the coverage map counts ground as seen.
         self.detection_range = self._camera.range
-        self._grid = CoverageGrid((w, h), obstacles, camera.hfov_rad, self.detection_range, cell_size)
+        self._grid = CoverageGrid(
+            (w, h), obstacles, camera.hfov_rad, self.detection_range, cell_size
+        )
         self.cell_size = self._grid.cell_size
         self.free_mask = self._grid.free_mask
         # cc = D**2 - r**2 <= R**2 + 2 R r_max  <=>  D - r <= R for every r <= r_max (conservative)
@@ -180,15 +182,25 @@ class SensorSuite:
             keep = active[pi]
             pi, pj = local[pi[keep]], pj[keep]
 
-            def occlusion(origins: np.ndarray, yb: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+            def occlusion(
+                origins: np.ndarray, yb: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray] | None:
                 if len(pi) == 0:
                     return None
                 c = self._circles
                 wx = c.x[pj] - origins[pi, 0]
                 wy = c.y[pj] - origins[pi, 1]
                 free_len = fan_pair_hits(
-                    len(origins), pi, wx, wy, c.r2[pj], grid.yaw_bins[yb],
-                    grid.ray_start, grid.ray_step, grid.n_rays, wrap=False,
+                    len(origins),
+                    pi,
+                    wx,
+                    wy,
+                    c.r2[pj],
+                    grid.yaw_bins[yb],
+                    grid.ray_start,
+                    grid.ray_step,
+                    grid.n_rays,
+                    wrap=False,
                 )
                 rows = np.unique(pi)
                 return rows, free_len[rows]
@@ -214,7 +226,9 @@ class SensorSuite:
         np.minimum(ranges, self.lidar_range, out=ranges)
         return ranges
 
-    def _lidar_dense(self, pos: np.ndarray, active: np.ndarray, dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
+    def _lidar_dense(
+        self, pos: np.ndarray, active: np.ndarray, dx: np.ndarray, dy: np.ndarray
+    ) -> np.ndarray:
         """Every ray against every obstacle and every other active drone."""
         n = len(pos)
         buf = self._dense_bufs.get(n)
@@ -223,7 +237,9 @@ class SensorSuite:
         cx, cy, r2, slots, m = buf
         cx[m:] = pos[:, 0]
         cy[m:] = pos[:, 1]
-        np.copyto(r2[m:], np.where(active, self.drone_radius * self.drone_radius, -np.inf))  # inactive: never hit
+        np.copyto(
+            r2[m:], np.where(active, self.drone_radius * self.drone_radius, -np.inf)
+        )  # inactive: never hit
         wx = cx[:, None] - pos[:, 0]
         wy = cy[:, None] - pos[:, 1]
         cc = wx * wx
@@ -242,7 +258,9 @@ class SensorSuite:
         cx = np.concatenate((c.x, np.zeros(n)))
         cy = np.concatenate((c.y, np.zeros(n)))
         r2 = np.concatenate((c.r2, np.zeros(n)))
-        slots = (c.n + np.arange(n)) * n + np.arange(n)  # flat index of (row M + j, column j): drone j itself
+        slots = (c.n + np.arange(n)) * n + np.arange(
+            n
+        )  # flat index of (row M + j, column j): drone j itself
         return cx, cy, r2, slots, c.n
 
     def _lidar_pairs(self, pos: np.ndarray, yaw: np.ndarray, active: np.ndarray) -> np.ndarray:
@@ -264,8 +282,13 @@ class SensorSuite:
 
     # --- camera ---------------------------------------------------------------------------
     def target_visible(
-        self, pos3: np.ndarray, yaw: np.ndarray, target3: np.ndarray | None, active: np.ndarray,
-        rng: np.random.Generator | None = None, facing_rad: float | None = None,
+        self,
+        pos3: np.ndarray,
+        yaw: np.ndarray,
+        target3: np.ndarray | None,
+        active: np.ndarray,
+        rng: np.random.Generator | None = None,
+        facing_rad: float | None = None,
     ) -> np.ndarray:
         """``(N,)`` bool: the active drone's camera detects the target (range, FOV, line of
         sight; with the camera's options also viewing angle and detection probability).
@@ -275,20 +298,33 @@ class SensorSuite:
         ``marker_facing_deg`` for this target. The defaults reproduce the v1 sensor exactly.
         """
         return self._camera.visible(
-            np.asarray(pos3, dtype=np.float64), np.asarray(yaw, dtype=np.float64), target3,
-            np.asarray(active, dtype=bool), rng, facing_rad,
+            np.asarray(pos3, dtype=np.float64),
+            np.asarray(yaw, dtype=np.float64),
+            target3,
+            np.asarray(active, dtype=bool),
+            rng,
+            facing_rad,
         )
 
     def target_observation(
-        self, pos3: np.ndarray, yaw: np.ndarray, target3: np.ndarray | None, active: np.ndarray,
-        rng: np.random.Generator | None = None, facing_rad: float | None = None,
+        self,
+        pos3: np.ndarray,
+        yaw: np.ndarray,
+        target3: np.ndarray | None,
+        active: np.ndarray,
+        rng: np.random.Generator | None = None,
+        facing_rad: float | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """``(visible (N,), offset (N, 3))``: `target_visible` plus the target's offset from each
         drone as its camera reports it (zeros where not visible; noisy with
         ``camera.position_noise_px``), for the observation's ``target`` field."""
         return self._camera.observe(
-            np.asarray(pos3, dtype=np.float64), np.asarray(yaw, dtype=np.float64), target3,
-            np.asarray(active, dtype=bool), rng, facing_rad,
+            np.asarray(pos3, dtype=np.float64),
+            np.asarray(yaw, dtype=np.float64),
+            target3,
+            np.asarray(active, dtype=bool),
+            rng,
+            facing_rad,
         )
 
     @property

@@ -56,9 +56,16 @@ class StepResult:
 class SwarmCore:
     """``B`` worlds of scenario ``cfg`` (a validated `ScenarioConfig`)."""
 
-    def __init__(self, cfg: ScenarioConfig, n_worlds: int, obs_low: np.ndarray,
-                 obs_high: np.ndarray, brief_camera: Any, obs_layout: Any,
-                 record_trajectories: bool = True) -> None:
+    def __init__(
+        self,
+        cfg: ScenarioConfig,
+        n_worlds: int,
+        obs_low: np.ndarray,
+        obs_high: np.ndarray,
+        brief_camera: Any,
+        obs_layout: Any,
+        record_trajectories: bool = True,
+    ) -> None:
         self.cfg, ph = cfg, cfg.physics
         self.B, self.n = B, n = int(n_worlds), cfg.n_agents
         self.world = BatchWorld(B, n, ph, cfg.cruise_altitude)
@@ -119,8 +126,11 @@ class SwarmCore:
         # A camera with a detection ramp or position noise draws from its own stream, spawned
         # here (after everything else, so the default, exact camera leaves the stream as it was).
         suite = self.sensors.suites[b]
-        self.sensor_rngs[b] = (None if suite.camera_is_deterministic
-                               else np.random.default_rng(int(rng.integers(2**63))))
+        self.sensor_rngs[b] = (
+            None
+            if suite.camera_is_deterministic
+            else np.random.default_rng(int(rng.integers(2**63)))
+        )
         self._random_camera = not suite.camera_is_deterministic  # a scenario-wide property
         k = cfg.n_mission_points
         if k is None or cfg.random is not None:  # the rule, on the drawn zone for ``random``
@@ -151,15 +161,28 @@ class SwarmCore:
         """World ``b``'s mission brief (public knowledge: no target, no seed, no scenario id)."""
         cfg, ph, lay = self.cfg, self.cfg.physics, self.layouts[b]
         return MissionBrief(
-            mission=cfg.mission, zone_size=lay.zone, agents=agents,
-            takeoff_points=lay.takeoff, obstacles=lay.obstacles,
-            cruise_altitude_m=cfg.cruise_altitude, camera=self._brief_camera, dt=ph.dt,
-            max_steps=cfg.max_steps, drone_radius_m=ph.drone_radius, max_speed_mps=ph.max_speed,
-            max_vz_mps=ph.max_vz, max_yaw_rate_rps=ph.max_yaw_rate, max_accel_mps2=ph.max_accel,
-            home_radius_m=cfg.home_radius, coverage_goal=cfg.coverage_goal,
-            n_mission_points=int(self.mission_points[b]), obs_layout=self._obs_layout,
-            mode=ph.mode, comms=CommsConfig(cfg.comms_latency_s, cfg.comms_loss_prob),
-            lidar_range_m=ph.lidar_range)
+            mission=cfg.mission,
+            zone_size=lay.zone,
+            agents=agents,
+            takeoff_points=lay.takeoff,
+            obstacles=lay.obstacles,
+            cruise_altitude_m=cfg.cruise_altitude,
+            camera=self._brief_camera,
+            dt=ph.dt,
+            max_steps=cfg.max_steps,
+            drone_radius_m=ph.drone_radius,
+            max_speed_mps=ph.max_speed,
+            max_vz_mps=ph.max_vz,
+            max_yaw_rate_rps=ph.max_yaw_rate,
+            max_accel_mps2=ph.max_accel,
+            home_radius_m=cfg.home_radius,
+            coverage_goal=cfg.coverage_goal,
+            n_mission_points=int(self.mission_points[b]),
+            obs_layout=self._obs_layout,
+            mode=ph.mode,
+            comms=CommsConfig(cfg.comms_latency_s, cfg.comms_loss_prob),
+            lidar_range_m=ph.lidar_range,
+        )
 
     # ---- step -------------------------------------------------------------------------------
 
@@ -180,8 +203,16 @@ class SwarmCore:
         new_cov = self.sensors.coverage_fraction() - cov_before
         first_det, newly_seen = self._sightings(t)
         success, goal_landed = self._judge(ev.landed)
-        rew = mission.step_rewards(self._weights, new_cov, first_det, success, ev.collisions,
-                                   ev.crashed, goal_landed, (self.B, self.n))
+        rew = mission.step_rewards(
+            self._weights,
+            new_cov,
+            first_det,
+            success,
+            ev.collisions,
+            ev.crashed,
+            goal_landed,
+            (self.B, self.n),
+        )
         self._record_traj()
         events = _events_table(ev, failed, newly_seen, (self.B, self.n))
         truncated = self.steps >= self._max_steps
@@ -229,13 +260,15 @@ class SwarmCore:
     def _judge(self, landed: np.ndarray | None) -> tuple[np.ndarray, np.ndarray | None]:
         """``(success (B,), drones parked where the mission wants them for the first time)``."""
         cfg = self.cfg
-        goal = mission.goal_met(cfg.mission, self.target_found, self.sensors.coverage_fraction(),
-                                cfg.coverage_goal)
+        goal = mission.goal_met(
+            cfg.mission, self.target_found, self.sensors.coverage_fraction(), cfg.coverage_goal
+        )
         success, goal_landed = self._no_world, None
         if np.count_nonzero(goal):
             goal_landed = self._landed_goal(landed, goal)
-            success = goal & mission.success(self.world, cfg.mission, self._mode_2d,
-                                             self.takeoff, cfg.home_radius)
+            success = goal & mission.success(
+                self.world, cfg.mission, self._mode_2d, self.takeoff, cfg.home_radius
+            )
         self.success[:] = success
         return success, goal_landed
 
@@ -293,8 +326,8 @@ class SwarmCore:
                 vis, rel = np.zeros((B, n), dtype=bool), np.zeros((B, n, 3))
                 for j in np.flatnonzero(has_target).tolist():
                     vis[j], rel[j] = s.suites[worlds[j]].target_observation(
-                        pos3[j], yaw[j], targets[j], flying[j],
-                        rng=self.sensor_rngs[worlds[j]])
+                        pos3[j], yaw[j], targets[j], flying[j], rng=self.sensor_rngs[worlds[j]]
+                    )
         self._vis = vis
         if np.count_nonzero(w.n_landed[sel] < n):
             s.update_coverage(pos, yaw, flying, ix)
@@ -314,9 +347,22 @@ class SwarmCore:
             tgt[seen, :, 1:] = rel[seen]
         el = np.empty((B, n, 1))
         el[...] = (self.steps[sel] * self._dt)[:, None, None]
-        o = np.concatenate((pos3, yaw[..., None], w.vel[sel], w.vz[sel][..., None],
-                            w.yaw_rate[sel][..., None], _ONE_HOT[state], lidar,
-                            mates.reshape(B, n, -1), tgt, el), axis=2, dtype=np.float32)
+        o = np.concatenate(
+            (
+                pos3,
+                yaw[..., None],
+                w.vel[sel],
+                w.vz[sel][..., None],
+                w.yaw_rate[sel][..., None],
+                _ONE_HOT[state],
+                lidar,
+                mates.reshape(B, n, -1),
+                tgt,
+                el,
+            ),
+            axis=2,
+            dtype=np.float32,
+        )
         np.minimum(o, self._high, out=o)
         np.maximum(o, self._low, out=o)
         return o
@@ -332,23 +378,30 @@ class SwarmCore:
         state = w.state[b]
         crashed = int(np.count_nonzero(state == CRASHED))
         failed = int(np.count_nonzero(state == FAILED))
-        return {"time_s": int(self.steps[b]) * self._dt,
-                "coverage": self.coverage_fraction(b),
-                "target_found": bool(self.target_found[b]),
-                "time_to_find_s": float(self.time_to_find[b]),
-                "success": bool(self.success[b]), "collisions": int(w.total_collisions[b]),
-                "path_length_m": float(w.path_length[b].sum()),
-                "drones_lost": crashed + failed, "drones_crashed": crashed,
-                "drones_failed": failed}
+        return {
+            "time_s": int(self.steps[b]) * self._dt,
+            "coverage": self.coverage_fraction(b),
+            "target_found": bool(self.target_found[b]),
+            "time_to_find_s": float(self.time_to_find[b]),
+            "success": bool(self.success[b]),
+            "collisions": int(w.total_collisions[b]),
+            "path_length_m": float(w.path_length[b].sum()),
+            "drones_lost": crashed + failed,
+            "drones_crashed": crashed,
+            "drones_failed": failed,
+        }
 
-    def state(self, layout: dict[str, slice], size: int, low: np.ndarray,
-              high: np.ndarray) -> np.ndarray:
+    def state(
+        self, layout: dict[str, slice], size: int, low: np.ndarray, high: np.ndarray
+    ) -> np.ndarray:
         """``(B, state_dim)`` float32 global states (see `swarmzoo.envs.uav_swarm.state_layout`)."""
         w, B, n = self.world, self.B, self.n
-        per = np.concatenate((w.pos, w.z[..., None], w.yaw[..., None], w.vel, w.vz[..., None],
-                              _ONE_HOT[w.state]), axis=2)
+        per = np.concatenate(
+            (w.pos, w.z[..., None], w.yaw[..., None], w.vel, w.vz[..., None], _ONE_HOT[w.state]),
+            axis=2,
+        )
         out = np.zeros((B, size), dtype=np.float64)
-        out[:, :n * STATE_PER_DRONE] = per.reshape(B, -1)
+        out[:, : n * STATE_PER_DRONE] = per.reshape(B, -1)
         out[:, layout["elapsed_frac"]] = (self.steps / self._max_steps)[:, None]
         out[:, layout["coverage"]] = self.sensors.coverage_fraction()[:, None]
         out[:, layout["target_found"]] = self.target_found[:, None]
@@ -363,23 +416,34 @@ class SwarmCore:
         end = np.where(self.end_step[b] < 0, k, self.end_step[b])
         traj = self.traj[b]
         return {
-            "zone_size": lay.zone, "obstacles": lay.obstacles.copy(),
-            "positions": np.column_stack((w.pos[b], w.z[b])), "yaws": w.yaw[b].copy(),
+            "zone_size": lay.zone,
+            "obstacles": lay.obstacles.copy(),
+            "positions": np.column_stack((w.pos[b], w.z[b])),
+            "yaws": w.yaw[b].copy(),
             "flight_states": [STATE_NAMES[i] for i in w.state[b].tolist()],
-            "trajectories": [traj[:min(end[i], len(traj)), i].astype(np.float64)
-                             for i in range(self.n)],
-            "coverage": s.coverage(b).copy(), "free_mask": s.suites[b].free_mask.copy(),
+            "trajectories": [
+                traj[: min(end[i], len(traj)), i].astype(np.float64) for i in range(self.n)
+            ],
+            "coverage": s.coverage(b).copy(),
+            "free_mask": s.suites[b].free_mask.copy(),
             "cell_size": s.cell_size,
             "target": None if lay.target is None else lay.target.copy(),
-            "target_found": bool(self.target_found[b]), "takeoff_points": lay.takeoff.copy(),
-            "camera_hfov": ph.camera.hfov_rad, "camera_range": float(s.detection_range),
-            "drone_radius": ph.drone_radius, "time_s": int(self.steps[b]) * ph.dt,
+            "target_found": bool(self.target_found[b]),
+            "takeoff_points": lay.takeoff.copy(),
+            "camera_hfov": ph.camera.hfov_rad,
+            "camera_range": float(s.detection_range),
+            "drone_radius": ph.drone_radius,
+            "time_s": int(self.steps[b]) * ph.dt,
             "agents": list(agents),
         }
 
 
-def _events_table(ev: WorldEvents, failed: np.ndarray | None, newly_seen: np.ndarray | None,
-                  shape: tuple[int, int]) -> np.ndarray | None:
+def _events_table(
+    ev: WorldEvents,
+    failed: np.ndarray | None,
+    newly_seen: np.ndarray | None,
+    shape: tuple[int, int],
+) -> np.ndarray | None:
     """``(B, n, len(EVENT_NAMES))`` ints of this step's events, or None on a step without any."""
     cols = (ev.took_off, ev.landed, ev.collisions, ev.crashed, failed, newly_seen)
     if all(c is None for c in cols):

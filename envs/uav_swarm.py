@@ -27,9 +27,14 @@ def state_layout(n_agents: int) -> dict[str, slice]:
     ``drones`` is ``n_agents`` rows of pos(3), yaw(1), vel(3), flight_state(4), flattened.
     """
     d = n_agents * _STATE_PER_DRONE
-    out = {"drones": slice(0, d), "elapsed_frac": slice(d, d + 1), "coverage": slice(d + 1, d + 2),
-           "target_found": slice(d + 2, d + 3), "target_present": slice(d + 3, d + 4),
-           "target_xyz": slice(d + 4, d + 7)}
+    out = {
+        "drones": slice(0, d),
+        "elapsed_frac": slice(d, d + 1),
+        "coverage": slice(d + 1, d + 2),
+        "target_found": slice(d + 2, d + 3),
+        "target_present": slice(d + 3, d + 4),
+        "target_xyz": slice(d + 4, d + 7),
+    }
     return _StateLayout(out, d + 7)
 
 
@@ -87,12 +92,32 @@ class UavSwarmEnv(ParallelEnv):
     zone's extent, flags in [0, 1], elapsed in ``[0, max_steps * dt]``; values are clipped to
     them.
 
+    Observation fields, in order (`ObsLayout`; ``K`` = ``lidar_rays``, 16 by default; ``M`` =
+    ``n_teammates``, 3 by default, giving 45 values; ``W x H`` the zone, ``z_max`` =
+    ``max_altitude`` (3 m), ``T = max_steps * dt``):
+
+    ================  ======  =====  =============================================================
+    field             size    units  range
+    ================  ======  =====  =============================================================
+    ``pos``           3       m      x in [0, W], y in [0, H], z in [0, z_max]
+    ``yaw``           1       rad    [-pi, pi]; 0 = +x, counter-clockwise
+    ``vel``           3       m/s    vx, vy in +-2 ``max_speed`` (+-2); vz in +-2 ``max_vz`` (+-1.4)
+    ``yaw_rate``      1       rad/s  +- ``max_yaw_rate`` (+-pi/2)
+    ``flight_state``  4       --     one-hot {0, 1}: landed, flying, crashed, failed
+    ``lidar``         K       m      [0, ``lidar_range``] (4 m); ``lidar_range`` = no hit
+    ``teammates``     4 x M   m, --  per nearest teammate dx in +-W, dy in +-H, dz in +-z_max,
+                                     valid {0, 1}; zero rows when fewer are within range
+    ``target``        4       --, m  visible {0, 1}, dx in +-W, dy in +-H, dz in +-z_max
+                                     (zeros when the camera does not see it this step)
+    ``elapsed``       1       s      [0, T]
+    ================  ======  =====  =============================================================
+
     **Global state** (``state()``, ``state_space``; for centralised training only, e.g. a MAPPO
     critic, never for a policy acting in evaluation): per drone (all ``possible_agents``, in
     order) pos(3), yaw(1), vel(3), flight_state one-hot(4); then elapsed fraction
     ``t / (max_steps dt)``, team coverage fraction, target found (0/1), target present (0/1),
-    target x, y, z (zeros without a target). Layout: `state_layout`. Drones start landed on their takeoff
-    points facing +y (yaw pi/2); in 2D mode flying at ``cruise_altitude``.
+    target x, y, z (zeros without a target). Layout: `state_layout`. Drones start landed on
+    their takeoff points facing +y (yaw pi/2); in 2D mode flying at ``cruise_altitude``.
 
     **Rewards** (`swarmzoo.envs.rewards`, weights ``rewards=RewardWeights(...)``): team term
     ``10 x new coverage fraction + 10 on first detection + 10 on success``; individual
@@ -141,6 +166,28 @@ class UavSwarmEnv(ParallelEnv):
     worlds of the same core together, and its world ``b`` plays bit for bit the episode this env
     plays from the same seed. ``swarmzoo-bench [--vector]`` measures env- and agent-steps/s.
 
+    **Example** (checked by the test suite as a doctest):
+
+    >>> import numpy as np
+    >>> from swarmzoo.envs import FLIGHT_STATES, uav_swarm_v1
+    >>> env = uav_swarm_v1.parallel_env(scenario="find_target_9x10")
+    >>> obs, infos = env.reset(seed=0)
+    >>> env.agents, env.observation_space("uav_0").shape, env.action_space("uav_0").shape
+    (['uav_0', 'uav_1'], (45,), (4,))
+    >>> rng = np.random.default_rng(0)
+    >>> for _ in range(5):  # 0.5 s of random commands
+    ...     actions = {a: rng.uniform(-1.0, 1.0, 4).astype(np.float32) for a in env.agents}
+    ...     obs, rewards, terminations, truncations, infos = env.step(actions)
+    >>> all(env.observation_space(a).contains(o) for a, o in obs.items())
+    True
+    >>> env.obs_layout.get(obs["uav_0"], "elapsed")
+    array([0.5], dtype=float32)
+    >>> FLIGHT_STATES[int(env.obs_layout.get(obs["uav_0"], "flight_state").argmax())]
+    'flying'
+    >>> sorted(infos["uav_0"])
+    ['collision', 'crashed', 'failed', 'landed', 'target_detected', 'took_off']
+    >>> env.close()
+
     **Version history**:
 
     * v1 — benchmark integrity. Success needs every drone not failed by an injected fault
@@ -156,15 +203,23 @@ class UavSwarmEnv(ParallelEnv):
     * v0 — first release.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"name": "uav_swarm_v1",
-                                          "render_modes": ["human", "rgb_array"],
-                                          "render_fps": 10, "is_parallelizable": True}
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "uav_swarm_v1",
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
 
-    def __init__(self, scenario: str | ScenarioConfig = "explore_20x30",
-                 render_mode: str | None = None, **overrides: Any) -> None:
+    def __init__(
+        self,
+        scenario: str | ScenarioConfig = "explore_20x30",
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
         if render_mode not in (None, "human", "rgb_array"):
-            raise ValueError(f"render_mode: {render_mode!r} is not one of [None, 'human', "
-                             f"'rgb_array']")
+            raise ValueError(
+                f"render_mode: {render_mode!r} is not one of [None, 'human', 'rgb_array']"
+            )
         self.render_mode = render_mode
         self.config = cfg = load_scenario(scenario, **overrides)
         ph = cfg.physics
@@ -224,7 +279,7 @@ class UavSwarmEnv(ParallelEnv):
             j = i * _STATE_PER_DRONE
             for _, sl in per:
                 k = sl.stop - sl.start
-                lo[j:j + k], hi[j:j + k] = lo_o[sl], hi_o[sl]
+                lo[j : j + k], hi[j : j + k] = lo_o[sl], hi_o[sl]
                 j += k
         t = S["target_xyz"]
         lo[t], hi[t] = lo_o[L.slices["pos"]], hi_o[L.slices["pos"]]
@@ -238,16 +293,21 @@ class UavSwarmEnv(ParallelEnv):
 
     # ---- reset ------------------------------------------------------------------------------
 
-    def reset(self, seed: int | None = None,
-              options: dict | None = None) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
+    def reset(
+        self, seed: int | None = None, options: dict | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
         # ``options``: none are defined; accepted and ignored as PettingZoo's API test expects.
-        if seed is not None and (isinstance(seed, (bool, np.bool_))
-                                 or not isinstance(seed, (int, np.integer)) or seed < 0):
+        if seed is not None and (
+            isinstance(seed, (bool, np.bool_))
+            or not isinstance(seed, (int, np.integer))
+            or seed < 0
+        ):
             raise ValueError(f"reset: seed must be an int >= 0 or None, got {seed!r}")
         core = self._core
         if core is None:
-            core = self._core = SwarmCore(self.config, 1, self._low, self._high,
-                                          self._brief_camera, self.obs_layout)
+            core = self._core = SwarmCore(
+                self.config, 1, self._low, self._high, self._brief_camera, self.obs_layout
+            )
         core.reset_world(0, None if seed is None else int(seed))
         self.brief = core.brief(0, tuple(self.possible_agents))
         self.agents = list(self.possible_agents)
@@ -283,15 +343,15 @@ class UavSwarmEnv(ParallelEnv):
         """
         live = self.agents
         if not isinstance(actions, dict):
-            raise TypeError(f"actions: must be a dict {{agent: action}}, got "
-                            f"{type(actions).__name__}")
+            raise TypeError(
+                f"actions: must be a dict {{agent: action}}, got {type(actions).__name__}"
+            )
         try:
             vals = [actions[a] for a in live]
         except KeyError:
             vals = None
         arr = None
-        if vals is not None and all(type(v) is np.ndarray and v.dtype.kind in "iuf"
-                                    for v in vals):
+        if vals is not None and all(type(v) is np.ndarray and v.dtype.kind in "iuf" for v in vals):
             try:
                 arr = np.array(vals, dtype=np.float64)
             except ValueError:  # ragged shapes
@@ -303,14 +363,18 @@ class UavSwarmEnv(ParallelEnv):
                 if a not in self._index:
                     from swarmzoo.envs.validation import short
 
-                    raise ValueError(f"actions: unknown agent {short(a, 60)}; agents are "
-                                     f"{self.possible_agents[:16]}")
+                    raise ValueError(
+                        f"actions: unknown agent {short(a, 60)}; agents are "
+                        f"{self.possible_agents[:16]}"
+                    )
         if np.count_nonzero(np.isfinite(arr)) != arr.size:
             from swarmzoo.envs.validation import short
 
             bad = live[int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])]
-            raise ValueError(f"actions[{bad!r}]: NaN or inf in {short(actions[bad])}; actions "
-                             f"must be finite (values outside [-1, 1] are clipped)")
+            raise ValueError(
+                f"actions[{bad!r}]: NaN or inf in {short(actions[bad])}; actions "
+                f"must be finite (values outside [-1, 1] are clipped)"
+            )
         np.minimum(arr, 1.0, out=arr)
         np.maximum(arr, -1.0, out=arr)
         if len(live) == self.n and self._act_dim == 4:
@@ -333,8 +397,10 @@ class UavSwarmEnv(ParallelEnv):
         rows = []
         for a in self.agents:
             if a not in actions:
-                raise ValueError(f"actions: missing action for live agent {a!r}; every agent in "
-                                 f"env.agents needs one")
+                raise ValueError(
+                    f"actions: missing action for live agent {a!r}; every agent in "
+                    f"env.agents needs one"
+                )
             rows.append(action_vector(actions[a], a, self._act_dim))
         return np.stack(rows) if rows else np.zeros((0, self._act_dim))
 
@@ -355,7 +421,8 @@ class UavSwarmEnv(ParallelEnv):
                 f"{type(self).__name__} cannot be pickled or copied after reset(): it holds a "
                 "pymunk space (C objects). Copy or pickle it before the first reset, or pass a "
                 "constructor to workers instead, e.g. functools.partial(uav_swarm_v1."
-                "parallel_env, scenario, **overrides), and reset each env with its own seed")
+                "parallel_env, scenario, **overrides), and reset each env with its own seed"
+            )
         return (type(self), (self.config, self.render_mode))
 
     def __deepcopy__(self, memo: dict) -> UavSwarmEnv:
@@ -364,8 +431,10 @@ class UavSwarmEnv(ParallelEnv):
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         if not self.agents:
-            raise RuntimeError("step() called with no live agents (before reset() or after the "
-                               "episode ended); call reset()")
+            raise RuntimeError(
+                "step() called with no live agents (before reset() or after the "
+                "episode ended); call reset()"
+            )
         cmd = self._parse_actions(actions)
         r = self._core.step(cmd)
         live_names = self.agents
@@ -401,8 +470,9 @@ class UavSwarmEnv(ParallelEnv):
     def _metrics(self) -> dict[str, Any]:
         return self._core.metrics(0)
 
-    def _infos(self, events: np.ndarray | None, names: list[str],
-               final: bool | None) -> dict[str, dict]:
+    def _infos(
+        self, events: np.ndarray | None, names: list[str], final: bool | None
+    ) -> dict[str, dict]:
         index = self._index
         if events is None:
             out = {a: dict(_NO_EVENTS) for a in names}
@@ -411,8 +481,11 @@ class UavSwarmEnv(ParallelEnv):
             out = {a: dict(zip(EVENT_NAMES, rows[index[a]])) for a in names}
         if final:
             m = self._metrics()
-            ep = {k: (float(v) if isinstance(v, float) else int(v)) for k, v in m.items()
-                  if not (isinstance(v, float) and math.isnan(v))}
+            ep = {
+                k: (float(v) if isinstance(v, float) else int(v))
+                for k, v in m.items()
+                if not (isinstance(v, float) and math.isnan(v))
+            }
             for a in names:
                 out[a]["episode_metrics"] = dict(ep)
         return out
@@ -427,8 +500,9 @@ class UavSwarmEnv(ParallelEnv):
         """Team metrics so far plus ``path_length_per_agent`` (dict agent -> m)."""
         self._need_reset("episode_metrics")
         m = self._metrics()
-        m["path_length_per_agent"] = dict(zip(self.possible_agents,
-                                              self._core.world.path_length[0].tolist()))
+        m["path_length_per_agent"] = dict(
+            zip(self.possible_agents, self._core.world.path_length[0].tolist())
+        )
         return m
 
     def state(self) -> np.ndarray:
@@ -465,4 +539,3 @@ class UavSwarmEnv(ParallelEnv):
         if window is not None:
             window.close()
             self._window = None
-

@@ -42,8 +42,11 @@ def short(v: Any, limit: int = MAX_VALUE_CHARS) -> str:
     """``repr(v)`` bounded to ``limit`` characters, safe on deep, huge or hostile objects."""
     try:
         if isinstance(v, np.ndarray):
-            text = (f"array(shape={v.shape}, dtype={v.dtype})" if v.size > 16
-                    else np.array2string(v, threshold=16, max_line_width=limit))
+            text = (
+                f"array(shape={v.shape}, dtype={v.dtype})"
+                if v.size > 16
+                else np.array2string(v, threshold=16, max_line_width=limit)
+            )
         else:
             text = _REPR.repr(v)
     except Exception:  # noqa: BLE001 - a __repr__ that raises or recurses
@@ -126,8 +129,7 @@ def as_tuple(v: Any, field_name: str, expected: str, max_len: int | None = None)
     """``v`` as a tuple if it is a list/tuple/array, else ValueError "field: expected, got v"."""
     check(isinstance(v, (list, tuple, np.ndarray)), field_name, f"{expected}, got {short(v)}")
     if max_len is not None:
-        check(len(v) <= max_len, field_name, f"{expected}; at most {max_len} entries, got "
-              f"{len(v)}")
+        check(len(v) <= max_len, field_name, f"{expected}; at most {max_len} entries, got {len(v)}")
     return tuple(v)
 
 
@@ -136,33 +138,51 @@ def check_camera(cam: CameraModel) -> None:
     the derived detection range at most `MAX_DETECTION_RANGE_M`."""
     for name in ("hfov_rad", "vfov_rad"):
         v = getattr(cam, name)
-        check(finite(v) and 0 < v < math.pi, f"camera.{name}",
-              f"must be an angle in (0, pi) rad, got {short(v)}")
+        check(
+            finite(v) and 0 < v < math.pi,
+            f"camera.{name}",
+            f"must be an angle in (0, pi) rad, got {short(v)}",
+        )
     for name in ("width_px", "height_px"):
         check_int(getattr(cam, name), f"camera.{name}", 1, MAX_CAMERA_PX)
     check_real(cam.marker_size_m, "camera.marker_size_m", 0.0, MAX_MARKER_SIZE_M)
     check_real(cam.min_marker_px, "camera.min_marker_px", 0.0, float(MAX_CAMERA_PX))
     # Options of the camera model that may be absent in older versions of CameraModel.
     noise = getattr(cam, "position_noise_px", 0.0)
-    check(finite(noise) and 0 <= noise <= MAX_CAMERA_PX, "camera.position_noise_px",
-          f"must be a finite number in [0, {MAX_CAMERA_PX}], got {short(noise)}")
+    check(
+        finite(noise) and 0 <= noise <= MAX_CAMERA_PX,
+        "camera.position_noise_px",
+        f"must be a finite number in [0, {MAX_CAMERA_PX}], got {short(noise)}",
+    )
     sure = getattr(cam, "sure_marker_px", None)
     if sure is not None:
-        check(finite(sure) and sure <= MAX_CAMERA_PX, "camera.sure_marker_px",
-              f"must be None or a number <= {MAX_CAMERA_PX}, got {short(sure)}")
+        check(
+            finite(sure) and sure <= MAX_CAMERA_PX,
+            "camera.sure_marker_px",
+            f"must be None or a number <= {MAX_CAMERA_PX}, got {short(sure)}",
+        )
     rng = cam.detection_range_m
-    check(finite(rng) and 0 < rng <= MAX_DETECTION_RANGE_M, "camera",
-          f"detection range focal_px * marker_size_m / min_marker_px = {short(rng)} m; must be "
-          f"in (0, {MAX_DETECTION_RANGE_M}] m (lower marker_size_m or raise min_marker_px)")
+    check(
+        finite(rng) and 0 < rng <= MAX_DETECTION_RANGE_M,
+        "camera",
+        f"detection range focal_px * marker_size_m / min_marker_px = {short(rng)} m; must be "
+        f"in (0, {MAX_DETECTION_RANGE_M}] m (lower marker_size_m or raise min_marker_px)",
+    )
 
 
 def build(cls: type, d: Mapping[str, Any], prefix: str) -> Any:
     allowed = [f.name for f in dataclasses.fields(cls) if f.init]
-    check(all(isinstance(k, str) for k in d), f"{prefix}{cls.__name__}",
-          f"keys must be strings; allowed keys: {allowed}")
+    check(
+        all(isinstance(k, str) for k in d),
+        f"{prefix}{cls.__name__}",
+        f"keys must be strings; allowed keys: {allowed}",
+    )
     unknown = [k for k in d if k not in allowed]
-    check(not unknown, f"{prefix}{cls.__name__}",
-          f"unknown keys {short(unknown, 300)}; allowed keys: {allowed}")
+    check(
+        not unknown,
+        f"{prefix}{cls.__name__}",
+        f"unknown keys {short(unknown, 300)}; allowed keys: {allowed}",
+    )
     try:
         return cls(**d)
     except TypeError as e:
@@ -185,33 +205,49 @@ def action_vector(v: Any, agent: str, act_dim: int) -> np.ndarray:
     a wrong shape. NaN/inf are reported by the caller.
     """
     names = "[vx, vy, yaw_rate]" if act_dim == 3 else "[vx, vy, vz, yaw_rate]"
-    allowed = (f"allowed: a ({act_dim},) = {names} numpy array of int/float dtype or a "
-               f"list/tuple of {act_dim} real numbers")
+    allowed = (
+        f"allowed: a ({act_dim},) = {names} numpy array of int/float dtype or a "
+        f"list/tuple of {act_dim} real numbers"
+    )
     where = f"actions[{short(agent, 60)}]"
     if isinstance(v, (list, tuple)):
         check(len(v) == act_dim, where, f"shape ({len(v)},), expected ({act_dim},) = {names}")
         out = np.empty(act_dim, dtype=np.float64)
         for i, x in enumerate(v):
-            ok = (isinstance(x, (int, float, np.integer, np.floating))
-                  and not isinstance(x, (bool, np.bool_)))
-            check(ok, where, f"not numeric: element {i} is {short(x, 60)} "
-                  f"({type(x).__name__}); {allowed}")
+            ok = isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
+                x, (bool, np.bool_)
+            )
+            check(
+                ok,
+                where,
+                f"not numeric: element {i} is {short(x, 60)} ({type(x).__name__}); {allowed}",
+            )
             try:
                 out[i] = float(x)
             except OverflowError:
-                raise ValueError(f"{where}: element {i} = {short(x, 60)} is too large for a "
-                                 f"float; actions lie in [-1, 1]") from None
+                raise ValueError(
+                    f"{where}: element {i} = {short(x, 60)} is too large for a "
+                    f"float; actions lie in [-1, 1]"
+                ) from None
         return out
     if not isinstance(v, np.ndarray):
-        check(hasattr(v, "__array__") and not isinstance(v, (str, bytes, np.generic)), where,
-              f"not numeric: {short(v, 60)} ({type(v).__name__}); {allowed}")
+        check(
+            hasattr(v, "__array__") and not isinstance(v, (str, bytes, np.generic)),
+            where,
+            f"not numeric: {short(v, 60)} ({type(v).__name__}); {allowed}",
+        )
         try:
             v = np.asarray(v)
         except Exception as exc:  # noqa: BLE001 - a foreign array type that cannot convert
-            raise ValueError(f"{where}: not numeric: {type(v).__name__} does not convert to a "
-                             f"numpy array ({clip(str(exc), 100)}); {allowed}") from None
+            raise ValueError(
+                f"{where}: not numeric: {type(v).__name__} does not convert to a "
+                f"numpy array ({clip(str(exc), 100)}); {allowed}"
+            ) from None
         check(isinstance(v, np.ndarray), where, f"not numeric: {allowed}")
-    check(v.dtype.kind in ACTION_KINDS, where,
-          f"not numeric: dtype {v.dtype} (kind {v.dtype.kind!r}); {allowed}")
+    check(
+        v.dtype.kind in ACTION_KINDS,
+        where,
+        f"not numeric: dtype {v.dtype} (kind {v.dtype.kind!r}); {allowed}",
+    )
     check(v.shape == (act_dim,), where, f"shape {v.shape}, expected ({act_dim},) = {names}")
     return v.astype(np.float64)

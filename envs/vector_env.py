@@ -50,25 +50,46 @@ from swarmzoo.envs.swarm_core import SwarmCore
 from swarmzoo.envs.uav_swarm import UavSwarmEnv
 
 AUTORESET_MODES = ("same_step", "disabled")
-METRIC_NAMES = ("time_s", "coverage", "target_found", "time_to_find_s", "success", "collisions",
-                "path_length_m", "drones_lost", "drones_crashed", "drones_failed")
+METRIC_NAMES = (
+    "time_s",
+    "coverage",
+    "target_found",
+    "time_to_find_s",
+    "success",
+    "collisions",
+    "path_length_m",
+    "drones_lost",
+    "drones_crashed",
+    "drones_failed",
+)
 
 
 class UavSwarmVectorEnv:
     """``num_envs`` worlds of one scenario (see the module docstring)."""
 
-    metadata: ClassVar[dict[str, Any]] = {"name": "uav_swarm_v1_vector",
-                                          "autoreset_mode": "same_step"}
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "uav_swarm_v1_vector",
+        "autoreset_mode": "same_step",
+    }
 
-    def __init__(self, scenario: Any = "explore_20x30", num_envs: int = 1,
-                 autoreset_mode: str = "same_step", record_trajectories: bool = False,
-                 **overrides: Any) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) \
-                or num_envs < 1:
+    def __init__(
+        self,
+        scenario: Any = "explore_20x30",
+        num_envs: int = 1,
+        autoreset_mode: str = "same_step",
+        record_trajectories: bool = False,
+        **overrides: Any,
+    ) -> None:
+        if (
+            isinstance(num_envs, bool)
+            or not isinstance(num_envs, (int, np.integer))
+            or num_envs < 1
+        ):
             raise ValueError(f"num_envs: must be an int >= 1, got {num_envs!r}")
         if autoreset_mode not in AUTORESET_MODES:
-            raise ValueError(f"autoreset_mode: {autoreset_mode!r} is not one of "
-                             f"{list(AUTORESET_MODES)}")
+            raise ValueError(
+                f"autoreset_mode: {autoreset_mode!r} is not one of {list(AUTORESET_MODES)}"
+            )
         spec = UavSwarmEnv(scenario, **overrides)  # validates the scenario, builds the spaces
         self.config = spec.config
         self.num_envs = B = int(num_envs)
@@ -86,12 +107,21 @@ class UavSwarmVectorEnv:
         self.act_dim = self.single_action_space.shape[0]
         self.state_dim = self.state_space.shape[0]
         so = self.single_observation_space
-        self.observation_space = spaces.Box(np.broadcast_to(so.low, (B, n, self.obs_dim)),
-                                            np.broadcast_to(so.high, (B, n, self.obs_dim)),
-                                            dtype=np.float32)
+        self.observation_space = spaces.Box(
+            np.broadcast_to(so.low, (B, n, self.obs_dim)),
+            np.broadcast_to(so.high, (B, n, self.obs_dim)),
+            dtype=np.float32,
+        )
         self.action_space = spaces.Box(-1.0, 1.0, (B, n, self.act_dim), dtype=np.float32)
-        self._core = SwarmCore(spec.config, B, spec._low, spec._high, spec._brief_camera,
-                               spec.obs_layout, record_trajectories=record_trajectories)
+        self._core = SwarmCore(
+            spec.config,
+            B,
+            spec._low,
+            spec._high,
+            spec._brief_camera,
+            spec.obs_layout,
+            record_trajectories=record_trajectories,
+        )
         self._cmd = np.zeros((B, n, 4))
         self._waiting = np.zeros(B, dtype=bool)
         self._started = False
@@ -108,8 +138,10 @@ class UavSwarmVectorEnv:
         try:
             seeds = list(seed)
         except TypeError:
-            raise ValueError(f"{what}: seed must be None, an int >= 0 or a sequence of {count} "
-                             f"ints, got {type(seed).__name__}") from None
+            raise ValueError(
+                f"{what}: seed must be None, an int >= 0 or a sequence of {count} "
+                f"ints, got {type(seed).__name__}"
+            ) from None
         if len(seeds) != count:
             raise ValueError(f"{what}: got {len(seeds)} seeds for {count} worlds")
         for s in seeds:
@@ -117,8 +149,9 @@ class UavSwarmVectorEnv:
                 raise ValueError(f"{what}: every seed must be an int >= 0, got {s!r}")
         return [int(s) for s in seeds]
 
-    def reset(self, seed: Any = None,
-              options: dict | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, seed: Any = None, options: dict | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         """Reset every world; returns ``(obs (B, n, obs_dim), infos)``. ``options`` (none are
         defined) must be None."""
         if options is not None:
@@ -129,8 +162,9 @@ class UavSwarmVectorEnv:
         self._started = True
         obs = self._core.observe()
         self._last_obs = obs.copy()
-        return obs, {"events": np.zeros((self.num_envs, self.n_agents, len(EVENT_NAMES)),
-                                        dtype=np.int64)}
+        return obs, {
+            "events": np.zeros((self.num_envs, self.n_agents, len(EVENT_NAMES)), dtype=np.int64)
+        }
 
     def reset_worlds(self, worlds: Any, seed: Any = None) -> np.ndarray:
         """Reset the worlds selected by ``worlds`` (a ``(B,)`` bool mask or indices); ``seed``:
@@ -154,8 +188,9 @@ class UavSwarmVectorEnv:
             return np.zeros(0, dtype=np.intp)
         if a.dtype == bool:
             if a.shape != (self.num_envs,):
-                raise ValueError(f"reset_worlds: a mask must have shape ({self.num_envs},), got "
-                                 f"{a.shape}")
+                raise ValueError(
+                    f"reset_worlds: a mask must have shape ({self.num_envs},), got {a.shape}"
+                )
             return np.flatnonzero(a)
         if a.dtype.kind not in "iu" or a.ndim > 1:
             raise ValueError(f"reset_worlds: expected a bool mask or world indices, got {worlds!r}")
@@ -184,15 +219,18 @@ class UavSwarmVectorEnv:
         if a.dtype.kind not in "iuf":
             raise ValueError(f"actions: expected real numbers, got dtype {a.dtype}")
         if a.shape != (B, n, k):
-            raise ValueError(f"actions: expected shape ({B}, {n}, {k}) (worlds, drones, "
-                             f"act_dim), got {a.shape}")
+            raise ValueError(
+                f"actions: expected shape ({B}, {n}, {k}) (worlds, drones, act_dim), got {a.shape}"
+            )
         a = a.astype(np.float64)
         live = self._core.live
         bad = ~np.isfinite(a).all(axis=2) & live
         if bad.any():
             b, i = (int(v[0]) for v in np.nonzero(bad))
-            raise ValueError(f"actions[{b}, {i}] (world {b}, uav_{i}): NaN or inf in "
-                             f"{a[b, i].tolist()}; actions of live drones must be finite")
+            raise ValueError(
+                f"actions[{b}, {i}] (world {b}, uav_{i}): NaN or inf in "
+                f"{a[b, i].tolist()}; actions of live drones must be finite"
+            )
         np.clip(a, -1.0, 1.0, out=a)
         a[~live] = 0.0
         if k == 4:
@@ -202,12 +240,15 @@ class UavSwarmVectorEnv:
         cmd[..., 3] = a[..., 2]
         return cmd
 
-    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                                          dict[str, Any]]:
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         self._need_reset("step")
         if self._waiting.any():
-            raise RuntimeError(f"step(): worlds {np.flatnonzero(self._waiting)[:8].tolist()} "
-                               "ended and wait for reset_worlds() (autoreset_mode='disabled')")
+            raise RuntimeError(
+                f"step(): worlds {np.flatnonzero(self._waiting)[:8].tolist()} "
+                "ended and wait for reset_worlds() (autoreset_mode='disabled')"
+            )
         core = self._core
         r = core.step(self._parse(actions))
         live = r.live
@@ -216,8 +257,11 @@ class UavSwarmVectorEnv:
         rew = np.where(live, r.rewards, 0.0)
         term = live & (r.out | r.success[:, None])
         trunc = live & ~term & r.truncated[:, None]
-        events = np.zeros((self.num_envs, self.n_agents, len(EVENT_NAMES)), dtype=np.int64) \
-            if r.events is None else np.where(live[..., None], r.events, 0)
+        events = (
+            np.zeros((self.num_envs, self.n_agents, len(EVENT_NAMES)), dtype=np.int64)
+            if r.events is None
+            else np.where(live[..., None], r.events, 0)
+        )
         infos: dict[str, Any] = {"events": events, "ended": r.ended.copy()}
         ended = np.flatnonzero(r.ended)
         if ended.size and self.autoreset_mode == "same_step":
@@ -269,5 +313,7 @@ class UavSwarmVectorEnv:
         pass
 
     def __repr__(self) -> str:
-        return (f"UavSwarmVectorEnv({self.config.id!r}, num_envs={self.num_envs}, "
-                f"n_agents={self.n_agents}, autoreset_mode={self.autoreset_mode!r})")
+        return (
+            f"UavSwarmVectorEnv({self.config.id!r}, num_envs={self.num_envs}, "
+            f"n_agents={self.n_agents}, autoreset_mode={self.autoreset_mode!r})"
+        )

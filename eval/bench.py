@@ -32,21 +32,25 @@ def _load(module: str, *names: str) -> tuple[Callable[..., Any], ...]:
     return tuple(getattr(mod, n) for n in names)
 
 
-def run(planners: bool, quick: bool, vector: bool = False,
-        peers: bool = False, train: bool = False) -> tuple[dict[str, Any], list[str]]:
+def run(
+    planners: bool, quick: bool, vector: bool = False, peers: bool = False, train: bool = False
+) -> tuple[dict[str, Any], list[str]]:
     """Run the selected benches; returns (results, text blocks)."""
     results: dict[str, Any] = {}
     texts: list[str] = []
     if vector:
-        run_v, fmt_v = _load("swarmzoo.eval.bench_vector", "run_vector_bench",
-                             "format_vector_bench")
-        v_kw: dict[str, Any] = ({"sizes": (1, 16), "seconds": 0.3, "rounds": 1, "swarm": False}
-                                if quick else {})
+        run_v, fmt_v = _load(
+            "swarmzoo.eval.bench_vector", "run_vector_bench", "format_vector_bench"
+        )
+        v_kw: dict[str, Any] = (
+            {"sizes": (1, 16), "seconds": 0.3, "rounds": 1, "swarm": False} if quick else {}
+        )
         results["vector"] = run_v(peers=peers, **v_kw)
         texts.append(fmt_v(results["vector"]))
         if train:
-            run_t, fmt_t = _load("swarmzoo.eval.bench_vector", "run_train_bench",
-                                 "format_train_bench")
+            run_t, fmt_t = _load(
+                "swarmzoo.eval.bench_vector", "run_train_bench", "format_train_bench"
+            )
             t_kw: dict[str, Any] = {"n_worlds": 4, "timesteps": 1024} if quick else {}
             results["train"] = run_t(**t_kw)
             texts.append(fmt_t(results["train"]))
@@ -56,8 +60,9 @@ def run(planners: bool, quick: bool, vector: bool = False,
     results["env"] = run_env(**env_kw)
     texts.append(fmt_env(results["env"]))
     if planners:
-        run_pl, fmt_pl = _load("swarmzoo.eval.bench_planners", "run_planner_bench",
-                               "format_planner_bench")
+        run_pl, fmt_pl = _load(
+            "swarmzoo.eval.bench_planners", "run_planner_bench", "format_planner_bench"
+        )
         pl_kw: dict[str, Any] = {"repeats_small": 3, "repeats_large": 1} if quick else {}
         results["planners"] = run_pl(**pl_kw)
         texts.append(fmt_pl(results["planners"]))
@@ -65,16 +70,26 @@ def run(planners: bool, quick: bool, vector: bool = False,
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="swarmzoo-bench",
-                                description="Env throughput bench (and the planner bench).")
+    p = argparse.ArgumentParser(
+        prog="swarmzoo-bench", description="Env throughput bench (and the planner bench)."
+    )
     p.add_argument("--planners", action="store_true", help="also run the GMP planner bench")
     p.add_argument("--quick", action="store_true", help="short runs (smoke test)")
-    p.add_argument("--vector", action="store_true",
-                   help="bench the batched core (vector_env) instead of the one-world env")
-    p.add_argument("--peers", action="store_true",
-                   help="with --vector: also MPE2 simple_spread and VMAS navigation")
-    p.add_argument("--train", action="store_true",
-                   help="with --vector: also SB3 PPO throughput, batched adapter vs ParallelVecEnv")
+    p.add_argument(
+        "--vector",
+        action="store_true",
+        help="bench the batched core (vector_env) instead of the one-world env",
+    )
+    p.add_argument(
+        "--peers",
+        action="store_true",
+        help="with --vector: also MPE2 simple_spread and VMAS navigation",
+    )
+    p.add_argument(
+        "--train",
+        action="store_true",
+        help="with --vector: also SB3 PPO throughput, batched adapter vs ParallelVecEnv",
+    )
     p.add_argument("--json", type=Path, default=None, help="write the results to this file")
     args = p.parse_args(argv)
     try:

@@ -39,9 +39,12 @@ def swarm_case(n: int) -> tuple[str, dict[str, Any]]:
         return PRESETS[n], {}
     side = float(round(math.sqrt(100.0 * n), 1))
     area = side * side
-    return "explore_20x30", {"zone": (side, side), "n_agents": n,
-                             "n_obstacles": round(0.02 * area),
-                             "n_mission_points": max(1, round(area / 16.0))}
+    return "explore_20x30", {
+        "zone": (side, side),
+        "n_agents": n,
+        "n_obstacles": round(0.02 * area),
+        "n_mission_points": max(1, round(area / 16.0)),
+    }
 
 
 def _timed(fn: Callable[[], Any], reps: int) -> float:
@@ -77,8 +80,12 @@ def _breakdown(env: Any, pool: list[dict], k0: int, n_steps: int) -> dict[str, f
         setattr(obj, name, timed)
 
     s, world = env._core.sensors, env._core.world
-    for name, key in (("lidar", "lidar"), ("update_coverage", "coverage"),
-                      ("target_visible", "target"), ("nearest_teammates", "teammates")):
+    for name, key in (
+        ("lidar", "lidar"),
+        ("update_coverage", "coverage"),
+        ("target_visible", "target"),
+        ("nearest_teammates", "teammates"),
+    ):
         wrap(s, name, key)
     wrap(world, "step", "world_step")
     t0 = clock()
@@ -87,8 +94,10 @@ def _breakdown(env: Any, pool: list[dict], k0: int, n_steps: int) -> dict[str, f
         if not env.agents:
             env.reset()
     total = clock() - t0
-    for obj, names in ((s, ("lidar", "update_coverage", "target_visible", "nearest_teammates")),
-                       (world, ("step",))):
+    for obj, names in (
+        (s, ("lidar", "update_coverage", "target_visible", "nearest_teammates")),
+        (world, ("step",)),
+    ):
         for name in names:
             if name in vars(obj):
                 delattr(obj, name)
@@ -99,17 +108,21 @@ def _breakdown(env: Any, pool: list[dict], k0: int, n_steps: int) -> dict[str, f
     return out
 
 
-def bench_case(scenario: str, overrides: dict[str, Any], seconds: float,
-               seed: int = 0) -> dict[str, Any]:
+def bench_case(
+    scenario: str, overrides: dict[str, Any], seconds: float, seed: int = 0
+) -> dict[str, Any]:
     """Measure one case (see the module docstring)."""
-    env = uav_swarm_v1.parallel_env(scenario, collision_mode="penalty", max_steps=10**7,
-                                    **overrides)
+    env = uav_swarm_v1.parallel_env(
+        scenario, collision_mode="penalty", max_steps=10**7, **overrides
+    )
     env.reset(seed=seed)
     n = env.n
     dim = env.action_space("uav_0").shape[0]
     rng = np.random.default_rng(seed)
-    pool = [{a: rng.uniform(-1.0, 1.0, dim).astype(np.float32) for a in env.possible_agents}
-            for _ in range(64)]
+    pool = [
+        {a: rng.uniform(-1.0, 1.0, dim).astype(np.float32) for a in env.possible_agents}
+        for _ in range(64)
+    ]
     for k in range(50):  # warm-up: drones take off and spread
         env.step(pool[k % 64])
     steps = agent_steps = 0
@@ -130,17 +143,24 @@ def bench_case(scenario: str, overrides: dict[str, Any], seconds: float,
     bare = _timed(env._core.world.bare_step, max(5, int(2000 / n)))
     breakdown["pymunk_step"] = bare * 1e6
     return {
-        "scenario": scenario, "overrides": {k: v for k, v in overrides.items()},
-        "n_agents": n, "steps": steps, "wall_s": wall,
-        "env_steps_per_s": steps / wall, "agent_steps_per_s": agent_steps / wall,
-        "cpu_env_steps_per_s": steps / cpu, "cpu_agent_steps_per_s": agent_steps / cpu,
-        "bare_pymunk_steps_per_s": 1.0 / bare, "substeps": env.config.physics.substeps,
+        "scenario": scenario,
+        "overrides": {k: v for k, v in overrides.items()},
+        "n_agents": n,
+        "steps": steps,
+        "wall_s": wall,
+        "env_steps_per_s": steps / wall,
+        "agent_steps_per_s": agent_steps / wall,
+        "cpu_env_steps_per_s": steps / cpu,
+        "cpu_agent_steps_per_s": agent_steps / cpu,
+        "bare_pymunk_steps_per_s": 1.0 / bare,
+        "substeps": env.config.physics.substeps,
         "breakdown_us": breakdown,
     }
 
 
-def run_env_bench(seconds_per_case: float = 3.0,
-                  sizes: tuple[int, ...] = (6, 16, 64, 256), seed: int = 0) -> dict[str, Any]:
+def run_env_bench(
+    seconds_per_case: float = 3.0, sizes: tuple[int, ...] = (6, 16, 64, 256), seed: int = 0
+) -> dict[str, Any]:
     """Run every case; returns a JSON-serialisable dict with ``cases``, ``scaling``, ``targets``."""
     cases = {}
     for sid in TABLE_I:
@@ -160,13 +180,20 @@ def run_env_bench(seconds_per_case: float = 3.0,
         ratio = big["agent_steps_per_s"] / small["agent_steps_per_s"]
         ratio_cpu = big["cpu_agent_steps_per_s"] / small["cpu_agent_steps_per_s"]
     return {
-        "machine": {"python": platform.python_version(), "platform": platform.platform(),
-                    "processor": platform.processor() or platform.machine(),
-                    "numpy": np.__version__},
+        "machine": {
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "numpy": np.__version__,
+        },
         "seconds_per_case": seconds_per_case,
         "cases": cases,
-        "scaling": {"sizes": ns, "cases": [scaling[k] for k in ns], "ratio_largest_vs_6": ratio,
-                    "cpu_ratio_largest_vs_6": ratio_cpu},
+        "scaling": {
+            "sizes": ns,
+            "cases": [scaling[k] for k in ns],
+            "ratio_largest_vs_6": ratio,
+            "cpu_ratio_largest_vs_6": ratio_cpu,
+        },
         "targets": {
             "explore_20x30_env_steps_per_s": TARGET_EXPLORE_STEPS_PER_S,
             "explore_ok": explore["env_steps_per_s"] >= TARGET_EXPLORE_STEPS_PER_S,
@@ -179,10 +206,16 @@ def run_env_bench(seconds_per_case: float = 3.0,
 
 def format_env_bench(result: dict[str, Any]) -> str:
     """A plain-text table of `run_env_bench`'s result."""
-    lines = [(f"env bench ({result['seconds_per_case']} s per case, random actions, all sensors, "
-             f"collision_mode=penalty; wall clock, CPU time in brackets)"),
-             (f"{'case':<22}{'N':>5}{'env-steps/s':>20}{'agent-steps/s':>22}{'pymunk/s':>10}"
-             f"  CPU us/step: lidar cov tgt mates | world (pymunk) | rest = total")]
+    lines = [
+        (
+            f"env bench ({result['seconds_per_case']} s per case, random actions, all sensors, "
+            f"collision_mode=penalty; wall clock, CPU time in brackets)"
+        ),
+        (
+            f"{'case':<22}{'N':>5}{'env-steps/s':>20}{'agent-steps/s':>22}{'pymunk/s':>10}"
+            f"  CPU us/step: lidar cov tgt mates | world (pymunk) | rest = total"
+        ),
+    ]
     for name, c in result["cases"].items():
         b = c["breakdown_us"]
         lines.append(
@@ -192,20 +225,25 @@ def format_env_bench(result: dict[str, Any]) -> str:
             f"{c['bare_pymunk_steps_per_s']:>10.0f}"
             f"  {b['lidar']:.0f} {b['coverage']:.0f} {b['target']:.0f} {b['teammates']:.0f}"
             f" | {b['world_step']:.0f} ({b['pymunk_step']:.0f}) | {b['rest']:.0f}"
-            f" = {b['total']:.0f}")
+            f" = {b['total']:.0f}"
+        )
     sc, tg = result["scaling"], result["targets"]
     if sc["ratio_largest_vs_6"] is not None:
-        lines.append(f"agent-steps/s at {sc['sizes'][-1]} / at 6 drones: "
-                     f"{sc['ratio_largest_vs_6']:.2f} wall, {sc['cpu_ratio_largest_vs_6']:.2f} CPU "
-                     f"(target >= {tg['scaling_ratio']:.2f}: "
-                     f"{'ok' if tg['scaling_ok'] else 'MISSED'})")
+        lines.append(
+            f"agent-steps/s at {sc['sizes'][-1]} / at 6 drones: "
+            f"{sc['ratio_largest_vs_6']:.2f} wall, {sc['cpu_ratio_largest_vs_6']:.2f} CPU "
+            f"(target >= {tg['scaling_ratio']:.2f}: "
+            f"{'ok' if tg['scaling_ok'] else 'MISSED'})"
+        )
     ex = result["cases"]["explore_20x30"]
-    lines.append(f"explore_20x30: {ex['env_steps_per_s']:.0f} env-steps/s wall "
-                 f"({'ok' if tg['explore_ok'] else 'MISSED'}), "
-                 f"{ex['cpu_env_steps_per_s']:.0f} per CPU-second "
-                 f"({'ok' if tg['explore_cpu_ok'] else 'MISSED'}); target >= "
-                 f"{tg['explore_20x30_env_steps_per_s']:.0f} (wall < CPU rate means other jobs "
-                 f"shared the cores)")
+    lines.append(
+        f"explore_20x30: {ex['env_steps_per_s']:.0f} env-steps/s wall "
+        f"({'ok' if tg['explore_ok'] else 'MISSED'}), "
+        f"{ex['cpu_env_steps_per_s']:.0f} per CPU-second "
+        f"({'ok' if tg['explore_cpu_ok'] else 'MISSED'}); target >= "
+        f"{tg['explore_20x30_env_steps_per_s']:.0f} (wall < CPU rate means other jobs "
+        f"shared the cores)"
+    )
     return "\n".join(lines)
 
 

@@ -95,8 +95,13 @@ def _parallel_case(scenario: str, seed: int = 0) -> tuple[Callable[[], int], int
     env.reset(seed=seed)
     dim = env.action_space("uav_0").shape[0]
     rng = np.random.default_rng(seed)
-    step = _dict_stepper(env, [{a: rng.uniform(-1.0, 1.0, dim).astype(np.float32)
-                                for a in env.possible_agents} for _ in range(64)])
+    step = _dict_stepper(
+        env,
+        [
+            {a: rng.uniform(-1.0, 1.0, dim).astype(np.float32) for a in env.possible_agents}
+            for _ in range(64)
+        ],
+    )
     for _ in range(50):
         step()
     return step, 1
@@ -110,8 +115,13 @@ def _mpe_case(seed: int = 0) -> tuple[Callable[[], int], int] | None:
     env = simple_spread_v3.parallel_env(N=6, max_cycles=10**9, continuous_actions=True)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    return _dict_stepper(env, [{a: rng.uniform(0.0, 1.0, 5).astype(np.float32)
-                                for a in env.possible_agents} for _ in range(64)]), 1
+    return _dict_stepper(
+        env,
+        [
+            {a: rng.uniform(0.0, 1.0, 5).astype(np.float32) for a in env.possible_agents}
+            for _ in range(64)
+        ],
+    ), 1
 
 
 def _vmas_case(B: int, seed: int = 0) -> tuple[Callable[[], int], int] | None:
@@ -120,8 +130,15 @@ def _vmas_case(B: int, seed: int = 0) -> tuple[Callable[[], int], int] | None:
         import vmas
     except ImportError:
         return None
-    env = vmas.make_env("navigation", num_envs=B, device="cpu", continuous_actions=True,
-                        n_agents=6, seed=seed, max_steps=None)
+    env = vmas.make_env(
+        "navigation",
+        num_envs=B,
+        device="cpu",
+        continuous_actions=True,
+        n_agents=6,
+        seed=seed,
+        max_steps=None,
+    )
     env.reset()
     g = torch.Generator().manual_seed(seed)
     pool = [[torch.rand(B, 2, generator=g) * 2 - 1 for _ in range(6)] for _ in range(16)]
@@ -137,8 +154,13 @@ def _vmas_case(B: int, seed: int = 0) -> tuple[Callable[[], int], int] | None:
     return step, B
 
 
-def run_vector_bench(sizes: tuple[int, ...] = (1, 64, 256, 1024), seconds: float = 2.0,
-                     rounds: int = 3, peers: bool = False, swarm: bool = True) -> dict[str, Any]:
+def run_vector_bench(
+    sizes: tuple[int, ...] = (1, 64, 256, 1024),
+    seconds: float = 2.0,
+    rounds: int = 3,
+    peers: bool = False,
+    swarm: bool = True,
+) -> dict[str, Any]:
     """Measure every case (see the module docstring); returns a JSON-ready dict."""
     try:
         import torch
@@ -160,9 +182,11 @@ def run_vector_bench(sizes: tuple[int, ...] = (1, 64, 256, 1024), seconds: float
         cases["swarmzoo vector explore_swarm_256 B=16"] = _vector_case("explore_swarm_256", 16)
     missing = []
     if peers:
-        for name, make in (("MPE2 simple_spread N=6", _mpe_case),
-                           ("VMAS navigation N=6 envs=1", lambda: _vmas_case(1)),
-                           ("VMAS navigation N=6 envs=1024", lambda: _vmas_case(1024))):
+        for name, make in (
+            ("MPE2 simple_spread N=6", _mpe_case),
+            ("VMAS navigation N=6 envs=1", lambda: _vmas_case(1)),
+            ("VMAS navigation N=6 envs=1024", lambda: _vmas_case(1024)),
+        ):
             c = make()
             if c is None:
                 missing.append(name)
@@ -176,21 +200,35 @@ def run_vector_bench(sizes: tuple[int, ...] = (1, 64, 256, 1024), seconds: float
     for name, (_, B) in cases.items():
         env_sps = statistics.median(s[0] for s in samples[name])
         ag_sps = statistics.median(s[1] for s in samples[name])
-        meta[name] = {"num_envs": B, "env_steps_per_s": env_sps, "agent_steps_per_s": ag_sps,
-                      "rounds": [s[0] for s in samples[name]]}
-    out: dict[str, Any] = {"cases": meta, "seconds_per_round": seconds, "rounds": rounds,
-                           "memory_bytes_per_world": mem_per_world, "memory_worlds": big,
-                           "cpu": _cpu_name(), "missing_peers": missing}
+        meta[name] = {
+            "num_envs": B,
+            "env_steps_per_s": env_sps,
+            "agent_steps_per_s": ag_sps,
+            "rounds": [s[0] for s in samples[name]],
+        }
+    out: dict[str, Any] = {
+        "cases": meta,
+        "seconds_per_round": seconds,
+        "rounds": rounds,
+        "memory_bytes_per_world": mem_per_world,
+        "memory_worlds": big,
+        "cpu": _cpu_name(),
+        "missing_peers": missing,
+    }
     ref = meta.get(f"swarmzoo vector B={big}", {}).get("env_steps_per_s")
     ratios = {}
-    for peer in ("VMAS navigation N=6 envs=1024", "VMAS navigation N=6 envs=1",
-                 "MPE2 simple_spread N=6"):
+    for peer in (
+        "VMAS navigation N=6 envs=1024",
+        "VMAS navigation N=6 envs=1",
+        "MPE2 simple_spread N=6",
+    ):
         if peer in meta and ref:
             ratios[f"vector B={big} / {peer}"] = ref / meta[peer]["env_steps_per_s"]
     pz = meta.get("swarmzoo parallel_env (PettingZoo)", {}).get("env_steps_per_s")
     if pz and "MPE2 simple_spread N=6" in meta:
-        ratios["parallel_env / MPE2 simple_spread N=6"] = pz / meta["MPE2 simple_spread N=6"][
-            "env_steps_per_s"]
+        ratios["parallel_env / MPE2 simple_spread N=6"] = (
+            pz / meta["MPE2 simple_spread N=6"]["env_steps_per_s"]
+        )
     out["ratios"] = ratios
     return out
 
@@ -208,26 +246,39 @@ def _cpu_name() -> str:
 
 def format_vector_bench(r: dict[str, Any]) -> str:
     """A markdown table of `run_vector_bench`'s results."""
-    lines = [(f"Vector bench on {r['cpu']}: median of {r['rounds']} interleaved rounds of "
-              f"{r['seconds_per_round']:g} s, one thread."), "",
-             "| case | envs | env-steps/s | agent-steps/s |", "|---|---:|---:|---:|"]
+    lines = [
+        (
+            f"Vector bench on {r['cpu']}: median of {r['rounds']} interleaved rounds of "
+            f"{r['seconds_per_round']:g} s, one thread."
+        ),
+        "",
+        "| case | envs | env-steps/s | agent-steps/s |",
+        "|---|---:|---:|---:|",
+    ]
     for name, m in r["cases"].items():
-        lines.append(f"| {name} | {m['num_envs']} | {m['env_steps_per_s']:,.0f} | "
-                     f"{m['agent_steps_per_s']:,.0f} |")
+        lines.append(
+            f"| {name} | {m['num_envs']} | {m['env_steps_per_s']:,.0f} | "
+            f"{m['agent_steps_per_s']:,.0f} |"
+        )
     lines.append("")
-    lines.append(f"Memory: {r['memory_bytes_per_world'] / 1024:,.0f} KiB per world "
-                 f"({r['memory_worlds']} worlds of {SCENARIO}: "
-                 f"{r['memory_bytes_per_world'] * r['memory_worlds'] / 2**20:,.0f} MiB).")
+    lines.append(
+        f"Memory: {r['memory_bytes_per_world'] / 1024:,.0f} KiB per world "
+        f"({r['memory_worlds']} worlds of {SCENARIO}: "
+        f"{r['memory_bytes_per_world'] * r['memory_worlds'] / 2**20:,.0f} MiB)."
+    )
     for k, v in r["ratios"].items():
         lines.append(f"Ratio {k}: {v:.2f}x")
     if r["missing_peers"]:
-        lines.append(f"Not measured (package missing; install the 'peers' extra): "
-                     f"{', '.join(r['missing_peers'])}")
+        lines.append(
+            f"Not measured (package missing; install the 'peers' extra): "
+            f"{', '.join(r['missing_peers'])}"
+        )
     return "\n".join(lines)
 
 
-def run_train_bench(n_worlds: int = 32, timesteps: int = 24_576, scenario: str = SCENARIO,
-                    seed: int = 0) -> dict[str, Any]:
+def run_train_bench(
+    n_worlds: int = 32, timesteps: int = 24_576, scenario: str = SCENARIO, seed: int = 0
+) -> dict[str, Any]:
     """SB3 PPO throughput through the batched adapter (`MaskedPPO` on `BatchedVecEnv`) and
     through `ParallelVecEnv` (plain PPO, as before), same hyperparameters and worlds.
 
@@ -244,16 +295,31 @@ def run_train_bench(n_worlds: int = 32, timesteps: int = 24_576, scenario: str =
     from swarmzoo.training.vec_adapter import ParallelVecEnv
 
     torch.set_num_threads(1)
-    hp = {"n_steps": 64, "batch_size": 1024, "n_epochs": 2, "learning_rate": 3e-4,
-          "device": "cpu", "seed": seed, "verbose": 0}
+    hp = {
+        "n_steps": 64,
+        "batch_size": 1024,
+        "n_epochs": 2,
+        "learning_rate": 3e-4,
+        "device": "cpu",
+        "seed": seed,
+        "verbose": 0,
+    }
     kw = {"max_steps": 600}
-    out: dict[str, Any] = {"n_worlds": n_worlds, "timesteps": timesteps, "scenario": scenario,
-                           "hyperparameters": {k: v for k, v in hp.items() if k != "verbose"}}
+    out: dict[str, Any] = {
+        "n_worlds": n_worlds,
+        "timesteps": timesteps,
+        "scenario": scenario,
+        "hyperparameters": {k: v for k, v in hp.items() if k != "verbose"},
+    }
     makers = {
-        "BatchedVecEnv + MaskedPPO": lambda: (BatchedVecEnv(uav_swarm_v1.vector_env(
-            scenario, num_envs=n_worlds, **kw)), MaskedPPO),
-        "ParallelVecEnv + PPO": lambda: (ParallelVecEnv(
-            [lambda: uav_swarm_v1.parallel_env(scenario, **kw)] * n_worlds), PPO),
+        "BatchedVecEnv + MaskedPPO": lambda: (
+            BatchedVecEnv(uav_swarm_v1.vector_env(scenario, num_envs=n_worlds, **kw)),
+            MaskedPPO,
+        ),
+        "ParallelVecEnv + PPO": lambda: (
+            ParallelVecEnv([lambda: uav_swarm_v1.parallel_env(scenario, **kw)] * n_worlds),
+            PPO,
+        ),
     }
     for name, make in makers.items():
         env, algo = make()
@@ -270,10 +336,14 @@ def run_train_bench(n_worlds: int = 32, timesteps: int = 24_576, scenario: str =
         t0 = time.perf_counter()
         model.learn(timesteps)
         wall = time.perf_counter() - t0
-        out[name] = {"rows": env.num_envs, "wall_s": wall, "row_steps": model.num_timesteps,
-                     "row_steps_per_s": model.num_timesteps / wall,
-                     "live_agent_steps_per_s": live[0] / wall,
-                     "live_fraction": live[0] / max(model.num_timesteps, 1)}
+        out[name] = {
+            "rows": env.num_envs,
+            "wall_s": wall,
+            "row_steps": model.num_timesteps,
+            "row_steps_per_s": model.num_timesteps / wall,
+            "live_agent_steps_per_s": live[0] / wall,
+            "live_fraction": live[0] / max(model.num_timesteps, 1),
+        }
         env.close()
     a, b = out["BatchedVecEnv + MaskedPPO"], out["ParallelVecEnv + PPO"]
     out["ratio_live_agent_steps"] = a["live_agent_steps_per_s"] / b["live_agent_steps_per_s"]
@@ -281,14 +351,21 @@ def run_train_bench(n_worlds: int = 32, timesteps: int = 24_576, scenario: str =
 
 
 def format_train_bench(r: dict[str, Any]) -> str:
-    lines = [(f"PPO training throughput on {r['scenario']} ({r['n_worlds']} worlds, "
-              f"{r['timesteps']:,} row-steps, hyperparameters {r['hyperparameters']}):"), "",
-             "| adapter | rows | wall s | row-steps/s | live agent-steps/s | live share |",
-             "|---|---:|---:|---:|---:|---:|"]
+    lines = [
+        (
+            f"PPO training throughput on {r['scenario']} ({r['n_worlds']} worlds, "
+            f"{r['timesteps']:,} row-steps, hyperparameters {r['hyperparameters']}):"
+        ),
+        "",
+        "| adapter | rows | wall s | row-steps/s | live agent-steps/s | live share |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
     for name in ("BatchedVecEnv + MaskedPPO", "ParallelVecEnv + PPO"):
         m = r[name]
-        lines.append(f"| {name} | {m['rows']} | {m['wall_s']:.1f} | {m['row_steps_per_s']:,.0f} "
-                     f"| {m['live_agent_steps_per_s']:,.0f} | {m['live_fraction']:.0%} |")
+        lines.append(
+            f"| {name} | {m['rows']} | {m['wall_s']:.1f} | {m['row_steps_per_s']:,.0f} "
+            f"| {m['live_agent_steps_per_s']:,.0f} | {m['live_fraction']:.0%} |"
+        )
     lines.append("")
     lines.append(f"Ratio of live agent-steps/s: {r['ratio_live_agent_steps']:.2f}x")
     return "\n".join(lines)

@@ -21,11 +21,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 from pathlib import Path
 from typing import Any
 
+from swarmzoo.baselines.registry import list_policies
+from swarmzoo.envs import list_scenarios
+from swarmzoo.eval.formatting import fmt_iv, json_safe
 from swarmzoo.eval.metrics import EpisodeRecord, aggregate
 from swarmzoo.eval.runner import run_episode, run_many
 
@@ -34,32 +36,13 @@ DEV_SEED_START = 0
 
 
 def available_policies() -> list[str]:
-    """Registered policy names (empty if the registry cannot be imported)."""
-    try:
-        from swarmzoo.baselines.registry import list_policies
-    except ImportError:
-        return []
+    """Registered policy names."""
     return list(list_policies())
 
 
 def available_scenarios() -> list[str]:
-    """Registered scenario ids (empty if the env cannot be imported)."""
-    try:
-        from swarmzoo.envs import list_scenarios
-    except ImportError:
-        return []
+    """Registered scenario ids."""
     return list(list_scenarios())
-
-
-def _fmt_iv(iv: dict[str, Any] | None, fmt: str = "{:.1f}") -> str:
-    if not iv or iv.get("estimate") is None or not iv.get("n"):
-        return "n/a"
-    lo = iv.get("lo")
-    hi = iv.get("hi")
-    est = fmt.format(iv["estimate"])
-    if lo is None or hi is None:
-        return est
-    return f"{est} [{fmt.format(lo)}, {fmt.format(hi)}]"
 
 
 def summary_rows(agg: dict[str, Any]) -> list[tuple[str, str]]:
@@ -68,19 +51,23 @@ def summary_rows(agg: dict[str, Any]) -> list[tuple[str, str]]:
     n_succ = round(succ["estimate"] * succ["n"]) if succ["n"] else 0
     return [
         ("episodes", str(agg["n_episodes"])),
-        ("success", f"{_fmt_iv(succ, '{:.0%}')}  ({n_succ}/{succ['n']})"),
-        ("mission time IQM (s)", _fmt_iv(agg["mission_time_s"]["iqm"])),
-        ("mission time mean (s)", _fmt_iv(agg["mission_time_s"]["mean"])),
-        ("time to find IQM (s)", _fmt_iv(agg["time_to_find_s"]["iqm"])),
-        ("coverage", _fmt_iv(agg["coverage"], "{:.1%}")),
-        ("path length (m)", _fmt_iv(agg["path_length_m"])),
-        ("collisions", _fmt_iv(agg["collisions"], "{:.2f}")),
-        ("collision episodes", _fmt_iv(agg.get("collision_episodes"), "{:.0%}")),
-        ("drones crashed / failed (mean)",
-         (f"{_fmt_iv(agg.get('drones_crashed'), '{:.2f}')} / "
-         f"{_fmt_iv(agg.get('drones_failed'), '{:.2f}')}")),
-        ("lower bound mean (s)", _fmt_iv(agg["lower_bound_s"])),
-        ("gap to bound IQM", _fmt_iv(agg["gap"]["iqm"], "{:.2f}")),
+        ("success", f"{fmt_iv(succ, '{:.0%}')}  ({n_succ}/{succ['n']})"),
+        ("mission time IQM (s)", fmt_iv(agg["mission_time_s"]["iqm"])),
+        ("mission time mean (s)", fmt_iv(agg["mission_time_s"]["mean"])),
+        ("time to find IQM (s)", fmt_iv(agg["time_to_find_s"]["iqm"])),
+        ("coverage", fmt_iv(agg["coverage"], "{:.1%}")),
+        ("path length (m)", fmt_iv(agg["path_length_m"])),
+        ("collisions", fmt_iv(agg["collisions"], "{:.2f}")),
+        ("collision episodes", fmt_iv(agg.get("collision_episodes"), "{:.0%}")),
+        (
+            "drones crashed / failed (mean)",
+            (
+                f"{fmt_iv(agg.get('drones_crashed'), '{:.2f}')} / "
+                f"{fmt_iv(agg.get('drones_failed'), '{:.2f}')}"
+            ),
+        ),
+        ("lower bound mean (s)", fmt_iv(agg["lower_bound_s"])),
+        ("gap to bound IQM", fmt_iv(agg["gap"]["iqm"], "{:.2f}")),
         ("planner CPU (ms/episode)", f"{agg['plan_cpu_ms']:.1f}"),
     ]
 
@@ -102,20 +89,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--policy", required=True, help="registered policy name")
     p.add_argument("--scenario", required=True, help="scenario id or YAML path")
     p.add_argument("--seeds", type=int, default=10, help="number of seeds (default 10)")
-    p.add_argument("--seed-start", type=int, default=DEV_SEED_START,
-                   help="first seed (default 0; development seeds are 0..9999)")
+    p.add_argument(
+        "--seed-start",
+        type=int,
+        default=DEV_SEED_START,
+        help="first seed (default 0; development seeds are 0..9999)",
+    )
     p.add_argument("--json", type=Path, help="write records and aggregates to this JSON file")
     p.add_argument("--rerun", type=Path, help="record the first seed to this .rrd file")
-    p.add_argument("--plot", type=Path, help="draw the first seed's map to this PNG "
-                   "(and <name>_coverage.png)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: the machine's cores)")
-    p.add_argument("--ray", default=None, metavar="auto|ADDR|local",
-                   help="run episodes on a Ray cluster ('auto', an address, or 'local')")
+    p.add_argument(
+        "--plot", type=Path, help="draw the first seed's map to this PNG (and <name>_coverage.png)"
+    )
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes (default: the machine's cores)",
+    )
+    p.add_argument(
+        "--ray",
+        default=None,
+        metavar="auto|ADDR|local",
+        help="run episodes on a Ray cluster ('auto', an address, or 'local')",
+    )
     p.add_argument("--max-steps", type=int, default=None, help="cut episodes at this many steps")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("overrides", nargs="*", metavar="key=value",
-                   help="scenario/env overrides, e.g. n_agents=8 collision_mode=penalty")
+    p.add_argument(
+        "overrides",
+        nargs="*",
+        metavar="key=value",
+        help="scenario/env overrides, e.g. n_agents=8 collision_mode=penalty",
+    )
     return p
 
 
@@ -165,16 +169,21 @@ def validate_names(parser: argparse.ArgumentParser, policy: str, scenario: str) 
     """Usage error (exit 2) naming the valid policies/scenarios when a name is unknown."""
     policies = available_policies()
     if policy not in policies:
-        parser.error(f"unknown policy {policy!r}; valid policies: "
-                     f"{', '.join(policies) or '(registry not available)'}")
+        parser.error(
+            f"unknown policy {policy!r}; valid policies: "
+            f"{', '.join(policies) or '(registry not available)'}"
+        )
     scenarios = available_scenarios()
     if scenario not in scenarios and not Path(scenario).is_file():
-        parser.error(f"unknown scenario {scenario!r}: neither a registered id nor a file; valid "
-                     f"scenarios: {', '.join(scenarios) or '(env not available)'}")
+        parser.error(
+            f"unknown scenario {scenario!r}: neither a registered id nor a file; valid "
+            f"scenarios: {', '.join(scenarios) or '(env not available)'}"
+        )
 
 
-def validate_scenario(parser: argparse.ArgumentParser, scenario: str,
-                      overrides: dict[str, Any]) -> None:
+def validate_scenario(
+    parser: argparse.ArgumentParser, scenario: str, overrides: dict[str, Any]
+) -> None:
     """Usage error (exit 2) when the scenario file or an override is invalid."""
     from swarmzoo.envs import load_scenario
 
@@ -184,8 +193,15 @@ def validate_scenario(parser: argparse.ArgumentParser, scenario: str,
         parser.error(f"scenario {scenario!r}: {exc}")
 
 
-def record_first(policy: str, scenario: str, seed: int, rerun: Path | None, plot: Path | None,
-                 max_steps: int | None, overrides: dict[str, Any] | None = None) -> EpisodeRecord:
+def record_first(
+    policy: str,
+    scenario: str,
+    seed: int,
+    rerun: Path | None,
+    plot: Path | None,
+    max_steps: int | None,
+    overrides: dict[str, Any] | None = None,
+) -> EpisodeRecord:
     """Run ``seed`` in this process with the rerun recorder and/or plot trace attached."""
     observers: list[Any] = []
     trace = None
@@ -198,14 +214,16 @@ def record_first(policy: str, scenario: str, seed: int, rerun: Path | None, plot
         from swarmzoo.eval.rerun_log import RerunRecorder
 
         observers.append(RerunRecorder(rerun))
-    rec = run_episode(policy, scenario, seed, record=observers, max_steps=max_steps,
-                      overrides=overrides)
+    rec = run_episode(
+        policy, scenario, seed, record=observers, max_steps=max_steps, overrides=overrides
+    )
     if trace is not None and plot is not None:
         from swarmzoo.eval import plots
 
         plots.plot_episode(trace, plot)
-        plots.plot_coverage(trace, plot.with_name(plot.stem + "_coverage" + plot.suffix),
-                            trace.goal)
+        plots.plot_coverage(
+            trace, plot.with_name(plot.stem + "_coverage" + plot.suffix), trace.goal
+        )
     return rec
 
 
@@ -215,14 +233,22 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     ov = dict(getattr(args, "override_dict", None) or {})
     first: EpisodeRecord | None = None
     if args.rerun is not None or args.plot is not None:
-        first = record_first(args.policy, args.scenario, seeds[0], args.rerun, args.plot,
-                             args.max_steps, ov)
+        first = record_first(
+            args.policy, args.scenario, seeds[0], args.rerun, args.plot, args.max_steps, ov
+        )
     rest = seeds[1:] if first is not None else seeds
     records = [first] if first is not None else []
     if rest:
-        records += run_many(args.policy, args.scenario, rest, workers=args.workers,
-                            ray=args.ray, progress=not args.no_progress,
-                            max_steps=args.max_steps, overrides=ov)
+        records += run_many(
+            args.policy,
+            args.scenario,
+            rest,
+            workers=args.workers,
+            ray=args.ray,
+            progress=not args.no_progress,
+            max_steps=args.max_steps,
+            overrides=ov,
+        )
     records.sort(key=lambda r: r.seed)
     return {
         "policy": args.policy,
@@ -260,27 +286,20 @@ def main(argv: list[str] | None = None) -> int:
     except (RuntimeError, ImportError) as exc:  # e.g. no Ray cluster, a missing extra
         print(f"swarmzoo-eval: error: {exc}", file=sys.stderr)
         return 1
-    print(format_summary(doc["aggregates"],
-                         f"{args.policy} on {args.scenario}, seeds {args.seed_start}.."
-                         f"{args.seed_start + args.seeds - 1} (95% intervals)"))
+    print(
+        format_summary(
+            doc["aggregates"],
+            f"{args.policy} on {args.scenario}, seeds {args.seed_start}.."
+            f"{args.seed_start + args.seeds - 1} (95% intervals)",
+        )
+    )
     if args.json is not None:
-        args.json.write_text(json.dumps(_json_safe(doc), indent=1, allow_nan=False) + "\n")
+        args.json.write_text(json.dumps(json_safe(doc), indent=1, allow_nan=False) + "\n")
         print(f"wrote {args.json}")
     for p in (args.rerun, args.plot):
         if p is not None:
             print(f"wrote {p}")
     return 0
-
-
-def _json_safe(x: Any) -> Any:
-    """NaN/inf -> None, recursively (standard JSON)."""
-    if isinstance(x, float):
-        return x if math.isfinite(x) else None
-    if isinstance(x, dict):
-        return {k: _json_safe(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_json_safe(v) for v in x]
-    return x
 
 
 if __name__ == "__main__":  # pragma: no cover

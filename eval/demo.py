@@ -15,7 +15,8 @@ import sys
 import time
 from pathlib import Path
 
-from swarmzoo.eval.cli import _json_safe, format_summary
+from swarmzoo.eval.cli import format_summary
+from swarmzoo.eval.formatting import json_safe
 from swarmzoo.eval.metrics import aggregate
 
 TABLE_I = ("find_target_9x10", "find_target_20x20", "explore_20x30")
@@ -23,8 +24,13 @@ DEMO_POLICY = "gmp_paper"
 RECORDED = "explore_20x30"
 
 
-def run_demo(out: Path, seeds: int = 3, policy: str = DEMO_POLICY,
-             scenarios: tuple[str, ...] = TABLE_I, record: str | None = RECORDED) -> dict:
+def run_demo(
+    out: Path,
+    seeds: int = 3,
+    policy: str = DEMO_POLICY,
+    scenarios: tuple[str, ...] = TABLE_I,
+    record: str | None = RECORDED,
+) -> dict:
     """Run the demo and write its files; returns the JSON document."""
     from swarmzoo.eval import plots
     from swarmzoo.eval.runner import run_episode
@@ -49,14 +55,15 @@ def run_demo(out: Path, seeds: int = 3, policy: str = DEMO_POLICY,
         print(format_summary(agg, f"\n{policy} on {sc}, seeds 0..{seeds - 1} (95% intervals)"))
         doc["scenarios"][sc] = {"aggregates": agg, "records": [r.to_dict() for r in records]}
     plots.plot_coverage(traces, out / "coverage.png")
-    (out / "demo.json").write_text(json.dumps(_json_safe(doc), indent=1) + "\n")
+    (out / "demo.json").write_text(json.dumps(json_safe(doc), indent=1) + "\n")
     return doc
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m swarmzoo.eval.demo",
-                                description="gmp_paper on the Table I scenarios: tables, figures "
-                                            "and a rerun recording.")
+    p = argparse.ArgumentParser(
+        prog="python -m swarmzoo.eval.demo",
+        description="gmp_paper on the Table I scenarios: tables, figures and a rerun recording.",
+    )
     p.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder")
     p.add_argument("--seeds", type=int, default=3, help="seeds per scenario (default 3)")
     args = p.parse_args(argv)

@@ -29,7 +29,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from swarmzoo.eval.cli import _fmt_iv, _json_safe, check_run_args
+from swarmzoo.eval.cli import check_run_args
+from swarmzoo.eval.formatting import fmt_iv, json_safe
 from swarmzoo.eval.metrics import aggregate
 from swarmzoo.eval.runner import run_many
 
@@ -46,28 +47,53 @@ def _faults(n: int) -> list[dict[str, Any]]:
 
 #: level id -> (label, overrides)
 LEVELS: dict[str, tuple[str, dict[str, Any]]] = {
-    **{f"loss{p}": (f"{p}% message loss", {"comms_loss_prob": p / 100.0})
-       for p in (0, 30, 60, 90)},
-    **{f"fail{n}": (f"{n} drone{'s' if n > 1 else ''} failing", {"faults": _faults(n)})
-       for n in (1, 2, 3)},
+    **{f"loss{p}": (f"{p}% message loss", {"comms_loss_prob": p / 100.0}) for p in (0, 30, 60, 90)},
+    **{
+        f"fail{n}": (f"{n} drone{'s' if n > 1 else ''} failing", {"faults": _faults(n)})
+        for n in (1, 2, 3)
+    },
 }
 
-COLUMNS = ("policy", "level", "success [95% CI]", "mission time IQM (s)", "coverage",
-           "drones lost", "records")
+COLUMNS = (
+    "policy",
+    "level",
+    "success [95% CI]",
+    "mission time IQM (s)",
+    "coverage",
+    "drones lost",
+    "records",
+)
 
 
-def run_cell(policy: str, level: str, seeds: Sequence[int], workers: int | None = None,
-             max_steps: int | None = None, progress: bool = False) -> dict[str, Any]:
+def run_cell(
+    policy: str,
+    level: str,
+    seeds: Sequence[int],
+    workers: int | None = None,
+    max_steps: int | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
     """Run one policy at one level; the cell's aggregates and records (or its error)."""
     label, ov = LEVELS[level]
-    cell: dict[str, Any] = {"policy": policy, "level": level, "label": label, "overrides": ov,
-                            "n_seeds": len(seeds)}
+    cell: dict[str, Any] = {
+        "policy": policy,
+        "level": level,
+        "label": label,
+        "overrides": ov,
+        "n_seeds": len(seeds),
+    }
     try:
-        records = run_many(policy, SCENARIO, seeds, workers=workers, progress=progress,
-                           max_steps=max_steps, overrides=ov)
+        records = run_many(
+            policy,
+            SCENARIO,
+            seeds,
+            workers=workers,
+            progress=progress,
+            max_steps=max_steps,
+            overrides=ov,
+        )
     except Exception as exc:  # noqa: BLE001 - a crashing policy is a result of the sweep
-        cell.update(error=f"{type(exc).__name__}: {str(exc)[:300]}", records=[],
-                    aggregates=None)
+        cell.update(error=f"{type(exc).__name__}: {str(exc)[:300]}", records=[], aggregates=None)
         return cell
     cell["records"] = [r.to_dict() for r in records]
     cell["aggregates"] = aggregate(records)
@@ -87,49 +113,82 @@ def table_rows(cells: list[dict[str, Any]]) -> list[tuple[str, ...]]:
             continue
         succ = agg["success"]
         n_succ = round(succ["estimate"] * succ["n"]) if succ["n"] else 0
-        rows.append((
-            c["policy"], c["label"],
-            f"{_fmt_iv(succ, '{:.0%}')} ({n_succ}/{succ['n']})",
-            _fmt_iv(agg["mission_time_s"]["iqm"]),
-            _fmt_iv(agg["coverage"], "{:.1%}"),
-            _fmt_iv(agg["drones_lost"], "{:.2f}"),
-            rec,
-        ))
+        rows.append(
+            (
+                c["policy"],
+                c["label"],
+                f"{fmt_iv(succ, '{:.0%}')} ({n_succ}/{succ['n']})",
+                fmt_iv(agg["mission_time_s"]["iqm"]),
+                fmt_iv(agg["coverage"], "{:.1%}"),
+                fmt_iv(agg["drones_lost"], "{:.2f}"),
+                rec,
+            )
+        )
     return rows
 
 
 def format_markdown(cells: list[dict[str, Any]], seeds: Sequence[int]) -> str:
     """The sweep as a Markdown table with a one-line header of what was run."""
     lo, hi = min(seeds), max(seeds)
-    head = (f"Fault sweep on `{SCENARIO}`, seeds {lo}..{hi} ({len(seeds)} per cell; 95% "
-            "intervals: Wilson for success, bootstrap otherwise; mission time over successes).")
-    lines = [head, "", "| " + " | ".join(COLUMNS) + " |",
-             "|" + "|".join("---" for _ in COLUMNS) + "|"]
+    head = (
+        f"Fault sweep on `{SCENARIO}`, seeds {lo}..{hi} ({len(seeds)} per cell; 95% "
+        "intervals: Wilson for success, bootstrap otherwise; mission time over successes)."
+    )
+    lines = [
+        head,
+        "",
+        "| " + " | ".join(COLUMNS) + " |",
+        "|" + "|".join("---" for _ in COLUMNS) + "|",
+    ]
     lines += ["| " + " | ".join(r) + " |" for r in table_rows(cells)]
     return "\n".join(lines) + "\n"
 
 
-def sweep(policies: Sequence[str], levels: Sequence[str], seeds: Sequence[int],
-          workers: int | None = None, max_steps: int | None = None,
-          progress: bool = True) -> list[dict[str, Any]]:
+def sweep(
+    policies: Sequence[str],
+    levels: Sequence[str],
+    seeds: Sequence[int],
+    workers: int | None = None,
+    max_steps: int | None = None,
+    progress: bool = True,
+) -> list[dict[str, Any]]:
     """Every (policy, level) cell, policies outer, levels in the given order."""
-    return [run_cell(p, lv, seeds, workers=workers, max_steps=max_steps, progress=progress)
-            for p in policies for lv in levels]
+    return [
+        run_cell(p, lv, seeds, workers=workers, max_steps=max_steps, progress=progress)
+        for p in policies
+        for lv in levels
+    ]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="swarmzoo-faultsweep",
-                                description=f"Message-loss and drone-failure sweep on {SCENARIO}.")
+    p = argparse.ArgumentParser(
+        prog="swarmzoo-faultsweep",
+        description=f"Message-loss and drone-failure sweep on {SCENARIO}.",
+    )
     p.add_argument("--seeds", type=int, default=20, help="seeds per cell (default 20)")
     p.add_argument("--seed-start", type=int, default=0, help="first seed (default 0)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: the machine's cores)")
-    p.add_argument("--out", type=Path, default=None,
-                   help="write fault_sweep.md and fault_sweep.json into this folder")
-    p.add_argument("--policies", default=",".join(POLICIES),
-                   help=f"comma-separated policy names (default {','.join(POLICIES)})")
-    p.add_argument("--levels", default=",".join(LEVELS),
-                   help=f"comma-separated levels (default {','.join(LEVELS)})")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local worker processes (default: the machine's cores)",
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="write fault_sweep.md and fault_sweep.json into this folder",
+    )
+    p.add_argument(
+        "--policies",
+        default=",".join(POLICIES),
+        help=f"comma-separated policy names (default {','.join(POLICIES)})",
+    )
+    p.add_argument(
+        "--levels",
+        default=",".join(LEVELS),
+        help=f"comma-separated levels (default {','.join(LEVELS)})",
+    )
     p.add_argument("--max-steps", type=int, default=None, help="cut episodes at this many steps")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
@@ -153,19 +212,30 @@ def main(argv: list[str] | None = None) -> int:
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         parser.error(f"--out {args.out} exists and is not a folder")
     seeds = list(range(args.seed_start, args.seed_start + args.seeds))
-    cells = sweep(policies, levels, seeds, workers=args.workers, max_steps=args.max_steps,
-                  progress=not args.no_progress)
+    cells = sweep(
+        policies,
+        levels,
+        seeds,
+        workers=args.workers,
+        max_steps=args.max_steps,
+        progress=not args.no_progress,
+    )
     md = format_markdown(cells, seeds)
     print(md, end="")
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
-        doc = {"scenario": SCENARIO, "seeds": {"start": args.seed_start, "count": args.seeds},
-               "levels": {k: {"label": v[0], "overrides": v[1]} for k, v in LEVELS.items()
-                          if k in levels},
-               "cells": cells}
+        doc = {
+            "scenario": SCENARIO,
+            "seeds": {"start": args.seed_start, "count": args.seeds},
+            "levels": {
+                k: {"label": v[0], "overrides": v[1]} for k, v in LEVELS.items() if k in levels
+            },
+            "cells": cells,
+        }
         (args.out / "fault_sweep.md").write_text(md)
         (args.out / "fault_sweep.json").write_text(
-            json.dumps(_json_safe(doc), indent=1, allow_nan=False) + "\n")
+            json.dumps(json_safe(doc), indent=1, allow_nan=False) + "\n"
+        )
         print(f"wrote {args.out / 'fault_sweep.md'} and {args.out / 'fault_sweep.json'}")
     return 1 if any(c.get("error") for c in cells) else 0
 

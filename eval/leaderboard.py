@@ -40,7 +40,8 @@ from pathlib import Path
 from typing import Any
 
 from swarmzoo.eval import stats
-from swarmzoo.eval.cli import _fmt_iv, _json_safe, available_policies, available_scenarios
+from swarmzoo.eval.cli import available_policies, available_scenarios
+from swarmzoo.eval.formatting import fmt_iv, json_safe
 from swarmzoo.eval.metrics import FIELD_NAMES, TIMING_FIELDS, EpisodeRecord, aggregate
 from swarmzoo.eval.runner import EpisodeError, EpisodeSpec, run_batch
 
@@ -58,8 +59,9 @@ LEARNED_TEACHERS: dict[str, str] = {
 TEACHER_NOTES = {"gmp_paper": " (the same GMP, with the scripted controller)"}
 #: The per-episode fields a row stores (``row["episodes"]``, one list per field, seed order):
 #: everything in an `EpisodeRecord` but the row's policy/scenario and the timings.
-EPISODE_FIELDS: tuple[str, ...] = tuple(f for f in FIELD_NAMES
-                                        if f not in ("policy", "scenario", *TIMING_FIELDS))
+EPISODE_FIELDS: tuple[str, ...] = tuple(
+    f for f in FIELD_NAMES if f not in ("policy", "scenario", *TIMING_FIELDS)
+)
 ROLE_LABELS = {
     "fastest": "Fastest by mission-time IQM",
     "best_minmax": "best min-max planner by mission-time IQM",
@@ -90,9 +92,19 @@ SUITE: tuple[SuiteEntry, ...] = (
     SuiteEntry("explore_swarm_64", "large swarm (64 drones)", max_seeds=5),
 )
 
-COLUMNS = ("policy", "success [95% CI]", "mission time IQM (s) [CI]", "time to find IQM (s) [CI]",
-           "coverage", "path length (m)", "collisions", "collision episodes [95% CI]",
-           "drones lost (crashed, +fault)", "gap to bound (IQM)", "seeds")
+COLUMNS = (
+    "policy",
+    "success [95% CI]",
+    "mission time IQM (s) [CI]",
+    "time to find IQM (s) [CI]",
+    "coverage",
+    "path length (m)",
+    "collisions",
+    "collision episodes [95% CI]",
+    "drones lost (crashed, +fault)",
+    "gap to bound (IQM)",
+    "seeds",
+)
 
 
 def seeds_for(entry: SuiteEntry, n: int) -> list[int]:
@@ -107,9 +119,9 @@ def episodes_columns(records: list[EpisodeRecord]) -> dict[str, list[Any]]:
     return {f: [getattr(r, f) for r in ordered] for f in EPISODE_FIELDS}
 
 
-def build_row(policy: str, entry: SuiteEntry, seeds: list[int],
-              results: list[EpisodeRecord | EpisodeError]
-              ) -> tuple[dict[str, Any], dict[str, Any]]:
+def build_row(
+    policy: str, entry: SuiteEntry, seeds: list[int], results: list[EpisodeRecord | EpisodeError]
+) -> tuple[dict[str, Any], dict[str, Any]]:
     """(deterministic row, timing row) of one policy on one scenario.
 
     The deterministic row holds the seeds, the aggregates (`swarmzoo.eval.metrics.aggregate`
@@ -117,14 +129,22 @@ def build_row(policy: str, entry: SuiteEntry, seeds: list[int],
     """
     errors = [r for r in results if isinstance(r, EpisodeError)]
     records = [r for r in results if isinstance(r, EpisodeRecord)]
-    row: dict[str, Any] = {"policy": policy, "scenario": entry.scenario,
-                           "seeds": {"start": seeds[0], "count": len(seeds)}}
-    timing = {"policy": policy, "scenario": entry.scenario,
-              "plan_cpu_ms": None, "episode_wall_s": None}
+    row: dict[str, Any] = {
+        "policy": policy,
+        "scenario": entry.scenario,
+        "seeds": {"start": seeds[0], "count": len(seeds)},
+    }
+    timing = {
+        "policy": policy,
+        "scenario": entry.scenario,
+        "plan_cpu_ms": None,
+        "episode_wall_s": None,
+    }
     if errors:
         first = min(errors, key=lambda e: e.seed)
-        row["error"] = f"{len(errors)}/{len(seeds)} episodes raised; seed {first.seed}: " \
-                       f"{first.message}"
+        row["error"] = (
+            f"{len(errors)}/{len(seeds)} episodes raised; seed {first.seed}: {first.message}"
+        )
         row["aggregates"] = None
         return row, timing
     agg = aggregate(records)
@@ -136,26 +156,36 @@ def build_row(policy: str, entry: SuiteEntry, seeds: list[int],
     return row, timing
 
 
-def run_leaderboard(policies: list[str], suite: tuple[SuiteEntry, ...], n_seeds: int, *,
-                    workers: int | None = None, ray: str | None = None,
-                    progress: bool = True, max_steps: int | None = None
-                    ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+def run_leaderboard(
+    policies: list[str],
+    suite: tuple[SuiteEntry, ...],
+    n_seeds: int,
+    *,
+    workers: int | None = None,
+    ray: str | None = None,
+    progress: bool = True,
+    max_steps: int | None = None,
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Run every policy on every suite entry (one shared pool); rows in suite x policy order."""
     specs: list[EpisodeSpec] = []
     for entry in suite:
         for pol in policies:
-            specs += [EpisodeSpec(pol, entry.scenario, s, max_steps=max_steps)
-                      for s in seeds_for(entry, n_seeds)]
-    results = run_batch(specs, workers=workers, ray=ray, progress=progress,
-                        desc="leaderboard", errors="return")
+            specs += [
+                EpisodeSpec(pol, entry.scenario, s, max_steps=max_steps)
+                for s in seeds_for(entry, n_seeds)
+            ]
+    results = run_batch(
+        specs, workers=workers, ray=ray, progress=progress, desc="leaderboard", errors="return"
+    )
     by_key: dict[tuple[str, str], list[Any]] = {}
     for spec, res in zip(specs, results):
         by_key.setdefault((spec.policy, spec.scenario), []).append(res)
     rows, timings = [], []
     for entry in suite:
         for pol in policies:
-            row, timing = build_row(pol, entry, seeds_for(entry, n_seeds),
-                               by_key[(pol, entry.scenario)])
+            row, timing = build_row(
+                pol, entry, seeds_for(entry, n_seeds), by_key[(pol, entry.scenario)]
+            )
             rows.append(row)
             timings.append(timing)
     return rows, timings
@@ -175,8 +205,12 @@ def _sort_key(row: dict[str, Any]) -> tuple:
     if row.get("aggregates") is None:
         return (1, 0.0, math.inf, row["policy"])
     t = _est(row, "mission_time_s", "iqm", "estimate")
-    return (0, -_est(row, "success", "estimate"), t if math.isfinite(t) else math.inf,
-            row["policy"])
+    return (
+        0,
+        -_est(row, "success", "estimate"),
+        t if math.isfinite(t) else math.inf,
+        row["policy"],
+    )
 
 
 def _drones_lost(a: dict[str, Any]) -> str:
@@ -191,16 +225,23 @@ def _drones_lost(a: dict[str, Any]) -> str:
 def _table_line(row: dict[str, Any]) -> str:
     n = row["seeds"]["count"]
     if row.get("aggregates") is None:
-        return f"| {row['policy']} | error: {row['error']} |" + " |" * (len(COLUMNS) - 3) \
-            + f" {n} |"
+        return (
+            f"| {row['policy']} | error: {row['error']} |" + " |" * (len(COLUMNS) - 3) + f" {n} |"
+        )
     a = row["aggregates"]
-    cells = [row["policy"], _fmt_iv(a["success"], "{:.0%}"),
-             _fmt_iv(a["mission_time_s"]["iqm"]), _fmt_iv(a["time_to_find_s"]["iqm"]),
-             _fmt_iv({**a["coverage"], "lo": None}, "{:.1%}"),
-             _fmt_iv({**a["path_length_m"], "lo": None}, "{:.0f}"),
-             _fmt_iv({**a["collisions"], "lo": None}, "{:.2f}"),
-             _fmt_iv(a.get("collision_episodes"), "{:.0%}"), _drones_lost(a),
-             _fmt_iv({**a["gap"]["iqm"], "lo": None}, "{:.2f}"), str(n)]
+    cells = [
+        row["policy"],
+        fmt_iv(a["success"], "{:.0%}"),
+        fmt_iv(a["mission_time_s"]["iqm"]),
+        fmt_iv(a["time_to_find_s"]["iqm"]),
+        fmt_iv({**a["coverage"], "lo": None}, "{:.1%}"),
+        fmt_iv({**a["path_length_m"], "lo": None}, "{:.0f}"),
+        fmt_iv({**a["collisions"], "lo": None}, "{:.2f}"),
+        fmt_iv(a.get("collision_episodes"), "{:.0%}"),
+        _drones_lost(a),
+        fmt_iv({**a["gap"]["iqm"], "lo": None}, "{:.2f}"),
+        str(n),
+    ]
     return "| " + " | ".join(c.replace("|", "/") for c in cells) + " |"
 
 
@@ -213,29 +254,34 @@ def scenario_note(mission: str, rows: list[dict[str, Any]]) -> str:
     best, who = min(gaps)
     if best <= GAP_TARGET:
         return f"Best gap to the lower bound: {who} at {best:.2f}x (within {GAP_TARGET}x)."
-    why = ("the bound sends the nearest drone straight to the true target, which no policy "
-           "knows, and ignores the camera cone and yaw scans"
-           if mission == "find_target" else
-           "the bound only needs every required cell within camera range of some path (farthest "
-           "cell, swath area and a shared tour); it ignores the camera's 84° cone, the yaw "
-           "scans and obstacle detours that every real sweep pays")
-    return (f"Best gap to the lower bound: {who} at {best:.2f}x, above {GAP_TARGET}x because "
-            f"{why}.")
+    why = (
+        "the bound sends the nearest drone straight to the true target, which no policy "
+        "knows, and ignores the camera cone and yaw scans"
+        if mission == "find_target"
+        else "the bound only needs every required cell within camera range of some path (farthest "
+        "cell, swath area and a shared tour); it ignores the camera's 84° cone, the yaw "
+        "scans and obstacle detours that every real sweep pays"
+    )
+    return f"Best gap to the lower bound: {who} at {best:.2f}x, above {GAP_TARGET}x because {why}."
 
 
 def _per_seed(row: dict[str, Any], field: str) -> dict[int, float]:
     """``seed -> value`` of one per-episode field of a row (``None`` -> NaN)."""
     eps = row.get("episodes")
     if eps is None:
-        raise ValueError(f"row {row['policy']!r} on {row.get('scenario')!r} has no per-episode "
-                         "results ('episodes'); it was written by an older "
-                         "swarmzoo-leaderboard: regenerate the leaderboard")
-    return {int(sd): (math.nan if v is None else float(v))
-            for sd, v in zip(eps["seed"], eps[field])}
+        raise ValueError(
+            f"row {row['policy']!r} on {row.get('scenario')!r} has no per-episode "
+            "results ('episodes'); it was written by an older "
+            "swarmzoo-leaderboard: regenerate the leaderboard"
+        )
+    return {
+        int(sd): (math.nan if v is None else float(v)) for sd, v in zip(eps["seed"], eps[field])
+    }
 
 
-def paired_comparison(x_row: dict[str, Any], base_row: dict[str, Any],
-                      roles: list[str]) -> dict[str, Any]:
+def paired_comparison(
+    x_row: dict[str, Any], base_row: dict[str, Any], roles: list[str]
+) -> dict[str, Any]:
     """Paired per-seed comparison of ``x_row``'s policy (B) with ``base_row``'s (A).
 
     Over the seeds both rows ran: ``mission_time_s`` is the mean of ``B - A`` over the seeds
@@ -246,11 +292,17 @@ def paired_comparison(x_row: dict[str, Any], base_row: dict[str, Any],
     sx, sb = _per_seed(x_row, "success"), _per_seed(base_row, "success")
     common = sorted(set(tx) & set(tb))
     time_d = stats.paired_difference([tb[k] for k in common], [tx[k] for k in common], seed=0)
-    succ_d = stats.paired_success_difference([sb[k] > 0.5 for k in common],
-                                             [sx[k] > 0.5 for k in common], seed=0)
-    return {"roles": list(roles), "policy": x_row["policy"], "baseline": base_row["policy"],
-            "seeds": len(common), "mission_time_s": time_d.to_dict(),
-            "success": succ_d.to_dict()}
+    succ_d = stats.paired_success_difference(
+        [sb[k] > 0.5 for k in common], [sx[k] > 0.5 for k in common], seed=0
+    )
+    return {
+        "roles": list(roles),
+        "policy": x_row["policy"],
+        "baseline": base_row["policy"],
+        "seeds": len(common),
+        "mission_time_s": time_d.to_dict(),
+        "success": succ_d.to_dict(),
+    }
 
 
 def _by_iqm(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
@@ -261,8 +313,9 @@ def _by_iqm(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
     return min(ok, key=lambda r: (t(r), r["policy"])) if ok else None
 
 
-def scenario_comparisons(rows: list[dict[str, Any]],
-                         baseline: str = BASELINE) -> list[dict[str, Any]]:
+def scenario_comparisons(
+    rows: list[dict[str, Any]], baseline: str = BASELINE
+) -> list[dict[str, Any]]:
     """The paired comparisons of one scenario's rows (see `paired_comparison`).
 
     The fastest policy (lowest mission-time IQM) and the fastest min-max planner against
@@ -294,13 +347,18 @@ def _verdict_time(c: dict[str, Any]) -> str:
     x = c["policy"]
     if d["n"] == 0:
         return "no seed on which both succeeded, so no mission-time comparison"
-    head = (f"mission time {x} - {c['baseline']} {d['estimate']:+.1f} s "
-            f"[{d['lo']:+.1f}, {d['hi']:+.1f}] over the {d['n']} seeds both succeeded on")
+    head = (
+        f"mission time {x} - {c['baseline']} {d['estimate']:+.1f} s "
+        f"[{d['lo']:+.1f}, {d['hi']:+.1f}] over the {d['n']} seeds both succeeded on"
+    )
     if d["lo"] == d["hi"] == 0.0:
         return head + " (the same mission time on every seed)"
     if d["significant"]:
-        return head + (f", so {x} is faster (shorter missions)" if d["estimate"] < 0 else
-                       f", so {x} is slower (longer missions)")
+        return head + (
+            f", so {x} is faster (shorter missions)"
+            if d["estimate"] < 0
+            else f", so {x} is slower (longer missions)"
+        )
     if d["n"] < stats.MIN_PAIRED_SEEDS:
         return head + f", too few paired seeds to call (fewer than {stats.MIN_PAIRED_SEEDS})"
     return head + ", not significant (the interval contains zero)"
@@ -309,13 +367,15 @@ def _verdict_time(c: dict[str, Any]) -> str:
 def _verdict_success(c: dict[str, Any]) -> str:
     d = c["success"]
     x = c["policy"]
-    head = (f"success rate {d['estimate']:+.0%} [{d['lo']:+.0%}, {d['hi']:+.0%}] over "
-            f"{d['n']} seeds")
+    head = f"success rate {d['estimate']:+.0%} [{d['lo']:+.0%}, {d['hi']:+.0%}] over {d['n']} seeds"
     if d["lo"] == d["hi"] == 0.0:
         return head + " (the same outcome on every seed)"
     if d["significant"]:
-        return head + (f", so {x} succeeds more often" if d["estimate"] > 0 else
-                       f", so {x} succeeds less often")
+        return head + (
+            f", so {x} succeeds more often"
+            if d["estimate"] > 0
+            else f", so {x} succeeds less often"
+        )
     if d["n"] < stats.MIN_PAIRED_SEEDS:
         return head + f", too few seeds to call (fewer than {stats.MIN_PAIRED_SEEDS})"
     return head + ", not significant"
@@ -325,12 +385,17 @@ def comparison_line(c: dict[str, Any]) -> str:
     """One markdown sentence of a paired comparison (`paired_comparison`)."""
     roles = "; ".join(ROLE_LABELS[r] for r in c["roles"])
     roles = roles[0].upper() + roles[1:]
-    return (f"{roles}: {c['policy']} vs {c['baseline']}, paired per seed: "
-            f"{_verdict_time(c)}; {_verdict_success(c)}.")
+    return (
+        f"{roles}: {c['policy']} vs {c['baseline']}, paired per seed: "
+        f"{_verdict_time(c)}; {_verdict_success(c)}."
+    )
 
 
-def compare(rows: list[dict[str, Any]], baseline: str = BASELINE,
-            comparisons: list[dict[str, Any]] | None = None) -> list[str]:
+def compare(
+    rows: list[dict[str, Any]],
+    baseline: str = BASELINE,
+    comparisons: list[dict[str, Any]] | None = None,
+) -> list[str]:
     """The comparison sentences of one scenario (`scenario_comparisons`)."""
     if comparisons is None:
         comparisons = scenario_comparisons(rows, baseline)
@@ -343,44 +408,59 @@ def compare(rows: list[dict[str, Any]], baseline: str = BASELINE,
     return out
 
 
-def all_comparisons(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...]
-                    ) -> dict[str, list[dict[str, Any]]]:
+def all_comparisons(
+    rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...]
+) -> dict[str, list[dict[str, Any]]]:
     """``scenario -> scenario_comparisons`` for every suite entry (suite order)."""
-    return {e.scenario: scenario_comparisons([r for r in rows if r["scenario"] == e.scenario])
-            for e in suite}
+    return {
+        e.scenario: scenario_comparisons([r for r in rows if r["scenario"] == e.scenario])
+        for e in suite
+    }
 
 
-def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n_seeds: int,
-                    policies: list[str],
-                    comparisons: dict[str, list[dict[str, Any]]] | None = None) -> str:
+def render_markdown(
+    rows: list[dict[str, Any]],
+    suite: tuple[SuiteEntry, ...],
+    n_seeds: int,
+    policies: list[str],
+    comparisons: dict[str, list[dict[str, Any]]] | None = None,
+) -> str:
     if comparisons is None:
         comparisons = all_comparisons(rows, suite)
-    teachers = "; ".join(f"`{t}`{TEACHER_NOTES.get(t, '')} is the teacher of `{learned}`"
-                         for learned, t in LEARNED_TEACHERS.items())
+    teachers = "; ".join(
+        f"`{t}`{TEACHER_NOTES.get(t, '')} is the teacher of `{learned}`"
+        for learned, t in LEARNED_TEACHERS.items()
+    )
     lines = [
         "# swarmzoo leaderboard",
         "",
         "Generated by `swarmzoo-leaderboard` from the policy registry; do not edit by hand.",
-        (f"Held-out test seeds start at {TEST_SEED_START:,}; up to {n_seeds} seeds per row "
-         "(the seed count of each row is in its last column). Every policy runs on the same "
-         "seeds."),
-        ("Success and collision episodes (the fraction of episodes with at least one "
-         "collision): rates with Wilson score 95% intervals. A crashed drone fails the mission; "
-         "a drone lost to an injected fault does not (the others must finish without it). "
-         "Drones lost: mean drones crashed per episode, and after it, as \"+x fault\", the mean "
-         "lost to an injected fault. Times: interquartile mean over the successful episodes "
-         "with a 95% percentile-bootstrap interval. Coverage, path length (team total) and "
-         "collisions: means over all episodes. Gap: mission time / provable lower bound "
-         "(`swarmzoo.eval.lower_bound`), IQM over successful episodes. Planner CPU time (process "
-         "CPU time inside the policy per episode) depends on the machine, so it is in the "
-         "companion table [`leaderboard_cpu.md`](leaderboard_cpu.md), not here."),
-        ("Comparisons are paired per seed: the mean over seeds of the per-seed difference "
-         "(policy - baseline) of mission time, over the seeds where both succeeded, and of "
-         "success, over all seeds, each with a 95% percentile-bootstrap interval over seeds. A "
-         "policy is called faster (or slower) only when that interval excludes zero, with at "
-         f"least {stats.MIN_PAIRED_SEEDS} paired seeds; otherwise the difference is reported as "
-         f"not significant. Per scenario: the fastest policy and the best min-max planner vs "
-         f"`{BASELINE}`, and each learned policy vs its scripted teacher and vs `{BASELINE}`."),
+        (
+            f"Held-out test seeds start at {TEST_SEED_START:,}; up to {n_seeds} seeds per row "
+            "(the seed count of each row is in its last column). Every policy runs on the same "
+            "seeds."
+        ),
+        (
+            "Success and collision episodes (the fraction of episodes with at least one "
+            "collision): rates with Wilson score 95% intervals. A crashed drone fails the mission; "
+            "a drone lost to an injected fault does not (the others must finish without it). "
+            'Drones lost: mean drones crashed per episode, and after it, as "+x fault", the mean '
+            "lost to an injected fault. Times: interquartile mean over the successful episodes "
+            "with a 95% percentile-bootstrap interval. Coverage, path length (team total) and "
+            "collisions: means over all episodes. Gap: mission time / provable lower bound "
+            "(`swarmzoo.eval.lower_bound`), IQM over successful episodes. Planner CPU time (process "
+            "CPU time inside the policy per episode) depends on the machine, so it is in the "
+            "companion table [`leaderboard_cpu.md`](leaderboard_cpu.md), not here."
+        ),
+        (
+            "Comparisons are paired per seed: the mean over seeds of the per-seed difference "
+            "(policy - baseline) of mission time, over the seeds where both succeeded, and of "
+            "success, over all seeds, each with a 95% percentile-bootstrap interval over seeds. A "
+            "policy is called faster (or slower) only when that interval excludes zero, with at "
+            f"least {stats.MIN_PAIRED_SEEDS} paired seeds; otherwise the difference is reported as "
+            f"not significant. Per scenario: the fastest policy and the best min-max planner vs "
+            f"`{BASELINE}`, and each learned policy vs its scripted teacher and vs `{BASELINE}`."
+        ),
         f"Each learned policy's scripted teacher has its own row: {teachers}.",
         "",
         f"Policies: {', '.join(policies)}.",
@@ -401,16 +481,23 @@ def render_markdown(rows: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], n
     return "\n".join(lines) + "\n"
 
 
-def render_cpu_markdown(timings: list[dict[str, Any]], suite: tuple[SuiteEntry, ...],
-                        policies: list[str]) -> str:
+def render_cpu_markdown(
+    timings: list[dict[str, Any]], suite: tuple[SuiteEntry, ...], policies: list[str]
+) -> str:
     """The planner-CPU companion table: mean CPU ms per episode, policy x scenario."""
     tmap = {(t["policy"], t["scenario"]): t.get("plan_cpu_ms") for t in timings}
-    lines = ["# swarmzoo leaderboard: planner CPU time", "",
-             ("Mean process CPU time spent inside the policy (`reset` + every `act`) per episode, "
-             "in ms, from the run that produced [`leaderboard.md`](leaderboard.md). A timing: it "
-             "depends on the machine and its load, so this table is not bit-reproducible."), "",
-             "| policy | " + " | ".join(f"`{e.scenario}`" for e in suite) + " |",
-             "|---|" + "---|" * len(suite)]
+    lines = [
+        "# swarmzoo leaderboard: planner CPU time",
+        "",
+        (
+            "Mean process CPU time spent inside the policy (`reset` + every `act`) per episode, "
+            "in ms, from the run that produced [`leaderboard.md`](leaderboard.md). A timing: it "
+            "depends on the machine and its load, so this table is not bit-reproducible."
+        ),
+        "",
+        "| policy | " + " | ".join(f"`{e.scenario}`" for e in suite) + " |",
+        "|---|" + "---|" * len(suite),
+    ]
     for pol in policies:
         cells = []
         for e in suite:
@@ -429,8 +516,10 @@ def dumps_json(x: Any, indent: int = 1, _level: int = 0) -> str:
     if isinstance(x, dict):
         if not x:
             return "{}"
-        items = [f"{inner}{json.dumps(str(k), ensure_ascii=False)}: "
-                 f"{dumps_json(v, indent, _level + 1)}" for k, v in x.items()]
+        items = [
+            f"{inner}{json.dumps(str(k), ensure_ascii=False)}: {dumps_json(v, indent, _level + 1)}"
+            for k, v in x.items()
+        ]
         return "{\n" + ",\n".join(items) + "\n" + pad + "}"
     if isinstance(x, (list, tuple)):
         if all(not isinstance(v, (dict, list, tuple)) for v in x):
@@ -440,9 +529,15 @@ def dumps_json(x: Any, indent: int = 1, _level: int = 0) -> str:
     return json.dumps(x, allow_nan=False, ensure_ascii=False)
 
 
-def write_leaderboard(out: Path, rows: list[dict[str, Any]], timings: list[dict[str, Any]],
-                      suite: tuple[SuiteEntry, ...], n_seeds: int, policies: list[str],
-                      chart: bool = True) -> dict[str, Path]:
+def write_leaderboard(
+    out: Path,
+    rows: list[dict[str, Any]],
+    timings: list[dict[str, Any]],
+    suite: tuple[SuiteEntry, ...],
+    n_seeds: int,
+    policies: list[str],
+    chart: bool = True,
+) -> dict[str, Path]:
     """Write the md/json/png files and the machine-dependent CPU table and timings."""
     out.mkdir(parents=True, exist_ok=True)
     comparisons = all_comparisons(rows, suite)
@@ -450,19 +545,25 @@ def write_leaderboard(out: Path, rows: list[dict[str, Any]], timings: list[dict[
         "generator": "swarmzoo-leaderboard",
         "test_seed_start": TEST_SEED_START,
         "seeds_per_row": n_seeds,
-        "suite": [{"scenario": e.scenario, "note": e.note, "max_seeds": e.max_seeds}
-                  for e in suite],
+        "suite": [
+            {"scenario": e.scenario, "note": e.note, "max_seeds": e.max_seeds} for e in suite
+        ],
         "policies": policies,
         "rows": rows,
         "comparisons": comparisons,
     }
-    paths = {"md": out / "leaderboard.md", "json": out / "leaderboard.json",
-             "cpu": out / "leaderboard_cpu.md", "timings": out / "leaderboard_timings.json"}
-    paths["md"].write_text(render_markdown(rows, suite, n_seeds, policies, comparisons),
-                           encoding="utf-8")
+    paths = {
+        "md": out / "leaderboard.md",
+        "json": out / "leaderboard.json",
+        "cpu": out / "leaderboard_cpu.md",
+        "timings": out / "leaderboard_timings.json",
+    }
+    paths["md"].write_text(
+        render_markdown(rows, suite, n_seeds, policies, comparisons), encoding="utf-8"
+    )
     paths["cpu"].write_text(render_cpu_markdown(timings, suite, policies), encoding="utf-8")
-    paths["json"].write_text(dumps_json(_json_safe(doc)) + "\n", encoding="utf-8")
-    paths["timings"].write_text(json.dumps(_json_safe({"rows": timings}), indent=1) + "\n")
+    paths["json"].write_text(dumps_json(json_safe(doc)) + "\n", encoding="utf-8")
+    paths["timings"].write_text(json.dumps(json_safe({"rows": timings}), indent=1) + "\n")
     if chart:
         from swarmzoo.eval.plots import plot_leaderboard
 
@@ -473,22 +574,35 @@ def write_leaderboard(out: Path, rows: list[dict[str, Any]], timings: list[dict[
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="swarmzoo-leaderboard",
-                                description="Every registered policy on the benchmark suite "
-                                            "over the held-out test seeds.")
-    p.add_argument("--seeds", type=int, default=DEFAULT_SEEDS,
-                   help=f"seeds per row (default {DEFAULT_SEEDS}; large swarms fewer)")
+    p = argparse.ArgumentParser(
+        prog="swarmzoo-leaderboard",
+        description="Every registered policy on the benchmark suite over the held-out test seeds.",
+    )
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=DEFAULT_SEEDS,
+        help=f"seeds per row (default {DEFAULT_SEEDS}; large swarms fewer)",
+    )
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
     p.add_argument("--workers", type=int, default=None, help="local worker processes")
     p.add_argument("--ray", default=None, metavar="auto|ADDR|local", help="run on Ray")
-    p.add_argument("--policies", nargs="+", default=None,
-                   help="registered policies to include (default: all)")
-    p.add_argument("--scenarios", nargs="+", default=None,
-                   help="suite scenarios to include (default: the whole suite)")
+    p.add_argument(
+        "--policies", nargs="+", default=None, help="registered policies to include (default: all)"
+    )
+    p.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=None,
+        help="suite scenarios to include (default: the whole suite)",
+    )
     p.add_argument("--max-steps", type=int, default=None, help="cut episodes at this many steps")
-    p.add_argument("--render-only", action="store_true",
-                   help="re-render the files from leaderboard.json and leaderboard_timings.json "
-                        "already in --out (runs no episode)")
+    p.add_argument(
+        "--render-only",
+        action="store_true",
+        help="re-render the files from leaderboard.json and leaderboard_timings.json "
+        "already in --out (runs no episode)",
+    )
     p.add_argument("--no-chart", action="store_true", help="skip leaderboard.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -500,14 +614,21 @@ def _render_only(out: Path, no_chart: bool) -> int:
         doc = json.loads((out / "leaderboard.json").read_text(encoding="utf-8"))
         timings = json.loads((out / "leaderboard_timings.json").read_text())["rows"]
         by_name = {e.scenario: e for e in SUITE}
-        suite = tuple(by_name.get(s["scenario"]) or SuiteEntry(s["scenario"], s["note"],
-                                                              s["max_seeds"])
-                      for s in doc["suite"])
-        paths = write_leaderboard(out, doc["rows"], timings, suite, doc["seeds_per_row"],
-                                  doc["policies"], chart=not no_chart)
+        suite = tuple(
+            by_name.get(s["scenario"]) or SuiteEntry(s["scenario"], s["note"], s["max_seeds"])
+            for s in doc["suite"]
+        )
+        paths = write_leaderboard(
+            out,
+            doc["rows"],
+            timings,
+            suite,
+            doc["seeds_per_row"],
+            doc["policies"],
+            chart=not no_chart,
+        )
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        print(f"swarmzoo-leaderboard: error: cannot re-render from {out}: {exc!r}",
-              file=sys.stderr)
+        print(f"swarmzoo-leaderboard: error: cannot re-render from {out}: {exc!r}", file=sys.stderr)
         return 1
     for p in paths.values():
         print(f"wrote {p}")
@@ -540,14 +661,21 @@ def main(argv: list[str] | None = None) -> int:
         return _render_only(args.out, args.no_chart)
     t0 = time.perf_counter()
     try:
-        rows, timings = run_leaderboard(policies, suite, args.seeds, workers=args.workers,
-                                        ray=args.ray, progress=not args.no_progress,
-                                        max_steps=args.max_steps)
+        rows, timings = run_leaderboard(
+            policies,
+            suite,
+            args.seeds,
+            workers=args.workers,
+            ray=args.ray,
+            progress=not args.no_progress,
+            max_steps=args.max_steps,
+        )
     except (RuntimeError, ImportError) as exc:  # e.g. no Ray cluster, a missing extra
         print(f"swarmzoo-leaderboard: error: {exc}", file=sys.stderr)
         return 1
-    paths = write_leaderboard(args.out, rows, timings, suite, args.seeds, policies,
-                              chart=not args.no_chart)
+    paths = write_leaderboard(
+        args.out, rows, timings, suite, args.seeds, policies, chart=not args.no_chart
+    )
     for p in paths.values():
         print(f"wrote {p}")
     print(f"{len(rows)} rows in {time.perf_counter() - t0:.0f} s")

@@ -44,8 +44,11 @@ class EpisodeRecord:
     @property
     def gap(self) -> float:
         """``mission_time_s / lower_bound_s`` (NaN unless both are finite and the bound > 0)."""
-        if (math.isfinite(self.mission_time_s) and math.isfinite(self.lower_bound_s)
-                and self.lower_bound_s > 0):
+        if (
+            math.isfinite(self.mission_time_s)
+            and math.isfinite(self.lower_bound_s)
+            and self.lower_bound_s > 0
+        ):
             return self.mission_time_s / self.lower_bound_s
         return math.nan
 
@@ -64,8 +67,14 @@ class EpisodeRecord:
         kwargs: dict[str, Any] = {}
         for f in fields(cls):
             if f.name not in d:
-                if f.name in ("lower_bound_s", "sim_time_s", "wall_s", "drones_lost",
-                              "drones_crashed", "drones_failed"):
+                if f.name in (
+                    "lower_bound_s",
+                    "sim_time_s",
+                    "wall_s",
+                    "drones_lost",
+                    "drones_crashed",
+                    "drones_failed",
+                ):
                     continue
                 raise ValueError(f"EpisodeRecord.from_dict: missing field {f.name!r}")
             v = d[f.name]
@@ -106,8 +115,9 @@ def aggregate(
         return [float(getattr(r, name)) for r in records]
 
     def clean(d: dict[str, Any]) -> dict[str, Any]:
-        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                for k, v in d.items()}
+        return {
+            k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()
+        }
 
     succ = stats.success_rate([r.success for r in records])
     out: dict[str, Any] = {
@@ -120,12 +130,22 @@ def aggregate(
         out[name] = {k: clean(v) for k, v in s.items()}
     s = stats.summarize([r.gap for r in records], **kw)
     out["gap"] = {k: clean(v) for k, v in s.items()}
-    out["collision_episodes"] = clean(stats.success_rate([r.collisions > 0
-                                                          for r in records]).to_dict())
-    out["crash_episodes"] = clean(stats.success_rate([r.drones_crashed > 0
-                                                            for r in records]).to_dict())
-    for name in ("coverage", "path_length_m", "collisions", "lower_bound_s", "steps",
-                 "drones_lost", "drones_crashed", "drones_failed"):
+    out["collision_episodes"] = clean(
+        stats.success_rate([r.collisions > 0 for r in records]).to_dict()
+    )
+    out["crash_episodes"] = clean(
+        stats.success_rate([r.drones_crashed > 0 for r in records]).to_dict()
+    )
+    for name in (
+        "coverage",
+        "path_length_m",
+        "collisions",
+        "lower_bound_s",
+        "steps",
+        "drones_lost",
+        "drones_crashed",
+        "drones_failed",
+    ):
         out[name] = clean(stats.mean_ci(col(name), **kw).to_dict())
     cpu = np.asarray(col("plan_cpu_ms"))
     out["plan_cpu_ms"] = float(cpu.mean())

@@ -92,8 +92,12 @@ def voronoi_cells(points: np.ndarray, zone_size: tuple[float, float]) -> list[np
         return []
     if len(pts) == 1:
         return [np.array([[0, 0], [w, 0], [w, h], [0, h], [0, 0]], dtype=np.float64)]
-    mirrors = [pts * [-1, 1], pts * [1, -1], np.column_stack([2 * w - pts[:, 0], pts[:, 1]]),
-               np.column_stack([pts[:, 0], 2 * h - pts[:, 1]])]
+    mirrors = [
+        pts * [-1, 1],
+        pts * [1, -1],
+        np.column_stack([2 * w - pts[:, 0], pts[:, 1]]),
+        np.column_stack([pts[:, 0], 2 * h - pts[:, 1]]),
+    ]
     try:
         vor = Voronoi(np.vstack([pts, *mirrors]))
     except QhullError:
@@ -139,8 +143,16 @@ def draw_episode(ax: Any, trace: EpisodeTrace) -> None:
     samples = np.asarray(plan.get("samples", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
     labels = np.asarray(plan.get("labels", np.zeros(0)), dtype=int).ravel()
     if len(samples) and len(labels) == len(samples):
-        ax.scatter(samples[:, 0], samples[:, 1], c=labels % 20, cmap="tab20", s=4, alpha=0.6,
-                   linewidths=0, label="sampled points (k-means label)")
+        ax.scatter(
+            samples[:, 0],
+            samples[:, 1],
+            c=labels % 20,
+            cmap="tab20",
+            s=4,
+            alpha=0.6,
+            linewidths=0,
+            label="sampled points (k-means label)",
+        )
     mp_all = np.asarray(plan.get("mission_points", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
     for cell in voronoi_cells(mp_all, (w, h)):
         if len(cell):
@@ -158,20 +170,31 @@ def draw_episode(ax: Any, trace: EpisodeTrace) -> None:
             sel = owner == i
             if sel.any():
                 c = "black" if i < 0 else colors[i]
-                ax.scatter(mp[sel, 0], mp[sel, 1], marker="x", s=60, color=c, zorder=5,
-                           linewidths=2)
+                ax.scatter(
+                    mp[sel, 0], mp[sel, 1], marker="x", s=60, color=c, zorder=5, linewidths=2
+                )
     for i, traj in enumerate(snap["trajectories"]):
         traj = np.asarray(traj, dtype=float).reshape(-1, 2)
         if len(traj) > 1:
-            ax.plot(traj[:, 0], traj[:, 1], color=colors[i], lw=1.4, zorder=4,
-                    label=snap["agents"][i])
+            ax.plot(
+                traj[:, 0], traj[:, 1], color=colors[i], lw=1.4, zorder=4, label=snap["agents"][i]
+            )
     tk = np.asarray(snap["takeoff_points"], dtype=float).reshape(-1, 2)
-    ax.scatter(tk[:, 0], tk[:, 1], marker="^", s=80, c=colors[: len(tk)], edgecolors="black",
-               zorder=6)
+    ax.scatter(
+        tk[:, 0], tk[:, 1], marker="^", s=80, c=colors[: len(tk)], edgecolors="black", zorder=6
+    )
     target = snap.get("target")
     if target is not None:
-        ax.scatter([target[0]], [target[1]], marker="*", s=220, color="gold",
-                   edgecolors="black", zorder=7, label="target")
+        ax.scatter(
+            [target[0]],
+            [target[1]],
+            marker="*",
+            s=220,
+            color="gold",
+            edgecolors="black",
+            zorder=7,
+            label="target",
+        )
     ax.set_xlim(-0.5, w + 0.5)
     ax.set_ylim(-0.5, h + 0.5)
     ax.set_aspect("equal")
@@ -180,9 +203,12 @@ def draw_episode(ax: Any, trace: EpisodeTrace) -> None:
     rec = trace.record
     if rec is not None:
         t = "n/a" if math.isnan(rec.mission_time_s) else f"{rec.mission_time_s:.1f} s"
-        ax.set_title(f"{rec.scenario} — {rec.policy}, seed {rec.seed}: "
-                     f"{'success' if rec.success else 'failed'}, mission time {t}, "
-                     f"coverage {rec.coverage:.0%}", fontsize=9)
+        ax.set_title(
+            f"{rec.scenario} — {rec.policy}, seed {rec.seed}: "
+            f"{'success' if rec.success else 'failed'}, mission time {t}, "
+            f"coverage {rec.coverage:.0%}",
+            fontsize=9,
+        )
 
 
 def plot_episode(trace: EpisodeTrace, path: str | Path) -> Path:
@@ -195,8 +221,9 @@ def plot_episode(trace: EpisodeTrace, path: str | Path) -> Path:
     return _save(fig, path)
 
 
-def plot_coverage(traces: EpisodeTrace | Sequence[EpisodeTrace], path: str | Path,
-                  goal: float | None = None) -> Path:
+def plot_coverage(
+    traces: EpisodeTrace | Sequence[EpisodeTrace], path: str | Path, goal: float | None = None
+) -> Path:
     """Write team coverage against simulated time (one line per trace) to ``path``."""
     if isinstance(traces, EpisodeTrace):
         traces = [traces]
@@ -216,8 +243,12 @@ def plot_coverage(traces: EpisodeTrace | Sequence[EpisodeTrace], path: str | Pat
     return _save(fig, path)
 
 
-def plot_leaderboard(rows: Sequence[dict[str, Any]], path: str | Path,
-                     metric: str = "mission_time_s", stat: str = "iqm") -> Path:
+def plot_leaderboard(
+    rows: Sequence[dict[str, Any]],
+    path: str | Path,
+    metric: str = "mission_time_s",
+    stat: str = "iqm",
+) -> Path:
     """Bar chart: one panel per scenario, one bar per policy with its interval.
 
     ``rows``: leaderboard rows with ``policy``, ``scenario`` and ``aggregates`` (as written by
@@ -231,9 +262,10 @@ def plot_leaderboard(rows: Sequence[dict[str, Any]], path: str | Path,
     colors = dict(zip(policies, drone_colors(len(policies))))
     ncol = min(3, len(scenarios))
     nrow = math.ceil(len(scenarios) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 0.35 * len(policies) * nrow + 1.5 * nrow),
-                             squeeze=False)
-    for ax in axes.ravel()[len(scenarios):]:
+    fig, axes = plt.subplots(
+        nrow, ncol, figsize=(4.2 * ncol, 0.35 * len(policies) * nrow + 1.5 * nrow), squeeze=False
+    )
+    for ax in axes.ravel()[len(scenarios) :]:
         ax.axis("off")
     for ax, sc in zip(axes.ravel(), scenarios):
         ys, vals, lo, hi, cs = [], [], [], [], []
@@ -279,7 +311,11 @@ def _interval(row: dict[str, Any] | None, metric: str, stat: str) -> dict[str, f
 
 
 def _metric_label(metric: str, stat: str) -> str:
-    names = {"mission_time_s": "mission time (s)", "success": "success rate",
-             "time_to_find_s": "time to find (s)", "gap": "gap to lower bound"}
+    names = {
+        "mission_time_s": "mission time (s)",
+        "success": "success rate",
+        "time_to_find_s": "time to find (s)",
+        "gap": "gap to lower bound",
+    }
     base = names.get(metric, metric)
     return base if metric == "success" else f"{base}, {stat.upper()} with 95% CI"

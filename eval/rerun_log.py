@@ -35,8 +35,9 @@ def _rr() -> Any:
     try:
         import rerun as rr
     except ImportError as exc:  # pragma: no cover - depends on the optional extra
-        raise ImportError("rerun recordings need the 'viz' extra: pip install 'swarmzoo[viz]'") \
-            from exc
+        raise ImportError(
+            "rerun recordings need the 'viz' extra: pip install 'swarmzoo[viz]'"
+        ) from exc
     return rr
 
 
@@ -47,8 +48,9 @@ def _rgb(colors: list[tuple[float, ...]]) -> np.ndarray:
 def camera_cone(pos: np.ndarray, yaw: float, hfov: float, rng: float, n_arc: int = 9) -> list:
     """Line strips of a horizontal view cone: apex -> arc -> apex, at the drone's altitude."""
     angles = yaw + np.linspace(-hfov / 2.0, hfov / 2.0, n_arc)
-    arc = np.column_stack([pos[0] + rng * np.cos(angles), pos[1] + rng * np.sin(angles),
-                           np.full(n_arc, pos[2])])
+    arc = np.column_stack(
+        [pos[0] + rng * np.cos(angles), pos[1] + rng * np.sin(angles), np.full(n_arc, pos[2])]
+    )
     apex = np.asarray(pos, dtype=np.float64)[None, :]
     return [np.vstack([apex, arc, apex])]
 
@@ -64,8 +66,14 @@ def coverage_image(coverage: np.ndarray, free_mask: np.ndarray) -> np.ndarray:
 class RerunRecorder:
     """Observer that writes one episode to ``path`` (``.rrd``)."""
 
-    def __init__(self, path: str | Path, *, application_id: str = "swarmzoo",
-                 image_every_s: float = 1.0, trail_every: int = 5) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        application_id: str = "swarmzoo",
+        image_every_s: float = 1.0,
+        trail_every: int = 5,
+    ) -> None:
         self.path = Path(path)
         self.image_every_s = float(image_every_s)
         self.trail_every = max(1, int(trail_every))
@@ -81,7 +89,8 @@ class RerunRecorder:
         base = env.unwrapped
         brief = base.brief
         self.rec = rec = rr.RecordingStream(
-            self.application_id, recording_id=f"{brief.mission}-{id(self):x}")
+            self.application_id, recording_id=f"{brief.mission}-{id(self):x}"
+        )
         rec.save(str(self.path))
         snap = base.snapshot()
         self._agents = list(snap["agents"])
@@ -95,39 +104,76 @@ class RerunRecorder:
         self._last_image_t = -math.inf
         w, h = snap["zone_size"]
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        rec.log("world/zone", rr.LineStrips3D(
-            [[[0, 0, 0], [w, 0, 0], [w, h, 0], [0, h, 0], [0, 0, 0]]], colors=[(200, 200, 200)]),
-            static=True)
+        rec.log(
+            "world/zone",
+            rr.LineStrips3D(
+                [[[0, 0, 0], [w, 0, 0], [w, h, 0], [0, h, 0], [0, 0, 0]]], colors=[(200, 200, 200)]
+            ),
+            static=True,
+        )
         obs = np.asarray(snap["obstacles"], dtype=np.float64).reshape(-1, 3)
         if len(obs):
-            rec.log("world/obstacles", rr.Cylinders3D(
-                lengths=np.full(len(obs), OBSTACLE_HEIGHT_M), radii=obs[:, 2],
-                centers=np.column_stack([obs[:, :2], np.full(len(obs), OBSTACLE_HEIGHT_M / 2)]),
-                colors=[(110, 110, 110)]), static=True)
+            rec.log(
+                "world/obstacles",
+                rr.Cylinders3D(
+                    lengths=np.full(len(obs), OBSTACLE_HEIGHT_M),
+                    radii=obs[:, 2],
+                    centers=np.column_stack([obs[:, :2], np.full(len(obs), OBSTACLE_HEIGHT_M / 2)]),
+                    colors=[(110, 110, 110)],
+                ),
+                static=True,
+            )
         tk = np.asarray(snap["takeoff_points"], dtype=np.float64).reshape(-1, 2)
-        rec.log("world/takeoff", rr.Points3D(np.column_stack([tk, np.zeros(len(tk))]),
-                                             colors=self._colors, radii=0.15,
-                                             labels=self._agents), static=True)
+        rec.log(
+            "world/takeoff",
+            rr.Points3D(
+                np.column_stack([tk, np.zeros(len(tk))]),
+                colors=self._colors,
+                radii=0.15,
+                labels=self._agents,
+            ),
+            static=True,
+        )
         if snap.get("target") is not None:
-            rec.log("world/target", rr.Points3D([snap["target"]], colors=[(255, 200, 0)],
-                                                radii=0.2, labels=["target"]), static=True)
+            rec.log(
+                "world/target",
+                rr.Points3D([snap["target"]], colors=[(255, 200, 0)], radii=0.2, labels=["target"]),
+                static=True,
+            )
         plan = _debug_state(policy)
         alt = float(brief.cruise_altitude_m)
         mp = np.asarray(plan.get("mission_points", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
         if len(mp):
-            rec.log("plan/mission_points", rr.Points3D(
-                np.column_stack([mp, np.full(len(mp), alt)]), radii=0.12,
-                colors=self._route_colors(plan, len(mp))), static=True)
+            rec.log(
+                "plan/mission_points",
+                rr.Points3D(
+                    np.column_stack([mp, np.full(len(mp), alt)]),
+                    radii=0.12,
+                    colors=self._route_colors(plan, len(mp)),
+                ),
+                static=True,
+            )
             cells = [c for c in voronoi_cells(mp, (w, h)) if len(c)]
             if cells:
-                rec.log("plan/voronoi", rr.LineStrips3D(
-                    [np.column_stack([c, np.zeros(len(c))]) for c in cells],
-                    colors=[(170, 170, 170)], radii=0.02), static=True)
+                rec.log(
+                    "plan/voronoi",
+                    rr.LineStrips3D(
+                        [np.column_stack([c, np.zeros(len(c))]) for c in cells],
+                        colors=[(170, 170, 170)],
+                        radii=0.02,
+                    ),
+                    static=True,
+                )
         samples = np.asarray(plan.get("samples", np.zeros((0, 2))), dtype=float).reshape(-1, 2)
         labels = np.asarray(plan.get("labels", np.zeros(0)), dtype=np.int64).ravel()
         if len(samples) and len(labels) == len(samples):
-            rec.log("plan/samples", rr.Points3D(np.column_stack([samples, np.zeros(len(samples))]),
-                                                class_ids=labels, radii=0.04), static=True)
+            rec.log(
+                "plan/samples",
+                rr.Points3D(
+                    np.column_stack([samples, np.zeros(len(samples))]), class_ids=labels, radii=0.04
+                ),
+                static=True,
+            )
         self._free = np.asarray(snap["free_mask"], dtype=bool)
         rec.set_time(TIMELINE, duration=0.0)
         self._log_state(snap)
@@ -153,9 +199,13 @@ class RerunRecorder:
         rec.set_time(TIMELINE, duration=float(snap["time_s"]))
         self._log_state(snap, force_image=True)
         t = "n/a" if math.isnan(record.mission_time_s) else f"{record.mission_time_s:.1f} s"
-        rec.log("events/env", rr.TextLog(
-            f"end: success={record.success} mission_time={t} coverage={record.coverage:.3f}",
-            level="INFO"))
+        rec.log(
+            "events/env",
+            rr.TextLog(
+                f"end: success={record.success} mission_time={t} coverage={record.coverage:.3f}",
+                level="INFO",
+            ),
+        )
         rec.flush()
         rec.disconnect()
 
@@ -172,22 +222,32 @@ class RerunRecorder:
         rec = self.rec
         pos = np.asarray(snap["positions"], dtype=np.float64)
         yaw = np.asarray(snap["yaws"], dtype=np.float64)
-        rec.log("world/drones", rr.Points3D(pos, colors=self._colors, radii=0.25,
-                                            labels=self._agents))
+        rec.log(
+            "world/drones", rr.Points3D(pos, colors=self._colors, radii=0.25, labels=self._agents)
+        )
         heading = np.column_stack([np.cos(yaw), np.sin(yaw), np.zeros(len(yaw))]) * 0.6
         rec.log("world/heading", rr.Arrows3D(origins=pos, vectors=heading, colors=self._colors))
         states = snap["flight_states"]
         for i, a in enumerate(self._agents):
             self._trails[i].append(pos[i])
             if states[i] == "flying":
-                rec.log(f"world/camera/{a}", rr.LineStrips3D(
-                    camera_cone(pos[i], yaw[i], self._hfov, self._range),
-                    colors=[self._colors[i]], radii=0.01))
+                rec.log(
+                    f"world/camera/{a}",
+                    rr.LineStrips3D(
+                        camera_cone(pos[i], yaw[i], self._hfov, self._range),
+                        colors=[self._colors[i]],
+                        radii=0.01,
+                    ),
+                )
             else:
                 rec.log(f"world/camera/{a}", rr.Clear(recursive=False))
             if self._step % self.trail_every == 0 or force_image:
-                rec.log(f"world/trails/{a}", rr.LineStrips3D(
-                    [np.asarray(self._trails[i])], colors=[self._colors[i]], radii=0.03))
+                rec.log(
+                    f"world/trails/{a}",
+                    rr.LineStrips3D(
+                        [np.asarray(self._trails[i])], colors=[self._colors[i]], radii=0.03
+                    ),
+                )
         cov = np.asarray(snap["coverage"], dtype=bool)
         rec.log("metrics/coverage", rr.Scalars(float(cov.sum()) / max(int(self._free.sum()), 1)))
         t = float(snap["time_s"])
@@ -198,7 +258,7 @@ class RerunRecorder:
     def _log_planner_events(self, plan: dict[str, Any]) -> None:
         rr = _rr()
         events = plan.get("events") or []
-        for ev in events[self._planner_events_seen:]:
+        for ev in events[self._planner_events_seen :]:
             text = ev[1] if isinstance(ev, (tuple, list)) and len(ev) > 1 else str(ev)
             self.rec.log("events/planner", rr.TextLog(str(text), level="DEBUG"))
         self._planner_events_seen = max(self._planner_events_seen, len(events))

@@ -127,8 +127,9 @@ def run_episode(
     try:
         obs, infos = env.reset(seed=int(seed))
         brief = env.unwrapped.brief
-        policy = (policy_factory or default_policy_factory)(policy_name,
-                                                            seed=policy_seed(int(seed)))
+        policy = (policy_factory or default_policy_factory)(
+            policy_name, seed=policy_seed(int(seed))
+        )
         bound = _bound_for(env, brief) if compute_bound else math.nan
         cpu = 0.0
         t0 = time.process_time()
@@ -238,8 +239,9 @@ def _resolve_workers(workers: int | None, n_jobs: int) -> int:
     return max(1, min(int(workers), n_jobs))
 
 
-def _ray_map(fn: Callable[[EpisodeSpec], Any], specs: list[EpisodeSpec], address: str,
-             bar: Any) -> list[Any]:
+def _ray_map(
+    fn: Callable[[EpisodeSpec], Any], specs: list[EpisodeSpec], address: str, bar: Any
+) -> list[Any]:
     try:
         import ray
     except ImportError as exc:  # pragma: no cover - depends on the optional extra
@@ -338,6 +340,12 @@ def run_many(
         EpisodeSpec(policy, scenario, s, max_steps, env_factory, policy_factory, compute_bound, ov)
         for s in seed_list
     ]
-    out = run_batch(specs, workers=workers, ray=ray, progress=progress,
-                    desc=f"{policy} on {scenario}", mp_context=mp_context)
+    out = run_batch(
+        specs,
+        workers=workers,
+        ray=ray,
+        progress=progress,
+        desc=f"{policy} on {scenario}",
+        mp_context=mp_context,
+    )
     return sorted(out, key=lambda r: r.seed)  # type: ignore[union-attr]

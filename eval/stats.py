@@ -162,9 +162,7 @@ def iqm_ci(
     )
 
 
-def wilson_interval(
-    successes: int, n: int, confidence: float = DEFAULT_CONFIDENCE
-) -> Interval:
+def wilson_interval(successes: int, n: int, confidence: float = DEFAULT_CONFIDENCE) -> Interval:
     """Success rate ``successes / n`` with the Wilson score interval.
 
     ``lo, hi = (p + z²/2n ± z·sqrt(p(1-p)/n + z²/4n²)) / (1 + z²/n)``, ``z`` the normal quantile.
@@ -204,8 +202,12 @@ def summarize(
     seed: int = 0,
 ) -> dict[str, dict[str, float | int]]:
     """``{"mean": Interval-dict, "iqm": Interval-dict}`` of one metric (same seed for both)."""
-    kw: dict = {"strata": strata, "n_resamples": n_resamples, "confidence": confidence,
-                "seed": seed}
+    kw: dict = {
+        "strata": strata,
+        "n_resamples": n_resamples,
+        "confidence": confidence,
+        "seed": seed,
+    }
     return {"mean": mean_ci(x, **kw).to_dict(), "iqm": iqm_ci(x, **kw).to_dict()}
 
 
@@ -275,8 +277,9 @@ def paired_difference(
     # keep the estimate inside its own interval.
     lo, hi = min(lo, est), max(hi, est)
     excludes = lo > 0.0 or hi < 0.0
-    return PairedDifference(est, lo, hi, int(d.size), int(xa.size),
-                            bool(excludes and d.size >= min_pairs))
+    return PairedDifference(
+        est, lo, hi, int(d.size), int(xa.size), bool(excludes and d.size >= min_pairs)
+    )
 
 
 def paired_success_difference(
@@ -291,5 +294,6 @@ def paired_success_difference(
     """Success rate of B minus that of A over all (aligned) seeds, bootstrap over seeds."""
     fa = np.asarray(a, dtype=bool).ravel().astype(np.float64)
     fb = np.asarray(b, dtype=bool).ravel().astype(np.float64)
-    return paired_difference(fa, fb, n_resamples=n_resamples, confidence=confidence, seed=seed,
-                             min_pairs=min_pairs)
+    return paired_difference(
+        fa, fb, n_resamples=n_resamples, confidence=confidence, seed=seed, min_pairs=min_pairs
+    )

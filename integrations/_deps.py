@@ -11,5 +11,7 @@ def require(module: str, extra: str) -> ModuleType:
     try:
         return importlib.import_module(module)
     except ImportError as e:
-        raise ImportError(f"{module} is needed here but could not be imported ({e}); install it "
-                          f"with: pip install 'swarmzoo[{extra}]'") from e
+        raise ImportError(
+            f"{module} is needed here but could not be imported ({e}); install it "
+            f"with: pip install 'swarmzoo[{extra}]'"
+        ) from e

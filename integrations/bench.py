@@ -38,6 +38,7 @@ def pettingzoo_parallel(scenario: str, steps: int, **kw) -> float:
                 env.reset()
             env.step({a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents})
         return steps
+
     return _timed(run)
 
 
@@ -56,6 +57,7 @@ def pettingzoo_aec(scenario: str, steps: int, **kw) -> float:
             _, _, term, trunc, _ = env.last()
             env.step(None if term or trunc else rng.uniform(-1, 1, 4).astype(np.float32))
         return steps
+
     return _timed(run)
 
 
@@ -64,9 +66,11 @@ def supersuit_vec(scenario: str, steps: int, worlds: int = 4, **kw) -> float:
     from swarmzoo.envs import uav_swarm_v1
     from swarmzoo.integrations.death_padding import death_padded
 
-    venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(
-        death_padded(uav_swarm_v1.parallel_env(scenario, **kw))), worlds,
-        base_class="stable_baselines3")
+    venv = ss.concat_vec_envs_v1(
+        ss.pettingzoo_env_to_vec_env_v1(death_padded(uav_swarm_v1.parallel_env(scenario, **kw))),
+        worlds,
+        base_class="stable_baselines3",
+    )
     venv.reset()
     rng = np.random.default_rng(0)
     per = steps // worlds
@@ -75,6 +79,7 @@ def supersuit_vec(scenario: str, steps: int, worlds: int = 4, **kw) -> float:
         for _ in range(per):
             venv.step(rng.uniform(-1, 1, (venv.num_envs, 4)).astype(np.float32))
         return per * worlds
+
     return _timed(run)
 
 
@@ -86,8 +91,9 @@ def sb3_ppo(scenario: str, steps: int, worlds: int = 4, **kw) -> float:
 
     par = uav_swarm_v1.parallel_env(scenario, **kw)
     n = len(par.possible_agents)
-    venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(death_padded(par)), worlds,
-                                 base_class="stable_baselines3")
+    venv = ss.concat_vec_envs_v1(
+        ss.pettingzoo_env_to_vec_env_v1(death_padded(par)), worlds, base_class="stable_baselines3"
+    )
     model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=4, device="cpu")
     return _timed(lambda: (model.learn(steps * n), steps)[1])
 
@@ -107,15 +113,20 @@ def torchrl_native(scenario: str, steps: int, worlds: int = 64, **kw) -> float:
     return _timed(lambda: (env.rollout(per, break_when_any_done=False), per * worlds)[1])
 
 
-CASES = {"pettingzoo_parallel": pettingzoo_parallel, "pettingzoo_aec": pettingzoo_aec,
-         "supersuit_vec_4_worlds": supersuit_vec, "sb3_ppo_4_worlds": sb3_ppo,
-         "torchrl_pettingzoo_wrapper": torchrl_wrapper, "torchrl_native_64_worlds":
-         torchrl_native}
+CASES = {
+    "pettingzoo_parallel": pettingzoo_parallel,
+    "pettingzoo_aec": pettingzoo_aec,
+    "supersuit_vec_4_worlds": supersuit_vec,
+    "sb3_ppo_4_worlds": sb3_ppo,
+    "torchrl_pettingzoo_wrapper": torchrl_wrapper,
+    "torchrl_native_64_worlds": torchrl_native,
+}
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m swarmzoo.integrations.bench",
-                                description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="python -m swarmzoo.integrations.bench", description=__doc__.splitlines()[0]
+    )
     p.add_argument("--scenario", default="find_target_9x10")
     p.add_argument("--steps", type=int, default=2000, help="env steps per case")
     p.add_argument("--max-steps", type=int, default=200, help="episode length")
@@ -127,12 +138,14 @@ def main(argv: list[str] | None = None) -> int:
     warnings.filterwarnings("ignore")
     out = {}
     for name in args.cases:
-        out[name] = CASES[name](args.scenario, args.steps, max_steps=args.max_steps,
-                                collision_mode="penalty")
+        out[name] = CASES[name](
+            args.scenario, args.steps, max_steps=args.max_steps, collision_mode="penalty"
+        )
         print(f"{name:28s} {out[name]:10,.0f} env-steps/s", flush=True)
     if args.json is not None:
-        args.json.write_text(json.dumps({"scenario": args.scenario, "env_steps_per_s": out},
-                                        indent=1))
+        args.json.write_text(
+            json.dumps({"scenario": args.scenario, "env_steps_per_s": out}, indent=1)
+        )
     return 0
 
 

@@ -55,22 +55,27 @@ class SwarmzooClass(PettingZooClass):
             raise ValueError(f"batched: must be true or false, got {batched!r}")  # noqa: TRY004
         return scenario, batched, cfg
 
-    def get_env_fun(self, num_envs: int, continuous_actions: bool, seed: int | None,
-                    device: Any) -> Callable[[], EnvBase]:
+    def get_env_fun(
+        self, num_envs: int, continuous_actions: bool, seed: int | None, device: Any
+    ) -> Callable[[], EnvBase]:
         if not continuous_actions:
-            raise ValueError("swarmzoo tasks have continuous actions only (velocity commands); "
-                             "use an algorithm with continuous actions (MAPPO, IPPO, MASAC, ...)")
+            raise ValueError(
+                "swarmzoo tasks have continuous actions only (velocity commands); "
+                "use an algorithm with continuous actions (MAPPO, IPPO, MASAC, ...)"
+            )
         scenario, batched, overrides = self._scenario_and_overrides()
         uav_swarm_v1.parallel_env(scenario, **overrides)  # bad config: ValueError here, not later
         if batched:
             from swarmzoo.integrations.torchrl_native import SwarmzooVecEnv
 
-            return lambda: SwarmzooVecEnv(scenario, num_envs=num_envs, seed=seed, device=device,
-                                          **overrides)
+            return lambda: SwarmzooVecEnv(
+                scenario, num_envs=num_envs, seed=seed, device=device, **overrides
+            )
         from swarmzoo.integrations.torchrl_env import pettingzoo_env
 
-        return lambda: pettingzoo_env(scenario, seed=seed, device=device,
-                                      render_mode="rgb_array", **overrides)
+        return lambda: pettingzoo_env(
+            scenario, seed=seed, device=device, render_mode="rgb_array", **overrides
+        )
 
     def supports_continuous_actions(self) -> bool:
         return True
@@ -131,9 +136,11 @@ class SwarmzooClass(PettingZooClass):
         if info is None or "episode_success" not in info:
             return {}
         out = {}
-        for key, name in (("episode_success", "success_rate"),
-                          ("episode_drones_lost", "drones_lost"),
-                          ("episode_coverage", "coverage")):
+        for key, name in (
+            ("episode_success", "success_rate"),
+            ("episode_drones_lost", "drones_lost"),
+            ("episode_coverage", "coverage"),
+        ):
             # Drones dead before the end carry zeros; the live ones carry the team metric.
             v = info.get(key).amax(dim=-1)[done]
             out[f"collection/info/{name}"] = float(v.to(torch.float32).mean())

@@ -39,8 +39,10 @@ class DeathPadded(Forwarding):
 
     def __init__(self, env: ParallelEnv) -> None:
         if not isinstance(env, ParallelEnv):
-            raise TypeError(f"death_padded wraps a PettingZoo ParallelEnv (e.g. "
-                            f"uav_swarm_v1.parallel_env(...)), got {type(env).__name__}")
+            raise TypeError(
+                f"death_padded wraps a PettingZoo ParallelEnv (e.g. "
+                f"uav_swarm_v1.parallel_env(...)), got {type(env).__name__}"
+            )
         self.env = env
         self.possible_agents = list(env.possible_agents)
         self.metadata = env.metadata
@@ -65,14 +67,13 @@ class DeathPadded(Forwarding):
 
     def step(self, actions: dict[str, Any]):
         if not self.agents:
-            raise RuntimeError("death_padded: step() called after the episode ended; call "
-                               "reset()")
+            raise RuntimeError("death_padded: step() called after the episode ended; call reset()")
         if not isinstance(actions, dict):
-            raise TypeError(f"actions: must be a dict {{agent: action}}, got "
-                            f"{type(actions).__name__}")
+            raise TypeError(
+                f"actions: must be a dict {{agent: action}}, got {type(actions).__name__}"
+            )
         live = self.env.agents
-        obs, rew, term, trunc, infos = self.env.step({a: actions[a] for a in live
-                                                      if a in actions})
+        obs, rew, term, trunc, infos = self.env.step({a: actions[a] for a in live if a in actions})
         ended = not self.env.agents
         O, R, T, U, I = {}, {}, {}, {}, {}
         for a in self.possible_agents:

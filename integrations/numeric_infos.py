@@ -27,8 +27,10 @@ class FixedInfoKeys(Forwarding):
 
     def __init__(self, env: ParallelEnv) -> None:
         if not isinstance(env, ParallelEnv) or not hasattr(env.unwrapped, "episode_metrics"):
-            raise TypeError(f"FixedInfoKeys wraps a swarmzoo parallel env "
-                            f"(uav_swarm_v1.parallel_env), got {type(env).__name__}")
+            raise TypeError(
+                f"FixedInfoKeys wraps a swarmzoo parallel env "
+                f"(uav_swarm_v1.parallel_env), got {type(env).__name__}"
+            )
         self.env = env
         self.possible_agents = list(env.possible_agents)
         self.metadata = env.metadata

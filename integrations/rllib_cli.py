@@ -26,8 +26,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--minibatch", type=int, default=500)
     p.add_argument("--epochs", type=int, default=4)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--ray", default="local", metavar="local|auto|ADDRESS",
-                   help="'local' (a light local Ray), 'auto' or a cluster address")
+    p.add_argument(
+        "--ray",
+        default="local",
+        metavar="local|auto|ADDRESS",
+        help="'local' (a light local Ray), 'auto' or a cluster address",
+    )
     p.add_argument("--num-cpus", type=int, default=2, help="CPUs of a local Ray")
     p.add_argument("--out", type=Path, required=True, help="exported policy (.npz)")
     p.add_argument("--json", type=Path, help="write the per-iteration history here")
@@ -45,25 +49,37 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--out must end in .npz, got {str(args.out)!r}")
     overrides = parse_overrides(parser, args.overrides)
     try:
-        run = RllibRun(scenario=args.scenario, overrides=overrides, iterations=args.iterations,
-                       env_runners=args.env_runners, envs_per_runner=args.envs_per_runner,
-                       train_batch_size=args.batch, minibatch_size=args.minibatch,
-                       num_epochs=args.epochs, seed=args.seed)
+        run = RllibRun(
+            scenario=args.scenario,
+            overrides=overrides,
+            iterations=args.iterations,
+            env_runners=args.env_runners,
+            envs_per_runner=args.envs_per_runner,
+            train_batch_size=args.batch,
+            minibatch_size=args.minibatch,
+            num_epochs=args.epochs,
+            seed=args.seed,
+        )
     except ValueError as e:
         parser.error(str(e))
-    res = train(run, ray=args.ray, num_cpus=args.num_cpus,
-                log=lambda row: print(json.dumps(row), flush=True))
+    res = train(
+        run,
+        ray=args.ray,
+        num_cpus=args.num_cpus,
+        log=lambda row: print(json.dumps(row), flush=True),
+    )
     try:
         path = res.export(args.out)
     finally:
         res.stop()
-    summary = {"out": str(path), "env_steps_per_s": res.env_steps_per_s,
-               "history": res.history}
+    summary = {"out": str(path), "env_steps_per_s": res.env_steps_per_s, "history": res.history}
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(summary, indent=1))
-    print(f"exported {path}; {res.env_steps_per_s:.0f} env steps/s sampled "
-          f"({run.env_runners} env runners)")
+    print(
+        f"exported {path}; {res.env_steps_per_s:.0f} env steps/s sampled "
+        f"({run.env_runners} env runners)"
+    )
     return 0
 
 

@@ -30,10 +30,15 @@ def _linear_chain(module: Any) -> tuple[list[tuple[np.ndarray, np.ndarray]], str
         enc = module.encoder.actor_encoder
         head = module.pi
     except AttributeError as e:
-        raise TypeError(f"export: expected RLlib's default PPO torch RLModule (encoder."
-                        f"actor_encoder and pi), got {type(module).__name__}") from e
-    acts = {type(x).__name__.lower() for x in enc.modules()
-            if isinstance(x, (torch.nn.Tanh, torch.nn.ReLU))}
+        raise TypeError(
+            f"export: expected RLlib's default PPO torch RLModule (encoder."
+            f"actor_encoder and pi), got {type(module).__name__}"
+        ) from e
+    acts = {
+        type(x).__name__.lower()
+        for x in enc.modules()
+        if isinstance(x, (torch.nn.Tanh, torch.nn.ReLU))
+    }
     if len(acts) > 1:
         raise ValueError(f"export: mixed activations {sorted(acts)} are not supported")
     act = acts.pop() if acts else "tanh"
@@ -43,23 +48,36 @@ def _linear_chain(module: Any) -> tuple[list[tuple[np.ndarray, np.ndarray]], str
         act_h = {type(x).__name__.lower() for x in head_acts}
         if act_h != {act}:
             raise ValueError("export: the pi head's activation differs from the encoder's")
-    layers = [(x.weight.detach().cpu().numpy().astype(np.float32),
-               x.bias.detach().cpu().numpy().astype(np.float32)) for x in linears(enc) + head_lin]
+    layers = [
+        (
+            x.weight.detach().cpu().numpy().astype(np.float32),
+            x.bias.detach().cpu().numpy().astype(np.float32),
+        )
+        for x in linears(enc) + head_lin
+    ]
     return layers, act
 
 
-def export_module(module: Any, path: str | Path, *, scenario: str,
-                  overrides: dict[str, Any] | None = None) -> Path:
+def export_module(
+    module: Any, path: str | Path, *, scenario: str, overrides: dict[str, Any] | None = None
+) -> Path:
     """Write ``module``'s actor to ``path`` (``.npz``); returns the path."""
     layers, act = _linear_chain(module)
     obs_dim = layers[0][0].shape[1]
     out_dim = layers[-1][0].shape[0]
     if out_dim % 2:
-        raise ValueError(f"export: the pi head has {out_dim} outputs; a diagonal Gaussian has "
-                         f"2 x act_dim")
-    header = {"format": FORMAT, "activation": act, "obs_dim": int(obs_dim),
-              "act_dim": out_dim // 2, "n_layers": len(layers), "scenario": str(scenario),
-              "overrides": dict(overrides or {})}
+        raise ValueError(
+            f"export: the pi head has {out_dim} outputs; a diagonal Gaussian has 2 x act_dim"
+        )
+    header = {
+        "format": FORMAT,
+        "activation": act,
+        "obs_dim": int(obs_dim),
+        "act_dim": out_dim // 2,
+        "n_layers": len(layers),
+        "scenario": str(scenario),
+        "overrides": dict(overrides or {}),
+    }
     arrays = {"header": np.array(json.dumps(header, sort_keys=True))}
     for i, (w, b) in enumerate(layers):
         arrays[f"w{i}"], arrays[f"b{i}"] = w, b

@@ -48,8 +48,15 @@ class MlpActor:
         width = header.get("obs_dim")
         for i in range(n):
             w, b = data.get(f"w{i}"), data.get(f"b{i}")
-            if w is None or b is None or w.ndim != 2 or b.shape != (w.shape[0],) \
-                    or w.shape[1] != width or w.dtype.kind != "f" or b.dtype.kind != "f":
+            if (
+                w is None
+                or b is None
+                or w.ndim != 2
+                or b.shape != (w.shape[0],)
+                or w.shape[1] != width
+                or w.dtype.kind != "f"
+                or b.dtype.kind != "f"
+            ):
                 raise ValueError(f"{path}: layer {i} has bad shapes or dtype")
             if not (np.isfinite(w).all() and np.isfinite(b).all()):
                 raise ValueError(f"{path}: layer {i} holds NaN or inf")
@@ -68,7 +75,7 @@ class MlpActor:
             x = x @ w.T + b
             if i < len(self.layers) - 1:
                 x = self._act(x)
-        return np.clip(x[..., :self.act_dim], -1.0, 1.0)
+        return np.clip(x[..., : self.act_dim], -1.0, 1.0)
 
 
 class RllibPolicy:
@@ -78,19 +85,25 @@ class RllibPolicy:
         self.actor = MlpActor(path)
         self.seed = seed
 
-    def reset(self, brief: Any, observations: dict[str, np.ndarray],
-              infos: dict[str, dict[str, Any]]) -> None:
+    def reset(
+        self, brief: Any, observations: dict[str, np.ndarray], infos: dict[str, dict[str, Any]]
+    ) -> None:
         dim = brief.obs_layout.size
         if dim != self.actor.obs_dim:
-            raise ValueError(f"rllib policy: trained on observations of size "
-                             f"{self.actor.obs_dim}, this env has {dim}")
+            raise ValueError(
+                f"rllib policy: trained on observations of size "
+                f"{self.actor.obs_dim}, this env has {dim}"
+            )
         act = 3 if brief.mode == "2d" else 4
         if act != self.actor.act_dim:
-            raise ValueError(f"rllib policy: trained with {self.actor.act_dim} action "
-                             f"components, this env takes {act}")
+            raise ValueError(
+                f"rllib policy: trained with {self.actor.act_dim} action "
+                f"components, this env takes {act}"
+            )
 
-    def act(self, observations: dict[str, np.ndarray],
-            infos: dict[str, dict[str, Any]]) -> dict[str, np.ndarray]:
+    def act(
+        self, observations: dict[str, np.ndarray], infos: dict[str, dict[str, Any]]
+    ) -> dict[str, np.ndarray]:
         if not observations:
             return {}
         names = list(observations)

@@ -46,27 +46,43 @@ class RllibRun:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "envs_per_runner", "train_batch_size", "minibatch_size",
-                     "num_epochs"):
+        for name in (
+            "iterations",
+            "envs_per_runner",
+            "train_batch_size",
+            "minibatch_size",
+            "num_epochs",
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name}: must be an int >= 1, got {v!r}")
-        if isinstance(self.env_runners, bool) or not isinstance(self.env_runners, int) \
-                or self.env_runners < 0:
+        if (
+            isinstance(self.env_runners, bool)
+            or not isinstance(self.env_runners, int)
+            or self.env_runners < 0
+        ):
             raise ValueError(f"env_runners: must be an int >= 0, got {self.env_runners!r}")
         if self.minibatch_size > self.train_batch_size:
-            raise ValueError(f"minibatch_size: {self.minibatch_size} exceeds train_batch_size "
-                             f"{self.train_batch_size}")
+            raise ValueError(
+                f"minibatch_size: {self.minibatch_size} exceeds train_batch_size "
+                f"{self.train_batch_size}"
+            )
         if not (isinstance(self.lr, float) and 0 < self.lr < 1):
             raise ValueError(f"lr: must be a float in (0, 1), got {self.lr!r}")
-        if not self.hidden or any(isinstance(h, bool) or not isinstance(h, int) or h < 1
-                                  for h in self.hidden):
-            raise ValueError(f"hidden: must be a non-empty tuple of positive ints, got "
-                             f"{self.hidden!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not \
-                0 <= self.seed < len(TRAIN_SEEDS) - 1000:
-            raise ValueError(f"seed: must be an int in [0, {len(TRAIN_SEEDS) - 1000}), got "
-                             f"{self.seed!r}")
+        if not self.hidden or any(
+            isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in self.hidden
+        ):
+            raise ValueError(
+                f"hidden: must be a non-empty tuple of positive ints, got {self.hidden!r}"
+            )
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, int)
+            or not 0 <= self.seed < len(TRAIN_SEEDS) - 1000
+        ):
+            raise ValueError(
+                f"seed: must be an int in [0, {len(TRAIN_SEEDS) - 1000}), got {self.seed!r}"
+            )
         from swarmzoo.envs import uav_swarm_v1
 
         uav_swarm_v1.parallel_env(self.scenario, **self.overrides)  # the env's own ValueErrors
@@ -84,8 +100,9 @@ def init_ray(ray: str = "local", num_cpus: int = 2) -> None:
     if rl.is_initialized():
         return
     if ray == "local":
-        rl.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False,
-                configure_logging=False)
+        rl.init(
+            num_cpus=num_cpus, include_dashboard=False, log_to_driver=False, configure_logging=False
+        )
     else:
         rl.init(address=ray, log_to_driver=False)
 
@@ -102,15 +119,26 @@ def build_config(run: RllibRun):
         .api_stack(enable_rl_module_and_learner=True, enable_env_runner_and_connector_v2=True)
         .environment(register(), env_config=run.env_config)
         .framework("torch")
-        .env_runners(num_env_runners=run.env_runners, num_envs_per_env_runner=run.envs_per_runner,
-                     num_cpus_per_env_runner=1, rollout_fragment_length="auto")
-        .multi_agent(policies={POLICY_ID},
-                     policy_mapping_fn=lambda agent_id, episode, **kw: POLICY_ID)
-        .rl_module(model_config=DefaultModelConfig(fcnet_hiddens=list(run.hidden),
-                                                   fcnet_activation="tanh",
-                                                   vf_share_layers=False))
-        .training(train_batch_size_per_learner=run.train_batch_size,
-                  minibatch_size=run.minibatch_size, num_epochs=run.num_epochs, lr=run.lr)
+        .env_runners(
+            num_env_runners=run.env_runners,
+            num_envs_per_env_runner=run.envs_per_runner,
+            num_cpus_per_env_runner=1,
+            rollout_fragment_length="auto",
+        )
+        .multi_agent(
+            policies={POLICY_ID}, policy_mapping_fn=lambda agent_id, episode, **kw: POLICY_ID
+        )
+        .rl_module(
+            model_config=DefaultModelConfig(
+                fcnet_hiddens=list(run.hidden), fcnet_activation="tanh", vf_share_layers=False
+            )
+        )
+        .training(
+            train_batch_size_per_learner=run.train_batch_size,
+            minibatch_size=run.minibatch_size,
+            num_epochs=run.num_epochs,
+            lr=run.lr,
+        )
         .debugging(seed=TRAIN_SEEDS.start + run.seed, log_level="ERROR")
         .reporting(metrics_num_episodes_for_smoothing=10)
     )
@@ -143,8 +171,9 @@ class RllibResult:
         """Write the shared policy for the registry (`swarmzoo.integrations.rllib_policy`)."""
         from swarmzoo.integrations.rllib_export import export_module
 
-        return export_module(self.module(), path, scenario=self.run.scenario,
-                             overrides=self.run.overrides)
+        return export_module(
+            self.module(), path, scenario=self.run.scenario, overrides=self.run.overrides
+        )
 
     def stop(self) -> None:
         self.algo.stop()
@@ -161,8 +190,7 @@ def _get(d: dict, *keys: str, default: float = float("nan")) -> float:
         return default
 
 
-def train(run: RllibRun, ray: str = "local", num_cpus: int = 2,
-          log: Any = None) -> RllibResult:
+def train(run: RllibRun, ray: str = "local", num_cpus: int = 2, log: Any = None) -> RllibResult:
     """Build the algorithm on Ray and train ``run.iterations`` iterations."""
     init_ray(ray, num_cpus)
     algo = build_config(run).build_algo()
@@ -173,15 +201,20 @@ def train(run: RllibRun, ray: str = "local", num_cpus: int = 2,
         res = algo.train()
         dt = time.perf_counter() - t0
         env_total = _get(res, "env_runners", "num_env_steps_sampled_lifetime")
-        agent_total = _get(res, "env_runners", "num_agent_steps_sampled_lifetime", POLICY_ID,
-                           default=float("nan"))
+        agent_total = _get(
+            res, "env_runners", "num_agent_steps_sampled_lifetime", POLICY_ID, default=float("nan")
+        )
         if math.isnan(agent_total):  # a dict per agent id in this Ray version
             a = res.get("env_runners", {}).get("num_agent_steps_sampled_lifetime", {})
             agent_total = float(sum(a.values())) if isinstance(a, dict) else float("nan")
-        row = {"iteration": it + 1, "env_steps": env_total - prev_env,
-               "agent_steps": agent_total - prev_agent, "time_s": dt,
-               "episode_return_mean": _get(res, "env_runners", "episode_return_mean"),
-               "episodes": _get(res, "env_runners", "num_episodes_lifetime", default=0.0)}
+        row = {
+            "iteration": it + 1,
+            "env_steps": env_total - prev_env,
+            "agent_steps": agent_total - prev_agent,
+            "time_s": dt,
+            "episode_return_mean": _get(res, "env_runners", "episode_return_mean"),
+            "episodes": _get(res, "env_runners", "num_episodes_lifetime", default=0.0),
+        }
         prev_env, prev_agent = env_total, agent_total
         history.append(row)
         if log is not None:

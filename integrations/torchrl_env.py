@@ -31,13 +31,23 @@ from swarmzoo.integrations.numeric_infos import FixedInfoKeys
 
 def wrapper_kwargs() -> dict[str, Any]:
     """The ``PettingZooWrapper`` arguments swarmzoo needs (see the module docstring)."""
-    return {"use_mask": True, "done_on_any": False, "return_state": True,
-            "categorical_actions": True}
+    return {
+        "use_mask": True,
+        "done_on_any": False,
+        "return_state": True,
+        "categorical_actions": True,
+    }
 
 
-def pettingzoo_env(scenario: Any = "find_target_9x10", *, seed: int | None = None,
-                   device: str = "cpu", render_mode: str | None = None,
-                   return_state: bool = True, **overrides: Any):
+def pettingzoo_env(
+    scenario: Any = "find_target_9x10",
+    *,
+    seed: int | None = None,
+    device: str = "cpu",
+    render_mode: str | None = None,
+    return_state: bool = True,
+    **overrides: Any,
+):
     """A TorchRL ``PettingZooWrapper`` over ``uav_swarm_v1.parallel_env(scenario, **overrides)``.
 
     ``seed`` seeds the first reset (TorchRL seeds later resets from the env's generator);

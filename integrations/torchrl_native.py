@@ -52,15 +52,22 @@ class SwarmzooVecEnv(EnvBase):
 
     batch_locked = True
 
-    def __init__(self, scenario: Any = "find_target_9x10", num_envs: int = 1, *,
-                 seed: int | None = None, device: str | torch.device = "cpu",
-                 **overrides: Any) -> None:
+    def __init__(
+        self,
+        scenario: Any = "find_target_9x10",
+        num_envs: int = 1,
+        *,
+        seed: int | None = None,
+        device: str | torch.device = "cpu",
+        **overrides: Any,
+    ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
             raise ValueError(f"num_envs: must be an int >= 1, got {num_envs!r}")
         if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
             raise ValueError(f"seed: must be an int >= 0 or None, got {seed!r}")
-        self.venv = uav_swarm_v1.vector_env(scenario=scenario, num_envs=num_envs,
-                                            autoreset_mode="disabled", **overrides)
+        self.venv = uav_swarm_v1.vector_env(
+            scenario=scenario, num_envs=num_envs, autoreset_mode="disabled", **overrides
+        )
         super().__init__(device=device, batch_size=torch.Size([num_envs]))
         self.n_agents = self.venv.n_agents
         self.group_map = {GROUP: list(self.venv.possible_agents)}
@@ -82,24 +89,71 @@ class SwarmzooVecEnv(EnvBase):
         def flags(shape):
             return Categorical(n=2, shape=shape, dtype=torch.bool, device=dev)
 
-        info = Composite({k: Unbounded(shape=(B, n), device=dev) for k in INFO_KEYS},
-                         shape=(B, n), device=dev)
+        info = Composite(
+            {k: Unbounded(shape=(B, n), device=dev) for k in INFO_KEYS}, shape=(B, n), device=dev
+        )
         self.observation_spec = Composite(
-            {GROUP: Composite({"observation": box(so, (B, n, v.obs_dim)),
-                               "mask": flags((B, n)), "info": info}, shape=(B, n), device=dev),
-             "state": box(ss, (B, v.state_dim))}, shape=(B,), device=dev)
+            {
+                GROUP: Composite(
+                    {
+                        "observation": box(so, (B, n, v.obs_dim)),
+                        "mask": flags((B, n)),
+                        "info": info,
+                    },
+                    shape=(B, n),
+                    device=dev,
+                ),
+                "state": box(ss, (B, v.state_dim)),
+            },
+            shape=(B,),
+            device=dev,
+        )
         self.action_spec = Composite(
-            {GROUP: Composite({"action": Bounded(low=-1.0, high=1.0, shape=(B, n, v.act_dim),
-                                                 dtype=torch.float32, device=dev)},
-                              shape=(B, n), device=dev)}, shape=(B,), device=dev)
+            {
+                GROUP: Composite(
+                    {
+                        "action": Bounded(
+                            low=-1.0,
+                            high=1.0,
+                            shape=(B, n, v.act_dim),
+                            dtype=torch.float32,
+                            device=dev,
+                        )
+                    },
+                    shape=(B, n),
+                    device=dev,
+                )
+            },
+            shape=(B,),
+            device=dev,
+        )
         self.reward_spec = Composite(
-            {GROUP: Composite({"reward": Unbounded(shape=(B, n, 1), device=dev)},
-                              shape=(B, n), device=dev)}, shape=(B,), device=dev)
+            {
+                GROUP: Composite(
+                    {"reward": Unbounded(shape=(B, n, 1), device=dev)}, shape=(B, n), device=dev
+                )
+            },
+            shape=(B,),
+            device=dev,
+        )
         self.done_spec = Composite(
-            {"done": flags((B, 1)), "terminated": flags((B, 1)), "truncated": flags((B, 1)),
-             GROUP: Composite({"done": flags((B, n, 1)), "terminated": flags((B, n, 1)),
-                               "truncated": flags((B, n, 1))}, shape=(B, n), device=dev)},
-            shape=(B,), device=dev)
+            {
+                "done": flags((B, 1)),
+                "terminated": flags((B, 1)),
+                "truncated": flags((B, 1)),
+                GROUP: Composite(
+                    {
+                        "done": flags((B, n, 1)),
+                        "terminated": flags((B, n, 1)),
+                        "truncated": flags((B, n, 1)),
+                    },
+                    shape=(B, n),
+                    device=dev,
+                ),
+            },
+            shape=(B,),
+            device=dev,
+        )
 
     # ---- helpers ----------------------------------------------------------------------------
 
@@ -118,34 +172,50 @@ class SwarmzooVecEnv(EnvBase):
             out[b, :, -1] = 1.0
         return out
 
-    def _out(self, obs: np.ndarray, infos: np.ndarray, term: np.ndarray, trunc: np.ndarray,
-             world_term: np.ndarray, world_trunc: np.ndarray,
-             rew: np.ndarray | None) -> TensorDict:
+    def _out(
+        self,
+        obs: np.ndarray,
+        infos: np.ndarray,
+        term: np.ndarray,
+        trunc: np.ndarray,
+        world_term: np.ndarray,
+        world_trunc: np.ndarray,
+        rew: np.ndarray | None,
+    ) -> TensorDict:
         B, n = self.batch_size[0], self.n_agents
         done = term | trunc
         ev = self._t(infos)
-        group = {"observation": self._t(obs), "mask": self._t(self.venv.active, torch.bool),
-                 "info": TensorDict({k: ev[..., j] for j, k in enumerate(INFO_KEYS)},
-                                    batch_size=(B, n), device=self.device),
-                 "done": self._t(done[..., None], torch.bool),
-                 "terminated": self._t(term[..., None], torch.bool),
-                 "truncated": self._t(trunc[..., None], torch.bool)}
+        group = {
+            "observation": self._t(obs),
+            "mask": self._t(self.venv.active, torch.bool),
+            "info": TensorDict(
+                {k: ev[..., j] for j, k in enumerate(INFO_KEYS)},
+                batch_size=(B, n),
+                device=self.device,
+            ),
+            "done": self._t(done[..., None], torch.bool),
+            "terminated": self._t(term[..., None], torch.bool),
+            "truncated": self._t(trunc[..., None], torch.bool),
+        }
         if rew is not None:
             group["reward"] = self._t(rew[..., None])
         wd = world_term | world_trunc
         return TensorDict(
-            {GROUP: TensorDict(group, batch_size=(B, n), device=self.device),
-             "state": self._t(self.venv.state()),
-             "done": self._t(wd[:, None], torch.bool),
-             "terminated": self._t(world_term[:, None], torch.bool),
-             "truncated": self._t(world_trunc[:, None], torch.bool)},
-            batch_size=self.batch_size, device=self.device)
+            {
+                GROUP: TensorDict(group, batch_size=(B, n), device=self.device),
+                "state": self._t(self.venv.state()),
+                "done": self._t(wd[:, None], torch.bool),
+                "terminated": self._t(world_term[:, None], torch.bool),
+                "truncated": self._t(world_trunc[:, None], torch.bool),
+            },
+            batch_size=self.batch_size,
+            device=self.device,
+        )
 
     # ---- EnvBase ----------------------------------------------------------------------------
 
     def _set_seed(self, seed: int | None) -> None:
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)
-                                 or seed < 0):
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
             raise ValueError(f"seed: must be an int >= 0 or None, got {seed!r}")
         self._next_seed = seed
 
@@ -171,5 +241,6 @@ class SwarmzooVecEnv(EnvBase):
         term = term | was_out  # a drone out since an earlier step stays terminated
         world_trunc = ended & trunc.any(axis=1)
         world_term = ended & ~world_trunc
-        return self._out(obs, self._infos(infos["events"], ended), term, trunc, world_term,
-                         world_trunc, rew)
+        return self._out(
+            obs, self._infos(infos["events"], ended), term, trunc, world_term, world_trunc, rew
+        )

@@ -13,6 +13,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment, linprog
 from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
+from swarmzoo.planners.geometry import as_points, check_finite
 
 # Above this many slot-matrix entries (about K^2) the balanced assignment solves a sparse
 # transportation LP over each point's nearest depots instead of a dense K x K assignment.
@@ -20,16 +21,9 @@ _DENSE_MAX_ENTRIES = 1_500_000
 
 
 def _check(points: np.ndarray, depots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    pts = np.asarray(points, dtype=np.float64)
-    dep = np.asarray(depots, dtype=np.float64)
-    if pts.size == 0:
-        pts = np.zeros((0, 2))
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise ValueError(f"points: shape {pts.shape}, expected (K, 2)")
-    if dep.ndim != 2 or dep.shape[1] != 2 or dep.shape[0] < 1:
-        raise ValueError(f"depots: shape {dep.shape}, expected (N, 2) with N >= 1")
-    if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(dep))):
-        raise ValueError("points, depots: must be finite")
+    pts = as_points(points, "points", "(K, 2)")
+    dep = as_points(depots, "depots", "(N, 2) with N >= 1", min_rows=1)
+    check_finite("points, depots", pts, dep)
     return pts, dep
 
 
@@ -95,8 +89,15 @@ def _assign_balanced_sparse(pts: np.ndarray, dep: np.ndarray, cap: int) -> np.nd
         var = np.arange(nv)
         a_eq = csr_matrix((np.ones(nv), (np.repeat(np.arange(k), nn), var)), shape=(k, nv))
         a_ub = csr_matrix((np.ones(nv), (idx.reshape(-1), var)), shape=(n, nv))
-        res = linprog(d.reshape(-1), A_ub=a_ub, b_ub=np.full(n, cap), A_eq=a_eq,
-                      b_eq=np.ones(k), bounds=(0, 1), method="highs-ds")
+        res = linprog(
+            d.reshape(-1),
+            A_ub=a_ub,
+            b_ub=np.full(n, cap),
+            A_eq=a_eq,
+            b_eq=np.ones(k),
+            bounds=(0, 1),
+            method="highs-ds",
+        )
         if res.status == 0:
             x = res.x.reshape(k, nn)
             return idx[np.arange(k), np.argmax(x, axis=1)].astype(np.intp)

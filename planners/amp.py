@@ -58,7 +58,8 @@ import numpy as np
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners.comms import Channel
-from swarmzoo.planners.flight_controller import MoveController, PathFollower, wrap_angle
+from swarmzoo.planners.flight_controller import MoveController, PathFollower
+from swarmzoo.planners.geometry import wrap_angle
 from swarmzoo.planners.messages import (
     GMP_ADDRESS,
     AgentAvailable,
@@ -113,8 +114,9 @@ class AmpParams:
             if not (math.isfinite(float(v)) and float(v) > 0):
                 raise ValueError(f"AmpParams.{name} must be finite and > 0, got {v!r}")
         if self.protocol is not None and self.protocol not in PROTOCOLS:
-            raise ValueError(f"AmpParams.protocol must be None or one of {PROTOCOLS}, "
-                             f"got {self.protocol!r}")
+            raise ValueError(
+                f"AmpParams.protocol must be None or one of {PROTOCOLS}, got {self.protocol!r}"
+            )
 
 
 class _Exec:
@@ -148,8 +150,11 @@ class _Exec:
     # helpers
     def _state(self, obs):
         lay = self.amp.layout
-        return (lay.get(obs, "pos").astype(np.float64), float(lay.get(obs, "yaw")[0]),
-                lay.get(obs, "vel").astype(np.float64))
+        return (
+            lay.get(obs, "pos").astype(np.float64),
+            float(lay.get(obs, "yaw")[0]),
+            lay.get(obs, "vel").astype(np.float64),
+        )
 
     def _hold(self, obs, xyz, yaw=None):
         yaw = self.yaw0 if yaw is None else yaw
@@ -232,8 +237,9 @@ class _Exec:
             self.amp.log(now, f"gave up {type(self.task).__name__} at {d:.2f} m")
             self.gave_up = True
             return self._hold(obs, pos), True
-        act = self.amp.move_controller.command(obs, self.amp.layout, self.goal, None,
-                                               path=self.path)
+        act = self.amp.move_controller.command(
+            obs, self.amp.layout, self.goal, None, path=self.path
+        )
         return act, False
 
 
@@ -264,8 +270,9 @@ class AgentMissionPlanner:
         self.layout: ObsLayout = brief.obs_layout
         self.path_planner = path_planner
         self.hold_controller = PathFollower(brief)
-        self.move_controller = (move_controller if move_controller is not None
-                                else PathFollower(brief))
+        self.move_controller = (
+            move_controller if move_controller is not None else PathFollower(brief)
+        )
         self.params = params or AmpParams()
         self.protocol = self.params.protocol or "heartbeat"
         self.mission: Mission | None = None
@@ -374,9 +381,19 @@ class AgentMissionPlanner:
                 failed = self._exec.gave_up
                 if failed:
                     self.given_up.append(self.task_index)
-                self._send(TaskCompleted(self.agent, GMP_ADDRESS, now, self.mission_id,
-                                         self.task_index, pid, failed, tuple(self.given_up)),
-                           now)
+                self._send(
+                    TaskCompleted(
+                        self.agent,
+                        GMP_ADDRESS,
+                        now,
+                        self.mission_id,
+                        self.task_index,
+                        pid,
+                        failed,
+                        tuple(self.given_up),
+                    ),
+                    now,
+                )
                 self.task_index += 1
                 self._start_task(obs, now)
             return act
@@ -393,9 +410,19 @@ class AgentMissionPlanner:
         paper = self.protocol == "paper"
         if not paper and now - self._last_hb >= p.heartbeat_s:
             pos = tuple(float(v) for v in self.layout.get(obs, "pos"))
-            self._send(Heartbeat(self.agent, GMP_ADDRESS, now, pos, self.mission_id,
-                                 self.task_index, self.state == FINISHED,
-                                 tuple(self.given_up)), now)
+            self._send(
+                Heartbeat(
+                    self.agent,
+                    GMP_ADDRESS,
+                    now,
+                    pos,
+                    self.mission_id,
+                    self.task_index,
+                    self.state == FINISHED,
+                    tuple(self.given_up),
+                ),
+                now,
+            )
             self._last_hb = now
         if now - self._last_retry >= p.retry_s:
             if self.state == IDLE and paper:
@@ -404,6 +431,7 @@ class AgentMissionPlanner:
                 self._send(MissionRequest(self.agent, GMP_ADDRESS, now, self.mission_id), now)
                 self._last_retry = now
             elif self.state == BROKEN and self._found is not None:
-                self._send(ObjectFound(self.agent, GMP_ADDRESS, now, self._found,
-                                       self.mission_id), now)
+                self._send(
+                    ObjectFound(self.agent, GMP_ADDRESS, now, self._found, self.mission_id), now
+                )
                 self._last_retry = now

@@ -14,8 +14,9 @@ own observation only:
   veer right (everyone veers right, so head-on pairs pass instead of freezing);
 * **lidar safety**: rays shorter than ``safety_m`` remove the velocity component toward the hit.
 
-`MoveController` is the interface the AMP uses for MoveToPoint; a learned controller (issue #5)
-only has to provide ``reset()`` and ``command(...)`` with the same signature.
+`MoveController` is the interface the AMP uses for MoveToPoint; a learned controller (such as
+``swarmzoo.baselines.learned.LearnedMoveController``) only has to provide ``reset()`` and
+``command(...)`` with the same signature.
 """
 
 from __future__ import annotations
@@ -26,11 +27,7 @@ from typing import Protocol
 import numpy as np
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
-
-
-def wrap_angle(a: float) -> float:
-    """Wrap to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+from swarmzoo.planners.geometry import wrap_angle
 
 
 class MoveController(Protocol):
@@ -104,7 +101,8 @@ class PathFollower:
     ) -> None:
         if lookahead_m <= 0 or not 0 < cruise_speed_frac <= 1:
             raise ValueError(
-                "PathFollower: lookahead_m > 0 and 0 < cruise_speed_frac <= 1 required")
+                "PathFollower: lookahead_m > 0 and 0 < cruise_speed_frac <= 1 required"
+            )
         self.brief = brief
         self.lookahead_m = float(lookahead_m)
         self.v_max = float(brief.max_speed_mps)
@@ -125,8 +123,9 @@ class PathFollower:
         self._s = 0.0
 
     # --- the pieces ------------------------------------------------------------------------
-    def _desired_velocity(self, pos2: np.ndarray, target2: np.ndarray, path: np.ndarray | None,
-                          speed_scale: float) -> np.ndarray:
+    def _desired_velocity(
+        self, pos2: np.ndarray, target2: np.ndarray, path: np.ndarray | None, speed_scale: float
+    ) -> np.ndarray:
         v_cap = self.v_cruise * speed_scale
         if path is not None and len(path) >= 2:
             if self._path_id != id(path):
@@ -206,15 +205,18 @@ class PathFollower:
         sp = float(np.linalg.norm(v))
         if sp > self.v_max:
             v = v / sp * self.v_max
-        vz = float(np.clip(self.k_z * (target[2] - pos[2]), -self.brief.max_vz_mps,
-                           self.brief.max_vz_mps))
+        vz = float(
+            np.clip(self.k_z * (target[2] - pos[2]), -self.brief.max_vz_mps, self.brief.max_vz_mps)
+        )
         if yaw_target is None:
             yaw_target = math.atan2(v[1], v[0]) if sp > 0.25 * self.v_cruise else yaw
         yaw_rate = self.k_yaw * wrap_angle(yaw_target - yaw)
-        act = np.array([
-            v[0] / self.v_max,
-            v[1] / self.v_max,
-            vz / self.brief.max_vz_mps,
-            yaw_rate / self.brief.max_yaw_rate_rps,
-        ])
+        act = np.array(
+            [
+                v[0] / self.v_max,
+                v[1] / self.v_max,
+                vz / self.brief.max_vz_mps,
+                yaw_rate / self.brief.max_yaw_rate_rps,
+            ]
+        )
         return np.clip(act, -1.0, 1.0).astype(np.float32)

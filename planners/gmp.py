@@ -56,10 +56,19 @@ from swarmzoo.planners.strategies import PaperStrategy
 from swarmzoo.planners.tasks import Mission, MoveToPoint, Task, TurnInYaw
 
 __all__ = [
-    "GlobalMissionPlanner", "GmpParams", "Plan", "arrange_mission_points",
-    "cluster_mission_zone", "distribute_mission_points", "find_target_replan_tasks",
-    "generate_mission", "generate_mission_points", "generate_tasks", "plan_mission",
-    "route_context", "sample_mission_zone",
+    "GlobalMissionPlanner",
+    "GmpParams",
+    "Plan",
+    "arrange_mission_points",
+    "cluster_mission_zone",
+    "distribute_mission_points",
+    "find_target_replan_tasks",
+    "generate_mission",
+    "generate_mission_points",
+    "generate_tasks",
+    "plan_mission",
+    "route_context",
+    "sample_mission_zone",
 ]
 
 
@@ -85,10 +94,18 @@ class GlobalMissionPlanner:
         plan: a ready-made `Plan` (e.g. lawnmower sweeps) instead of steps 1-7.
     """
 
-    def __init__(self, brief: MissionBrief, channel, strategy: RouteStrategy | None = None,
-                 seed: int = 0, params: GmpParams | None = None,
-                 replan_lost_agents: bool = False, heartbeat_timeout_s: float = 5.0,
-                 resend_s: float = 1.0, plan: Plan | None = None) -> None:
+    def __init__(
+        self,
+        brief: MissionBrief,
+        channel,
+        strategy: RouteStrategy | None = None,
+        seed: int = 0,
+        params: GmpParams | None = None,
+        replan_lost_agents: bool = False,
+        heartbeat_timeout_s: float = 5.0,
+        resend_s: float = 1.0,
+        plan: Plan | None = None,
+    ) -> None:
         self.brief, self.channel = brief, channel
         self.strategy = strategy if strategy is not None else PaperStrategy()
         self.params = params or GmpParams()
@@ -96,21 +113,30 @@ class GlobalMissionPlanner:
         self.replan_lost_agents = bool(replan_lost_agents)
         self.protocol = self.params.protocol or "heartbeat"
         if self.protocol == "paper" and self.replan_lost_agents:
-            raise ValueError("GlobalMissionPlanner.replan_lost_agents: the paper protocol "
-                             "(params.protocol='paper') has no heartbeat to detect a lost agent; "
-                             "use protocol='heartbeat' to re-plan lost agents")
+            raise ValueError(
+                "GlobalMissionPlanner.replan_lost_agents: the paper protocol "
+                "(params.protocol='paper') has no heartbeat to detect a lost agent; "
+                "use protocol='heartbeat' to re-plan lost agents"
+            )
         self.heartbeat_timeout_s, self.resend_s = float(heartbeat_timeout_s), float(resend_s)
         self.ctx = route_context(brief, self.params, self.seed)
-        self.plan = plan if plan is not None else plan_mission(
-            brief, self.strategy, np.random.default_rng(self.seed), self.params, self.seed)
+        self.plan = (
+            plan
+            if plan is not None
+            else plan_mission(
+                brief, self.strategy, np.random.default_rng(self.seed), self.params, self.seed
+            )
+        )
         self.assigned: dict[str, Mission] = dict(self.plan.missions)
         self.history: dict[str, dict[int, Mission]] = {
-            a: {m.mission_id: m} for a, m in self.assigned.items()}
+            a: {m.mission_id: m} for a, m in self.assigned.items()
+        }
         self.acked: dict[str, int] = {a: -1 for a in brief.agents}
         self.last_sent: dict[str, float] = {a: -math.inf for a in brief.agents}
         self.last_seen: dict[str, float] = {a: 0.0 for a in brief.agents}
         self.position: dict[str, np.ndarray] = {
-            a: np.asarray(brief.takeoff_point(a), dtype=np.float64) for a in brief.agents}
+            a: np.asarray(brief.takeoff_point(a), dtype=np.float64) for a in brief.agents
+        }
         self.visited: set[int] = set()
         self.lost: set[str] = set()
         self.reported_lost: set[str] = set()
@@ -171,10 +197,14 @@ class GlobalMissionPlanner:
         agents the Communication System reports); the others get an empty mission."""
         t0 = time.perf_counter()
         avail = [a for a in self.brief.agents if a in self.available]
-        sub = dataclasses.replace(self.brief, agents=tuple(avail), takeoff_points=np.array(
-            [self.brief.takeoff_point(a) for a in avail]))
-        plan = plan_mission(sub, self.strategy, np.random.default_rng(self.seed), self.params,
-                            self.seed)
+        sub = dataclasses.replace(
+            self.brief,
+            agents=tuple(avail),
+            takeoff_points=np.array([self.brief.takeoff_point(a) for a in avail]),
+        )
+        plan = plan_mission(
+            sub, self.strategy, np.random.default_rng(self.seed), self.params, self.seed
+        )
         routes = iter(plan.routes)
         empty = np.zeros(0, dtype=np.intp)
         plan.routes = [next(routes) if a in self.available else empty for a in self.brief.agents]
@@ -194,8 +224,9 @@ class GlobalMissionPlanner:
         self._send(agent, now)
 
     # --- monitoring ------------------------------------------------------------------------
-    def _visited_in(self, mission: Mission, tasks_done: int,
-                    given_up: set[int] | frozenset[int] = frozenset()) -> list[int]:
+    def _visited_in(
+        self, mission: Mission, tasks_done: int, given_up: set[int] | frozenset[int] = frozenset()
+    ) -> list[int]:
         """Points whose MoveToPoint and following scan are both done, the MoveToPoint not
         given up (task indices in ``given_up``)."""
         out = []
@@ -220,17 +251,22 @@ class GlobalMissionPlanner:
             t = mission.tasks[i]
             if isinstance(t, MoveToPoint) and t.point_id >= 0:
                 self.failed_points.add(t.point_id)
-                self.log(self.last_seen[a], f"{a} gave up mission point {t.point_id}: "
-                         f"not visited")
+                self.log(self.last_seen[a], f"{a} gave up mission point {t.point_id}: not visited")
         self.visited.update(self._visited_in(mission, tasks_done, gone))
 
     def remaining_points(self, agent: str) -> list[int]:
         """Ids of the agent's assigned mission points not yet visited (in route order)."""
         return [p for p in self.assigned[agent].point_ids() if p not in self.visited]
 
+    def on_message(self, msg: m.Message, now: float) -> None:
+        """Hook called with every message the GMP receives, before `step` handles it (a no-op
+        here; a subclass that needs the raw reports, such as the dispatching GMP, overrides
+        it)."""
+
     def step(self, now: float) -> None:
         """Process incoming messages, re-send unconfirmed missions, detect lost agents."""
         for msg in self.channel.receive(m.GMP_ADDRESS, now):
+            self.on_message(msg, now)
             a = msg.src
             if isinstance(msg, m.AgentLost):
                 if self.replan_lost_agents and msg.agent in self.assigned:
@@ -261,8 +297,11 @@ class GlobalMissionPlanner:
             elif isinstance(msg, m.AgentAvailable):
                 self.available.add(a)
                 self.position[a] = np.asarray(msg.position[:2], dtype=np.float64)
-                if self.dispatched and self.acked[a] < self.assigned[a].mission_id and \
-                        now - self.last_sent[a] >= 0.5 * self.resend_s:
+                if (
+                    self.dispatched
+                    and self.acked[a] < self.assigned[a].mission_id
+                    and now - self.last_sent[a] >= 0.5 * self.resend_s
+                ):
                     self._send(a, now)  # its mission (or its ack) was lost: send it again
             elif isinstance(msg, m.ObjectFound):
                 if paper:
@@ -271,9 +310,11 @@ class GlobalMissionPlanner:
                     self.replan_object_found(a, msg.position, now)
                 elif now - self.last_sent[a] >= self.resend_s:
                     self._send(a, now)
-            elif isinstance(msg, m.MissionRequest) and \
-                    msg.mission_id < self.assigned[a].mission_id and \
-                    now - self.last_sent[a] >= 0.5 * self.resend_s:
+            elif (
+                isinstance(msg, m.MissionRequest)
+                and msg.mission_id < self.assigned[a].mission_id
+                and now - self.last_sent[a] >= 0.5 * self.resend_s
+            ):
                 self._send(a, now)
             if back:
                 self.take_back_agent(a, now)
@@ -287,8 +328,10 @@ class GlobalMissionPlanner:
             if self.replan_lost_agents and now - self.last_seen[a] > self.heartbeat_timeout_s:
                 self.replan_lost_agent(a, now, "heartbeat timeout")
                 continue
-            if self.acked[a] < self.assigned[a].mission_id and \
-                    now - self.last_sent[a] >= self.resend_s:
+            if (
+                self.acked[a] < self.assigned[a].mission_id
+                and now - self.last_sent[a] >= self.resend_s
+            ):
                 self._send(a, now)
 
     # --- step 9 and beyond: re-planning ----------------------------------------------------
@@ -305,8 +348,13 @@ class GlobalMissionPlanner:
             # is final.
             if a in self.reported_lost:
                 continue
-            tasks = find_target_replan_tasks(a == finder, self.target_estimate,
-                                             self.brief.takeoff_point(a), self.brief, self.params)
+            tasks = find_target_replan_tasks(
+                a == finder,
+                self.target_estimate,
+                self.brief.takeoff_point(a),
+                self.brief,
+                self.params,
+            )
             self._assign(a, tasks, now, monitor=False)
         self.replan_cpu_s += time.perf_counter() - t0
 
@@ -329,8 +377,12 @@ class GlobalMissionPlanner:
         # see it (or its neighbourhood) will not be flown.
         self.full_scan.update(lost_ids)
         pts = self.plan.mission_points
-        new = self.strategy.reassign(pts[lost_ids], np.array([self.position[a] for a in survivors]),
-                                     [pts[r].reshape(-1, 2) for r in rem_ids], self.ctx)
+        new = self.strategy.reassign(
+            pts[lost_ids],
+            np.array([self.position[a] for a in survivors]),
+            [pts[r].reshape(-1, 2) for r in rem_ids],
+            self.ctx,
+        )
         tree = cKDTree(pts)
         for a, old, route in zip(survivors, rem_ids, new):
             route = np.asarray(route, dtype=np.float64).reshape(-1, 2)
@@ -347,9 +399,14 @@ class GlobalMissionPlanner:
         """Tasks for a re-planned route over mission points ``ids``, with the plan's scan choice
         per point (a full scan for every point ever handed over) and its scan deferral."""
         scan = [True if i in self.full_scan else s for i, s in zip(ids, self.plan.scan_items(ids))]
-        return generate_tasks(self.plan.mission_points[ids].reshape(-1, 2), ids, self.brief,
-                              self.params, scan=scan,
-                              defer_scans=defers_scans(self.brief, self.params))
+        return generate_tasks(
+            self.plan.mission_points[ids].reshape(-1, 2),
+            ids,
+            self.brief,
+            self.params,
+            scan=scan,
+            defer_scans=defers_scans(self.brief, self.params),
+        )
 
     def take_back_agent(self, agent: str, now: float) -> None:
         """Beyond the paper: ``agent`` was timed out but is heard from again (a false alarm on a

@@ -98,18 +98,27 @@ class GmpParams:
 
     def __post_init__(self) -> None:
         if self.sampling not in SAMPLINGS:
-            raise ValueError(f"GmpParams.sampling must be one of {SAMPLINGS}, "
-                             f"got {self.sampling!r}")
+            raise ValueError(
+                f"GmpParams.sampling must be one of {SAMPLINGS}, got {self.sampling!r}"
+            )
         if self.protocol is not None and self.protocol not in PROTOCOLS:
-            raise ValueError(f"GmpParams.protocol must be None or one of {PROTOCOLS}, "
-                             f"got {self.protocol!r}")
+            raise ValueError(
+                f"GmpParams.protocol must be None or one of {PROTOCOLS}, got {self.protocol!r}"
+            )
         v = self.availability_timeout_s
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
-                math.isfinite(v) and v > 0):
-            raise ValueError(f"GmpParams.availability_timeout_s must be finite and > 0, "
-                             f"got {v!r}")
-        for name in ("samples_per_point", "min_samples", "max_samples", "kmeans_max_iter",
-                     "scan_steps"):
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, (int, float))
+            or not (math.isfinite(v) and v > 0)
+        ):
+            raise ValueError(f"GmpParams.availability_timeout_s must be finite and > 0, got {v!r}")
+        for name in (
+            "samples_per_point",
+            "min_samples",
+            "max_samples",
+            "kmeans_max_iter",
+            "scan_steps",
+        ):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise ValueError(f"GmpParams.{name} must be an integer >= 1, got {v!r}")
@@ -120,19 +129,28 @@ class GmpParams:
         if not (self.show_height_m > 0 and math.isfinite(self.show_height_m)):
             raise ValueError(f"GmpParams.show_height_m must be > 0, got {self.show_height_m!r}")
         if self.scan_selection is not None and self.scan_selection not in SCAN_SELECTIONS:
-            raise ValueError(f"GmpParams.scan_selection must be one of {SCAN_SELECTIONS}, "
-                             f"got {self.scan_selection!r}")
+            raise ValueError(
+                f"GmpParams.scan_selection must be one of {SCAN_SELECTIONS}, "
+                f"got {self.scan_selection!r}"
+            )
         if not 0 <= self.scan_min_gain_frac <= 1:
-            raise ValueError(f"GmpParams.scan_min_gain_frac must be in [0, 1], "
-                             f"got {self.scan_min_gain_frac!r}")
+            raise ValueError(
+                f"GmpParams.scan_min_gain_frac must be in [0, 1], got {self.scan_min_gain_frac!r}"
+            )
         if not 0 < self.cruise_speed_frac <= 1:
             raise ValueError(
-                f"GmpParams.cruise_speed_frac must be in (0, 1], got {self.cruise_speed_frac!r}")
+                f"GmpParams.cruise_speed_frac must be in (0, 1], got {self.cruise_speed_frac!r}"
+            )
 
 
 # --- the paper's steps -----------------------------------------------------------------------
-def sample_mission_zone(brief: MissionBrief, n_samples: int, rng: np.random.Generator,
-                        clearance: float = 0.0, mode: str = "free") -> np.ndarray:
+def sample_mission_zone(
+    brief: MissionBrief,
+    n_samples: int,
+    rng: np.random.Generator,
+    clearance: float = 0.0,
+    mode: str = "free",
+) -> np.ndarray:
     """Step 1: ``n_samples`` random points over the Mission Zone: outside inflated obstacles
     (``mode="free"``) or uniform over the whole zone, obstacles ignored (``mode="paper"``)."""
     if mode not in SAMPLINGS:
@@ -142,14 +160,16 @@ def sample_mission_zone(brief: MissionBrief, n_samples: int, rng: np.random.Gene
     return sampling.sample_zone(brief.zone_size, n_samples, rng, brief.obstacles, clearance)
 
 
-def cluster_mission_zone(samples: np.ndarray, k: int, rng: np.random.Generator,
-                         max_iter: int = 100) -> tuple[np.ndarray, np.ndarray]:
+def cluster_mission_zone(
+    samples: np.ndarray, k: int, rng: np.random.Generator, max_iter: int = 100
+) -> tuple[np.ndarray, np.ndarray]:
     """Step 2: k-means (Eq. 1-3) into ``k`` clusters: ``(centroids (k, 2), labels (S,))``."""
     return sampling.kmeans(samples, k, rng, max_iter=max_iter)
 
 
-def generate_mission_points(centroids: np.ndarray, brief: MissionBrief,
-                            clearance: float) -> np.ndarray:
+def generate_mission_points(
+    centroids: np.ndarray, brief: MissionBrief, clearance: float
+) -> np.ndarray:
     """Step 3: the centroids are the mission points, moved out of inflated obstacles/walls.
 
     Only the centroids that violate the clearance (found with a k-d tree) are handed to
@@ -169,8 +189,9 @@ def generate_mission_points(centroids: np.ndarray, brief: MissionBrief,
     if not bad.any():
         return pts
     if len(obs) <= 64:
-        pts[bad] = sampling.project_to_free(pts[bad], obs, clearance, brief.zone_size,
-                                            brief.drone_radius_m)
+        pts[bad] = sampling.project_to_free(
+            pts[bad], obs, clearance, brief.zone_size, brief.drone_radius_m
+        )
         return pts
     # Many obstacles: project each bad point against its neighbourhood only, and keep the
     # result when it is free of *all* obstacles (else fall back to the full map).
@@ -178,12 +199,14 @@ def generate_mission_points(centroids: np.ndarray, brief: MissionBrief,
     reach = 4.0 * (float(obs[:, 2].max()) + gap)
     for i in np.flatnonzero(bad):
         local = obs[tree.query_ball_point(pts[i], reach)]
-        q = sampling.project_to_free(pts[i:i + 1], local, clearance, brief.zone_size,
-                                     brief.drone_radius_m)[0]
+        q = sampling.project_to_free(
+            pts[i : i + 1], local, clearance, brief.zone_size, brief.drone_radius_m
+        )[0]
         idx = tree.query_ball_point(q, float(obs[:, 2].max()) + gap)
         if idx and np.any(np.hypot(*(obs[idx, :2] - q).T) < obs[idx, 2] + gap - 1e-9):
-            q = sampling.project_to_free(pts[i:i + 1], obs, clearance, brief.zone_size,
-                                         brief.drone_radius_m)[0]
+            q = sampling.project_to_free(
+                pts[i : i + 1], obs, clearance, brief.zone_size, brief.drone_radius_m
+            )[0]
         pts[i] = q
     return pts
 
@@ -193,8 +216,9 @@ def distribute_mission_points(points: np.ndarray, depots: np.ndarray) -> np.ndar
     return assign_nearest(points, depots)
 
 
-def arrange_mission_points(points: np.ndarray, labels: np.ndarray,
-                           depots: np.ndarray) -> list[np.ndarray]:
+def arrange_mission_points(
+    points: np.ndarray, labels: np.ndarray, depots: np.ndarray
+) -> list[np.ndarray]:
     """Step 5: each UAV's points as a progressive-nearest chain from its takeoff point.
 
     The paper's pseudo-code, read literally, takes ``d_z`` for ``z`` starting at ``j`` itself, so
@@ -211,9 +235,15 @@ def arrange_mission_points(points: np.ndarray, labels: np.ndarray,
     return routes
 
 
-def generate_tasks(route_points: np.ndarray, point_ids: np.ndarray, brief: MissionBrief,
-                   params: GmpParams = GmpParams(), scan=True,
-                   takeoff: bool = True, defer_scans: bool = False) -> list[Task]:
+def generate_tasks(
+    route_points: np.ndarray,
+    point_ids: np.ndarray,
+    brief: MissionBrief,
+    params: GmpParams = GmpParams(),
+    scan=True,
+    takeoff: bool = True,
+    defer_scans: bool = False,
+) -> list[Task]:
     """Step 6: the task list for one UAV's ordered points.
 
     Find Target and Explore share it (paper IV-B): Takeoff, Hover, then per point MoveToPoint and
@@ -239,17 +269,25 @@ def generate_tasks(route_points: np.ndarray, point_ids: np.ndarray, brief: Missi
         items = list(scan)
     else:
         items = None
-    if items is None or len(items) != len(pts) or not all(
-            isinstance(x, (bool, np.bool_, TurnInYaw)) for x in items):
-        raise ValueError(f"generate_tasks: scan must be a bool or {len(pts)} items (bool or "
-                         f"TurnInYaw), one per point; got {scan!r}")
+    if (
+        items is None
+        or len(items) != len(pts)
+        or not all(isinstance(x, (bool, np.bool_, TurnInYaw)) for x in items)
+    ):
+        raise ValueError(
+            f"generate_tasks: scan must be a bool or {len(pts)} items (bool or "
+            f"TurnInYaw), one per point; got {scan!r}"
+        )
     items = [bool(x) if isinstance(x, (bool, np.bool_)) else x for x in items]
     alt = brief.cruise_altitude_m
     tasks: list[Task] = [Takeoff(alt), Hover(params.hover_s)] if takeoff else []
 
     def scan_task(sc) -> Task:
-        return sc if isinstance(sc, TurnInYaw) else TurnInYaw(2.0 * math.pi, params.scan_steps,
-                                                                params.scan_dwell_s)
+        return (
+            sc
+            if isinstance(sc, TurnInYaw)
+            else TurnInYaw(2.0 * math.pi, params.scan_steps, params.scan_dwell_s)
+        )
 
     later = []
     for p, pid, sc in zip(pts, ids, items):
@@ -267,20 +305,26 @@ def generate_tasks(route_points: np.ndarray, point_ids: np.ndarray, brief: Missi
     return tasks
 
 
-def find_target_replan_tasks(finder: bool, target_estimate, home, brief: MissionBrief,
-                             params: GmpParams = GmpParams()) -> list[Task]:
+def find_target_replan_tasks(
+    finder: bool, target_estimate, home, brief: MissionBrief, params: GmpParams = GmpParams()
+) -> list[Task]:
     """Step 9's tasks (paper IV-B): the finder shows it found the target, inspects it, flies
     home and lands; every other UAV flies home and lands (taking off first if it had landed)."""
     alt = brief.cruise_altitude_m
     home = (float(home[0]), float(home[1]))
     if finder:
-        return [Show(params.show_height_m), Inspect(tuple(target_estimate), params.inspect_s),
-                ReturnHome(home, alt), Land()]
+        return [
+            Show(params.show_height_m),
+            Inspect(tuple(target_estimate), params.inspect_s),
+            ReturnHome(home, alt),
+            Land(),
+        ]
     return [Takeoff(alt), ReturnHome(home, alt), Land()]
 
 
-def generate_mission(mission_id: int, tasks: list[Task], brief: MissionBrief,
-                     monitor: bool = True) -> Mission:
+def generate_mission(
+    mission_id: int, tasks: list[Task], brief: MissionBrief, monitor: bool = True
+) -> Mission:
     """Step 7: a mission = ordered tasks; Find Target missions monitor target detection."""
     events = {"target_detected"} if (monitor and brief.mission == "find_target") else set()
     return Mission(mission_id, tuple(tasks), frozenset(events))
@@ -321,8 +365,13 @@ def defers_scans(brief: MissionBrief, params: GmpParams) -> bool:
     return params.scan_selection == "coverage" and brief.mission == "find_target"
 
 
-def select_scan_items(brief: MissionBrief, points: np.ndarray, routes: list[np.ndarray],
-                      params: GmpParams, clearance: float) -> tuple:
+def select_scan_items(
+    brief: MissionBrief,
+    points: np.ndarray,
+    routes: list[np.ndarray],
+    params: GmpParams,
+    clearance: float,
+) -> tuple:
     """Beyond the paper: per point, fly through (False), a full scan (True) or a targeted look
     (a `TurnInYaw` with ``start_yaw_rad``), chosen by `swarmzoo.planners.scan_selection`."""
     from swarmzoo.planners.paths import PathPlanner
@@ -341,8 +390,13 @@ def select_scan_items(brief: MissionBrief, points: np.ndarray, routes: list[np.n
     return tuple(items)
 
 
-def plan_mission(brief: MissionBrief, strategy: RouteStrategy, rng: np.random.Generator,
-                 params: GmpParams = GmpParams(), seed: int = 0) -> Plan:
+def plan_mission(
+    brief: MissionBrief,
+    strategy: RouteStrategy,
+    rng: np.random.Generator,
+    params: GmpParams = GmpParams(),
+    seed: int = 0,
+) -> Plan:
     """Steps 1-7 in order, timed; mission ids start at 0.
 
     Raises:
@@ -363,8 +417,13 @@ def plan_mission(brief: MissionBrief, strategy: RouteStrategy, rng: np.random.Ge
 
     k = int(brief.n_mission_points)
     clearance = brief.drone_radius_m + params.clearance_margin_m
-    n_samples = int(np.clip(params.samples_per_point * k, params.min_samples,
-                            max(params.max_samples, params.min_samples)))
+    n_samples = int(
+        np.clip(
+            params.samples_per_point * k,
+            params.min_samples,
+            max(params.max_samples, params.min_samples),
+        )
+    )
     t = t0
     samples = sample_mission_zone(brief, n_samples, rng, clearance, params.sampling)
     t = lap("sample", t)
@@ -381,9 +440,14 @@ def plan_mission(brief: MissionBrief, strategy: RouteStrategy, rng: np.random.Ge
         t = lap("scan_selection", t)
     missions = {}
     for agent, route in zip(brief.agents, routes):
-        tasks = generate_tasks(points[route], route, brief, params,
-                               scan=[scan[i] for i in route],
-                               defer_scans=defers_scans(brief, params))
+        tasks = generate_tasks(
+            points[route],
+            route,
+            brief,
+            params,
+            scan=[scan[i] for i in route],
+            defer_scans=defers_scans(brief, params),
+        )
         missions[agent] = generate_mission(0, tasks, brief)
     lap("missions", t)
     return Plan(samples, labels, points, routes, missions, time.perf_counter() - t0, tm, scan)

@@ -11,8 +11,12 @@ planner handles avoidance between waypoints.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
+from swarmzoo.envs.brief import MissionBrief
+from swarmzoo.planners.geometry import as_points
+from swarmzoo.planners.gmp_plan import GmpParams, Plan, generate_mission, generate_tasks
 from swarmzoo.planners.sampling import project_to_free
 
 
@@ -38,9 +42,7 @@ def lawnmower_routes(
     w, h = (float(v) for v in zone_size)
     if not (w > 0 and h > 0):
         raise ValueError(f"zone_size: {zone_size!r}, expected positive (W, H)")
-    dep = np.asarray(depots, dtype=np.float64)
-    if dep.ndim != 2 or dep.shape[1] != 2 or len(dep) < 1:
-        raise ValueError(f"depots: shape {dep.shape}, expected (N, 2) with N >= 1")
+    dep = as_points(depots, "depots", "(N, 2) with N >= 1", min_rows=1)
     if not sweep_spacing > 0:
         raise ValueError(f"sweep_spacing: {sweep_spacing}, expected > 0")
     if not 0 <= margin < min(w, h) / 2:
@@ -65,3 +67,28 @@ def lawnmower_routes(
             up = not up
         routes[drone] = project_to_free(np.array(wps), obstacles, margin, (w, h), 0.0)
     return routes
+
+
+def lawnmower_plan(brief: MissionBrief, params: GmpParams, sweep_spacing: float) -> Plan:
+    """A `Plan` of boustrophedon sweeps: every lane end is a waypoint, flown without scans."""
+    t0 = time.perf_counter()
+    margin = brief.drone_radius_m + params.clearance_margin_m
+    routes_xy = lawnmower_routes(
+        brief.zone_size, brief.takeoff_points, brief.obstacles, sweep_spacing, margin
+    )
+    points = np.vstack([r.reshape(-1, 2) for r in routes_xy])
+    bounds = np.cumsum([0] + [len(r) for r in routes_xy])
+    routes = [np.arange(bounds[i], bounds[i + 1]) for i in range(len(routes_xy))]
+    missions = {
+        a: generate_mission(0, generate_tasks(points[r], r, brief, params, scan=False), brief)
+        for a, r in zip(brief.agents, routes)
+    }
+    return Plan(
+        np.zeros((0, 2)),
+        np.zeros(0, dtype=np.intp),
+        points,
+        routes,
+        missions,
+        time.perf_counter() - t0,
+        scan=(False,) * len(points),
+    )

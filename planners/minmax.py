@@ -32,7 +32,9 @@ from swarmzoo.planners.ordering import two_opt
 _EPS = 1e-9
 
 
-def route_time(coords: np.ndarray, start: np.ndarray, ids: list[int], speed: float, scan: float) -> float:
+def route_time(
+    coords: np.ndarray, start: np.ndarray, ids: list[int], speed: float, scan: float
+) -> float:
     """Open-path time: travel at ``speed`` plus ``scan`` seconds per point."""
     if not ids:
         return 0.0
@@ -207,8 +209,9 @@ def improve_minmax(
     return routes
 
 
-def makespan(coords: np.ndarray, starts: np.ndarray, routes: list[list[int]], speed: float,
-             scan: float) -> float:
+def makespan(
+    coords: np.ndarray, starts: np.ndarray, routes: list[list[int]], speed: float, scan: float
+) -> float:
     """Largest route time of a route set."""
     return max(route_time(coords, starts[i], r, speed, scan) for i, r in enumerate(routes))
 
@@ -244,7 +247,9 @@ def ruin_and_recreate(
             break
         centre = coords[all_ids[rng.integers(len(all_ids))]]
         q = int(rng.integers(2, max(3, len(all_ids) // 5) + 1))
-        near = all_ids[np.argsort(np.linalg.norm(coords[all_ids] - centre, axis=1), kind="stable")[:q]]
+        near = all_ids[
+            np.argsort(np.linalg.norm(coords[all_ids] - centre, axis=1), kind="stable")[:q]
+        ]
         drop = set(near.tolist())
         kept = [[i for i in r if i not in drop] for r in best]
         cand = auction(coords, starts, kept, sorted(drop), speed, scan)

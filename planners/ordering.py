@@ -16,6 +16,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from swarmzoo.planners.geometry import as_points
 
 # Above this many points the nearest-neighbour chain computes distances per step instead of
 # holding the full distance matrix in memory.
@@ -30,12 +31,7 @@ _WINDOW = 1000
 
 
 def _pts(points: np.ndarray) -> np.ndarray:
-    arr = np.asarray(points, dtype=np.float64)
-    if arr.size == 0:
-        return np.zeros((0, 2))
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ValueError(f"points: shape {arr.shape}, expected (n, 2)")
-    return arr
+    return as_points(points, "points")
 
 
 def _xy(p: np.ndarray, name: str) -> np.ndarray:
@@ -204,10 +200,7 @@ def _move_run(seq: np.ndarray, i: int, length: int, kk: int, reverse: bool) -> N
 def _best_two_opt(dmat: np.ndarray, seq: np.ndarray, n: int, eps: float) -> bool:
     """Apply the best segment reversal seq[i..j] (1 <= i < j <= n) in place, if it helps."""
     a, b, e = seq[0:n], seq[1 : n + 1], seq[2 : n + 2]  # a[i-1]=prev of i, b = i or j, e = j+1
-    delta = (
-        dmat[np.ix_(a, b)] + dmat[np.ix_(b, e)]
-        - dmat[a, b][:, None] - dmat[b, e][None, :]
-    )
+    delta = dmat[np.ix_(a, b)] + dmat[np.ix_(b, e)] - dmat[a, b][:, None] - dmat[b, e][None, :]
     delta[np.tril_indices(n)] = np.inf  # only i < j
     flat = int(np.argmin(delta))
     if delta.flat[flat] >= -eps:

@@ -28,6 +28,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra, shortest_path
 from scipy.spatial import cKDTree
+from swarmzoo.planners.geometry import as_obstacles
 from swarmzoo.planners.sampling import project_to_free
 
 _APSP_MAX = 1500  # nodes; above this, per-query Dijkstra on the sparse graph
@@ -35,7 +36,9 @@ _DENSE_PAIRS_MAX = 2_000_000  # pair x disc tests for the unlimited (exact) grap
 _SHRINK = 1.0 - 1e-6
 
 
-def segments_clear(a: np.ndarray, b: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> np.ndarray:
+def segments_clear(
+    a: np.ndarray, b: np.ndarray, centres: np.ndarray, radii: np.ndarray
+) -> np.ndarray:
     """``(P,)`` bool: segment ``a[p]-b[p]`` keeps at least ``radii[m]`` from every ``centres[m]``."""
     a = np.atleast_2d(a)
     b = np.atleast_2d(b)
@@ -71,12 +74,7 @@ class PathPlanner:
         n_sides: int | None = None,
         max_edge_m: float | None = None,
     ) -> None:
-        obs = np.asarray(obstacles, dtype=np.float64)
-        obs = np.zeros((0, 3)) if obs.size == 0 else obs
-        if obs.ndim != 2 or obs.shape[1] != 3:
-            raise ValueError(f"obstacles: shape {obs.shape}, expected (M, 3) rows (x, y, r)")
-        if np.any(obs[:, 2] < 0) or not np.all(np.isfinite(obs)):
-            raise ValueError("obstacles: radii must be >= 0 and all values finite")
+        obs = as_obstacles(obstacles)
         w, h = (float(v) for v in zone_size)
         if not (w > 0 and h > 0):
             raise ValueError(f"zone_size: {zone_size!r}, expected positive (W, H)")
@@ -162,7 +160,9 @@ class PathPlanner:
             if not near:
                 continue
             near = np.asarray(near)
-            ok = segments_clear(a[near], b[near], self.centres[m : m + 1], self._test_radii[m : m + 1])
+            ok = segments_clear(
+                a[near], b[near], self.centres[m : m + 1], self._test_radii[m : m + 1]
+            )
             blocked[near[~ok]] = True
         return ~blocked
 
@@ -254,7 +254,9 @@ class PathPlanner:
         i = 0
         while i < len(arr) - 1:
             later = arr[i + 1 :]
-            ok = segments_clear(np.broadcast_to(arr[i], later.shape), later, self.centres, self._test_radii)
+            ok = segments_clear(
+                np.broadcast_to(arr[i], later.shape), later, self.centres, self._test_radii
+            )
             j = i + 1 + int(np.flatnonzero(ok).max()) if ok.any() else i + 1
             out.append(arr[j])
             i = j

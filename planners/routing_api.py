@@ -29,16 +29,27 @@ class RouteContext:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.speed_mps, (int, float, np.number)) and np.isfinite(self.speed_mps)
-                and self.speed_mps > 0):
-            raise ValueError(f"RouteContext.speed_mps: {self.speed_mps!r}, expected a finite "
-                             f"number > 0")
-        if not (isinstance(self.scan_time_s, (int, float, np.number))
-                and np.isfinite(self.scan_time_s) and self.scan_time_s >= 0):
-            raise ValueError(f"RouteContext.scan_time_s: {self.scan_time_s!r}, expected a finite "
-                             f"number >= 0")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
-                or self.seed < 0:
+        if not (
+            isinstance(self.speed_mps, (int, float, np.number))
+            and np.isfinite(self.speed_mps)
+            and self.speed_mps > 0
+        ):
+            raise ValueError(
+                f"RouteContext.speed_mps: {self.speed_mps!r}, expected a finite number > 0"
+            )
+        if not (
+            isinstance(self.scan_time_s, (int, float, np.number))
+            and np.isfinite(self.scan_time_s)
+            and self.scan_time_s >= 0
+        ):
+            raise ValueError(
+                f"RouteContext.scan_time_s: {self.scan_time_s!r}, expected a finite number >= 0"
+            )
+        if (
+            isinstance(self.seed, bool)
+            or not isinstance(self.seed, (int, np.integer))
+            or self.seed < 0
+        ):
             raise ValueError(f"RouteContext.seed: {self.seed!r}, expected an int >= 0")
 
 

@@ -18,34 +18,11 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
+from swarmzoo.planners.geometry import as_obstacles, as_points, check_finite
 
 # k-means++ seeding costs O(S * K) (one distance pass per chosen centre); above this many
 # sample-centre products the seeding is a uniform draw of K distinct samples instead.
 _KMEANSPP_MAX_WORK = 5_000_000
-
-
-def _as_points(points: np.ndarray, name: str) -> np.ndarray:
-    arr = np.asarray(points, dtype=np.float64)
-    if arr.size == 0:
-        return np.zeros((0, 2))
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ValueError(f"{name}: shape {arr.shape}, expected (n, 2)")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: contains NaN or inf")
-    return arr
-
-
-def _as_obstacles(obstacles: np.ndarray | None) -> np.ndarray:
-    if obstacles is None:
-        return np.zeros((0, 3))
-    arr = np.asarray(obstacles, dtype=np.float64)
-    if arr.size == 0:
-        return np.zeros((0, 3))
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ValueError(f"obstacles: shape {arr.shape}, expected (M, 3) rows (x, y, r)")
-    if np.any(arr[:, 2] < 0):
-        raise ValueError("obstacles: radius (column 2) must be >= 0")
-    return arr
 
 
 def _zone(zone_size: tuple[float, float]) -> tuple[float, float]:
@@ -77,7 +54,7 @@ def sample_zone(
         raise TypeError(f"rng: expected numpy.random.Generator, got {type(rng).__name__}")
     if clearance < 0:
         raise ValueError(f"clearance: {clearance}, expected >= 0")
-    obs = _as_obstacles(obstacles)
+    obs = as_obstacles(obstacles)
     if obs.shape[0] == 0:
         return rng.uniform((0.0, 0.0), (w, h), size=(int(n_samples), 2))
     otree = cKDTree(obs[:, :2])
@@ -144,7 +121,8 @@ def kmeans(
     Returns:
         ``(centroids (k, 2), labels (S,))``.
     """
-    pts = _as_points(points, "points")
+    pts = as_points(points, "points")
+    check_finite("points", pts)
     if not isinstance(k, (int, np.integer)) or k < 1:
         raise ValueError(f"k: {k!r}, expected an integer >= 1")
     if len(pts) < k:
@@ -236,15 +214,18 @@ def project_to_free(
     Returns:
         a new ``(n, 2)`` array; free points are returned unchanged.
     """
-    pts = _as_points(points, "points").copy()
-    obs = _as_obstacles(obstacles)
+    pts = as_points(points, "points").copy()
+    check_finite("points", pts)
+    obs = as_obstacles(obstacles)
     w, h = _zone(zone_size)
     if clearance < 0 or drone_radius < 0:
         raise ValueError("clearance, drone_radius: expected >= 0")
     gap = max(float(clearance), float(drone_radius))
     if 2 * gap >= min(w, h):
         raise ValueError(f"clearance: gap {gap} leaves no free space in zone {zone_size!r}")
-    free = _FreeSpace(obs[:, :2], obs[:, 2] + gap, np.array([gap, gap]), np.array([w - gap, h - gap]))
+    free = _FreeSpace(
+        obs[:, :2], obs[:, 2] + gap, np.array([gap, gap]), np.array([w - gap, h - gap])
+    )
     for i in np.flatnonzero(~free.is_free(pts)):
         pts[i] = free.nearest_free(pts[i])
     return pts
@@ -295,8 +276,10 @@ class _FreeSpace:
 
     def _candidates(self, p: np.ndarray, near: np.ndarray) -> np.ndarray:
         lo, hi = self.lo, self.hi
-        out = [np.clip(p, lo, hi)[None, :], np.array([[lo[0], lo[1]], [lo[0], hi[1]],
-                                                      [hi[0], lo[1]], [hi[0], hi[1]]])]
+        out = [
+            np.clip(p, lo, hi)[None, :],
+            np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]]),
+        ]
         if len(near) == 0:
             return np.vstack(out)
         c, r = self.c[near], self.r[near] + self.eps

@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.sensors import SensorSuite
+from swarmzoo.planners.geometry import wrap_angle
 from swarmzoo.planners.paths import PathPlanner
 
 
@@ -71,11 +72,21 @@ class CoveragePredictor:
             # A shorter detection range (the range is f * marker / min_px, so raise min_px).
             r = cam.detection_range_m
             if not range_margin_m < r:
-                raise ValueError(f"range_margin_m: {range_margin_m!r}, expected < the camera's "
-                                 f"detection range {r:.2f} m")
-            cam = dataclasses.replace(cam, min_marker_px=cam.min_marker_px * r / (r - range_margin_m))
-        self.suite = SensorSuite(brief.zone_size, brief.obstacles, cam, n_rays=1,
-                                 lidar_range=1.0, drone_radius=brief.drone_radius_m)
+                raise ValueError(
+                    f"range_margin_m: {range_margin_m!r}, expected < the camera's "
+                    f"detection range {r:.2f} m"
+                )
+            cam = dataclasses.replace(
+                cam, min_marker_px=cam.min_marker_px * r / (r - range_margin_m)
+            )
+        self.suite = SensorSuite(
+            brief.zone_size,
+            brief.obstacles,
+            cam,
+            n_rays=1,
+            lidar_range=1.0,
+            drone_radius=brief.drone_radius_m,
+        )
         self.n_free = int(self.suite.free_mask.sum())
         self.shape = self.suite.free_mask.shape
         self.cell = float(self.suite.cell_size)
@@ -89,14 +100,18 @@ class CoveragePredictor:
             return np.zeros(0, dtype=np.intp)
         yaw = np.asarray(yaw, dtype=np.float64)
         for k in range(0, len(pos), _BATCH):  # batches bound the stencil arrays' memory
-            self.suite.update_coverage(pos[k:k + _BATCH], yaw[k:k + _BATCH],
-                                       np.ones(len(pos[k:k + _BATCH]), dtype=bool))
+            self.suite.update_coverage(
+                pos[k : k + _BATCH],
+                yaw[k : k + _BATCH],
+                np.ones(len(pos[k : k + _BATCH]), dtype=bool),
+            )
         # Only the window around the poses can hold seen cells: read that, not the whole grid.
         ny, nx = self.shape
         lo = np.maximum(np.floor(pos.min(axis=0) / self.cell).astype(int) - self.reach, 0)
-        hi = np.minimum(np.floor(pos.max(axis=0) / self.cell).astype(int) + self.reach + 1,
-                        (nx, ny))
-        win = self.suite.coverage[lo[1]:hi[1], lo[0]:hi[0]]
+        hi = np.minimum(
+            np.floor(pos.max(axis=0) / self.cell).astype(int) + self.reach + 1, (nx, ny)
+        )
+        win = self.suite.coverage[lo[1] : hi[1], lo[0] : hi[0]]
         r, c = np.nonzero(win)
         return (r + lo[1]) * nx + (c + lo[0])
 
@@ -106,9 +121,13 @@ class CoveragePredictor:
         return np.stack([(c + 0.5) * self.cell, (r + 0.5) * self.cell], axis=1)
 
 
-def leg_poses(brief: MissionBrief, points: np.ndarray, routes: list[np.ndarray],
-              planner: PathPlanner, step_m: float = 0.25
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def leg_poses(
+    brief: MissionBrief,
+    points: np.ndarray,
+    routes: list[np.ndarray],
+    planner: PathPlanner,
+    step_m: float = 0.25,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Camera poses along every route: takeoff point -> first point -> ... -> last point.
 
     Returns ``(pos (n, 2), yaw (n,), arrival_yaw (K,), departure_yaw (K,))``: the heading of
@@ -140,9 +159,14 @@ def leg_poses(brief: MissionBrief, points: np.ndarray, routes: list[np.ndarray],
     return np.vstack(pos), np.concatenate(yaw), arrival, departure
 
 
-def best_look(pred: CoveragePredictor, point: np.ndarray, fresh: np.ndarray,
-              arrival_yaw: float, departure_yaw: float = math.nan,
-              n_headings: int = 36) -> tuple[float, float]:
+def best_look(
+    pred: CoveragePredictor,
+    point: np.ndarray,
+    fresh: np.ndarray,
+    arrival_yaw: float,
+    departure_yaw: float = math.nan,
+    n_headings: int = 36,
+) -> tuple[float, float]:
     """The quickest yaw sweep at ``point`` whose views see every cell of ``fresh``.
 
     The camera's view is predicted at ``n_headings`` evenly spaced headings. A look is a
@@ -167,10 +191,10 @@ def best_look(pred: CoveragePredictor, point: np.ndarray, fresh: np.ndarray,
     dep = float(departure_yaw)
 
     def turn(a: float, b: float) -> float:
-        return abs(_wrap(b - a)) if math.isfinite(a) and math.isfinite(b) else 0.0
+        return abs(wrap_angle(b - a)) if math.isfinite(a) and math.isfinite(b) else 0.0
 
     if sees.shape[1] == 0:
-        return _wrap(dep if math.isfinite(dep) else arr), 0.0
+        return wrap_angle(dep if math.isfinite(dep) else arr), 0.0
     best: tuple[float, float, float] | None = None  # (cost, start_yaw, sweep)
     for s0 in range(n_headings):
         acc = np.zeros(sees.shape[1], dtype=bool)
@@ -186,15 +210,11 @@ def best_look(pred: CoveragePredictor, point: np.ndarray, fresh: np.ndarray,
         for start, signed in ((a, sweep), (z, -sweep)):
             cost = turn(arr, start) + sweep + turn(start + signed, dep)
             if best is None or cost < best[0] - 1e-9:
-                best = (cost, _wrap(start), signed)
+                best = (cost, wrap_angle(start), signed)
     full = 2.0 * math.pi + turn(arr, dep)  # a plain full turn from the arrival heading
     if best is None or full <= best[0]:
         return math.nan, 2.0 * math.pi
     return best[1], best[2]
-
-
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -212,10 +232,18 @@ class ScanChoice:
     sweep: np.ndarray
 
 
-def select_scans(brief: MissionBrief, points: np.ndarray, routes: list[np.ndarray],
-                 planner: PathPlanner, coverage_target: float | None = None,
-                 min_gain_frac: float = 0.15, targeted: bool = True, step_m: float = 0.25,
-                 n_scan_yaws: int = 36, range_margin_m: float = 0.25) -> ScanChoice:
+def select_scans(
+    brief: MissionBrief,
+    points: np.ndarray,
+    routes: list[np.ndarray],
+    planner: PathPlanner,
+    coverage_target: float | None = None,
+    min_gain_frac: float = 0.15,
+    targeted: bool = True,
+    step_m: float = 0.25,
+    n_scan_yaws: int = 36,
+    range_margin_m: float = 0.25,
+) -> ScanChoice:
     """Which mission points to scan, and how (see the module docstring).
 
     Args:
@@ -286,8 +314,7 @@ def select_scans(brief: MissionBrief, points: np.ndarray, routes: list[np.ndarra
         # The look must see what was fresh when the point was chosen: later choices relied on
         # it, and the cells it does not need were seen before (so coverage is unchanged).
         if targeted:
-            start_yaw[i], sweep[i] = best_look(pred, pts[i], fresh, arrival[i], departure[i],
-                                               n_yaw)
+            start_yaw[i], sweep[i] = best_look(pred, pts[i], fresh, arrival[i], departure[i], n_yaw)
         else:
             sweep[i] = 2.0 * math.pi
     return ScanChoice(scan, start_yaw, sweep)

@@ -19,6 +19,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 from swarmzoo.planners.allocation import assign_balanced, assign_nearest
+from swarmzoo.planners.geometry import as_points, check_finite
 from swarmzoo.planners.minmax import auction, polish, ruin_and_recreate
 from swarmzoo.planners.ordering import order_progressive_nearest, two_opt
 from swarmzoo.planners.routing_api import RouteContext
@@ -26,16 +27,9 @@ from swarmzoo.planners.routing_api import RouteContext
 
 def check_plan_inputs(points: np.ndarray, depots: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Validate ``points (K, 2)`` (K may be 0) and ``depots (N, 2)`` (N >= 1)."""
-    pts = np.asarray(points, dtype=np.float64)
-    if pts.size == 0:
-        pts = np.zeros((0, 2))
-    dep = np.asarray(depots, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise ValueError(f"points: shape {pts.shape}, expected (K, 2)")
-    if dep.ndim != 2 or dep.shape[1] != 2 or len(dep) < 1:
-        raise ValueError(f"depots: shape {dep.shape}, expected (N, 2) with N >= 1")
-    if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(dep))):
-        raise ValueError("points, depots: must be finite")
+    pts = as_points(points, "points", "(K, 2)")
+    dep = as_points(depots, "depots", "(N, 2) with N >= 1", min_rows=1)
+    check_finite("points, depots", pts, dep)
     return pts, dep
 
 
@@ -43,23 +37,13 @@ def check_reassign_inputs(
     lost_points: np.ndarray, positions: np.ndarray, remaining: list[np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
     """Validate the ``reassign`` arguments; returns float copies."""
-    lost = np.asarray(lost_points, dtype=np.float64)
-    lost = np.zeros((0, 2)) if lost.size == 0 else lost
-    pos = np.asarray(positions, dtype=np.float64)
-    pos = np.zeros((0, 2)) if pos.size == 0 else pos
-    if lost.ndim != 2 or lost.shape[1] != 2:
-        raise ValueError(f"lost_points: shape {lost.shape}, expected (P, 2)")
-    if pos.ndim != 2 or pos.shape[1] != 2:
-        raise ValueError(f"positions: shape {pos.shape}, expected (S, 2)")
+    lost = as_points(lost_points, "lost_points", "(P, 2)")
+    pos = as_points(positions, "positions", "(S, 2)")
     if len(remaining) != len(pos):
         raise ValueError(f"remaining: {len(remaining)} routes for {len(pos)} survivor positions")
     rem = []
     for i, r in enumerate(remaining):
-        arr = np.asarray(r, dtype=np.float64)
-        arr = np.zeros((0, 2)) if arr.size == 0 else arr
-        if arr.ndim != 2 or arr.shape[1] != 2:
-            raise ValueError(f"remaining[{i}]: shape {arr.shape}, expected (L, 2)")
-        rem.append(arr.copy())
+        rem.append(as_points(r, f"remaining[{i}]", "(L, 2)").copy())
     return lost, pos, rem
 
 
@@ -106,9 +90,7 @@ class PaperStrategy:
         groups = group_by_label(self._assign(pts, dep), len(dep))
         return [_chain(pts, g, dep[i], self.improve) for i, g in enumerate(groups)]
 
-    def _assign_lost(
-        self, lost: np.ndarray, pos: np.ndarray, rem: list[np.ndarray]
-    ) -> np.ndarray:
+    def _assign_lost(self, lost: np.ndarray, pos: np.ndarray, rem: list[np.ndarray]) -> np.ndarray:
         return assign_nearest(lost, pos)
 
     def reassign(
@@ -153,9 +135,7 @@ class BalancedStrategy(PaperStrategy):
     def _assign(self, points: np.ndarray, depots: np.ndarray) -> np.ndarray:
         return assign_balanced(points, depots)
 
-    def _assign_lost(
-        self, lost: np.ndarray, pos: np.ndarray, rem: list[np.ndarray]
-    ) -> np.ndarray:
+    def _assign_lost(self, lost: np.ndarray, pos: np.ndarray, rem: list[np.ndarray]) -> np.ndarray:
         lens = np.array([len(r) for r in rem])
         share = math.ceil((len(lost) + lens.sum()) / len(pos))
         slots = np.maximum(share - lens, 0)
@@ -211,8 +191,15 @@ class MinMaxStrategy:
         rounds = self.rounds if self.rounds is not None else (30 if n_pts <= 300 else 0)
         rng = np.random.default_rng(ctx.seed)
         return ruin_and_recreate(
-            coords, starts, routes, _speed(ctx), ctx.scan_time_s, rng, rounds,
-            self.max_moves, self.time_budget_s,
+            coords,
+            starts,
+            routes,
+            _speed(ctx),
+            ctx.scan_time_s,
+            rng,
+            rounds,
+            self.max_moves,
+            self.time_budget_s,
         )
 
     def plan_routes(
@@ -229,14 +216,18 @@ class MinMaxStrategy:
         remaining: list[np.ndarray],
         ctx: RouteContext,
     ) -> list[np.ndarray]:
-        return _reassign_by_auction(lost_points, positions, remaining, ctx,
-                                    lambda c, p, r: self._search(c, p, r, ctx))
+        return _reassign_by_auction(
+            lost_points, positions, remaining, ctx, lambda c, p, r: self._search(c, p, r, ctx)
+        )
 
 
-def _reassign_by_auction(lost_points: np.ndarray, positions: np.ndarray,
-                         remaining: list[np.ndarray], ctx: RouteContext,
-                         finish: Callable[[np.ndarray, np.ndarray, list[list[int]]],
-                                          list[list[int]]]) -> list[np.ndarray]:
+def _reassign_by_auction(
+    lost_points: np.ndarray,
+    positions: np.ndarray,
+    remaining: list[np.ndarray],
+    ctx: RouteContext,
+    finish: Callable[[np.ndarray, np.ndarray, list[list[int]]], list[list[int]]],
+) -> list[np.ndarray]:
     """Auction the lost points into the survivors' remaining routes, then ``finish`` them."""
     lost, pos, rem = check_reassign_inputs(lost_points, positions, remaining)
     if len(pos) == 0 or len(lost) == 0:
@@ -280,8 +271,13 @@ class AuctionMinMaxStrategy:
         ctx: RouteContext,
     ) -> list[np.ndarray]:
         # Survivors' orders are kept; the lost points are auctioned into them (then polished).
-        return _reassign_by_auction(lost_points, positions, remaining, ctx,
-                                    lambda c, p, r: polish(c, p, r) if self.polish else r)
+        return _reassign_by_auction(
+            lost_points,
+            positions,
+            remaining,
+            ctx,
+            lambda c, p, r: polish(c, p, r) if self.polish else r,
+        )
 
 
 def _speed(ctx: RouteContext) -> float:

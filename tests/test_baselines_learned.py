@@ -58,10 +58,12 @@ def test_waypoint_tracker_and_heading_frame():
     tr.update(np.array([0.8, 0.1]))
     assert tr.is_final and tr.distance_to_goal(np.array([1.0, 0.0])) == pytest.approx(2.0)
     # forward in a drone facing +y is world +y; left is world -x
-    np.testing.assert_allclose(heading_to_world(np.array([1, 0, 0, 0]), np.pi / 2)[:2], [0, 1],
-                               atol=1e-6)
-    np.testing.assert_allclose(heading_to_world(np.array([0, 1, 0, 0]), np.pi / 2)[:2], [-1, 0],
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        heading_to_world(np.array([1, 0, 0, 0]), np.pi / 2)[:2], [0, 1], atol=1e-6
+    )
+    np.testing.assert_allclose(
+        heading_to_world(np.array([0, 1, 0, 0]), np.pi / 2)[:2], [-1, 0], atol=1e-6
+    )
     assert np.hypot(*heading_to_world(np.array([1, 1, 0, 0]), 0.3)[:2]) == pytest.approx(1.0)
 
 

@@ -8,8 +8,16 @@ from swarmzoo.baselines.protocol import Policy
 from swarmzoo.baselines.registry import POLICIES, list_policies, make_policy
 from swarmzoo.envs import uav_swarm_v1
 
-NAMES = {"random", "gmp_paper", "gmp_paper_replan", "gmp_2opt", "gmp_balanced", "gmp_minmax",
-         "auction_minmax", "lawnmower"}
+NAMES = {
+    "random",
+    "gmp_paper",
+    "gmp_paper_replan",
+    "gmp_2opt",
+    "gmp_balanced",
+    "gmp_minmax",
+    "auction_minmax",
+    "lawnmower",
+}
 
 
 def run_episode(policy_name, scenario, seed, **overrides):
@@ -85,8 +93,9 @@ def test_one_drone_failing_paper_short_replan_reaches_goal():
     victim = int(np.argmax([len(r) for r in pol.debug_state()["routes"]]))
     faults = [{"agent": victim, "time_s": 10.0}]
     paper, _ = run_episode("gmp_paper", "explore_20x30", seed, faults=faults, max_steps=1800)
-    replan, pol = run_episode("gmp_paper_replan", "explore_20x30", seed, faults=faults,
-                              max_steps=1800)
+    replan, pol = run_episode(
+        "gmp_paper_replan", "explore_20x30", seed, faults=faults, max_steps=1800
+    )
     goal = env.unwrapped.brief.coverage_goal
     assert not paper["success"] and paper["coverage"] < goal
     assert replan["success"] and replan["coverage"] >= goal and replan["collisions"] == 0
@@ -94,8 +103,9 @@ def test_one_drone_failing_paper_short_replan_reaches_goal():
 
 
 def test_lossy_network_mission_still_ends():
-    m, pol = run_episode("gmp_paper_replan", "find_target_9x10", 2, comms_latency_s=0.2,
-                         comms_loss_prob=0.3)
+    m, pol = run_episode(
+        "gmp_paper_replan", "find_target_9x10", 2, comms_latency_s=0.2, comms_loss_prob=0.3
+    )
     assert m["success"] and m["collisions"] == 0
     assert pol.channel.stats.dropped > 0  # the loss was real
 
@@ -109,8 +119,9 @@ def test_lossy_explore_scenario_ends_for_the_paper_gmp():
 def test_false_lost_alarms_do_not_break_the_mission():
     # A 2.5 s heartbeat timeout at 30 % loss raises false "lost" alarms on healthy drones:
     # their points are handed over and taken back, and the mission still succeeds.
-    env = uav_swarm_v1.parallel_env(scenario="explore_20x30", comms_latency_s=0.2,
-                                    comms_loss_prob=0.3)
+    env = uav_swarm_v1.parallel_env(
+        scenario="explore_20x30", comms_latency_s=0.2, comms_loss_prob=0.3
+    )
     obs, infos = env.reset(seed=3)
     pol = make_policy("gmp_paper_replan", seed=3)
     pol.reset(env.unwrapped.brief, obs, infos)
@@ -142,8 +153,9 @@ def test_bad_input_gives_clear_errors():
     with pytest.raises(ValueError, match="n_mission_points"):
         make_policy("gmp_paper").reset(dataclasses.replace(brief, n_mission_points=0), obs, infos)
     with pytest.raises(ValueError, match="agents"):
-        make_policy("gmp_paper").reset(dataclasses.replace(
-            brief, agents=(), takeoff_points=np.zeros((0, 2))), {}, {})
+        make_policy("gmp_paper").reset(
+            dataclasses.replace(brief, agents=(), takeoff_points=np.zeros((0, 2))), {}, {}
+        )
 
 
 def test_two_d_mode_actions_have_three_values():

@@ -19,8 +19,14 @@ def test_parallel_api(scenario):
     parallel_api_test(uav_swarm_v1.parallel_env(scenario), num_cycles=cycles)
 
 
-@pytest.mark.parametrize("kw", [{"collision_mode": "penalty"}, {"mode": "2d"},
-                                {"mode": "2d", "collision_mode": "penalty", "max_steps": 200}])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"collision_mode": "penalty"},
+        {"mode": "2d"},
+        {"mode": "2d", "collision_mode": "penalty", "max_steps": 200},
+    ],
+)
 def test_parallel_api_modes(kw):
     parallel_api_test(uav_swarm_v1.parallel_env("explore_20x30", **kw), num_cycles=400)
 
@@ -65,10 +71,19 @@ def test_metadata_spaces_and_brief():
         assert np.allclose(L.get(obs[a], "pos")[:2], b.takeoff_point(a))
         assert L.flight_state(obs[a]) == "landed"
     assert infos["uav_0"] == dict.fromkeys(EVENT_NAMES, 0)  # events only, numeric
-    assert set(env.episode_metrics()) == {"time_s", "coverage", "target_found",
-                                          "time_to_find_s", "success", "collisions",
-                                          "path_length_m", "drones_lost", "drones_crashed",
-                                          "drones_failed", "path_length_per_agent"}
+    assert set(env.episode_metrics()) == {
+        "time_s",
+        "coverage",
+        "target_found",
+        "time_to_find_s",
+        "success",
+        "collisions",
+        "path_length_m",
+        "drones_lost",
+        "drones_crashed",
+        "drones_failed",
+        "path_length_per_agent",
+    }
     snap = env.snapshot()
     assert snap["target"].tolist() == [3.0, 15.0, 1.3]
     assert snap["coverage"].shape == snap["free_mask"].shape == (80, 80)
@@ -101,9 +116,14 @@ def _equal(a, b) -> bool:
     return type(a) is type(b) and a == b
 
 
-@pytest.mark.parametrize("scenario, kw", [("explore_20x30", {"collision_mode": "penalty"}),
-                                          ("find_target_9x10_random_target", {}),
-                                          ("random", {"collision_mode": "penalty"})])
+@pytest.mark.parametrize(
+    "scenario, kw",
+    [
+        ("explore_20x30", {"collision_mode": "penalty"}),
+        ("find_target_9x10_random_target", {}),
+        ("random", {"collision_mode": "penalty"}),
+    ],
+)
 def test_determinism_500_steps(scenario, kw):
     envs = [uav_swarm_v1.parallel_env(scenario, **kw) for _ in range(2)]
     rngs = [np.random.default_rng(123) for _ in range(2)]
@@ -120,8 +140,9 @@ def test_determinism_500_steps(scenario, kw):
     # And a different seed gives a different world.
     other = uav_swarm_v1.parallel_env(scenario, **kw)
     obs, _ = other.reset(seed=78)
-    assert not _equal(obs, traces[0][0][0]) or not _equal(other.snapshot()["obstacles"],
-                                                          envs[0].snapshot()["obstacles"])
+    assert not _equal(obs, traces[0][0][0]) or not _equal(
+        other.snapshot()["obstacles"], envs[0].snapshot()["obstacles"]
+    )
 
 
 def test_reset_without_seed_continues_generator():
@@ -170,7 +191,11 @@ def test_render_rgb_array():
         env.step({a: np.array([0.3, 0.2, 1.0, 0.0], np.float32) for a in env.agents})
     frame = env.render()
     snap = env.snapshot()
-    assert frame.dtype == np.uint8 and frame.shape == (round(600 * 10 / 9), 600, 3)  # 9 x 10 m zone, 600 px wide
+    assert frame.dtype == np.uint8 and frame.shape == (
+        round(600 * 10 / 9),
+        600,
+        3,
+    )  # 9 x 10 m zone, 600 px wide
     assert np.array_equal(frame, render_frame(snap))
     cv = Canvas(snap["zone_size"], 600)
     colors = agent_colors(2)
@@ -189,21 +214,32 @@ def test_success_terminates_every_agent_with_the_documented_rewards():
     """Two drones: uav_0 climbs and turns to see the target, lands home; uav_1 never leaves."""
     from swarmzoo.envs import ScenarioConfig
 
-    cfg = ScenarioConfig.from_dict({
-        "id": "two", "mission": "find_target", "zone": [20.0, 10.0], "n_agents": 2,
-        "takeoff_layout": [[2.0, 5.0], [2.0, 8.0]], "obstacles": [], "target": [5.0, 5.0, 1.3],
-        "collision_mode": "penalty", "max_steps": 500})
+    cfg = ScenarioConfig.from_dict(
+        {
+            "id": "two",
+            "mission": "find_target",
+            "zone": [20.0, 10.0],
+            "n_agents": 2,
+            "takeoff_layout": [[2.0, 5.0], [2.0, 8.0]],
+            "obstacles": [],
+            "target": [5.0, 5.0, 1.3],
+            "collision_mode": "penalty",
+            "max_steps": 500,
+        }
+    )
     env = uav_swarm_v1.parallel_env(cfg)
     env.reset(seed=0)
     w = cfg.physics.rewards
     plan = [[0, 0, 1, 0]] * 19 + [[0, 0, 0, -1]] * 10 + [[0, 0, -1, 0]] * 40
     cov = 0.0
     for k, a0 in enumerate(plan):
-        _, rew, term, trunc, inf = env.step({"uav_0": np.array(a0, np.float32),
-                                             "uav_1": np.zeros(4, np.float32)})
+        _, rew, term, trunc, inf = env.step(
+            {"uav_0": np.array(a0, np.float32), "uav_1": np.zeros(4, np.float32)}
+        )
         m = env.episode_metrics()
-        team = w.coverage * (m["coverage"] - cov) + (w.detection if inf["uav_0"]["target_detected"]
-                                                     else 0.0)
+        team = w.coverage * (m["coverage"] - cov) + (
+            w.detection if inf["uav_0"]["target_detected"] else 0.0
+        )
         cov = m["coverage"]
         if m["success"]:
             break
@@ -218,8 +254,14 @@ def test_success_terminates_every_agent_with_the_documented_rewards():
     assert rew["uav_1"] == pytest.approx(team + w.time, abs=1e-9)
 
 
-@pytest.mark.parametrize("scenario, kw", [("find_target_9x10", {"collision_mode": "penalty"}),
-                                          ("random", {}), ("explore_20x30_failure", {})])
+@pytest.mark.parametrize(
+    "scenario, kw",
+    [
+        ("find_target_9x10", {"collision_mode": "penalty"}),
+        ("random", {}),
+        ("explore_20x30_failure", {}),
+    ],
+)
 def test_observations_lie_inside_the_box_without_clipping(scenario, kw):
     """The env clips observations to the Box; over random flights the clip must be a no-op."""
     env = uav_swarm_v1.parallel_env(scenario, max_steps=250, **kw)
@@ -234,6 +276,7 @@ def test_observations_lie_inside_the_box_without_clipping(scenario, kw):
             for o in obs.values():
                 assert space.contains(o), env.obs_layout.slices
                 n += 1
-            obs, *_ = env.step({a: np.clip(rng.normal([0, 0, 0.5, 0], 1.0) * 2, -1, 1)
-                                for a in env.agents})
+            obs, *_ = env.step(
+                {a: np.clip(rng.normal([0, 0, 0.5, 0], 1.0) * 2, -1, 1) for a in env.agents}
+            )
     assert n > 400

@@ -18,41 +18,44 @@ def _base(**kw):
     return ScenarioConfig.from_dict(d)
 
 
-@pytest.mark.parametrize("kw, field", [
-    ({"zone": (2.0, 10.0)}, "zone"),
-    ({"n_agents": 0}, "n_agents"),
-    ({"obstacle_radius": -0.2}, "obstacle_radius"),
-    ({"mission": "patrol"}, "mission"),
-    ({"coverage_goal": 1.5}, "coverage_goal"),
-    ({"max_steps": 0}, "max_steps"),
-    ({"takeoff_layout": "spiral"}, "takeoff_layout"),
-    ({"comms_loss_prob": 1.0}, "comms_loss_prob"),
-    ({"collision_mode": "bounce"}, "collision_mode"),
-    ({"mode": "3d"}, "mode"),
-    ({"drone_radius": -0.3}, "drone_radius"),
-    ({"max_speed": float("nan")}, "max_speed"),
-    ({"n_agents": 40}, "n_agents"),                      # 40 drones do not fit a 10 m edge
-    ({"n_obstacles": 500}, "n_obstacles"),               # impossible density
-    ({"mission": "find_target"}, "target"),              # find_target without a target
-    ({"target": (20.0, 5.0, 1.3)}, "target"),            # outside the zone
-    ({"obstacles": [[5.0, 5.0, -0.2]]}, "obstacles"),    # negative radius
-    ({"faults": [{"time_s": 3.0, "window_s": [1, 2]}]}, "faults"),
-    ({"faults": [{"agent": 7, "time_s": 3.0}]}, "faults.agent"),
-    ({"rewards": {"coverage": "lots"}}, "rewards.coverage"),
-    # A number or a flat list where rows are expected: a ValueError naming the field.
-    ({"obstacles": 3}, "obstacles: must be a list"),
-    ({"obstacles": [1.0, 2.0, 0.2]}, r"obstacles: row 0 must be \[x, y, r\]"),
-    ({"takeoff_layout": 3}, "takeoff_layout: must be one of"),
-    ({"takeoff_layout": [1.0, 2.0]}, r"takeoff_layout: point 0 must be \[x, y\]"),
-    ({"target": 3}, "target: must be"),
-    ({"faults": [{"window_s": 3}]}, r"faults.window_s: must be \[t0, t1\]"),
-    ({"random": {"zone_m": 10}}, r"random.zone_m: must be \[lo, hi\]"),
-    ({"layout_seed": True}, "layout_seed"),
-    ({"camera": {"hfov_deg": -30}}, "camera.hfov_rad"),
-    ({"camera": {"hfov_deg": "wide"}}, "camera.hfov_deg"),
-    ({"camera": {"width_px": 0}}, "camera.width_px"),
-    ({"camera": {"marker_size_m": 0.0}}, "camera.marker_size_m"),
-])
+@pytest.mark.parametrize(
+    "kw, field",
+    [
+        ({"zone": (2.0, 10.0)}, "zone"),
+        ({"n_agents": 0}, "n_agents"),
+        ({"obstacle_radius": -0.2}, "obstacle_radius"),
+        ({"mission": "patrol"}, "mission"),
+        ({"coverage_goal": 1.5}, "coverage_goal"),
+        ({"max_steps": 0}, "max_steps"),
+        ({"takeoff_layout": "spiral"}, "takeoff_layout"),
+        ({"comms_loss_prob": 1.0}, "comms_loss_prob"),
+        ({"collision_mode": "bounce"}, "collision_mode"),
+        ({"mode": "3d"}, "mode"),
+        ({"drone_radius": -0.3}, "drone_radius"),
+        ({"max_speed": float("nan")}, "max_speed"),
+        ({"n_agents": 40}, "n_agents"),  # 40 drones do not fit a 10 m edge
+        ({"n_obstacles": 500}, "n_obstacles"),  # impossible density
+        ({"mission": "find_target"}, "target"),  # find_target without a target
+        ({"target": (20.0, 5.0, 1.3)}, "target"),  # outside the zone
+        ({"obstacles": [[5.0, 5.0, -0.2]]}, "obstacles"),  # negative radius
+        ({"faults": [{"time_s": 3.0, "window_s": [1, 2]}]}, "faults"),
+        ({"faults": [{"agent": 7, "time_s": 3.0}]}, "faults.agent"),
+        ({"rewards": {"coverage": "lots"}}, "rewards.coverage"),
+        # A number or a flat list where rows are expected: a ValueError naming the field.
+        ({"obstacles": 3}, "obstacles: must be a list"),
+        ({"obstacles": [1.0, 2.0, 0.2]}, r"obstacles: row 0 must be \[x, y, r\]"),
+        ({"takeoff_layout": 3}, "takeoff_layout: must be one of"),
+        ({"takeoff_layout": [1.0, 2.0]}, r"takeoff_layout: point 0 must be \[x, y\]"),
+        ({"target": 3}, "target: must be"),
+        ({"faults": [{"window_s": 3}]}, r"faults.window_s: must be \[t0, t1\]"),
+        ({"random": {"zone_m": 10}}, r"random.zone_m: must be \[lo, hi\]"),
+        ({"layout_seed": True}, "layout_seed"),
+        ({"camera": {"hfov_deg": -30}}, "camera.hfov_rad"),
+        ({"camera": {"hfov_deg": "wide"}}, "camera.hfov_deg"),
+        ({"camera": {"width_px": 0}}, "camera.width_px"),
+        ({"camera": {"marker_size_m": 0.0}}, "camera.marker_size_m"),
+    ],
+)
 def test_invalid_values_name_the_field(kw, field):
     with pytest.raises(ValueError, match=field):
         _base(**kw)
@@ -67,8 +70,12 @@ def test_missing_required_key_is_named(drop):
 
 
 def test_numpy_scalars_become_python_numbers():
-    cfg = load_scenario("explore_20x30", n_agents=np.int64(3), max_speed=np.float32(0.5),
-                        zone=[np.float32(20.0), 30])
+    cfg = load_scenario(
+        "explore_20x30",
+        n_agents=np.int64(3),
+        max_speed=np.float32(0.5),
+        zone=[np.float32(20.0), 30],
+    )
     assert cfg.n_agents == 3 and type(cfg.n_agents) is int
     assert cfg.physics.max_speed == 0.5 and type(cfg.physics.max_speed) is float
     assert cfg.zone == (20.0, 30.0) and type(cfg.zone[0]) is float
@@ -120,18 +127,26 @@ def test_unknown_scenario_lists_ids():
     assert "find_target_99x99" not in list_scenarios()
 
 
-@pytest.mark.parametrize("text, match", [
-    ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: 2\nwings: 4\n", "unknown keys"),
-    ("id: bad\nmission: explore\nzone: [10, 10\n", "not valid YAML"),
-    ("- just\n- a list\n", "top level must be a mapping"),
-    ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: two\n", "n_agents"),
-    ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: 2\nfaults: [{agent: 0}]\n", "faults"),
-    ("id: bad\nmission: explore\nzone: !!python/tuple [10, 10]\nn_agents: 2\n", "YAML"),
-    ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: 2\nn_agents: 3\n",
-     "duplicate key 'n_agents'"),
-    ("id: bad\nmission: explore\nn_agents: 2\n", r"missing required keys \['zone'\]"),
-    ("", "top level must be a mapping"),
-])
+@pytest.mark.parametrize(
+    "text, match",
+    [
+        ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: 2\nwings: 4\n", "unknown keys"),
+        ("id: bad\nmission: explore\nzone: [10, 10\n", "not valid YAML"),
+        ("- just\n- a list\n", "top level must be a mapping"),
+        ("id: bad\nmission: explore\nzone: [10, 10]\nn_agents: two\n", "n_agents"),
+        (
+            "id: bad\nmission: explore\nzone: [10, 10]\nn_agents: 2\nfaults: [{agent: 0}]\n",
+            "faults",
+        ),
+        ("id: bad\nmission: explore\nzone: !!python/tuple [10, 10]\nn_agents: 2\n", "YAML"),
+        (
+            "id: bad\nmission: explore\nzone: [10, 10]\nn_agents: 2\nn_agents: 3\n",
+            "duplicate key 'n_agents'",
+        ),
+        ("id: bad\nmission: explore\nn_agents: 2\n", r"missing required keys \['zone'\]"),
+        ("", "top level must be a mapping"),
+    ],
+)
 def test_malformed_yaml_is_rejected(tmp_path, text, match):
     p = tmp_path / "bad.yaml"
     p.write_text(text)

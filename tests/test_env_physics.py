@@ -9,8 +9,14 @@ from swarmzoo.envs.events import events_of
 
 
 def make(n=1, takeoff=((2.0, 5.0),), obstacles=(), mission="explore", **kw):
-    d = {"mission": mission, "zone": [20.0, 10.0], "n_agents": n, "takeoff_layout": [list(p) for p in takeoff],
-             "obstacles": [list(o) for o in obstacles], "max_steps": 2000}
+    d = {
+        "mission": mission,
+        "zone": [20.0, 10.0],
+        "n_agents": n,
+        "takeoff_layout": [list(p) for p in takeoff],
+        "obstacles": [list(o) for o in obstacles],
+        "max_steps": 2000,
+    }
     d.update(kw)
     from swarmzoo.envs import ScenarioConfig
 
@@ -86,8 +92,12 @@ def test_takeoff_climb_and_landing_transitions():
 @pytest.mark.parametrize("target, wall", [((4.0, 5.0), False), ((19.5, 5.0), True)])
 def test_collision_crash_mode(target, wall):
     obstacles = [] if wall else [(target[0], target[1], 0.2)]
-    env, *_ = make(mode="2d", obstacles=obstacles, takeoff=((17.0 if wall else 2.0, 5.0),),
-                   rewards={"coverage": 0.0})
+    env, *_ = make(
+        mode="2d",
+        obstacles=obstacles,
+        takeoff=((17.0 if wall else 2.0, 5.0),),
+        rewards={"coverage": 0.0},
+    )
     events = []
     for _ in range(60):
         _obs, rew, term, trunc, inf = env.step(act(env, [1, 0, 0]))
@@ -106,8 +116,9 @@ def test_collision_crash_mode(target, wall):
 
 
 def test_collision_penalty_mode_keeps_flying():
-    env, *_ = make(mode="2d", obstacles=[(4.0, 5.0, 0.2)], collision_mode="penalty",
-                   rewards={"coverage": 0.0})
+    env, *_ = make(
+        mode="2d", obstacles=[(4.0, 5.0, 0.2)], collision_mode="penalty", rewards={"coverage": 0.0}
+    )
     rewards, events, dist = [], [], []
     for _ in range(50):
         obs, rew, term, _, inf = env.step(act(env, [1, 0, 0]))
@@ -126,20 +137,23 @@ def test_drone_contacts_need_overlapping_altitudes():
     # Two drones fly head-on; one at 0.7 m, the other at 1.4 m: no contact.
     env, *_ = make(n=2, takeoff=((4.0, 5.0), (8.0, 5.0)), collision_mode="penalty")
     for k in range(20):
-        env.step({"uav_0": np.array([0, 0, 1 if k < 10 else 0, 0]),
-                  "uav_1": np.array([0, 0, 1, 0])})
+        env.step(
+            {"uav_0": np.array([0, 0, 1 if k < 10 else 0, 0]), "uav_1": np.array([0, 0, 1, 0])}
+        )
     events = []
     for _ in range(60):
-        obs, _, _, _, inf = env.step({"uav_0": np.array([1, 0, 0, 0]),
-                                      "uav_1": np.array([-1, 0, 0, 0])})
+        obs, _, _, _, inf = env.step(
+            {"uav_0": np.array([1, 0, 0, 0]), "uav_1": np.array([-1, 0, 0, 0])}
+        )
         events += events_of(inf["uav_0"]) + events_of(inf["uav_1"])
     assert "collision" not in events
     assert env.obs_layout.get(obs["uav_0"], "pos")[0] > env.obs_layout.get(obs["uav_1"], "pos")[0]
     # Same altitude: they touch, both crash.
     env, *_ = make(n=2, takeoff=((4.0, 5.0), (8.0, 5.0)), mode="2d")
     for _ in range(40):
-        obs, _, term, _, inf = env.step(act(env, [0, 0, 0]) | {"uav_0": np.array([1, 0, 0]),
-                                                            "uav_1": np.array([-1, 0, 0])})
+        obs, _, term, _, inf = env.step(
+            act(env, [0, 0, 0]) | {"uav_0": np.array([1, 0, 0]), "uav_1": np.array([-1, 0, 0])}
+        )
         if any(term.values()):
             break
     assert term == {"uav_0": True, "uav_1": True}
@@ -195,7 +209,7 @@ def test_find_target_success_requires_detection_and_landing_home():
     for _ in range(19):  # climb to 1.33 m
         obs, *_ = env.step(act(env, [0, 0, 1, 0]))
     for _ in range(10):  # turn from +y to +x: -pi/2 in 10 steps at pi/2 rad/s
-        obs, _, _, _, inf = env.step(act(env, [0, 0, 0, -1]))
+        obs, *_ = env.step(act(env, [0, 0, 0, -1]))
     assert L.get(obs["uav_0"], "target")[0] == 1.0
     assert env.episode_metrics()["target_found"]
     # Yaw 90 deg - 9 deg/step enters the 42 deg half-FOV after 6 turning steps: t = 2.5 s.
@@ -230,15 +244,16 @@ def test_vertical_contact_when_climbing_into_a_drone_above():
     env, obs, _ = make(n=2, takeoff=((4.0, 5.0), (6.0, 5.0)), collision_mode="penalty")
     L = env.obs_layout
     for k in range(20):  # uav_0 to 1.4 m, uav_1 to 0.7 m
-        obs, *_ = env.step({"uav_0": np.array([0, 0, 1, 0]),
-                            "uav_1": np.array([0, 0, 1 if k < 10 else 0, 0])})
+        obs, *_ = env.step(
+            {"uav_0": np.array([0, 0, 1, 0]), "uav_1": np.array([0, 0, 1 if k < 10 else 0, 0])}
+        )
     events = []
     for _ in range(60):  # uav_1 slides under uav_0 (different altitudes: no contact)
         x = L.get(obs["uav_1"], "pos")[0]
         vx = L.get(obs["uav_1"], "vel")[0]
-        obs, _, _, _, inf = env.step({"uav_0": np.zeros(4),
-                                      "uav_1": np.array([np.clip(2 * (4.0 - x) - vx, -1, 1),
-                                                         0, 0, 0])})
+        obs, _, _, _, inf = env.step(
+            {"uav_0": np.zeros(4), "uav_1": np.array([np.clip(2 * (4.0 - x) - vx, -1, 1), 0, 0, 0])}
+        )
         events += events_of(inf["uav_1"])
     p0, p1 = L.get(obs["uav_0"], "pos"), L.get(obs["uav_1"], "pos")
     assert np.hypot(*(p0[:2] - p1[:2])) < 0.3 and "collision" not in events
@@ -254,8 +269,9 @@ def test_drone_drone_penalty_contact_counted_once_and_resolved():
     L = env.obs_layout
     gaps = []
     for _ in range(40):
-        obs, _, term, _, _inf = env.step({"uav_0": np.array([1, 0, 0]),
-                                         "uav_1": np.array([-1, 0, 0])})
+        obs, _, term, _, _inf = env.step(
+            {"uav_0": np.array([1, 0, 0]), "uav_1": np.array([-1, 0, 0])}
+        )
         gaps.append(np.hypot(*(L.get(obs["uav_0"], "pos")[:2] - L.get(obs["uav_1"], "pos")[:2])))
         assert not any(term.values())
     assert own_collisions(env, "uav_0") == own_collisions(env, "uav_1") == 1
@@ -265,7 +281,7 @@ def test_drone_drone_penalty_contact_counted_once_and_resolved():
 def test_2d_success_means_parked_at_home():
     # In 2D a drone facing +y at (2, 5) sees a target 2 m ahead; stopped at home -> success.
     env, _, _ = make(mission="find_target", target=(2.0, 7.0, 1.3), mode="2d")
-    _, _, term, _, inf = env.step(act(env, [0, 0, 0]))
+    _, _, term, *_ = env.step(act(env, [0, 0, 0]))
     assert term["uav_0"] and env.episode_metrics()["success"]
     assert env.episode_metrics()["time_to_find_s"] == pytest.approx(0.1)
     # Moving (1 m/s with a 10 m/s^2 tracker): found but not parked -> no success; stopping

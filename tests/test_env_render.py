@@ -55,7 +55,14 @@ def test_shape_dtype_and_aspect():
     img = render_frame(snapshot())
     assert img.shape == (300, 600, 3) and img.dtype == np.uint8
     assert render_frame(snapshot(), width_px=200).shape == (100, 200, 3)
-    tall = render_frame(snapshot(zone_size=(10.0, 20.0), coverage=np.zeros((80, 40), bool), free_mask=np.ones((80, 40), bool)), 100)
+    tall = render_frame(
+        snapshot(
+            zone_size=(10.0, 20.0),
+            coverage=np.zeros((80, 40), bool),
+            free_mask=np.ones((80, 40), bool),
+        ),
+        100,
+    )
     assert tall.shape == (200, 100, 3)
 
 

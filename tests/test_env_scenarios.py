@@ -15,11 +15,21 @@ TABLE_I = {
     "explore_20x30": ("explore", (20.0, 30.0), 6, 12, None),
 }
 
-EXPECTED_IDS = {"find_target_9x10", "find_target_20x20", "explore_20x30",
-                "find_target_9x10_random_target", "find_target_20x20_random_target",
-                "find_target_20x20_clustered", "explore_20x30_clustered", "explore_20x30_failure",
-                "explore_20x30_lossy", "explore_swarm_64", "explore_swarm_256", "random",
-                "find_target_20x20_harsh_camera"}
+EXPECTED_IDS = {
+    "find_target_9x10",
+    "find_target_20x20",
+    "explore_20x30",
+    "find_target_9x10_random_target",
+    "find_target_20x20_random_target",
+    "find_target_20x20_clustered",
+    "explore_20x30_clustered",
+    "explore_20x30_failure",
+    "explore_20x30_lossy",
+    "explore_swarm_64",
+    "explore_swarm_256",
+    "random",
+    "find_target_20x20_harsh_camera",
+}
 
 
 def test_registered_ids():
@@ -126,13 +136,15 @@ def test_random_scenario_draws_zone_and_target():
         t = env.snapshot()["target"]
         assert 0 < t[0] < W and 0 < t[1] < H
         targets.append(t)
-        assert env.observation_space("uav_0").contains(env.step(
-            {a: np.zeros(4, np.float32) for a in env.agents})[0]["uav_0"])
+        assert env.observation_space("uav_0").contains(
+            env.step({a: np.zeros(4, np.float32) for a in env.agents})[0]["uav_0"]
+        )
     assert len(zones) == 5
 
 
-@pytest.mark.parametrize("sid", ["find_target_9x10", "find_target_20x20",
-                                 "find_target_20x20_random_target"])
+@pytest.mark.parametrize(
+    "sid", ["find_target_9x10", "find_target_20x20", "find_target_20x20_random_target"]
+)
 def test_target_visible_from_reachable_free_space(sid):
     cfg = load_scenario(sid)
     for seed in range(5):

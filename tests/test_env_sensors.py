@@ -14,8 +14,12 @@ HALF_HFOV = CAM.hfov_rad / 2.0
 HALF_VFOV = CAM.vfov_rad / 2.0
 
 
-def suite(zone=(10.0, 10.0), obstacles=(), n_rays=4, lidar_range=5.0, drone_radius=0.3, **kw) -> SensorSuite:
-    return SensorSuite(zone, np.asarray(obstacles, dtype=float), CAM, n_rays, lidar_range, drone_radius, **kw)
+def suite(
+    zone=(10.0, 10.0), obstacles=(), n_rays=4, lidar_range=5.0, drone_radius=0.3, **kw
+) -> SensorSuite:
+    return SensorSuite(
+        zone, np.asarray(obstacles, dtype=float), CAM, n_rays, lidar_range, drone_radius, **kw
+    )
 
 
 def ones(n: int) -> np.ndarray:
@@ -47,7 +51,9 @@ def ref_lidar(pos, yaw, active, obstacles, zone, n_rays, max_range, drone_r):
     out = np.empty((len(pos), n_rays))
     for n in range(len(pos)):
         circles = [tuple(o) for o in obstacles]
-        circles += [(pos[j, 0], pos[j, 1], drone_r) for j in range(len(pos)) if j != n and active[j]]
+        circles += [
+            (pos[j, 0], pos[j, 1], drone_r) for j in range(len(pos)) if j != n and active[j]
+        ]
         for k in range(n_rays):
             out[n, k] = ref_ray(pos[n], yaw[n] + 2 * math.pi * k / n_rays, circles, zone, max_range)
     return out
@@ -74,7 +80,11 @@ def ref_sector(s: SensorSuite, pos, yaw, obstacles):
             d = math.hypot(q[0] - pos[0], q[1] - pos[1])
             bearing = math.atan2(q[1] - pos[1], q[0] - pos[0]) - yaw
             bearing = (bearing + math.pi) % (2 * math.pi) - math.pi
-            if d <= s.detection_range and abs(bearing) <= HALF_HFOV and segment_clear(pos, q, obstacles):
+            if (
+                d <= s.detection_range
+                and abs(bearing) <= HALF_HFOV
+                and segment_clear(pos, q, obstacles)
+            ):
                 seen[iy, ix] = s.free_mask[iy, ix]
     return seen
 
@@ -89,7 +99,9 @@ def test_lidar_hand_computed_circle_walls_and_no_hit():
 
 def test_lidar_oblique_ray_and_oblique_wall():
     s = suite(obstacles=[(3.0, 3.5, 1.0)], n_rays=8, lidar_range=20.0)
-    r = s.lidar(np.array([[1.0, 1.0], [2.0, 3.0]]), np.array([math.pi / 4, 0.0]), np.array([True, False]))
+    r = s.lidar(
+        np.array([[1.0, 1.0], [2.0, 3.0]]), np.array([math.pi / 4, 0.0]), np.array([True, False])
+    )
     # drone 0, ray 0 at 45 deg: w = (2, 2.5), b = 4.5/sqrt2, cc = 10.25 - 1, t = b - sqrt(b^2 - cc)
     b = 4.5 / math.sqrt(2.0)
     assert r[0, 0] == pytest.approx(b - math.sqrt(b * b - 9.25), abs=1e-12)
@@ -122,11 +134,17 @@ def test_lidar_inside_a_circle_reads_zero():
     np.testing.assert_array_equal(s.lidar(np.array([[5.1, 5.0]]), np.array([0.0]), ones(1)), 0.0)
 
 
-@pytest.mark.parametrize("n_drones,n_obst", [(6, 12), (DRONE_TREE_MIN_N + 30, 12), (6, 150), (200, 300)])
+@pytest.mark.parametrize(
+    "n_drones,n_obst", [(6, 12), (DRONE_TREE_MIN_N + 30, 12), (6, 150), (200, 300)]
+)
 def test_lidar_matches_reference_dense_and_tree_paths(n_drones, n_obst):
     rng = np.random.default_rng(n_drones * 1000 + n_obst)
     zone = (25.0, 30.0) if n_drones < 100 else (60.0, 60.0)
-    obstacles = np.c_[rng.uniform(0, zone[0], n_obst), rng.uniform(0, zone[1], n_obst), rng.uniform(0.1, 0.6, n_obst)]
+    obstacles = np.c_[
+        rng.uniform(0, zone[0], n_obst),
+        rng.uniform(0, zone[1], n_obst),
+        rng.uniform(0.1, 0.6, n_obst),
+    ]
     s = suite(zone=zone, obstacles=obstacles, n_rays=16, lidar_range=4.0)
     pos = rng.uniform(0.2, 1.0, (n_drones, 2)) * zone
     yaw = rng.uniform(-math.pi, math.pi, n_drones)
@@ -148,18 +166,29 @@ def test_detection_range_from_marker_size():
 def visible(s, pos, yaw, target, active=None):
     pos = np.atleast_2d(np.asarray(pos, dtype=float))
     act = ones(len(pos)) if active is None else np.asarray(active)
-    return s.target_visible(pos, np.atleast_1d(np.asarray(yaw, dtype=float)), None if target is None else np.asarray(target, float), act)
+    return s.target_visible(
+        pos,
+        np.atleast_1d(np.asarray(yaw, dtype=float)),
+        None if target is None else np.asarray(target, float),
+        act,
+    )
 
 
 def test_target_in_front_visible_hidden_behind_obstacle():
     assert visible(suite(), [1, 1, 1.3], 0.0, [3, 1, 1.3]).tolist() == [True]
-    assert visible(suite(obstacles=[(2, 1, 0.2)]), [1, 1, 1.3], 0.0, [3, 1, 1.3]).tolist() == [False]
+    assert visible(suite(obstacles=[(2, 1, 0.2)]), [1, 1, 1.3], 0.0, [3, 1, 1.3]).tolist() == [
+        False
+    ]
     # the same obstacle 0.25 m beside the line of sight does not block it
-    assert visible(suite(obstacles=[(2, 1.25, 0.2)]), [1, 1, 1.3], 0.0, [3, 1, 1.3]).tolist() == [True]
+    assert visible(suite(obstacles=[(2, 1.25, 0.2)]), [1, 1, 1.3], 0.0, [3, 1, 1.3]).tolist() == [
+        True
+    ]
     # many obstacles (KD-tree path), one on the line of sight
     rng = np.random.default_rng(3)
     far = np.c_[rng.uniform(5, 10, 80), rng.uniform(5, 10, 80), np.full(80, 0.2)]
-    assert visible(suite(obstacles=np.r_[far, [[2, 1, 0.2]]]), [1, 1, 1.3], 0.0, [3, 1, 1.3]).tolist() == [False]
+    assert visible(
+        suite(obstacles=np.r_[far, [[2, 1, 0.2]]]), [1, 1, 1.3], 0.0, [3, 1, 1.3]
+    ).tolist() == [False]
     assert visible(suite(obstacles=far), [1, 1, 1.3], 0.0, [3, 1, 1.3]).tolist() == [True]
 
 
@@ -167,7 +196,9 @@ def test_target_horizontal_fov_and_range():
     s = suite()
     for deg, want in ((40.0, True), (-40.0, True), (44.0, False), (-44.0, False), (180.0, False)):
         a = math.radians(deg)
-        assert visible(s, [5, 5, 1.3], 0.0, [5 + 2 * math.cos(a), 5 + 2 * math.sin(a), 1.3]).tolist() == [want], deg
+        assert visible(
+            s, [5, 5, 1.3], 0.0, [5 + 2 * math.cos(a), 5 + 2 * math.sin(a), 1.3]
+        ).tolist() == [want], deg
     r = detection_range(CAM)
     assert visible(s, [1, 5, 1.3], 0.0, [1 + r - 0.01, 5, 1.3]).tolist() == [True]
     assert visible(s, [1, 5, 1.3], 0.0, [1 + r + 0.01, 5, 1.3]).tolist() == [False]
@@ -252,7 +283,9 @@ def test_coverage_counts_free_cells_only_and_resets():
     assert s.free_mask.shape == (4, 4) and s.free_mask.sum() == 15 and not s.free_mask[1, 1]
     total = 0
     for yaw in np.linspace(-math.pi, math.pi, 12, endpoint=False):
-        total += s.update_coverage(np.array([[1.6, 1.6], [0.3, 1.7]]), np.array([yaw, -yaw]), ones(2))
+        total += s.update_coverage(
+            np.array([[1.6, 1.6], [0.3, 1.7]]), np.array([yaw, -yaw]), ones(2)
+        )
     assert total == s.coverage.sum() == 15
     assert s.coverage_fraction == pytest.approx(1.0)
     assert not s.coverage[1, 1]
@@ -281,7 +314,10 @@ def test_coverage_tree_path_equals_dense_path():
     active = rng.random(n) < 0.9
     big, small = suite(zone=zone, obstacles=obstacles), suite(zone=zone, obstacles=obstacles)
     n_big = big.update_coverage(pos, yaw, active)
-    n_small = sum(small.update_coverage(pos[i : i + 8], yaw[i : i + 8], active[i : i + 8]) for i in range(0, n, 8))
+    n_small = sum(
+        small.update_coverage(pos[i : i + 8], yaw[i : i + 8], active[i : i + 8])
+        for i in range(0, n, 8)
+    )
     assert n_big == n_small == big.coverage.sum() > 0
     np.testing.assert_array_equal(big.coverage, small.coverage)
 

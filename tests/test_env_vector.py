@@ -37,10 +37,12 @@ def _compare_with_parallel(scenario: str, steps: int, B: int = 8, **kw) -> dict[
         vobs, vrew, vterm, vtrunc, vinfo = venv.step(act)
         for b, env in enumerate(envs):
             live = list(env.agents)
-            assert [env.possible_agents.index(a) for a in live] == \
-                np.flatnonzero(active[b]).tolist()
+            assert [env.possible_agents.index(a) for a in live] == np.flatnonzero(
+                active[b]
+            ).tolist()
             obs, rew, term, trunc, info = env.step(
-                {a: act[b, env.possible_agents.index(a)] for a in live})
+                {a: act[b, env.possible_agents.index(a)] for a in live}
+            )
             ended = not env.agents
             assert bool(vinfo["ended"][b]) == ended
             final = vinfo["final_obs"][b] if ended else vobs[b]
@@ -67,11 +69,14 @@ def _compare_with_parallel(scenario: str, steps: int, B: int = 8, **kw) -> dict[
     return counts
 
 
-@pytest.mark.parametrize("scenario, kw", [
-    ("find_target_9x10", {"max_steps": 160}),
-    ("explore_20x30_failure", {"max_steps": 300}),
-    ("explore_20x30", {"mode": "2d", "max_steps": 200}),
-])
+@pytest.mark.parametrize(
+    "scenario, kw",
+    [
+        ("find_target_9x10", {"max_steps": 160}),
+        ("explore_20x30_failure", {"max_steps": 300}),
+        ("explore_20x30", {"mode": "2d", "max_steps": 200}),
+    ],
+)
 def test_vector_env_is_bit_exact_with_parallel_env(scenario, kw):
     counts = _compare_with_parallel(scenario, 1000, **kw)
     # The comparison saw what it is meant to cover: deaths and many auto-resets.
@@ -117,12 +122,13 @@ def test_same_step_autoreset_reports_the_finished_episode():
     assert info["final_active"].all()
     el = venv.obs_layout.slices["elapsed"]
     assert (obs[..., el] == 0).all()  # the new episodes' first observations
-    assert (info["final_obs"][..., el] == pytest.approx(2.0))
+    assert info["final_obs"][..., el] == pytest.approx(2.0)
 
 
 def test_disabled_autoreset_waits_for_reset_worlds():
-    venv = uav_swarm_v1.vector_env("find_target_9x10", num_envs=2, max_steps=5,
-                                   autoreset_mode="disabled")
+    venv = uav_swarm_v1.vector_env(
+        "find_target_9x10", num_envs=2, max_steps=5, autoreset_mode="disabled"
+    )
     venv.reset(seed=[1, 2])
     a = np.zeros((2, venv.n_agents, 4))
     for _ in range(5):
@@ -156,11 +162,14 @@ def test_dead_rows_ignore_their_actions_and_read_zero():
         venv.step(a)
 
 
-@pytest.mark.parametrize("bad, match", [
-    (np.zeros((2, 2, 3)), r"shape \(2, 2, 4\)"),
-    (np.full((2, 2, 4), "x"), "real numbers"),
-    ([[[0, 0, 0]]], "shape"),
-])
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (np.zeros((2, 2, 3)), r"shape \(2, 2, 4\)"),
+        (np.full((2, 2, 4), "x"), "real numbers"),
+        ([[[0, 0, 0]]], "shape"),
+    ],
+)
 def test_bad_actions_are_named(bad, match):
     venv = uav_swarm_v1.vector_env("find_target_9x10", num_envs=2)
     venv.reset(seed=0)
@@ -168,10 +177,15 @@ def test_bad_actions_are_named(bad, match):
         venv.step(bad)
 
 
-@pytest.mark.parametrize("kw, match", [
-    ({"num_envs": 0}, "num_envs"), ({"num_envs": True}, "num_envs"),
-    ({"autoreset_mode": "next_step"}, "autoreset_mode"), ({"n_agents": -1}, "n_agents"),
-])
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"num_envs": 0}, "num_envs"),
+        ({"num_envs": True}, "num_envs"),
+        ({"autoreset_mode": "next_step"}, "autoreset_mode"),
+        ({"n_agents": -1}, "n_agents"),
+    ],
+)
 def test_bad_construction_is_named(kw, match):
     with pytest.raises(ValueError, match=match):
         uav_swarm_v1.vector_env("find_target_9x10", **kw)

@@ -2,7 +2,6 @@
 the shared test machine is too noisy for a 20 ms bound; `make bench` reports them)."""
 
 import pytest
-
 from swarmzoo.eval.bench_planners import SIZES, bench_brief, format_planner_bench, run_planner_bench
 
 

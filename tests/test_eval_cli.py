@@ -28,8 +28,23 @@ def test_unknown_scenario_is_a_usage_error_listing_valid_names(capsys):
 
 def test_json_records_and_aggregates(tmp_path, capsys):
     out = tmp_path / "res.json"
-    rc = cli.main(["--policy", "gmp_paper", "--scenario", "find_target_9x10", "--seeds", "2",
-                   "--seed-start", "5", "--json", str(out), "--workers", "1", "--no-progress"])
+    rc = cli.main(
+        [
+            "--policy",
+            "gmp_paper",
+            "--scenario",
+            "find_target_9x10",
+            "--seeds",
+            "2",
+            "--seed-start",
+            "5",
+            "--json",
+            str(out),
+            "--workers",
+            "1",
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     text = capsys.readouterr().out
     assert "success" in text and "mission time IQM" in text and "gap to bound" in text
@@ -38,8 +53,18 @@ def test_json_records_and_aggregates(tmp_path, capsys):
     assert doc["policy"] == "gmp_paper" and doc["scenario"] == "find_target_9x10"
     recs = [EpisodeRecord.from_dict(r) for r in doc["records"]]
     assert [r.seed for r in recs] == [5, 6]
-    keys = {"policy", "scenario", "seed", "success", "mission_time_s", "time_to_find_s",
-            "coverage", "path_length_m", "collisions", "plan_cpu_ms"}
+    keys = {
+        "policy",
+        "scenario",
+        "seed",
+        "success",
+        "mission_time_s",
+        "time_to_find_s",
+        "coverage",
+        "path_length_m",
+        "collisions",
+        "plan_cpu_ms",
+    }
     assert keys <= set(doc["records"][0])
     agg = doc["aggregates"]
     assert agg["n_episodes"] == 2
@@ -56,14 +81,17 @@ def test_json_records_and_aggregates(tmp_path, capsys):
             assert math.isnan(r.mission_time_s)
 
 
-@pytest.mark.parametrize("extra, message", [
-    (["--seeds", "0"], "--seeds must be >= 1, got 0"),
-    (["--seed-start", "-1"], "--seed-start must be >= 0, got -1"),
-    (["--workers", "0"], "--workers must be >= 1, got 0"),
-    (["--json", "{tmp}"], "is a directory"),
-    (["--json", "{tmp}/a_file/out.json"], "cannot create the folder"),
-    (["--plot", "{tmp}/a_file/map.png"], "--plot"),
-])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--seeds", "0"], "--seeds must be >= 1, got 0"),
+        (["--seed-start", "-1"], "--seed-start must be >= 0, got -1"),
+        (["--workers", "0"], "--workers must be >= 1, got 0"),
+        (["--json", "{tmp}"], "is a directory"),
+        (["--json", "{tmp}/a_file/out.json"], "cannot create the folder"),
+        (["--plot", "{tmp}/a_file/map.png"], "--plot"),
+    ],
+)
 def test_bad_arguments_are_usage_errors_before_any_episode(tmp_path, capsys, extra, message):
     (tmp_path / "a_file").write_text("not a folder")
     argv = ["--policy", "random", "--scenario", "find_target_9x10"]

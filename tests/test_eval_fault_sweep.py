@@ -18,10 +18,24 @@ def test_levels_and_overrides():
         load_scenario(fs.SCENARIO, **ov)
 
 
+@pytest.mark.slow
 def test_sweep_one_seed_two_levels(tmp_path, capsys):
     out = tmp_path / "sweep"
-    rc = fs.main(["--seeds", "1", "--workers", "1", "--levels", "loss30,fail2", "--policies",
-                  "gmp_paper,auction_minmax_flyby", "--no-progress", "--out", str(out)])
+    rc = fs.main(
+        [
+            "--seeds",
+            "1",
+            "--workers",
+            "1",
+            "--levels",
+            "loss30,fail2",
+            "--policies",
+            "gmp_paper,auction_minmax_flyby",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     md = (out / "fault_sweep.md").read_text()
     assert md in capsys.readouterr().out
@@ -29,8 +43,11 @@ def test_sweep_one_seed_two_levels(tmp_path, capsys):
     assert lines[0].split(" | ")[1:3] == ["level", "success [95% CI]"]
     rows = [ln.strip("| ").split(" | ") for ln in lines[1:]]
     assert [(r[0], r[1]) for r in rows] == [
-        ("gmp_paper", "30% message loss"), ("gmp_paper", "2 drones failing"),
-        ("auction_minmax_flyby", "30% message loss"), ("auction_minmax_flyby", "2 drones failing")]
+        ("gmp_paper", "30% message loss"),
+        ("gmp_paper", "2 drones failing"),
+        ("auction_minmax_flyby", "30% message loss"),
+        ("auction_minmax_flyby", "2 drones failing"),
+    ]
     for r in rows:
         assert r[2].endswith("(0/1)") or r[2].endswith("(1/1)")
         assert r[6] == "1/1"  # no lost record

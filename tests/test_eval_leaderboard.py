@@ -7,8 +7,19 @@ import pytest
 from swarmzoo.eval import leaderboard as lbm
 from swarmzoo.eval.metrics import EpisodeRecord
 
-ARGS = ["--seeds", "2", "--policies", "random", "gmp_paper", "--scenarios", "find_target_9x10",
-        "--workers", "1", "--no-progress", "--no-chart"]
+ARGS = [
+    "--seeds",
+    "2",
+    "--policies",
+    "random",
+    "gmp_paper",
+    "--scenarios",
+    "find_target_9x10",
+    "--workers",
+    "1",
+    "--no-progress",
+    "--no-chart",
+]
 
 
 @pytest.fixture(scope="module")
@@ -63,12 +74,14 @@ def test_crashing_policy_gets_an_error_row(monkeypatch, tmp_path):
 
     monkeypatch.setitem(registry.POLICIES, "broken_policy", broken)
     suite = (lbm.SuiteEntry("find_target_9x10", "t"),)
-    rows, timings = lbm.run_leaderboard(["broken_policy", "random"], suite, 1, workers=1,
-                                        progress=False, max_steps=20)
+    rows, timings = lbm.run_leaderboard(
+        ["broken_policy", "random"], suite, 1, workers=1, progress=False, max_steps=20
+    )
     assert rows[0]["aggregates"] is None and "cannot build" in rows[0]["error"]
     assert rows[1]["aggregates"]["n_episodes"] == 1
-    paths = lbm.write_leaderboard(tmp_path, rows, timings, suite, 1,
-                                  ["broken_policy", "random"], chart=False)
+    paths = lbm.write_leaderboard(
+        tmp_path, rows, timings, suite, 1, ["broken_policy", "random"], chart=False
+    )
     assert "error: 1/1 episodes raised" in paths["md"].read_text()
 
 
@@ -79,11 +92,24 @@ BASE_T = [20.0 + 0.5 * i for i in range(20)]  # gmp_paper's per-seed mission tim
 def _rec(policy, seed, t, *, collisions=0, crashed=0, failed=0, scenario="find_target_9x10"):
     ok = t is not None
     return EpisodeRecord(
-        policy=policy, scenario=scenario, seed=seed, success=ok,
-        mission_time_s=t if ok else math.nan, time_to_find_s=t / 2 if ok else math.nan,
-        coverage=0.5, path_length_m=10.0, collisions=collisions, plan_cpu_ms=1.0, steps=100,
-        n_agents=3, lower_bound_s=5.0, wall_s=0.1, drones_lost=crashed + failed,
-        drones_crashed=crashed, drones_failed=failed)
+        policy=policy,
+        scenario=scenario,
+        seed=seed,
+        success=ok,
+        mission_time_s=t if ok else math.nan,
+        time_to_find_s=t / 2 if ok else math.nan,
+        coverage=0.5,
+        path_length_m=10.0,
+        collisions=collisions,
+        plan_cpu_ms=1.0,
+        steps=100,
+        n_agents=3,
+        lower_bound_s=5.0,
+        wall_s=0.1,
+        drones_lost=crashed + failed,
+        drones_crashed=crashed,
+        drones_failed=failed,
+    )
 
 
 def _fake_row(policy, times, **kw):
@@ -99,8 +125,13 @@ def _fake_rows():
         _fake_row("gmp_minmax", [t - 3.0 for t in BASE_T]),  # 3 s faster on every seed
         # The lowest IQM (5 s faster on most seeds; the IQM trims the 4 slow outliers), yet the
         # paired mean difference is about +0.6 s and not significant; fails on two seeds.
-        _fake_row("lawnmower", [None if i in (3, 4) else (t + 20.0 if i >= 16 else t - 5.0)
-                                for i, t in enumerate(BASE_T)]),
+        _fake_row(
+            "lawnmower",
+            [
+                None if i in (3, 4) else (t + 20.0 if i >= 16 else t - 5.0)
+                for i, t in enumerate(BASE_T)
+            ],
+        ),
         _fake_row("learned_reassign", [t + 2.0 for t in BASE_T]),
         _fake_row("learned_reassign_teacher", [t + 2.0 for t in BASE_T]),
         _fake_row("gmp_learned_controller", [t + 1.0 for t in BASE_T], collisions=1, crashed=1),
@@ -110,10 +141,13 @@ def _fake_rows():
 def test_paired_comparisons_from_fake_records():
     rows = _fake_rows()
     comps = {(c["policy"], c["baseline"]): c for c in lbm.scenario_comparisons(rows)}
-    assert set(comps) == {("lawnmower", "gmp_paper"), ("gmp_minmax", "gmp_paper"),
-                          ("learned_reassign", "learned_reassign_teacher"),
-                          ("learned_reassign", "gmp_paper"),
-                          ("gmp_learned_controller", "gmp_paper")}
+    assert set(comps) == {
+        ("lawnmower", "gmp_paper"),
+        ("gmp_minmax", "gmp_paper"),
+        ("learned_reassign", "learned_reassign_teacher"),
+        ("learned_reassign", "gmp_paper"),
+        ("gmp_learned_controller", "gmp_paper"),
+    }
     mm = comps[("gmp_minmax", "gmp_paper")]
     assert mm["roles"] == ["best_minmax"] and mm["seeds"] == 20
     t = mm["mission_time_s"]
@@ -145,8 +179,10 @@ def test_paired_comparisons_from_fake_records():
     assert "so gmp_minmax is faster" in best_mm
     assert "(the same outcome on every seed)" in best_mm
     glc_line = next(ln for ln in lines if "gmp_learned_controller vs" in ln)
-    assert glc_line.startswith("Learned policy vs its scripted teacher; learned policy vs "
-                               "gmp_paper: gmp_learned_controller vs gmp_paper")
+    assert glc_line.startswith(
+        "Learned policy vs its scripted teacher; learned policy vs "
+        "gmp_paper: gmp_learned_controller vs gmp_paper"
+    )
     assert "so gmp_learned_controller is slower" in glc_line
 
 
@@ -158,14 +194,21 @@ def test_comparison_edge_cases():
     assert "no seed on which both succeeded" in lbm.comparison_line(none)
     assert "so gmp_minmax succeeds less often" in lbm.comparison_line(none)
     # Too few paired seeds: a constant shift on 3 seeds is not called.
-    few = lbm.paired_comparison(_fake_row("gmp_minmax", [t - 3 if i < 3 else None
-                                                         for i, t in enumerate(BASE_T)]),
-                                base, ["best_minmax"])
+    few = lbm.paired_comparison(
+        _fake_row("gmp_minmax", [t - 3 if i < 3 else None for i, t in enumerate(BASE_T)]),
+        base,
+        ["best_minmax"],
+    )
     assert few["mission_time_s"]["n"] == 3 and not few["mission_time_s"]["significant"]
     assert "too few paired seeds to call" in lbm.comparison_line(few)
     # A missing or erroring row is skipped; the baseline missing skips fastest/min-max.
-    err = {"policy": "gmp_minmax", "scenario": "find_target_9x10", "aggregates": None,
-           "error": "x", "seeds": {"start": SEEDS[0], "count": 20}}
+    err = {
+        "policy": "gmp_minmax",
+        "scenario": "find_target_9x10",
+        "aggregates": None,
+        "error": "x",
+        "seeds": {"start": SEEDS[0], "count": 20},
+    }
     assert lbm.scenario_comparisons([base, err]) == []
     assert lbm.scenario_comparisons([_fake_row("gmp_minmax", BASE_T)]) == []
     # Rows from an older leaderboard.json (no per-episode results) cannot be compared.
@@ -178,8 +221,15 @@ def test_collision_and_drones_lost_columns(tmp_path):
     rows = _fake_rows()
     rows.append(_fake_row("random", BASE_T[:19] + [None], collisions=0, failed=1))
     suite = tuple(e for e in lbm.SUITE if e.scenario == "find_target_9x10")
-    timings = [{"policy": r["policy"], "scenario": r["scenario"], "plan_cpu_ms": 1.0,
-                "episode_wall_s": 0.1} for r in rows]
+    timings = [
+        {
+            "policy": r["policy"],
+            "scenario": r["scenario"],
+            "plan_cpu_ms": 1.0,
+            "episode_wall_s": 0.1,
+        }
+        for r in rows
+    ]
     pols = [r["policy"] for r in rows]
     paths = lbm.write_leaderboard(tmp_path, rows, timings, suite, 20, pols, chart=False)
     md = paths["md"].read_text()
@@ -198,12 +248,18 @@ def test_collision_and_drones_lost_columns(tmp_path):
     assert rnd["collision episodes [95% CI]"] == "0% [0%, 16%]"
     assert rnd["drones lost (crashed, +fault)"] == "0.00 (+1.00 fault)"
     assert cells("learned_reassign_teacher")["seeds"] == "20"
-    for words in ("paired per seed", "Wilson", "A crashed drone fails the mission",
-                  "learned_reassign_teacher", "scripted teacher"):
+    for words in (
+        "paired per seed",
+        "Wilson",
+        "A crashed drone fails the mission",
+        "learned_reassign_teacher",
+        "scripted teacher",
+    ):
         assert words in md.split("## ")[0], words
     doc = json.loads(paths["json"].read_text())
     assert [c["policy"] for c in doc["comparisons"]["find_target_9x10"]] == [
-        c["policy"] for c in lbm.scenario_comparisons(rows)]
+        c["policy"] for c in lbm.scenario_comparisons(rows)
+    ]
     # --render-only recomputes the comparisons from the stored episodes: identical files.
     first = {n: (tmp_path / n).read_bytes() for n in ("leaderboard.md", "leaderboard.json")}
     assert lbm.main(["--render-only", "--out", str(tmp_path), "--no-chart"]) == 0
@@ -214,8 +270,7 @@ def test_collision_and_drones_lost_columns(tmp_path):
 def test_render_only_refuses_rows_without_episodes(tmp_path, capsys):
     suite = (lbm.SuiteEntry("find_target_9x10", "t"),)
     rows = [_fake_row("gmp_paper", BASE_T), _fake_row("gmp_minmax", BASE_T)]
-    lbm.write_leaderboard(tmp_path, rows, [], suite, 20, ["gmp_paper", "gmp_minmax"],
-                          chart=False)
+    lbm.write_leaderboard(tmp_path, rows, [], suite, 20, ["gmp_paper", "gmp_minmax"], chart=False)
     doc = json.loads((tmp_path / "leaderboard.json").read_text())
     for r in doc["rows"]:
         del r["episodes"]

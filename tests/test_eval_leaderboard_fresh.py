@@ -13,20 +13,22 @@ from pathlib import Path
 
 import pytest
 from swarmzoo.eval import leaderboard as lbm
-from swarmzoo.eval.cli import _json_safe
+from swarmzoo.eval.formatting import json_safe
 from swarmzoo.eval.runner import run_many
 
 COMMITTED = Path(__file__).resolve().parents[1] / "eval" / "results" / "leaderboard.json"
 POLICY, SCENARIO = "gmp_paper", "find_target_9x10"
-REGENERATE = "stale leaderboard: regenerate it with `swarmzoo-leaderboard --seeds 20 --out " \
-             "eval/results`"
+REGENERATE = (
+    "stale leaderboard: regenerate it with `swarmzoo-leaderboard --seeds 20 --out eval/results`"
+)
 
 
 @pytest.fixture(scope="module")
 def committed():
     doc = json.loads(COMMITTED.read_text(encoding="utf-8"))
-    row = next((r for r in doc["rows"]
-                if r["policy"] == POLICY and r["scenario"] == SCENARIO), None)
+    row = next(
+        (r for r in doc["rows"] if r["policy"] == POLICY and r["scenario"] == SCENARIO), None
+    )
     assert row is not None, f"no committed {POLICY} row on {SCENARIO}; {REGENERATE}"
     return doc, row
 
@@ -39,6 +41,7 @@ def test_committed_row_uses_the_current_test_seeds(committed):
     assert POLICY in doc["policies"]
 
 
+@pytest.mark.slow
 def test_committed_row_is_what_the_current_code_produces(committed):
     _, row = committed
     entry = next(e for e in lbm.SUITE if e.scenario == SCENARIO)
@@ -46,7 +49,7 @@ def test_committed_row_is_what_the_current_code_produces(committed):
     records = run_many(POLICY, SCENARIO, seeds, workers=1, progress=False)
     fresh, _ = lbm.build_row(POLICY, entry, seeds, records)
     # Through JSON as the leaderboard writes it (NaN -> null, tuples -> lists).
-    fresh = json.loads(lbm.dumps_json(_json_safe(fresh)))
+    fresh = json.loads(lbm.dumps_json(json_safe(fresh)))
     assert "error" not in fresh, fresh.get("error")
     assert "episodes" in row, f"the committed row has no per-episode results; {REGENERATE}"
     # Field by field first, for a readable failure.

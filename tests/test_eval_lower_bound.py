@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-
 from swarmzoo.eval import lower_bound as lb
 
 CELL = 0.25

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from swarmzoo.eval import plots
 from swarmzoo.eval.runner import run_episode
 
@@ -56,10 +55,18 @@ def test_voronoi_cells_tile_the_zone():
 def test_leaderboard_chart(tmp_path):
     def row(pol, sc, est):
         iv = {"estimate": est, "lo": est - 1.0, "hi": est + 2.0, "n": 5}
-        return {"policy": pol, "scenario": sc,
-                "aggregates": {"mission_time_s": {"iqm": iv, "mean": iv}}}
-    rows = [row("a", "s1", 10.0), row("b", "s1", 20.0), row("a", "s2", 30.0),
-            {"policy": "b", "scenario": "s2", "aggregates": None, "error": "boom"}]
+        return {
+            "policy": pol,
+            "scenario": sc,
+            "aggregates": {"mission_time_s": {"iqm": iv, "mean": iv}},
+        }
+
+    rows = [
+        row("a", "s1", 10.0),
+        row("b", "s1", 20.0),
+        row("a", "s2", 30.0),
+        {"policy": "b", "scenario": "s2", "aggregates": None, "error": "boom"},
+    ]
     _is_real_png(plots.plot_leaderboard(rows, tmp_path / "lb.png"))
     with pytest.raises(ValueError, match="no rows"):
         plots.plot_leaderboard([], tmp_path / "x.png")

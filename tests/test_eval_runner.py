@@ -5,7 +5,6 @@ import types
 
 import numpy as np
 import pytest
-
 from swarmzoo.eval import runner
 from swarmzoo.eval.metrics import EpisodeRecord
 
@@ -46,8 +45,14 @@ class FakeEnv:
 
     def episode_metrics(self):
         ok = bool((self.x > 3).all())
-        return {"success": ok, "time_s": self.t, "coverage": float(self.x.mean()),
-                "time_to_find_s": math.nan, "path_length_m": float(self.x.sum()), "collisions": 0}
+        return {
+            "success": ok,
+            "time_s": self.t,
+            "coverage": float(self.x.mean()),
+            "time_to_find_s": math.nan,
+            "path_length_m": float(self.x.sum()),
+            "collisions": 0,
+        }
 
     def close(self):
         self.closed = True
@@ -146,6 +151,7 @@ def test_real_env_serial_equals_two_spawned_workers():
     assert all(r.lower_bound_s > 0 for r in serial)
 
 
+@pytest.mark.slow
 def test_real_env_ray_local_matches_serial():
     ray = pytest.importorskip("ray")
     serial = _real_serial()
@@ -162,8 +168,10 @@ def test_real_env_ray_local_matches_serial():
 
 
 def test_batch_reports_errors_per_episode():
-    specs = [runner.EpisodeSpec("random", "find_target_9x10", 1, max_steps=5),
-             runner.EpisodeSpec("no_such_policy", "find_target_9x10", 1, max_steps=5)]
+    specs = [
+        runner.EpisodeSpec("random", "find_target_9x10", 1, max_steps=5),
+        runner.EpisodeSpec("no_such_policy", "find_target_9x10", 1, max_steps=5),
+    ]
     out = runner.run_batch(specs, workers=1, progress=False, errors="return")
     assert isinstance(out[0], EpisodeRecord)
     assert isinstance(out[1], runner.EpisodeError) and "no_such_policy" in out[1].message

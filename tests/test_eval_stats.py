@@ -17,7 +17,7 @@ def test_wilson_known_value_8_of_10():
 
 def test_wilson_edges_and_errors():
     # At 0/n and n/n the Wilson bounds reduce to z^2 / (n + z^2) and n / (n + z^2).
-    z2 = 1.959964 ** 2
+    z2 = 1.959964**2
     zero = stats.wilson_interval(0, 10)
     assert zero.lo == 0.0 and zero.hi == pytest.approx(z2 / (10 + z2), rel=1e-5)
     full = stats.wilson_interval(10, 10)
@@ -177,8 +177,9 @@ def test_paired_drops_unpaired_seeds_and_checks_inputs():
     x = np.random.default_rng(7).normal(size=12)
     y = x + np.random.default_rng(8).normal(size=12)
     assert stats.paired_difference(x, y, seed=3) == stats.paired_difference(x, y, seed=3)
-    assert stats.paired_difference(x, y, seed=np.random.default_rng(3)) == \
-        stats.paired_difference(x, y, seed=3)
+    assert stats.paired_difference(x, y, seed=np.random.default_rng(3)) == stats.paired_difference(
+        x, y, seed=3
+    )
     assert stats.paired_difference(x, y, seed=3) != stats.paired_difference(x, y, seed=4)
     assert set(d.to_dict()) == {"estimate", "lo", "hi", "n", "n_seeds", "significant"}
 
@@ -195,6 +196,7 @@ def test_paired_success_difference():
     same = stats.paired_success_difference(b, b, seed=0)
     assert (same.estimate, same.lo, same.hi, same.significant) == (0.0, 0.0, 0.0, False)
     # One seed flips each way: mean zero, interval contains zero.
-    swap = stats.paired_success_difference([True, False] + [True] * 8,
-                                           [False, True] + [True] * 8, seed=0)
+    swap = stats.paired_success_difference(
+        [True, False] + [True] * 8, [False, True] + [True] * 8, seed=0
+    )
     assert swap.estimate == 0.0 and swap.lo < 0.0 < swap.hi and not swap.significant

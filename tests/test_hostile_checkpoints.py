@@ -81,8 +81,9 @@ def test_good_checkpoint_loads():
 def test_pickle_payload_is_refused_and_never_runs(tmp_path, capsys):
     raw = pickle.dumps({"mlp_extractor.policy_net.0.weight": _Evil()})
     refused(_mutated(tmp_path, "a.zip", policy_pth=raw), "policy.pth")
-    refused(_mutated(tmp_path, "b.zip", policy_pth=_pth({"x": 1}) .replace(b"x", b"x")),
-            "policy.pth")
+    refused(
+        _mutated(tmp_path, "b.zip", policy_pth=_pth({"x": 1}).replace(b"x", b"x")), "policy.pth"
+    )
     # A torch archive whose data.pkl reduces to a callable: weights_only refuses it.
     evil = _pth({"w": torch.zeros(1)})
     zin = zipfile.ZipFile(io.BytesIO(evil))
@@ -100,7 +101,7 @@ def _corrupt_entry(p, entry: str, skip: int, n: int):
     with zipfile.ZipFile(p) as zf:
         info = zf.getinfo(entry)
     start = info.header_offset + 30 + len(info.filename) + len(info.extra) + skip
-    raw[start:start + n] = bytes(n)
+    raw[start : start + n] = bytes(n)
     p.write_bytes(bytes(raw))
     return p
 
@@ -155,17 +156,25 @@ def test_data_shape(tmp_path):
     refused(_mutated(tmp_path, "j6.zip", data=json.dumps(d).encode()), "action_space")
 
 
-@pytest.mark.parametrize("edit, match", [
-    (lambda sd: sd.pop("mlp_extractor.policy_net.0.bias"), "lacks 'mlp_extractor.policy_net.0.bias'"),
-    (lambda sd: sd.pop("action_net.weight"), "lacks 'action_net.weight'"),
-    (lambda sd: sd.update({"mlp_extractor.policy_net.2.weight": torch.zeros(64, 63)}),
-     "policy_net.2"),
-    (lambda sd: sd.update({"action_net.bias": torch.zeros(3)}), "action_net"),
-    (lambda sd: sd.update({"action_net.weight": sd["action_net.weight"].double()}), "float32"),
-    (lambda sd: sd.update({"action_net.bias": torch.full((N_ACTIONS,), float("nan"))}), "NaN"),
-    (lambda sd: sd.update({"extra.weight": torch.zeros(1)}), "unexpected entry"),
-    (lambda sd: sd.update({"action_net.bias": [0.0] * N_ACTIONS}), "not a tensor"),
-])
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (
+            lambda sd: sd.pop("mlp_extractor.policy_net.0.bias"),
+            "lacks 'mlp_extractor.policy_net.0.bias'",
+        ),
+        (lambda sd: sd.pop("action_net.weight"), "lacks 'action_net.weight'"),
+        (
+            lambda sd: sd.update({"mlp_extractor.policy_net.2.weight": torch.zeros(64, 63)}),
+            "policy_net.2",
+        ),
+        (lambda sd: sd.update({"action_net.bias": torch.zeros(3)}), "action_net"),
+        (lambda sd: sd.update({"action_net.weight": sd["action_net.weight"].double()}), "float32"),
+        (lambda sd: sd.update({"action_net.bias": torch.full((N_ACTIONS,), float("nan"))}), "NaN"),
+        (lambda sd: sd.update({"extra.weight": torch.zeros(1)}), "unexpected entry"),
+        (lambda sd: sd.update({"action_net.bias": [0.0] * N_ACTIONS}), "not a tensor"),
+    ],
+)
 def test_state_dict_checks(tmp_path, edit, match):
     sd = _sd()
     edit(sd)
@@ -184,8 +193,11 @@ def test_read_checkpoint_returns_validated_bytes():
         assert zf.read("policy.pth") == ck.entries["policy.pth"]
 
 
-@settings(max_examples=120, deadline=1500, suppress_health_check=[HealthCheck.too_slow,
-                                                                   HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=120,
+    deadline=1500,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 @given(data=st.data())
 def test_property_checkpoint_bytes_error_contract(tmp_path, data):
     raw = bytearray(GOOD.read_bytes())
@@ -200,8 +212,13 @@ def test_property_checkpoint_bytes_error_contract(tmp_path, data):
     else:
         e = _entries()
         name = data.draw(st.sampled_from(sorted(e)))
-        e[name] = data.draw(st.one_of(st.binary(max_size=200), st.just(_pth({"a": torch.ones(2)})),
-                                      st.text(max_size=50).map(str.encode)))
+        e[name] = data.draw(
+            st.one_of(
+                st.binary(max_size=200),
+                st.just(_pth({"a": torch.ones(2)})),
+                st.text(max_size=50).map(str.encode),
+            )
+        )
         buf = io.BytesIO()
         _write(buf, e, data.draw(st.sampled_from([zipfile.ZIP_STORED, zipfile.ZIP_DEFLATED])))
         blob = buf.getvalue()
@@ -222,20 +239,24 @@ def sb3_ckpt(tmp_path_factory):
     from swarmzoo.training.checkpoints import save_checkpoint
 
     env = gym.make("Pendulum-v1")
-    model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, policy_kwargs={"net_arch": [8]},
-                device="cpu")
+    model = PPO(
+        "MlpPolicy", env, n_steps=64, batch_size=32, policy_kwargs={"net_arch": [8]}, device="cpu"
+    )
     path = save_checkpoint(model, tmp_path_factory.mktemp("sb3") / "m.zip")
     return path, env.observation_space, env.action_space
 
 
-@pytest.mark.parametrize("edit, match", [
-    (lambda d: d.update(n_steps=10**9), "n_steps \\* n_envs"),
-    (lambda d: d.update(n_envs="2"), "n_envs must be an int"),
-    (lambda d: d.update(policy_kwargs={"net_arch": [10**6]}), "net_arch"),
-    (lambda d: d.update(policy_kwargs={"net_arch": [16]}), "weights do not fit"),
-    (lambda d: d.update(policy_kwargs=[1]), "policy_kwargs"),
-    (lambda d: d.update(policy_kwargs={"features_extractor_class": "x"}), "policy_kwargs"),
-])
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (lambda d: d.update(n_steps=10**9), "n_steps \\* n_envs"),
+        (lambda d: d.update(n_envs="2"), "n_envs must be an int"),
+        (lambda d: d.update(policy_kwargs={"net_arch": [10**6]}), "net_arch"),
+        (lambda d: d.update(policy_kwargs={"net_arch": [16]}), "weights do not fit"),
+        (lambda d: d.update(policy_kwargs=[1]), "policy_kwargs"),
+        (lambda d: d.update(policy_kwargs={"features_extractor_class": "x"}), "policy_kwargs"),
+    ],
+)
 def test_sb3_load_checks_what_it_builds(tmp_path, sb3_ckpt, edit, match):
     from swarmzoo.training.checkpoints import load_checkpoint
 
@@ -259,8 +280,9 @@ def test_sb3_load_refuses_pickle_payload_and_corrupt_deflate(tmp_path, sb3_ckpt)
     e["policy.optimizer.pth"] = pickle.dumps(_Evil())
     with pytest.raises(ValueError, match="policy.optimizer.pth"):
         load_checkpoint(_write(tmp_path / "p.zip", e), "ppo", o, a)
-    p = _corrupt_entry(_write(tmp_path / "z.zip", _entries(path), zipfile.ZIP_DEFLATED),
-                       "policy.pth", 50, 32)
+    p = _corrupt_entry(
+        _write(tmp_path / "z.zip", _entries(path), zipfile.ZIP_DEFLATED), "policy.pth", 50, 32
+    )
     with pytest.raises(ValueError, match="corrupt"):
         load_checkpoint(p, "ppo", o, a)
     assert load_checkpoint(path, "ppo", o, a).policy is not None

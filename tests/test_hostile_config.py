@@ -15,8 +15,16 @@ from swarmzoo.envs import config as C
 from swarmzoo.envs import uav_swarm_v1
 from swarmzoo.envs.scenario_registry import load_scenario
 
-RAW = (MemoryError, OverflowError, RecursionError, KeyError, AttributeError, IndexError,
-       ZeroDivisionError, UnicodeError)
+RAW = (
+    MemoryError,
+    OverflowError,
+    RecursionError,
+    KeyError,
+    AttributeError,
+    IndexError,
+    ZeroDivisionError,
+    UnicodeError,
+)
 
 
 def refused(overrides: dict, scenario: str = "explore_20x30", reset: bool = True) -> str:
@@ -35,60 +43,63 @@ def refused(overrides: dict, scenario: str = "explore_20x30", reset: bool = True
     return msg
 
 
-@pytest.mark.parametrize("overrides, field", [
-    ({"zone": [1e9, 1e9]}, "zone"),
-    ({"zone": [3, 60000]}, "zone"),
-    ({"zone": [10**400, 10]}, "zone"),
-    ({"zone": [[[[]]]]}, "zone"),
-    ({"coverage_cell": 1e-6}, "coverage_cell"),
-    ({"coverage_cell": 0.05, "zone": [390, 390]}, "coverage_cell"),
-    ({"camera": {"marker_size_m": 1e9}}, "camera.marker_size_m"),
-    ({"camera": {"width_px": 10**9}}, "camera.width_px"),
-    ({"camera": {"min_marker_px": 1e-9}}, "camera"),
-    ({"camera": {"hfov_deg": 10**400}}, "camera.hfov_deg"),
-    ({"camera": {5: 1}}, "camera"),
-    ({"camera": {"position_noise_px": 1e300}}, "camera.position_noise_px"),
-    ({"camera": {"sure_marker_px": 10**400}}, "camera.sure_marker_px"),
-    ({"lidar_rays": 10**12}, "lidar_rays"),
-    ({"lidar_rays": 1024, "n_agents": 100, "zone": [150, 150]}, "lidar_rays"),
-    ({"lidar_range": 1e300}, "lidar_range"),
-    ({"lidar_range": 10**400}, "lidar_range"),
-    ({"n_obstacles": 10**100}, "n_obstacles"),
-    ({"n_obstacles": 10**6}, "n_obstacles"),
-    ({"n_obstacles": 200}, "n_obstacles"),  # packing limit of a 20 x 30 m zone (94)
-    ({"n_agents": 10**400}, "n_agents"),
-    ({"n_agents": 10**5}, "n_agents"),
-    ({"max_steps": 10**30}, "max_steps"),
-    ({"n_mission_points": 10**9}, "n_mission_points"),
-    ({"n_teammates": 10**6}, "n_teammates"),
-    ({"dt": 5e-324}, "dt"),
-    ({"max_speed": 10**400}, "max_speed"),
-    ({"max_altitude": 1e300}, "max_altitude"),
-    ({"drone_radius": 1e200}, "drone_radius"),
-    ({"obstacle_radius": 1e308}, "obstacle_radius"),
-    ({"comms_latency_s": 1e300}, "comms_latency_s"),
-    ({"comms_loss_prob": complex(0.1, 0)}, "comms_loss_prob"),
-    ({"cruise_altitude": Fraction(10**400, 1)}, "cruise_altitude"),
-    ({"mission": ["explore"]}, "mission"),
-    ({"mode": np.zeros(3)}, "mode"),
-    ({"collision_mode": {"crash"}}, "collision_mode"),
-    ({"target": "x" * 10**6}, "target"),
-    ({"id": "x" * 10**6}, "id"),
-    ({"obstacles": [[1.0, 1.0, 0.1]] * 10**5}, "obstacles"),
-    ({"obstacles": [[5, 5, 1e300]]}, "obstacles"),
-    ({"takeoff_layout": [[1, 1]] * 10**5}, "takeoff_layout"),
-    ({"faults": [{"time_s": 1.0}] * 5000}, "faults"),
-    ({"faults": [{"time_s": 10**400}]}, "faults.time_s"),
-    ({"faults": [{"window_s": [0, 1e300]}]}, "faults.window_s"),
-    ({"faults": [{(1, 2): 3}]}, "faults"),
-    ({"faults": "boom"}, "faults"),
-    ({"rewards": {"time": 1e300}}, "rewards.time"),
-    ({"random": {"zone_m": [8, 5000]}}, "random.zone_m"),
-    ({"random": {"obstacles_per_100m2": [0, 1e6]}}, "random.obstacles_per_100m2"),
-    ({"random": {"zone_m": [10**400, 10**401]}}, "random.zone_m"),
-    ({"random": {"zone_m": [3, 3], "obstacles_per_100m2": [30, 30]}}, "random"),
-    ({"layout_seed": 10**400}, "layout_seed"),
-])
+@pytest.mark.parametrize(
+    "overrides, field",
+    [
+        ({"zone": [1e9, 1e9]}, "zone"),
+        ({"zone": [3, 60000]}, "zone"),
+        ({"zone": [10**400, 10]}, "zone"),
+        ({"zone": [[[[]]]]}, "zone"),
+        ({"coverage_cell": 1e-6}, "coverage_cell"),
+        ({"coverage_cell": 0.05, "zone": [390, 390]}, "coverage_cell"),
+        ({"camera": {"marker_size_m": 1e9}}, "camera.marker_size_m"),
+        ({"camera": {"width_px": 10**9}}, "camera.width_px"),
+        ({"camera": {"min_marker_px": 1e-9}}, "camera"),
+        ({"camera": {"hfov_deg": 10**400}}, "camera.hfov_deg"),
+        ({"camera": {5: 1}}, "camera"),
+        ({"camera": {"position_noise_px": 1e300}}, "camera.position_noise_px"),
+        ({"camera": {"sure_marker_px": 10**400}}, "camera.sure_marker_px"),
+        ({"lidar_rays": 10**12}, "lidar_rays"),
+        ({"lidar_rays": 1024, "n_agents": 100, "zone": [150, 150]}, "lidar_rays"),
+        ({"lidar_range": 1e300}, "lidar_range"),
+        ({"lidar_range": 10**400}, "lidar_range"),
+        ({"n_obstacles": 10**100}, "n_obstacles"),
+        ({"n_obstacles": 10**6}, "n_obstacles"),
+        ({"n_obstacles": 200}, "n_obstacles"),  # packing limit of a 20 x 30 m zone (94)
+        ({"n_agents": 10**400}, "n_agents"),
+        ({"n_agents": 10**5}, "n_agents"),
+        ({"max_steps": 10**30}, "max_steps"),
+        ({"n_mission_points": 10**9}, "n_mission_points"),
+        ({"n_teammates": 10**6}, "n_teammates"),
+        ({"dt": 5e-324}, "dt"),
+        ({"max_speed": 10**400}, "max_speed"),
+        ({"max_altitude": 1e300}, "max_altitude"),
+        ({"drone_radius": 1e200}, "drone_radius"),
+        ({"obstacle_radius": 1e308}, "obstacle_radius"),
+        ({"comms_latency_s": 1e300}, "comms_latency_s"),
+        ({"comms_loss_prob": complex(0.1, 0)}, "comms_loss_prob"),
+        ({"cruise_altitude": Fraction(10**400, 1)}, "cruise_altitude"),
+        ({"mission": ["explore"]}, "mission"),
+        ({"mode": np.zeros(3)}, "mode"),
+        ({"collision_mode": {"crash"}}, "collision_mode"),
+        ({"target": "x" * 10**6}, "target"),
+        ({"id": "x" * 10**6}, "id"),
+        ({"obstacles": [[1.0, 1.0, 0.1]] * 10**5}, "obstacles"),
+        ({"obstacles": [[5, 5, 1e300]]}, "obstacles"),
+        ({"takeoff_layout": [[1, 1]] * 10**5}, "takeoff_layout"),
+        ({"faults": [{"time_s": 1.0}] * 5000}, "faults"),
+        ({"faults": [{"time_s": 10**400}]}, "faults.time_s"),
+        ({"faults": [{"window_s": [0, 1e300]}]}, "faults.window_s"),
+        ({"faults": [{(1, 2): 3}]}, "faults"),
+        ({"faults": "boom"}, "faults"),
+        ({"rewards": {"time": 1e300}}, "rewards.time"),
+        ({"random": {"zone_m": [8, 5000]}}, "random.zone_m"),
+        ({"random": {"obstacles_per_100m2": [0, 1e6]}}, "random.obstacles_per_100m2"),
+        ({"random": {"zone_m": [10**400, 10**401]}}, "random.zone_m"),
+        ({"random": {"zone_m": [3, 3], "obstacles_per_100m2": [30, 30]}}, "random"),
+        ({"layout_seed": 10**400}, "layout_seed"),
+    ],
+)
 def test_hostile_override_is_a_named_error(overrides, field):
     msg = refused(overrides)
     assert msg.startswith(field) or f"{field}:" in msg or f"{field} " in msg, msg
@@ -122,8 +133,9 @@ def test_packing_limit_boundary_resets():
 
 
 def test_random_scenario_bounded_ranges_and_feasibility():
-    env = uav_swarm_v1.parallel_env("random", random={"zone_m": [8, 400],
-                                                      "obstacles_per_100m2": [0, 2.0]})
+    env = uav_swarm_v1.parallel_env(
+        "random", random={"zone_m": [8, 400], "obstacles_per_100m2": [0, 2.0]}
+    )
     t0 = time.perf_counter()
     for s in range(3):
         env.reset(seed=s)
@@ -143,9 +155,13 @@ def test_messages_truncate_long_values():
 
 
 _values = st.one_of(
-    st.none(), st.booleans(), st.integers(min_value=-(10**500), max_value=10**500),
-    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=50),
-    st.complex_numbers(), st.fractions(),
+    st.none(),
+    st.booleans(),
+    st.integers(min_value=-(10**500), max_value=10**500),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=50),
+    st.complex_numbers(),
+    st.fractions(),
     st.lists(st.one_of(st.floats(), st.integers(), st.text(max_size=5)), max_size=5),
     st.dictionaries(st.text(max_size=8), st.integers(), max_size=3),
 )
@@ -163,10 +179,26 @@ def test_property_overrides_error_contract(overrides):
         msg = str(exc)
         assert len(msg) <= 1000
         named = [k for k in overrides if k in msg] + [
-            k for k in ("camera", "rewards", "random", "faults", "scenario", "n_obstacles",
-                        "n_agents", "obstacles", "target", "takeoff_layout", "zone",
-                        "coverage_cell", "max_speed", "lidar_rays", "cruise_altitude")
-            if k in msg]
+            k
+            for k in (
+                "camera",
+                "rewards",
+                "random",
+                "faults",
+                "scenario",
+                "n_obstacles",
+                "n_agents",
+                "obstacles",
+                "target",
+                "takeoff_layout",
+                "zone",
+                "coverage_cell",
+                "max_speed",
+                "lidar_rays",
+                "cruise_altitude",
+            )
+            if k in msg
+        ]
         assert named, msg
     except RAW as exc:  # pragma: no cover - the contract
         pytest.fail(f"raw {type(exc).__name__} for {str(overrides)[:200]}: {exc}")

@@ -26,27 +26,30 @@ def _zero(env):
     return {a: np.zeros(4, np.float32) for a in env.agents}
 
 
-@pytest.mark.parametrize("bad, match", [
-    (["0.5", "0", "1", "0"], "not numeric.*str"),
-    ("0.5 0 1 0", "not numeric"),
-    ([1 + 2j, 0, 0, 0], "not numeric.*complex"),
-    (np.array([1 + 1j, 0, 0, 0]), "dtype complex"),
-    (np.array([True, False, True, False]), "dtype bool"),
-    ([True, 0, 0, 0], "not numeric.*bool"),
-    ([10**400, 0, 0, 0], "too large for a float"),
-    (None, "not numeric"),
-    (object(), "not numeric"),
-    (np.array(["1", "2", "3", "4"]), "dtype <U1"),
-    (np.zeros(4, dtype=object), "dtype object"),
-    ([None] * 4, "not numeric"),
-    (5.0, "not numeric"),
-    (np.float64(0.5), "not numeric"),
-    (np.zeros((1, 4)), r"shape \(1, 4\)"),
-    ([[0, 0, 0, 0]], r"shape \(1,\)|not numeric"),
-    (np.array(["2020-01-01"] * 4, dtype="datetime64[D]"), "dtype datetime64"),
-    ([0, float("nan"), 0, 0], "NaN or inf"),
-    (np.array([0, np.inf, 0, 0]), "NaN or inf"),
-])
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (["0.5", "0", "1", "0"], "not numeric.*str"),
+        ("0.5 0 1 0", "not numeric"),
+        ([1 + 2j, 0, 0, 0], "not numeric.*complex"),
+        (np.array([1 + 1j, 0, 0, 0]), "dtype complex"),
+        (np.array([True, False, True, False]), "dtype bool"),
+        ([True, 0, 0, 0], "not numeric.*bool"),
+        ([10**400, 0, 0, 0], "too large for a float"),
+        (None, "not numeric"),
+        (object(), "not numeric"),
+        (np.array(["1", "2", "3", "4"]), "dtype <U1"),
+        (np.zeros(4, dtype=object), "dtype object"),
+        ([None] * 4, "not numeric"),
+        (5.0, "not numeric"),
+        (np.float64(0.5), "not numeric"),
+        (np.zeros((1, 4)), r"shape \(1, 4\)"),
+        ([[0, 0, 0, 0]], r"shape \(1,\)|not numeric"),
+        (np.array(["2020-01-01"] * 4, dtype="datetime64[D]"), "dtype datetime64"),
+        ([0, float("nan"), 0, 0], "NaN or inf"),
+        (np.array([0, np.inf, 0, 0]), "NaN or inf"),
+    ],
+)
 def test_hostile_action_is_a_named_value_error(env, bad, match):
     a = _zero(env)
     a["uav_1"] = bad
@@ -60,9 +63,13 @@ def test_hostile_action_is_a_named_value_error(env, bad, match):
 def test_accepted_action_kinds(env):
     import torch
 
-    for good in (np.zeros(4, np.float16), np.zeros(4, np.int64), [0, 0.5, np.float32(0.1),
-                                                                  np.int8(1)], (0, 0, 0, 0),
-                 torch.zeros(4)):
+    for good in (
+        np.zeros(4, np.float16),
+        np.zeros(4, np.int64),
+        [0, 0.5, np.float32(0.1), np.int8(1)],
+        (0, 0, 0, 0),
+        torch.zeros(4),
+    ):
         a = _zero(env)
         a["uav_0"] = good
         env.step(a)
@@ -72,14 +79,30 @@ def test_accepted_action_kinds(env):
         env.step(a)
 
 
-@settings(max_examples=200, deadline=500, suppress_health_check=[HealthCheck.too_slow,
-                                                                  HealthCheck.function_scoped_fixture])
-@given(st.one_of(
-    st.lists(st.one_of(st.floats(), st.integers(-(10**500), 10**500), st.booleans(),
-                       st.text(max_size=4), st.complex_numbers(), st.none()), max_size=6),
-    hnp.arrays(hnp.scalar_dtypes(), hnp.array_shapes(max_dims=2, max_side=5)),
-    st.text(max_size=10), st.floats(), st.none(),
-))
+@settings(
+    max_examples=200,
+    deadline=500,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(
+    st.one_of(
+        st.lists(
+            st.one_of(
+                st.floats(),
+                st.integers(-(10**500), 10**500),
+                st.booleans(),
+                st.text(max_size=4),
+                st.complex_numbers(),
+                st.none(),
+            ),
+            max_size=6,
+        ),
+        hnp.arrays(hnp.scalar_dtypes(), hnp.array_shapes(max_dims=2, max_side=5)),
+        st.text(max_size=10),
+        st.floats(),
+        st.none(),
+    )
+)
 def test_property_actions_error_contract(env, bad):
     a = _zero(env)
     a["uav_0"] = bad

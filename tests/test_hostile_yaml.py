@@ -38,30 +38,39 @@ def refused(tmp_path, raw: bytes, name: str = "bad.yaml") -> str:
     return msg
 
 
-@pytest.mark.parametrize("raw, match", [
-    (_laughs(9).encode(), "anchor"),
-    ((BASE + "zone: *z\n").encode(), "alias|anchor|undefined"),
-    ((BASE + "max_steps: " + "9" * 5000 + "\n").encode(), "integer of 5000 digits"),
-    ((BASE + "# caf\xe9\n").encode("latin-1"), "not valid utf-8"),
-    (b"\xff\xfe\x00\x00" + BASE.encode("utf-32-le"), "UTF-32"),
-    (BASE.encode("utf-16-le"), "YAML"),  # UTF-16 without a BOM
-    ((BASE + "obstacles: " + "[" * 5000 + "]" * 5000 + "\n").encode(), "nest"),
-    ((BASE + "obstacles:\n" + "".join("  " * (i + 1) + "-\n" for i in range(40))).encode(),
-     "nest"),
-    ((BASE + "? [1, 2]\n: 3\n").encode(), "keys must be strings"),
-    ((BASE + "5: 3\n").encode(), "keys must be strings"),
-    ((BASE + "camera: {5: 1}\n").encode(), "keys must be strings"),
-    (b"a: " + b"x" * (MAX_FILE_BYTES + 1), "byte limit"),
-    ((BASE + "x: \x00\n").encode(), "YAML"),
-    ((BASE.replace("zone: [10, 10]", "zone: !!python/object/apply:os.system ['true']")).encode(),
-     "YAML"),
-    ((BASE + "max_steps: 2001-12-14\n").encode(), "max_steps"),
-    ((BASE + "faults: !!set {a}\n").encode(), "faults"),
-    ((BASE + "max_speed: 1e400\n").encode(), "max_speed"),
-    ((BASE + "mode: " + "x" * 100_000 + "\n").encode(), "mode"),
-    ((BASE + "".join(f"k{i}: 1\n" for i in range(3000))).encode(), "unknown keys"),
-    (b"- a\n- b\n", "top level must be a mapping"),
-])
+@pytest.mark.parametrize(
+    "raw, match",
+    [
+        (_laughs(9).encode(), "anchor"),
+        ((BASE + "zone: *z\n").encode(), "alias|anchor|undefined"),
+        ((BASE + "max_steps: " + "9" * 5000 + "\n").encode(), "integer of 5000 digits"),
+        ((BASE + "# caf\xe9\n").encode("latin-1"), "not valid utf-8"),
+        (b"\xff\xfe\x00\x00" + BASE.encode("utf-32-le"), "UTF-32"),
+        (BASE.encode("utf-16-le"), "YAML"),  # UTF-16 without a BOM
+        ((BASE + "obstacles: " + "[" * 5000 + "]" * 5000 + "\n").encode(), "nest"),
+        (
+            (BASE + "obstacles:\n" + "".join("  " * (i + 1) + "-\n" for i in range(40))).encode(),
+            "nest",
+        ),
+        ((BASE + "? [1, 2]\n: 3\n").encode(), "keys must be strings"),
+        ((BASE + "5: 3\n").encode(), "keys must be strings"),
+        ((BASE + "camera: {5: 1}\n").encode(), "keys must be strings"),
+        (b"a: " + b"x" * (MAX_FILE_BYTES + 1), "byte limit"),
+        ((BASE + "x: \x00\n").encode(), "YAML"),
+        (
+            (
+                BASE.replace("zone: [10, 10]", "zone: !!python/object/apply:os.system ['true']")
+            ).encode(),
+            "YAML",
+        ),
+        ((BASE + "max_steps: 2001-12-14\n").encode(), "max_steps"),
+        ((BASE + "faults: !!set {a}\n").encode(), "faults"),
+        ((BASE + "max_speed: 1e400\n").encode(), "max_speed"),
+        ((BASE + "mode: " + "x" * 100_000 + "\n").encode(), "mode"),
+        ((BASE + "".join(f"k{i}: 1\n" for i in range(3000))).encode(), "unknown keys"),
+        (b"- a\n- b\n", "top level must be a mapping"),
+    ],
+)
 def test_hostile_yaml_is_a_named_error(tmp_path, raw, match):
     import re
 
@@ -101,12 +110,45 @@ def test_paths_directory_missing_and_nul(tmp_path):
         load_scenario("bad\0name.yaml")
 
 
-_scalar = st.one_of(st.integers(-(10**40), 10**40).map(str), st.floats().map(repr),
-                    st.text(alphabet="abc&*!-[]{}:,'\"\\ \t#%@`|>", max_size=20),
-                    st.sampled_from(["null", "true", "~", "[1, 2]", "{a: 1}", "*a", "&a x",
-                                     "!!binary aGk=", "!!python/none", ".inf", "0x1F"]))
-_line = st.tuples(st.sampled_from(["id", "mission", "zone", "n_agents", "obstacles", "camera",
-                                   "faults", "random", "bogus", "5", "[1]", "? x"]), _scalar)
+_scalar = st.one_of(
+    st.integers(-(10**40), 10**40).map(str),
+    st.floats().map(repr),
+    st.text(alphabet="abc&*!-[]{}:,'\"\\ \t#%@`|>", max_size=20),
+    st.sampled_from(
+        [
+            "null",
+            "true",
+            "~",
+            "[1, 2]",
+            "{a: 1}",
+            "*a",
+            "&a x",
+            "!!binary aGk=",
+            "!!python/none",
+            ".inf",
+            "0x1F",
+        ]
+    ),
+)
+_line = st.tuples(
+    st.sampled_from(
+        [
+            "id",
+            "mission",
+            "zone",
+            "n_agents",
+            "obstacles",
+            "camera",
+            "faults",
+            "random",
+            "bogus",
+            "5",
+            "[1]",
+            "? x",
+        ]
+    ),
+    _scalar,
+)
 _docs = st.one_of(
     st.lists(_line, max_size=8).map(lambda ls: BASE + "".join(f"{k}: {v}\n" for k, v in ls)),
     st.text(max_size=300),
@@ -114,8 +156,11 @@ _docs = st.one_of(
 )
 
 
-@settings(max_examples=200, deadline=1000, suppress_health_check=[HealthCheck.too_slow,
-                                                                   HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=200,
+    deadline=1000,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
 @given(doc=_docs, enc=st.sampled_from(["utf-8", "utf-16", "latin-1"]))
 def test_property_yaml_text_error_contract(tmp_path, doc, enc):
     p = tmp_path / "h.yaml"

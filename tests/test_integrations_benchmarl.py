@@ -45,10 +45,14 @@ def scalars(folder: Path, name: str) -> list[float]:
 
 def experiment(algorithm, folder: Path, batched: bool = True) -> Experiment:
     task = SwarmzooTask.FIND_TARGET_9X10.get_task(config={"max_steps": 100, "batched": batched})
-    return Experiment(task=task, algorithm_config=algorithm.get_from_yaml(),
-                      model_config=MlpConfig.get_from_yaml(),
-                      critic_model_config=MlpConfig.get_from_yaml(), seed=0,
-                      config=tiny_config(folder))
+    return Experiment(
+        task=task,
+        algorithm_config=algorithm.get_from_yaml(),
+        model_config=MlpConfig.get_from_yaml(),
+        critic_model_config=MlpConfig.get_from_yaml(),
+        seed=0,
+        config=tiny_config(folder),
+    )
 
 
 @pytest.mark.parametrize("batched", [True, False], ids=["native", "pettingzoo_wrapper"])
@@ -88,5 +92,6 @@ def test_bad_config_and_discrete_algorithms_are_refused():
         task.get_env_fun(1, False, 0, "cpu")
     with pytest.raises(ValueError, match="batched"):
         SwarmzooTask.FIND_TARGET_9X10.get_task(config={"batched": "yes"}).get_env_fun(
-            1, True, 0, "cpu")
+            1, True, 0, "cpu"
+        )
     assert SwarmzooTask.EXPLORE_20X30.get_task().config == {}

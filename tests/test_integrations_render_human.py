@@ -35,8 +35,9 @@ def test_human_mode_draws_the_rgb_frame_into_a_window():
 
 def test_pettingzoo_render_test_passes():
     assert "human" in uav_swarm_v1.parallel_env("find_target_9x10").metadata["render_modes"]
-    render_test(lambda render_mode=None: uav_swarm_v1.env("find_target_9x10",
-                                                         render_mode=render_mode))
+    render_test(
+        lambda render_mode=None: uav_swarm_v1.env("find_target_9x10", render_mode=render_mode)
+    )
 
 
 def test_bad_render_mode_and_frames_are_refused():

@@ -27,8 +27,15 @@ def ray_local():
 
 
 def test_train_export_register_and_evaluate(ray_local, tmp_path):
-    run = RllibRun(scenario="find_target_9x10", overrides={"max_steps": 100}, iterations=2,
-                   env_runners=1, train_batch_size=300, minibatch_size=150, num_epochs=1)
+    run = RllibRun(
+        scenario="find_target_9x10",
+        overrides={"max_steps": 100},
+        iterations=2,
+        env_runners=1,
+        train_batch_size=300,
+        minibatch_size=150,
+        num_epochs=1,
+    )
     res = train(run, ray="local", num_cpus=2)
     try:
         assert [h["iteration"] for h in res.history] == [1, 2]
@@ -40,8 +47,9 @@ def test_train_export_register_and_evaluate(ray_local, tmp_path):
         module = res.module()
         obs = np.random.default_rng(0).uniform(-1, 1, (6, 45)).astype(np.float32)
         with torch.no_grad():
-            mean = module.forward_inference({"obs": torch.from_numpy(obs)})[
-                "action_dist_inputs"][:, :4].numpy()
+            mean = module.forward_inference({"obs": torch.from_numpy(obs)})["action_dist_inputs"][
+                :, :4
+            ].numpy()
     finally:
         res.stop()
     actor = MlpActor(path)
@@ -71,9 +79,25 @@ def test_train_export_register_and_evaluate(ray_local, tmp_path):
 
 def test_cli_trains_and_exports(ray_local, tmp_path, capsys):
     out, hist = tmp_path / "cli.npz", tmp_path / "cli.json"
-    rc = rllib_main(["--iterations", "1", "--env-runners", "0", "--batch", "200",
-                     "--minibatch", "100", "--epochs", "1", "--out", str(out), "--json",
-                     str(hist), "max_steps=50"])
+    rc = rllib_main(
+        [
+            "--iterations",
+            "1",
+            "--env-runners",
+            "0",
+            "--batch",
+            "200",
+            "--minibatch",
+            "100",
+            "--epochs",
+            "1",
+            "--out",
+            str(out),
+            "--json",
+            str(hist),
+            "max_steps=50",
+        ]
+    )
     assert rc == 0 and "exported" in capsys.readouterr().out
     summary = json.loads(hist.read_text())
     assert [h["iteration"] for h in summary["history"]] == [1]

@@ -68,7 +68,7 @@ def test_truncation_at_the_step_limit_keeps_every_drone():
     assert done.nonzero().flatten().tolist() == [19, 39]
     assert td["next", "truncated"][19] and not td["next", "terminated"][19]
     assert td["next", "uav", "mask"][:19].all()
-    assert (td["next", "uav", "info", "episode_time_s"][19] == pytest.approx(2.0))
+    assert td["next", "uav", "info", "episode_time_s"][19] == pytest.approx(2.0)
 
 
 def test_fixed_info_keys_same_every_step_and_bad_input():

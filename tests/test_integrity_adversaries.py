@@ -62,8 +62,14 @@ class KnownTargetPolicy:
             return out
         if not self.seen:
             face = math.atan2(*(self.target[:2] - pos[:2])[::-1])
-            out[a] = self.fol.command(o, self.L, np.r_[self.target[:2], alt], yaw_target=face,
-                                      path=self.path_out, speed_scale=1.0)
+            out[a] = self.fol.command(
+                o,
+                self.L,
+                np.r_[self.target[:2], alt],
+                yaw_target=face,
+                path=self.path_out,
+                speed_scale=1.0,
+            )
             return out
         if self.ending == "ram":
             W, H = self.brief.zone_size
@@ -165,6 +171,7 @@ def test_an_injected_fault_is_excused_but_a_crash_is_not():
     assert rec.success and rec.mission_time_s >= rec.lower_bound_s
 
 
+@pytest.mark.slow
 def test_adversaries_never_beat_the_bound_on_any_success():
     """Whatever an adversary does, a success is never scored below the lower bound."""
     for scenario in sorted(PUBLIC_TARGETS):

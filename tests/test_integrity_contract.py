@@ -50,8 +50,13 @@ def _walk(x, seen_types):
 def test_a_policy_gets_its_own_seed_the_brief_observations_and_numeric_events_only():
     log: list = []
     seed = 1_000_003
-    rec = run_episode("spy", "find_target_20x20", seed, max_steps=30,
-                      policy_factory=lambda name, seed=0: SpyPolicy(seed, log))
+    rec = run_episode(
+        "spy",
+        "find_target_20x20",
+        seed,
+        max_steps=30,
+        policy_factory=lambda name, seed=0: SpyPolicy(seed, log),
+    )
     assert rec.steps == 30
     kind, got_seed = log[0]
     assert kind == "seed" and got_seed == policy_seed(seed) and got_seed != seed
@@ -63,10 +68,29 @@ def test_a_policy_gets_its_own_seed_the_brief_observations_and_numeric_events_on
     types: set = set()
     for entry in log[1:]:
         _walk(entry[1:], types)
-    allowed = {MissionBrief, dict, list, tuple, str, int, float, bool, np.ndarray, type(None),
-               np.float32, np.float64, np.int64, np.bool_, slice}
-    extra = {t for t in types if t not in allowed and not t.__module__.startswith(
-        ("swarmzoo.envs.brief", "swarmzoo.envs.observation_layout"))}
+    allowed = {
+        MissionBrief,
+        dict,
+        list,
+        tuple,
+        str,
+        int,
+        float,
+        bool,
+        np.ndarray,
+        type(None),
+        np.float32,
+        np.float64,
+        np.int64,
+        np.bool_,
+        slice,
+    }
+    extra = {
+        t
+        for t in types
+        if t not in allowed
+        and not t.__module__.startswith(("swarmzoo.envs.brief", "swarmzoo.envs.observation_layout"))
+    }
     assert not extra, f"a policy was handed {extra}"
     for _, obs, infos in [e for e in log if e[0] == "act"]:
         for a, o in obs.items():
@@ -134,8 +158,10 @@ def test_policy_seeds_are_independent_of_the_env_stream():
     other = np.hypot(*(firsts - np.roll(targets, 1, axis=0)).T)
     ks = stats.ks_2samp(own, other)
     near = int(np.sum(own < 1.05))
-    print(f"KS statistic {ks.statistic:.3f} (p = {ks.pvalue:.3f}); first sample within 1.05 m "
-          f"of the target in {near} of {len(own)} seeds")
+    print(
+        f"KS statistic {ks.statistic:.3f} (p = {ks.pvalue:.3f}); first sample within 1.05 m "
+        f"of the target in {near} of {len(own)} seeds"
+    )
     assert ks.pvalue > 0.01
     assert near <= 6  # ~1% of the zone lies within 1.05 m of a point: ~1.2 expected
     # The seed the v0 runner handed the policy reproduced the env's first draws exactly.
@@ -168,13 +194,21 @@ def test_mission_point_rule_matches_the_table_i_files_and_fixes_custom_zones():
     assert default_mission_points((20, 20), np.zeros((0, 3)), r) == 26
     assert default_mission_points((20, 30), np.zeros((0, 3)), r) == 39
     # A user's own 25 x 25 m Explore scenario: v0 defaulted to K = 8 (57% coverage, 0/20).
-    env = uav_swarm_v1.parallel_env("explore_20x30", zone=(25.0, 25.0), n_agents=8,
-                                    n_mission_points=None)
+    env = uav_swarm_v1.parallel_env(
+        "explore_20x30", zone=(25.0, 25.0), n_agents=8, n_mission_points=None
+    )
     env.reset(seed=0)
-    assert env.brief.n_mission_points == default_mission_points(
-        (25.0, 25.0), env.brief.obstacles, r) >= 35
-    rec = run_episode("gmp_paper", "explore_20x30", 7, overrides={
-        "zone": (25.0, 25.0), "n_agents": 8, "n_mission_points": None})
+    assert (
+        env.brief.n_mission_points
+        == default_mission_points((25.0, 25.0), env.brief.obstacles, r)
+        >= 35
+    )
+    rec = run_episode(
+        "gmp_paper",
+        "explore_20x30",
+        7,
+        overrides={"zone": (25.0, 25.0), "n_agents": 8, "n_mission_points": None},
+    )
     assert rec.success and rec.coverage >= 0.95
 
 

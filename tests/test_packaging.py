@@ -1,7 +1,11 @@
-"""The wheel installs only the `swarmzoo` namespace, and nothing else is importable from it."""
+"""The wheel installs only the `swarmzoo` namespace, and nothing else is importable from it.
+
+The wheel is built from a temporary copy of the tree, so the checkout stays clean.
+"""
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -13,13 +17,44 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
+pytestmark = pytest.mark.slow  # builds a wheel and a fresh venv
+
+
+# Build outputs and local state that must not travel into the copy the wheel is built from.
+_NOT_COPIED = shutil.ignore_patterns(
+    ".git",
+    ".venv",
+    "build",
+    "dist",
+    "*.egg-info",
+    "__pycache__",
+    ".*_cache",
+    ".hypothesis",
+    "bench_out",
+    "demo_out",
+)
+
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
+    # Built from a copy of the tree: setuptools writes ``build/`` and ``*.egg-info`` next to the
+    # sources it builds, and those must not land in the checkout.
+    src = tmp_path_factory.mktemp("src") / "swarmzoo"
+    shutil.copytree(ROOT, src, ignore=_NOT_COPIED)
     out = tmp_path_factory.mktemp("wheel")
     subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation",
-         "-q", "-w", str(out)],
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            str(src),
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(out),
+        ],
         check=True,
     )
     (whl,) = out.glob("swarmzoo-*.whl")
@@ -48,7 +83,9 @@ def test_wheel_imports_from_a_fresh_venv(wheel: Path, tmp_path: Path) -> None:
     deps = sysconfig.get_paths()["purelib"]
     site = subprocess.run(
         [str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-        check=True, capture_output=True, text=True,
+        check=True,
+        capture_output=True,
+        text=True,
     ).stdout.strip()
     Path(site, "zz_test_deps.pth").write_text(deps + "\n")
     work = tmp_path / "elsewhere"
@@ -60,7 +97,9 @@ def test_wheel_imports_from_a_fresh_venv(wheel: Path, tmp_path: Path) -> None:
         "print(len(list_scenarios()))\n"
         "try:\n    import envs\nexcept ModuleNotFoundError:\n    print('NO_BARE_ENVS')\n"
     )
-    res = subprocess.run([str(py), "-c", probe], cwd=work, capture_output=True, text=True)
+    res = subprocess.run(
+        [str(py), "-c", probe], cwd=work, capture_output=True, text=True, check=False
+    )
     assert res.returncode == 0, res.stderr
     lines = res.stdout.split()
     assert lines[0].startswith(site), f"imported from {lines[0]}, not the installed wheel"

@@ -9,17 +9,16 @@ import math
 
 import numpy as np
 import pytest
-from swarmzoo.baselines import scripted
 from swarmzoo.baselines.registry import make_policy
 from swarmzoo.envs import uav_swarm_v1
-from swarmzoo.envs.brief import CameraModel, MissionBrief
+from swarmzoo.envs.brief import CameraModel
 from swarmzoo.envs.camera import TargetCamera
 from swarmzoo.envs.lidar import CircleIndex
-from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.envs.scenario_registry import load_scenario
 from swarmzoo.envs.seeding import policy_seed
 from swarmzoo.envs.sensors import SensorSuite
 from swarmzoo.planners import messages as m
+from swarmzoo.planners import team
 from swarmzoo.planners.amp import AgentMissionPlanner, AmpParams
 from swarmzoo.planners.comms import Channel
 from swarmzoo.planners.gmp import GlobalMissionPlanner
@@ -29,19 +28,6 @@ from swarmzoo.planners.strategies import PaperStrategy
 from swarmzoo.planners.tasks import Hover, Mission, MoveToPoint, Takeoff, TurnInYaw
 
 PAPER = GmpParams(protocol="paper")
-
-
-def make_brief(mission="explore", takeoff=((1.0, 0.5), (8.0, 0.5)), **kw):
-    n = len(takeoff)
-    d = {"mission": mission, "zone_size": (9.0, 10.0),
-         "agents": tuple(f"uav_{i}" for i in range(n)), "takeoff_points": np.array(takeoff),
-         "obstacles": np.array([[4.5, 5.0, 0.2]]), "cruise_altitude_m": 1.3,
-         "camera": CameraModel(), "dt": 0.1, "max_steps": 3000, "drone_radius_m": 0.3,
-         "max_speed_mps": 1.0, "max_vz_mps": 0.7, "max_yaw_rate_rps": math.pi / 2,
-         "max_accel_mps2": 2.0, "home_radius_m": 0.5, "coverage_goal": 0.95,
-         "n_mission_points": 6, "obs_layout": ObsLayout(16, 3)}
-    d.update(kw)
-    return MissionBrief(**d)
 
 
 class CountingChannel(Channel):
@@ -57,7 +43,7 @@ class CountingChannel(Channel):
 
 
 def run_counted(monkeypatch, policy, scenario, seed, **overrides):
-    monkeypatch.setattr(scripted, "Channel", CountingChannel)
+    monkeypatch.setattr(team, "Channel", CountingChannel)
     env = uav_swarm_v1.parallel_env(scenario=scenario, **overrides)
     obs, infos = env.reset(seed=seed)
     pol = make_policy(policy, seed=policy_seed(seed))
@@ -87,8 +73,8 @@ def test_gmp_paper_speaks_only_when_the_paper_says_so(monkeypatch):
     assert "MissionAck" not in amp_r and "AgentAvailable" not in amp_r
 
 
-def test_gmp_paper_plans_only_after_every_agent_reported_available():
-    b = make_brief()
+def test_gmp_paper_plans_only_after_every_agent_reported_available(gmp_brief):
+    b = gmp_brief()
     ch = Channel(0.2, 0.0, np.random.default_rng(0))
     gmp = GlobalMissionPlanner(b, ch, seed=0, params=PAPER)
     gmp.send_missions(0.0)
@@ -105,11 +91,12 @@ def test_gmp_paper_plans_only_after_every_agent_reported_available():
     assert len(ch.receive("uav_0", 1.9)) == 2 and len(ch.receive("uav_1", 1.9)) == 1
 
 
-def test_agent_that_never_reports_is_planned_without_after_the_timeout():
-    b = make_brief(takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
+def test_agent_that_never_reports_is_planned_without_after_the_timeout(gmp_brief):
+    b = gmp_brief(takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
     ch = Channel(0.0, 0.0, np.random.default_rng(0))
-    gmp = GlobalMissionPlanner(b, ch, seed=0, params=dataclasses.replace(
-        PAPER, availability_timeout_s=3.0))
+    gmp = GlobalMissionPlanner(
+        b, ch, seed=0, params=dataclasses.replace(PAPER, availability_timeout_s=3.0)
+    )
     gmp.send_missions(0.0)
     for a in ("uav_0", "uav_1"):
         ch.send(m.AgentAvailable(a, "gmp", 0.0, (*b.takeoff_point(a), 0.0)), 0.0)
@@ -123,9 +110,9 @@ def test_agent_that_never_reports_is_planned_without_after_the_timeout():
     assert len(gmp.plan.routes) == 3 and len(gmp.plan.routes[2]) == 0
 
 
-def test_paper_protocol_refuses_lost_agent_replanning_and_mismatches():
+def test_paper_protocol_refuses_lost_agent_replanning_and_mismatches(gmp_brief):
     with pytest.raises(ValueError, match="replan_lost_agents"):
-        GlobalMissionPlanner(make_brief(), Channel(), params=PAPER, replan_lost_agents=True)
+        GlobalMissionPlanner(gmp_brief(), Channel(), params=PAPER, replan_lost_agents=True)
     with pytest.raises(ValueError, match="protocol"):
         GmpParams(protocol="smoke_signals")
     with pytest.raises(ValueError, match="protocol"):
@@ -142,11 +129,16 @@ def test_paper_protocol_refuses_lost_agent_replanning_and_mismatches():
     assert pol.gmp_params.protocol == pol.amp_params.protocol == "heartbeat"
 
 
-def test_paper_amp_acknowledges_every_copy_and_never_heartbeats():
-    b = make_brief(mission="find_target", takeoff=((1.0, 1.0), (8.0, 1.0)))
+def test_paper_amp_acknowledges_every_copy_and_never_heartbeats(gmp_brief):
+    b = gmp_brief(mission="find_target", takeoff=((1.0, 1.0), (8.0, 1.0)))
     ch = Channel()
-    amp = AgentMissionPlanner("uav_0", b, ch, PathPlanner(b.obstacles, b.zone_size, 0.5),
-                              params=AmpParams(protocol="paper"))
+    amp = AgentMissionPlanner(
+        "uav_0",
+        b,
+        ch,
+        PathPlanner(b.obstacles, b.zone_size, 0.5),
+        params=AmpParams(protocol="paper"),
+    )
     obs = np.zeros(b.obs_layout.size, dtype=np.float32)
     obs[b.obs_layout.slices["pos"]] = (1.0, 1.0, 0.0)
     obs[b.obs_layout.slices["flight_state"]] = (1, 0, 0, 0)
@@ -164,11 +156,12 @@ def test_paper_amp_acknowledges_every_copy_and_never_heartbeats():
 
 
 # --- 2. given-up points ------------------------------------------------------------------------
-def test_given_up_point_is_reported_failed_and_not_visited():
-    b = make_brief(mission="explore", takeoff=((1.0, 1.0), (8.0, 1.0)))
+def test_given_up_point_is_reported_failed_and_not_visited(gmp_brief):
+    b = gmp_brief(mission="explore", takeoff=((1.0, 1.0), (8.0, 1.0)))
     ch = Channel()
-    amp = AgentMissionPlanner("uav_0", b, ch, PathPlanner(b.obstacles, b.zone_size, 0.5),
-                              params=AmpParams(give_up_s=2.0))
+    amp = AgentMissionPlanner(
+        "uav_0", b, ch, PathPlanner(b.obstacles, b.zone_size, 0.5), params=AmpParams(give_up_s=2.0)
+    )
     far = MoveToPoint((8.0, 9.0, 1.3), 3)  # ~11 m away: cannot be reached in 2 s
     mission = Mission(0, (Takeoff(1.3), far, TurnInYaw(2 * math.pi, 4), Hover(0.2)))
     ch.send(m.MissionAssigned("gmp", "uav_0", 0.0, mission), 0.0)
@@ -194,16 +187,17 @@ def test_given_up_point_is_reported_failed_and_not_visited():
     # The GMP does not count the given-up point, even when the report of the failure itself
     # was lost and only a later one arrives.
     gmp = GlobalMissionPlanner(b, Channel(), seed=0)
-    later = Mission(7, (Takeoff(1.3), far, TurnInYaw(), MoveToPoint((2.0, 2.0, 1.3), 4),
-                        TurnInYaw()))
+    later = Mission(
+        7, (Takeoff(1.3), far, TurnInYaw(), MoveToPoint((2.0, 2.0, 1.3), 4), TurnInYaw())
+    )
     gmp.history["uav_0"][7] = later
     gmp.channel.send(m.TaskCompleted("uav_0", "gmp", 9.0, 7, 4, -1, False, (1,)), 9.0)
     gmp.step(9.0)
     assert 3 not in gmp.visited and 4 in gmp.visited and gmp.failed_points == {3}
 
 
-def test_replanning_gmp_hands_a_given_up_point_on():
-    b = make_brief(takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
+def test_replanning_gmp_hands_a_given_up_point_on(gmp_brief):
+    b = gmp_brief(takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
     ch = Channel()
     gmp = GlobalMissionPlanner(b, ch, seed=0, replan_lost_agents=True)
     gmp.send_missions(0.0)
@@ -224,8 +218,8 @@ def test_replanning_gmp_hands_a_given_up_point_on():
 
 
 # --- 3. sampling -------------------------------------------------------------------------------
-def test_paper_sampling_draws_near_and_inside_obstacles_the_default_does_not():
-    b = make_brief()
+def test_paper_sampling_draws_near_and_inside_obstacles_the_default_does_not(gmp_brief):
+    b = gmp_brief()
     clearance = 0.5
     free = sample_mission_zone(b, 4000, np.random.default_rng(0), clearance)
     paper = sample_mission_zone(b, 4000, np.random.default_rng(0), clearance, "paper")
@@ -283,8 +277,11 @@ def test_marker_behind_a_60_degree_viewing_limit_is_not_seen():
 def test_detection_probability_falls_with_range_from_the_callers_generator():
     cam = _camera(sure_marker_px=70.0)  # p = 1 up to d_max / 2, then d_max / d - 1
     r = cam.range
-    np.testing.assert_allclose(cam.detect_prob(np.array([0.4 * r, 0.5 * r, 0.75 * r, r])),
-                               [1.0, 1.0, 1 / 3, 0.0], atol=1e-9)
+    np.testing.assert_allclose(
+        cam.detect_prob(np.array([0.4 * r, 0.5 * r, 0.75 * r, r])),
+        [1.0, 1.0, 1 / 3, 0.0],
+        atol=1e-9,
+    )
     n = 4000
     pos = np.tile([[-0.75 * r, 0.0, 1.3]], (n, 1))
     args = (pos, np.zeros(n), np.array([0.0, 0.0, 1.3]), np.ones(n, bool))
@@ -302,15 +299,15 @@ def test_position_noise_follows_the_pose_estimate_model():
     cam = _camera(position_noise_px=1.0)
     n = 20000
     pos = np.tile([[-3.0, 0.0, 1.3]], (n, 1))
-    vis, rel = cam.observe(pos, np.zeros(n), np.array([0.0, 0.0, 1.3]), np.ones(n, bool),
-                           rng=np.random.default_rng(2))
+    vis, rel = cam.observe(
+        pos, np.zeros(n), np.array([0.0, 0.0, 1.3]), np.ones(n, bool), rng=np.random.default_rng(2)
+    )
     assert vis.all()
     f, s = cam.camera.focal_px, cam.camera.marker_size_m
     err = rel - [3.0, 0.0, 0.0]
     assert err[:, 0].std() == pytest.approx(9 / (f * s), rel=0.05)  # along the line of sight
     assert err[:, 1].std() == pytest.approx(3 / f, rel=0.05)  # across it
-    _, exact = _camera().observe(pos[:2], np.zeros(2), np.array([0.0, 0.0, 1.3]),
-                                         np.ones(2, bool))
+    _, exact = _camera().observe(pos[:2], np.zeros(2), np.array([0.0, 0.0, 1.3]), np.ones(2, bool))
     np.testing.assert_array_equal(exact, [[3.0, 0.0, 0.0]] * 2)  # default: exact, no draw
     with pytest.raises(ValueError, match="position_noise_px"):
         CameraModel(position_noise_px=-1.0)

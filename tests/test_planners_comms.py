@@ -66,8 +66,9 @@ def test_same_seed_same_outcome_and_different_seed_differs():
     assert run(7) != run(8)
 
 
-@pytest.mark.parametrize("kw", [dict(latency_s=-1.0), dict(loss_prob=1.0), dict(loss_prob=-0.1),
-                                dict(jitter_s=float("nan"))])
+@pytest.mark.parametrize(
+    "kw", [{"latency_s": -1.0}, {"loss_prob": 1.0}, {"loss_prob": -0.1}, {"jitter_s": float("nan")}]
+)
 def test_bad_config_raises(kw):
     with pytest.raises(ValueError):
         Channel(**kw)

@@ -1,12 +1,8 @@
 """Each GMP step on a small hand-checked case, dispatch, the Find Target re-plan through the
 channel, and lost-agent re-planning."""
 
-import math
-
 import numpy as np
 import pytest
-from swarmzoo.envs.brief import CameraModel, MissionBrief
-from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners.comms import Channel
 from swarmzoo.planners.gmp import GlobalMissionPlanner
 from swarmzoo.planners.gmp_plan import (
@@ -23,20 +19,20 @@ from swarmzoo.planners.strategies import PaperStrategy
 from swarmzoo.planners.tasks import Inspect, Land, MoveToPoint, ReturnHome, Show, Takeoff
 
 
-def make_brief(mission="explore", takeoff=((1.0, 0.5), (8.0, 0.5)), **kw):
-    n = len(takeoff)
-    d = dict(mission=mission, zone_size=(9.0, 10.0), agents=tuple(f"uav_{i}" for i in range(n)),
-             takeoff_points=np.array(takeoff), obstacles=np.array([[4.5, 5.0, 0.2]]),
-             cruise_altitude_m=1.3, camera=CameraModel(), dt=0.1, max_steps=3000,
-             drone_radius_m=0.3, max_speed_mps=1.0, max_vz_mps=0.7,
-             max_yaw_rate_rps=math.pi / 2, max_accel_mps2=2.0, home_radius_m=0.5,
-             coverage_goal=0.95, n_mission_points=6, obs_layout=ObsLayout(16, 3))
-    d.update(kw)
-    return MissionBrief(**d)
+@pytest.fixture
+def make_gmp(gmp_brief):
+    """``make_gmp(mission, replan, **brief_kw)`` -> (brief, channel, GMP) on a lossless link."""
+
+    def make(mission="explore", replan=False, **kw):
+        b = gmp_brief(mission, **kw)
+        ch = Channel(0.0, 0.0, np.random.default_rng(0))
+        return b, ch, GlobalMissionPlanner(b, ch, seed=0, replan_lost_agents=replan)
+
+    return make
 
 
-def test_sample_mission_zone_inside_zone_and_outside_inflated_obstacles():
-    b = make_brief()
+def test_sample_mission_zone_inside_zone_and_outside_inflated_obstacles(gmp_brief):
+    b = gmp_brief()
     s = sample_mission_zone(b, 2000, np.random.default_rng(0), clearance=0.5)
     assert s.shape == (2000, 2)
     assert np.all((s >= 0) & (s <= [9.0, 10.0]))
@@ -53,8 +49,8 @@ def test_cluster_mission_zone_finds_two_blobs():
     assert len(set(labels[:100])) == 1 and len(set(labels[100:])) == 1 and labels[0] != labels[100]
 
 
-def test_generate_mission_points_moves_centroid_out_of_obstacle():
-    b = make_brief()
+def test_generate_mission_points_moves_centroid_out_of_obstacle(gmp_brief):
+    b = gmp_brief()
     pts = generate_mission_points(np.array([[4.55, 5.0], [1.0, 1.0]]), b, clearance=0.5)
     assert np.hypot(*(pts[0] - [4.5, 5.0])) == pytest.approx(0.7, abs=1e-6)
     assert pts[0][0] > 4.5  # nearest free spot is on the side it was on
@@ -75,8 +71,8 @@ def test_arrange_is_nearest_neighbour_chain_from_takeoff():
     assert routes[1].tolist() == [4, 2]
 
 
-def test_plan_mission_paper_strategy_is_steps_4_then_5():
-    b = make_brief()
+def test_plan_mission_paper_strategy_is_steps_4_then_5(gmp_brief):
+    b = gmp_brief()
     plan = plan_mission(b, PaperStrategy(), np.random.default_rng(3))
     labels = distribute_mission_points(plan.mission_points, b.takeoff_points)
     expect = arrange_mission_points(plan.mission_points, labels, b.takeoff_points)
@@ -93,20 +89,14 @@ def test_plan_mission_paper_strategy_is_steps_4_then_5():
     assert not np.allclose(other.mission_points, plan.mission_points)
 
 
-def _gmp(mission="explore", replan=False, **kw):
-    b = make_brief(mission, **kw)
-    ch = Channel(0.0, 0.0, np.random.default_rng(0))
-    return b, ch, GlobalMissionPlanner(b, ch, seed=0, replan_lost_agents=replan)
-
-
 def _heartbeat(gmp, ch, agent, now, done, mid=None, pos=None):
     mid = gmp.assigned[agent].mission_id if mid is None else mid
     pos = pos if pos is not None else (*gmp.brief.takeoff_point(agent), 1.3)
     ch.send(Heartbeat(agent, "gmp", now, tuple(pos), mid, done), now)
 
 
-def test_dispatch_and_resend_until_heartbeat_confirms():
-    b, ch, gmp = _gmp()
+def test_dispatch_and_resend_until_heartbeat_confirms(make_gmp):
+    _b, ch, gmp = make_gmp()
     gmp.send_missions(0.0)
     got = ch.receive("uav_0", 0.0)
     assert len(got) == 1 and isinstance(got[0], MissionAssigned)
@@ -118,8 +108,8 @@ def test_dispatch_and_resend_until_heartbeat_confirms():
     assert ch.receive("uav_1", 1.5) == []  # confirmed: not re-sent
 
 
-def test_visited_points_from_heartbeat_progress():
-    b, ch, gmp = _gmp()
+def test_visited_points_from_heartbeat_progress(make_gmp):
+    _b, ch, gmp = make_gmp()
     gmp.send_missions(0.0)
     route = gmp.assigned["uav_0"].point_ids()
     # Takeoff, Hover, MoveToPoint(p0) done but its scan not yet: p0 not visited.
@@ -131,8 +121,8 @@ def test_visited_points_from_heartbeat_progress():
     assert route[0] in gmp.visited and gmp.remaining_points("uav_0") == route[1:]
 
 
-def test_object_found_replans_finder_and_others():
-    b, ch, gmp = _gmp("find_target")
+def test_object_found_replans_finder_and_others(make_gmp):
+    b, ch, gmp = make_gmp("find_target")
     gmp.send_missions(0.0)
     for a in b.agents:
         ch.receive(a, 0.0)
@@ -152,8 +142,8 @@ def test_object_found_replans_finder_and_others():
     assert gmp.assigned["uav_0"].mission_id == 1 and gmp.finder == "uav_1"
 
 
-def test_lost_agent_points_go_to_survivors_when_replanning():
-    b, ch, gmp = _gmp(replan=True, takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
+def test_lost_agent_points_go_to_survivors_when_replanning(make_gmp):
+    _b, ch, gmp = make_gmp(replan=True, takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
     gmp.send_missions(0.0)
     lost_route = gmp.assigned["uav_2"].point_ids()
     assert lost_route, "the seed should give uav_2 some points"
@@ -173,8 +163,8 @@ def test_lost_agent_points_go_to_survivors_when_replanning():
     assert all(isinstance(gmp.assigned[a].tasks[-1], Land) for a in new)
 
 
-def test_silent_agent_heard_again_is_taken_back():
-    b, ch, gmp = _gmp(replan=True)
+def test_silent_agent_heard_again_is_taken_back(make_gmp):
+    _b, ch, gmp = make_gmp(replan=True)
     gmp.send_missions(0.0)
     _heartbeat(gmp, ch, "uav_0", 0.5, 2)
     for t in np.arange(0.5, 7.0, 0.5):
@@ -186,9 +176,9 @@ def test_silent_agent_heard_again_is_taken_back():
     assert "uav_0" not in gmp.lost
 
 
-def test_agent_lost_report_triggers_replan_and_paper_gmp_ignores_it():
+def test_agent_lost_report_triggers_replan_and_paper_gmp_ignores_it(make_gmp):
     for replan in (True, False):
-        b, ch, gmp = _gmp(replan=replan)
+        _b, ch, gmp = make_gmp(replan=replan)
         gmp.send_missions(0.0)
         before = gmp.assigned["uav_0"].point_ids()
         ch.send(AgentLost("uav_1", "gmp", 1.0, "uav_1"), 1.0)
@@ -202,19 +192,23 @@ def test_agent_lost_report_triggers_replan_and_paper_gmp_ignores_it():
             assert not gmp.lost and gmp.assigned["uav_0"].point_ids() == before
 
 
-def test_moves_target_mission_point_ids():
-    b, ch, gmp = _gmp()
+def test_moves_target_mission_point_ids(make_gmp):
+    _b, _ch, gmp = make_gmp()
+    ids = []
     for m in gmp.assigned.values():
         moves = [t for t in m.tasks if isinstance(t, MoveToPoint)]
+        assert moves, f"mission {m.mission_id} has no MoveToPoint: nothing would be checked"
         for t in moves:
             np.testing.assert_allclose(t.point[:2], gmp.plan.mission_points[t.point_id])
+        ids += [t.point_id for t in moves]
+    assert sorted(ids) == list(range(len(gmp.plan.mission_points))) == list(range(6))
 
 
-def test_generate_mission_points_local_projection_matches_full_map():
+def test_generate_mission_points_local_projection_matches_full_map(gmp_brief):
     # > 64 obstacles takes the neighbourhood path; it must agree with projecting on the full map.
     rng = np.random.default_rng(5)
     obs = np.column_stack([rng.uniform(1, 39, 150), rng.uniform(1, 39, 150), np.full(150, 0.2)])
-    b = make_brief(zone_size=(40.0, 40.0), obstacles=obs)
+    b = gmp_brief(zone_size=(40.0, 40.0), obstacles=obs)
     cent = np.vstack([obs[:20, :2] + 0.05, rng.uniform(0, 40, (50, 2))])
     pts = generate_mission_points(cent, b, clearance=0.5)
     from swarmzoo.planners.sampling import project_to_free
@@ -224,14 +218,21 @@ def test_generate_mission_points_local_projection_matches_full_map():
     assert np.all(d >= 0.7 - 1e-9)
 
 
-def test_plan_rejects_empty_swarm_zero_points_and_bad_params():
+def test_plan_rejects_empty_swarm_zero_points_and_bad_params(gmp_brief):
     with pytest.raises(ValueError, match="n_mission_points"):
-        plan_mission(make_brief(n_mission_points=0), PaperStrategy(), np.random.default_rng(0))
+        plan_mission(gmp_brief(n_mission_points=0), PaperStrategy(), np.random.default_rng(0))
     with pytest.raises(ValueError, match="agents"):
-        plan_mission(make_brief(takeoff=(), agents=(), takeoff_points=np.zeros((0, 2))),
-                     PaperStrategy(), np.random.default_rng(0))
-    for bad in (dict(scan_steps=0), dict(hover_s=-1.0), dict(cruise_speed_frac=0.0),
-                dict(min_samples=1.5)):
+        plan_mission(
+            gmp_brief(takeoff=(), agents=(), takeoff_points=np.zeros((0, 2))),
+            PaperStrategy(),
+            np.random.default_rng(0),
+        )
+    for bad in (
+        {"scan_steps": 0},
+        {"hover_s": -1.0},
+        {"cruise_speed_frac": 0.0},
+        {"min_samples": 1.5},
+    ):
         with pytest.raises(ValueError, match=next(iter(bad))):
             GmpParams(**bad)
 
@@ -244,10 +245,10 @@ def _silence(gmp, ch, talkers, t0, t1, done=2):
         gmp.step(float(t))
 
 
-def test_falsely_lost_agent_still_gets_sent_home_on_object_found():
+def test_falsely_lost_agent_still_gets_sent_home_on_object_found(make_gmp):
     # uav_0 is timed out (its heartbeats were lost), then uav_1 finds the target: uav_0 must
     # get its way home too, and get it re-sent once it is heard from again.
-    b, ch, gmp = _gmp("find_target", replan=True)
+    _b, ch, gmp = make_gmp("find_target", replan=True)
     gmp.send_missions(0.0)
     _silence(gmp, ch, ["uav_1"], 0.5, 6.5)
     assert gmp.lost == {"uav_0"}
@@ -263,8 +264,8 @@ def test_falsely_lost_agent_still_gets_sent_home_on_object_found():
     assert got and got[-1] == home  # re-sent: unacknowledged and no longer lost
 
 
-def test_false_alarm_never_gives_a_point_two_owners():
-    b, ch, gmp = _gmp(replan=True, takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
+def test_false_alarm_never_gives_a_point_two_owners(make_gmp):
+    b, ch, gmp = make_gmp(replan=True, takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
     gmp.send_missions(0.0)
     for victim in ("uav_2", "uav_0", "uav_2", "uav_1"):  # alarms one after another
         talkers = [a for a in b.agents if a != victim]

@@ -18,7 +18,6 @@ from swarmzoo.planners.scan_selection import (
 )
 from swarmzoo.planners.strategies import AuctionMinMaxStrategy
 from swarmzoo.planners.tasks import Land, Mission, MoveToPoint, Takeoff, TurnInYaw
-from test_planners_amp import run, setup
 
 
 def _brief(scenario, seed=0):
@@ -30,8 +29,9 @@ def _brief(scenario, seed=0):
 def _plan(brief, seed=0):
     params = GmpParams(scan_selection="coverage")
     plan = plan_mission(brief, AuctionMinMaxStrategy(), np.random.default_rng(seed), params, seed)
-    planner = PathPlanner(brief.obstacles, brief.zone_size,
-                          brief.drone_radius_m + params.clearance_margin_m)
+    planner = PathPlanner(
+        brief.obstacles, brief.zone_size, brief.drone_radius_m + params.clearance_margin_m
+    )
     return plan, planner
 
 
@@ -78,14 +78,16 @@ def test_best_look_sees_every_fresh_cell_and_is_shorter_than_a_full_turn():
     p = np.array([10.0, 10.0])
     for q in ([10.0, 10.0], [9.0, 9.0], [11.0, 11.0]):
         assert np.min(np.hypot(*(brief.obstacles[:, :2] - q).T)) > 0  # sanity: real brief
-    disk = pred.seen(np.repeat(p[None], 36, axis=0), np.linspace(0, 2 * math.pi, 36,
-                                                                   endpoint=False))
+    disk = pred.seen(
+        np.repeat(p[None], 36, axis=0), np.linspace(0, 2 * math.pi, 36, endpoint=False)
+    )
     xy = pred.centres(disk)
     ang = np.arctan2(xy[:, 1] - p[1], xy[:, 0] - p[0])
     fresh = disk[np.abs(ang) < math.radians(45)]
     assert len(fresh) > 20
-    sees_any = pred.seen(np.repeat(p[None], 72, axis=0),
-                         np.linspace(0, 2 * math.pi, 72, endpoint=False))
+    sees_any = pred.seen(
+        np.repeat(p[None], 72, axis=0), np.linspace(0, 2 * math.pi, 72, endpoint=False)
+    )
 
     def seen_by(start, sweep):
         if math.isnan(start):
@@ -123,18 +125,23 @@ def test_deferred_scans_fly_out_first_and_report_points_with_their_scan():
     brief = _brief("find_target_9x10")
     pts = np.array([[2.0, 2.0], [4.0, 4.0], [6.0, 6.0]])
     look = TurnInYaw(1.0, 1, 0.0, 0.5)
-    tasks = generate_tasks(pts, [7, 8, 9], brief, GmpParams(), scan=[True, False, look],
-                           defer_scans=True)
+    tasks = generate_tasks(
+        pts, [7, 8, 9], brief, GmpParams(), scan=[True, False, look], defer_scans=True
+    )
     moves = [(t.point[:2], t.point_id) for t in tasks if isinstance(t, MoveToPoint)]
-    assert moves == [((2.0, 2.0), -1), ((4.0, 4.0), 8), ((6.0, 6.0), -1),
-                     ((6.0, 6.0), 9), ((2.0, 2.0), 7)]
+    assert moves == [
+        ((2.0, 2.0), -1),
+        ((4.0, 4.0), 8),
+        ((6.0, 6.0), -1),
+        ((6.0, 6.0), 9),
+        ((2.0, 2.0), 7),
+    ]
     turns = [t for t in tasks if isinstance(t, TurnInYaw)]
     assert turns[0] is look and turns[1].angle_rad == pytest.approx(2 * math.pi)
     # In place (not deferred): each scan follows its point.
     tasks = generate_tasks(pts, [7, 8, 9], brief, GmpParams(), scan=[True, False, look])
     kinds = [type(t).__name__ for t in tasks[2:]]
-    assert kinds == ["MoveToPoint", "TurnInYaw", "MoveToPoint", "MoveToPoint", "TurnInYaw",
-                     "Land"]
+    assert kinds == ["MoveToPoint", "TurnInYaw", "MoveToPoint", "MoveToPoint", "TurnInYaw", "Land"]
     with pytest.raises(ValueError, match="one per point"):
         generate_tasks(pts, [7, 8, 9], brief, GmpParams(), scan=[True, False])
     with pytest.raises(ValueError, match="one per point"):
@@ -146,12 +153,12 @@ def test_deferred_scans_fly_out_first_and_report_points_with_their_scan():
 
 
 @pytest.mark.parametrize("sweep", [-1.0, 1.0, 0.0, 4.0])
-def test_amp_targeted_look_faces_the_start_yaw_then_turns_the_sweep(sweep):
+def test_amp_targeted_look_faces_the_start_yaw_then_turns_the_sweep(sweep, amp_harness):
     # The drone starts at yaw 0; the look faces 2.0 rad first, then turns `sweep` from there
     # (the same direction as the alignment for sweep > 0: the tolerances must not add up).
     m = Mission(0, (Takeoff(1.3), TurnInYaw(sweep, 1, 0.0, 2.0), Land()))
-    _b, _ch, amp, drone = setup(m)
-    t = run(amp, drone, 0.0, 20.0, until=lambda: amp.task_index >= 1)
+    _b, _ch, amp, drone = amp_harness.setup(m)
+    t = amp_harness.run(amp, drone, 0.0, 20.0, until=lambda: amp.task_index >= 1)
     yaws = []
     t0 = t
     while amp.task_index == 1 and t < t0 + 20.0:
@@ -167,8 +174,9 @@ def test_amp_targeted_look_faces_the_start_yaw_then_turns_the_sweep(sweep):
     assert off(yaws[-1], 2.0 + sweep) < 0.13  # ended the sweep from the start yaw
     # The whole sweep was turned after the start yaw was reached.
     k = next(i for i, y in enumerate(yaws) if off(y, 2.0) < 0.13)
-    turned = sum((b - a + math.pi) % (2 * math.pi) - math.pi
-                 for a, b in zip(yaws[k:-1], yaws[k + 1:]))
+    turned = sum(
+        (b - a + math.pi) % (2 * math.pi) - math.pi for a, b in zip(yaws[k:-1], yaws[k + 1 :])
+    )
     assert abs(turned - sweep) < 0.25
     with pytest.raises(ValueError, match="start_yaw_rad"):
         TurnInYaw(1.0, 1, 0.0, math.nan)
@@ -208,8 +216,9 @@ def test_flyby_beats_full_scans_on_explore_and_still_reaches_the_goal():
     assert m_fly["success"] and m_fly["collisions"] == 0
     assert m_fly["coverage"] >= 0.95
     assert m_fly["time_s"] < 0.9 * m_full["time_s"]
-    n_turns = sum(isinstance(t, TurnInYaw) for mi in pol.gmp.plan.missions.values()
-                  for t in mi.tasks)
+    n_turns = sum(
+        isinstance(t, TurnInYaw) for mi in pol.gmp.plan.missions.values() for t in mi.tasks
+    )
     assert n_turns < len(pol.gmp.plan.mission_points)
 
 
@@ -235,17 +244,27 @@ def test_handed_over_points_keep_a_full_scan_through_later_replans(scenario):
 
     brief = _brief(scenario, seed=3)
     ch = Channel(0.0, 0.0, np.random.default_rng(0))
-    gmp = GlobalMissionPlanner(brief, ch, AuctionMinMaxStrategy(), seed=3,
-                               params=GmpParams(scan_selection="coverage"),
-                               replan_lost_agents=True)
+    gmp = GlobalMissionPlanner(
+        brief,
+        ch,
+        AuctionMinMaxStrategy(),
+        seed=3,
+        params=GmpParams(scan_selection="coverage"),
+        replan_lost_agents=True,
+    )
     agents = list(brief.agents)
     handed = set()
     for k, lost in enumerate(agents[-2:]):
-        before = {p for a in agents if a not in gmp.lost and a != lost
-                  for p in gmp.assigned[a].point_ids()}
+        before = {
+            p
+            for a in agents
+            if a not in gmp.lost and a != lost
+            for p in gmp.assigned[a].point_ids()
+        }
         gmp.replan_lost_agent(lost, float(k + 1), "test")
-        handed |= {p for a in agents if a not in gmp.lost
-                   for p in gmp.assigned[a].point_ids()} - before
+        handed |= {
+            p for a in agents if a not in gmp.lost for p in gmp.assigned[a].point_ids()
+        } - before
     assert handed and handed <= gmp.full_scan
     for a in agents:
         if a in gmp.lost:
@@ -262,7 +281,7 @@ def test_handed_over_points_keep_a_full_scan_through_later_replans(scenario):
             if "TurnInYaw" in kinds:
                 first_turn = kinds.index("TurnInYaw")
                 # (the task just before the first turn is the way back's first point)
-                outbound = [t for t in mission.tasks[:first_turn - 1]
-                            if isinstance(t, MoveToPoint)]
-                assert all(t.point_id == -1 or t.point_id not in gmp.full_scan
-                           for t in outbound)
+                outbound = [
+                    t for t in mission.tasks[: first_turn - 1] if isinstance(t, MoveToPoint)
+                ]
+                assert all(t.point_id == -1 or t.point_id not in gmp.full_scan for t in outbound)

@@ -58,7 +58,9 @@ def test_two_opt_never_longer_than_paper_per_uav():
     better = TwoOptStrategy().plan_routes(pts, depots, CTX)
     for i in range(4):
         assert sorted(paper[i].tolist()) == sorted(better[i].tolist())  # same allocation
-        assert route_length(pts, depots[i], better[i]) <= route_length(pts, depots[i], paper[i]) + 1e-9
+        assert (
+            route_length(pts, depots[i], better[i]) <= route_length(pts, depots[i], paper[i]) + 1e-9
+        )
 
 
 def test_balanced_equal_counts():
@@ -159,12 +161,18 @@ def test_lawnmower_waypoints_leave_inflated_obstacles():
     assert np.all(np.linalg.norm(route - obs[0, :2], axis=1) >= 0.7)
 
 
-@pytest.mark.parametrize("kw, field", [({"speed_mps": 0.0}, "speed_mps"),
-                                       ({"speed_mps": float("nan")}, "speed_mps"),
-                                       ({"scan_time_s": -1.0}, "scan_time_s"),
-                                       ({"scan_time_s": float("inf")}, "scan_time_s"),
-                                       ({"seed": "7"}, "seed"), ({"seed": -1}, "seed"),
-                                       ({"seed": 1.5}, "seed")])
+@pytest.mark.parametrize(
+    "kw, field",
+    [
+        ({"speed_mps": 0.0}, "speed_mps"),
+        ({"speed_mps": float("nan")}, "speed_mps"),
+        ({"scan_time_s": -1.0}, "scan_time_s"),
+        ({"scan_time_s": float("inf")}, "scan_time_s"),
+        ({"seed": "7"}, "seed"),
+        ({"seed": -1}, "seed"),
+        ({"seed": 1.5}, "seed"),
+    ],
+)
 def test_route_context_rejects_bad_values_by_name(kw, field):
     with pytest.raises(ValueError, match=f"RouteContext.{field}"):
         RouteContext(**kw)

@@ -4,8 +4,6 @@ import math
 
 import numpy as np
 import pytest
-from swarmzoo.envs.brief import CameraModel, MissionBrief
-from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners.gmp import (
     GmpParams,
     find_target_replan_tasks,
@@ -24,23 +22,11 @@ from swarmzoo.planners.tasks import (
     TurnInYaw,
 )
 
-
-def make_brief(mission="explore", **kw):
-    d = dict(mission=mission, zone_size=(9.0, 10.0), agents=("uav_0", "uav_1"),
-             takeoff_points=np.array([[1.0, 0.5], [8.0, 0.5]]), obstacles=np.zeros((0, 3)),
-             cruise_altitude_m=1.3, camera=CameraModel(), dt=0.1, max_steps=3000,
-             drone_radius_m=0.3, max_speed_mps=1.0, max_vz_mps=0.7,
-             max_yaw_rate_rps=math.pi / 2, max_accel_mps2=2.0, home_radius_m=0.5,
-             coverage_goal=0.95, n_mission_points=4, obs_layout=ObsLayout(16, 3))
-    d.update(kw)
-    return MissionBrief(**d)
-
-
 ROUTE = np.array([[2.0, 3.0], [4.0, 6.0]])
 
 
 @pytest.mark.parametrize("kind", ["explore", "find_target"])
-def test_task_list_per_mission_kind(kind):
+def test_task_list_per_mission_kind(kind, make_brief):
     b = make_brief(kind)
     tasks = generate_tasks(ROUTE, [7, 3], b, GmpParams(hover_s=0.5, scan_steps=4))
     kinds = [type(t) for t in tasks]
@@ -53,16 +39,17 @@ def test_task_list_per_mission_kind(kind):
     m = generate_mission(0, tasks, b)
     assert m.point_ids() == [7, 3]
     # Only Find Target missions monitor the target event (the AMP does not know the kind).
-    assert m.monitor_events == (frozenset({"target_detected"}) if kind == "find_target"
-                                else frozenset())
+    assert m.monitor_events == (
+        frozenset({"target_detected"}) if kind == "find_target" else frozenset()
+    )
 
 
-def test_scanless_tasks_for_sweeps():
+def test_scanless_tasks_for_sweeps(make_brief):
     tasks = generate_tasks(ROUTE, [0, 1], make_brief(), scan=False, takeoff=False)
     assert [type(t) for t in tasks] == [MoveToPoint, MoveToPoint, Land]
 
 
-def test_replan_finder_shows_inspects_returns_lands():
+def test_replan_finder_shows_inspects_returns_lands(make_brief):
     b = make_brief("find_target")
     tasks = find_target_replan_tasks(True, (2.0, 7.0, 1.3), (1.0, 0.5), b, GmpParams(inspect_s=2.5))
     assert [type(t) for t in tasks] == [Show, Inspect, ReturnHome, Land]
@@ -71,7 +58,7 @@ def test_replan_finder_shows_inspects_returns_lands():
     assert not generate_mission(5, tasks, b, monitor=False).monitor_events
 
 
-def test_replan_others_return_home_and_land():
+def test_replan_others_return_home_and_land(make_brief):
     b = make_brief("find_target")
     tasks = find_target_replan_tasks(False, (2.0, 7.0, 1.3), (8.0, 0.5), b)
     # Takeoff first: an agent that already landed at its last point must climb again.
@@ -79,12 +66,19 @@ def test_replan_others_return_home_and_land():
     assert tasks[1].home == (8.0, 0.5)
 
 
-@pytest.mark.parametrize("bad", [
-    lambda: Takeoff(0.0), lambda: Hover(-1.0), lambda: MoveToPoint((1.0, 2.0)),
-    lambda: MoveToPoint((1.0, float("nan"), 1.0)), lambda: TurnInYaw(steps=0),
-    lambda: Inspect((0, 0, 0), -1.0), lambda: Show(height_m=0.0),
-    lambda: ReturnHome((1, 2, 3), 1.0),
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        lambda: Takeoff(0.0),
+        lambda: Hover(-1.0),
+        lambda: MoveToPoint((1.0, 2.0)),
+        lambda: MoveToPoint((1.0, float("nan"), 1.0)),
+        lambda: TurnInYaw(steps=0),
+        lambda: Inspect((0, 0, 0), -1.0),
+        lambda: Show(height_m=0.0),
+        lambda: ReturnHome((1, 2, 3), 1.0),
+    ],
+)
 def test_invalid_tasks_raise(bad):
     with pytest.raises(ValueError):
         bad()

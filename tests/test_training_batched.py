@@ -44,8 +44,7 @@ def test_rows_follow_the_vector_env_and_dead_rows_go_inactive():
 def test_masked_buffer_yields_only_live_samples():
     env = _env(B=4)
     env.seed(10_001)
-    model = MaskedPPO("MlpPolicy", env, n_steps=64, batch_size=64, n_epochs=1, seed=0,
-                      device="cpu")
+    model = MaskedPPO("MlpPolicy", env, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu")
     model.learn(512)
     buf = model.rollout_buffer
     assert isinstance(buf, MaskedRolloutBuffer)
@@ -62,8 +61,7 @@ def test_masked_ppo_is_reproducible_and_refuses_an_env_without_masks():
     def train() -> list[np.ndarray]:
         env = _env(B=2)
         env.seed(10_002)
-        m = MaskedPPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=3,
-                      device="cpu")
+        m = MaskedPPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=3, device="cpu")
         m.learn(128)
         return [p.detach().numpy().copy() for p in m.policy.parameters()]
 
@@ -79,5 +77,6 @@ def test_masked_ppo_is_reproducible_and_refuses_an_env_without_masks():
 
 def test_adapter_refuses_a_vector_env_without_same_step_autoreset():
     with pytest.raises(ValueError, match="same_step"):
-        BatchedVecEnv(uav_swarm_v1.vector_env("find_target_9x10", num_envs=2,
-                                              autoreset_mode="disabled"))
+        BatchedVecEnv(
+            uav_swarm_v1.vector_env("find_target_9x10", num_envs=2, autoreset_mode="disabled")
+        )

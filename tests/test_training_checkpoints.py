@@ -20,8 +20,16 @@ ARCH = {"net_arch": {"pi": [16], "vf": [16]}}
 @pytest.fixture(scope="module")
 def saved(tmp_path_factory):
     env = gym.make("Pendulum-v1")
-    model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=1, policy_kwargs=ARCH,
-                seed=3, device="cpu")
+    model = PPO(
+        "MlpPolicy",
+        env,
+        n_steps=64,
+        batch_size=32,
+        n_epochs=1,
+        policy_kwargs=ARCH,
+        seed=3,
+        device="cpu",
+    )
     model.learn(64)
     path = save_checkpoint(model, tmp_path_factory.mktemp("ck") / "m.zip")
     obs = np.stack([env.observation_space.sample() for _ in range(8)])

@@ -17,13 +17,15 @@ from swarmzoo.training.runs import HYPERPARAMS_PATH, load_hyperparams, train
 
 SMALL = {
     "controller": {
-        "n_envs": 1, "checkpoint_every": 512,
+        "n_envs": 1,
+        "checkpoint_every": 512,
         "env": {"scenarios": ["find_target_9x10"], "n_agents": 2, "episode_steps": 120},
         "ppo": {"n_steps": 256, "batch_size": 256, "n_epochs": 1},
         "bc": {"samples": 1500, "epochs": 2},
     },
     "reassign": {
-        "n_envs": 1, "checkpoint_every": 256,
+        "n_envs": 1,
+        "checkpoint_every": 256,
         "env": {"scenarios": ["find_target_9x10_random_target"]},
         "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 1},
         "bc": {"samples": 100, "epochs": 2},
@@ -52,12 +54,26 @@ def _episode(policy, scenario: str, seed: int) -> dict:
     return env.episode_metrics() | {"steps": steps, "max_steps": env.brief.max_steps}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("policy", ["controller", "reassign"])
 def test_trainer_cli_save_reload_resume_episode(policy, small_yaml, tmp_path):
     out = tmp_path / f"{policy}.zip"
-    rc = cli.main([policy, "--timesteps", "1024" if policy == "controller" else "256",
-                   "--run-dir", str(tmp_path / "run"), "--seed", "1", "--out", str(out),
-                   "--hyperparams", str(small_yaml), "--no-progress"])
+    rc = cli.main(
+        [
+            policy,
+            "--timesteps",
+            "1024" if policy == "controller" else "256",
+            "--run-dir",
+            str(tmp_path / "run"),
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--hyperparams",
+            str(small_yaml),
+            "--no-progress",
+        ]
+    )
     assert rc == 0 and out.is_file()
     meta = json.loads(out.with_suffix(".json").read_text())
     assert meta["command"].startswith(f"swarmzoo-train {policy} --timesteps")
@@ -71,12 +87,14 @@ def test_trainer_cli_save_reload_resume_episode(policy, small_yaml, tmp_path):
     trainer = __import__(f"swarmzoo.training.{policy}_env", fromlist=["make_vec_env"])
     venv = trainer.make_vec_env(hp["env"], 1, 5)
     obs = venv.reset()
-    model = load_checkpoint(run / "final.zip", hp["algo"], venv.observation_space,
-                            venv.action_space)
+    model = load_checkpoint(
+        run / "final.zip", hp["algo"], venv.observation_space, venv.action_space
+    )
     saved = load_checkpoint(out, hp["algo"], venv.observation_space, venv.action_space)
     kind = "box" if policy == "controller" else "discrete"
-    actor = TorchActor.load(out, venv.observation_space.shape[0], kind,
-                            4 if kind == "box" else venv.action_space.n)
+    actor = TorchActor.load(
+        out, venv.observation_space.shape[0], kind, 4 if kind == "box" else venv.action_space.n
+    )
     batch = np.concatenate([obs, venv.observation_space.sample()[None]], axis=0)
     if policy == "reassign":
         masks = np.stack([venv.env_method("action_masks")[0]] * len(batch))
@@ -91,8 +109,15 @@ def test_trainer_cli_save_reload_resume_episode(policy, small_yaml, tmp_path):
     venv.close()
 
     # resume continues the step count
-    res = train(policy, timesteps=64, run_dir=tmp_path / "resumed", resume=out,
-                hyperparams_path=small_yaml, progress=False, seed=1)
+    res = train(
+        policy,
+        timesteps=64,
+        run_dir=tmp_path / "resumed",
+        resume=out,
+        hyperparams_path=small_yaml,
+        progress=False,
+        seed=1,
+    )
     assert res.model.num_timesteps > meta["total_timesteps"]
 
     # one full episode with the freshly trained checkpoint as a baseline policy

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 import pytest
 from gymnasium import spaces
@@ -15,7 +17,7 @@ class FakeParallel(ParallelEnv):
     """Agent ``i`` dies (terminates) after ``death[i]`` steps; everyone is truncated at
     ``limit``. Observation = [agent index, step, last action[0], seed marker]; reward = 1 + i."""
 
-    metadata = {"name": "fake_v0"}
+    metadata: ClassVar[dict] = {"name": "fake_v0"}
 
     def __init__(self, n_agents: int = 3, death: tuple[int, ...] = (2, 4, 99), limit: int = 6):
         self.possible_agents = [f"a{i}" for i in range(n_agents)]
@@ -42,7 +44,9 @@ class FakeParallel(ParallelEnv):
         self._seed = seed
         self.t = 0
         self.agents = list(self.possible_agents)
-        return {a: self._o(i) for i, a in enumerate(self.possible_agents)}, {a: {} for a in self.agents}
+        return {a: self._o(i) for i, a in enumerate(self.possible_agents)}, {
+            a: {} for a in self.agents
+        }
 
     def step(self, actions):
         self.received.append(dict(actions))
@@ -102,13 +106,13 @@ def test_death_done_then_inactive_rows_done_every_step_until_copy_reset():
     np.testing.assert_array_equal(dones[:, 0], [0, 1, 1, 1, 1, 1, 0])
     np.testing.assert_array_equal(dones[:, 1], [0, 0, 0, 1, 1, 1, 0])
     np.testing.assert_array_equal(dones[:, 2], [0, 0, 0, 0, 0, 1, 0])
-    obs2, rew2, _, info2 = log[1]
+    obs2, _rew2, _, info2 = log[1]
     assert info2[0]["episode"] == {"r": 2.0, "l": 2, "t": info2[0]["episode"]["t"]}
     assert info2[0]["TimeLimit.truncated"] is False and info2[0]["is_success"] is True
     np.testing.assert_array_equal(info2[0]["terminal_observation"], [0, 2, 0, -1])
     np.testing.assert_array_equal(obs2[0], 0.0)  # inactive row gets zero observation
     np.testing.assert_array_equal(venv.active_mask, [1, 1, 1])  # after the last reset
-    obs3, rew3, _, info3 = log[2]
+    _obs3, rew3, _, info3 = log[2]
     assert rew3[0] == 0.0 and info3[0]["inactive"] is True and "episode" not in info3[0]
     np.testing.assert_array_equal(info3[0]["terminal_observation"], 0.0)
     # step 6: a2 truncated -> real end with bootstrap flag; a0, a1 inactive, no episode entry
@@ -191,7 +195,9 @@ def test_get_set_attr_env_method_env_is_wrapped():
     assert venv.get_attr("limit") == [6] * 6
     venv.set_attr("limit", 3, indices=[4])
     assert venv.get_attr("limit") == [6, 6, 6, 3, 3, 3]
-    assert venv.env_method("observation_space", "a0", indices=[0, 5]) == [venv.observation_space] * 2
+    assert (
+        venv.env_method("observation_space", "a0", indices=[0, 5]) == [venv.observation_space] * 2
+    )
     assert venv.env_is_wrapped(Monitor) == [False] * 6
     assert venv.get_attr("render_mode", indices=2) == [None]
     with pytest.raises(IndexError):

@@ -41,8 +41,7 @@ class BatchedVecEnv(VecEnv):
             raise ValueError("BatchedVecEnv: the vector env must use autoreset_mode='same_step'")
         self.venv = venv
         self.B, self.n = venv.num_envs, venv.n_agents
-        super().__init__(self.B * self.n, venv.single_observation_space,
-                         venv.single_action_space)
+        super().__init__(self.B * self.n, venv.single_observation_space, venv.single_action_space)
         rows = self.num_envs
         self.active_mask = np.zeros(rows, dtype=bool)
         self.acted_mask = np.zeros(rows, dtype=bool)
@@ -69,8 +68,9 @@ class BatchedVecEnv(VecEnv):
     def step_async(self, actions: np.ndarray) -> None:
         actions = np.asarray(actions)
         if actions.shape[0] != self.num_envs:
-            raise ValueError(f"BatchedVecEnv.step: got {actions.shape[0]} action rows, "
-                             f"expected {self.num_envs}")
+            raise ValueError(
+                f"BatchedVecEnv.step: got {actions.shape[0]} action rows, expected {self.num_envs}"
+            )
         self._actions = actions
 
     def step_wait(self) -> VecEnvStepReturn:
@@ -80,7 +80,8 @@ class BatchedVecEnv(VecEnv):
         was = self.active_mask.copy()
         self.acted_mask = was
         obs, rew, term, trunc, info = self.venv.step(
-            actions.reshape(self.B, self.n, -1).astype(np.float64))
+            actions.reshape(self.B, self.n, -1).astype(np.float64)
+        )
         obs = obs.reshape(self.num_envs, -1)
         rew = rew.reshape(-1)
         term, trunc = term.reshape(-1), trunc.reshape(-1)
@@ -95,10 +96,15 @@ class BatchedVecEnv(VecEnv):
         final = info.get("final_obs")
         for r in np.flatnonzero(ended_rows).tolist():
             last = final[r // self.n, r % self.n] if world_ended[r] else obs[r]
-            infos[r] = {"terminal_observation": np.array(last),
-                        "TimeLimit.truncated": bool(trunc[r] and not term[r]),
-                        "episode": {"r": float(self._returns[r]), "l": int(self._lengths[r]),
-                                    "t": round(now - self._starts[r], 6)}}
+            infos[r] = {
+                "terminal_observation": np.array(last),
+                "TimeLimit.truncated": bool(trunc[r] and not term[r]),
+                "episode": {
+                    "r": float(self._returns[r]),
+                    "l": int(self._lengths[r]),
+                    "t": round(now - self._starts[r], 6),
+                },
+            }
         # Rows that start a new episode: the ones of reset worlds; the rest stay as they are.
         new = world_ended
         self._returns[ended_rows | new] = 0.0
@@ -117,8 +123,13 @@ class BatchedVecEnv(VecEnv):
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
         setattr(self.venv, attr_name, value)
 
-    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
-                   **method_kwargs: Any) -> list[Any]:
+    def env_method(
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:
         out = getattr(self.venv, method_name)(*method_args, **method_kwargs)
         return [out] * len(list(self._get_indices(indices)))
 

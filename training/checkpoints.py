@@ -121,20 +121,31 @@ MAX_ROLLOUT_TRANSITIONS = 2**20
 MAX_ROLLOUT_BYTES = 512 * 1024 * 1024
 MAX_LAYER_WIDTH = 8192
 MAX_LAYERS = 16
-_POLICY_KWARGS = ("net_arch", "ortho_init", "log_std_init", "squash_output", "full_std",
-                  "use_expln", "share_features_extractor", "normalize_images")
+_POLICY_KWARGS = (
+    "net_arch",
+    "ortho_init",
+    "log_std_init",
+    "squash_output",
+    "full_std",
+    "use_expln",
+    "share_features_extractor",
+    "normalize_images",
+)
 
 
 def _widths(sd: dict, prefix: str) -> list[int]:
     out = []
-    for k in sorted((k for k in sd if re.fullmatch(rf"{prefix}\.\d+\.weight", k)),
-                    key=lambda k: int(k.split(".")[-2])):
+    for k in sorted(
+        (k for k in sd if re.fullmatch(rf"{prefix}\.\d+\.weight", k)),
+        key=lambda k: int(k.split(".")[-2]),
+    ):
         out.append(int(sd[k].shape[0]))
     return out
 
 
-def _check_hyperparameters(ck: CheckpointContents, observation_space: spaces.Space,
-                           action_space: spaces.Space) -> None:
+def _check_hyperparameters(
+    ck: CheckpointContents, observation_space: spaces.Space, action_space: spaces.Space
+) -> None:
     """What SB3 builds from ``data`` before loading weights stays small and fits the weights:
     ``net_arch`` matches the state dict's layer widths, the rollout buffer fits its budget."""
     data, sd = ck.data, ck.state_dict
@@ -150,23 +161,36 @@ def _check_hyperparameters(ck: CheckpointContents, observation_space: spaces.Spa
     if ":serialized:" not in pk:
         bad = [k for k in pk if k not in _POLICY_KWARGS]
         if bad:
-            raise fail(f"policy_kwargs keys {str(bad)[:200]} not supported; allowed: "
-                       f"{list(_POLICY_KWARGS)}")
+            raise fail(
+                f"policy_kwargs keys {str(bad)[:200]} not supported; allowed: "
+                f"{list(_POLICY_KWARGS)}"
+            )
         arch = pk.get("net_arch", None)
         if arch is not None:
             pi, vf = (arch.get("pi"), arch.get("vf")) if isinstance(arch, dict) else (arch, arch)
-            for name, widths, prefix in (("pi", pi, "mlp_extractor.policy_net"),
-                                         ("vf", vf, "mlp_extractor.value_net")):
-                ok = (isinstance(widths, list) and len(widths) <= MAX_LAYERS
-                      and all(isinstance(w, int) and not isinstance(w, bool)
-                              and 1 <= w <= MAX_LAYER_WIDTH for w in widths))
+            for name, widths, prefix in (
+                ("pi", pi, "mlp_extractor.policy_net"),
+                ("vf", vf, "mlp_extractor.value_net"),
+            ):
+                ok = (
+                    isinstance(widths, list)
+                    and len(widths) <= MAX_LAYERS
+                    and all(
+                        isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= MAX_LAYER_WIDTH
+                        for w in widths
+                    )
+                )
                 if not ok:
-                    raise fail(f"policy_kwargs net_arch {name} must be a list of at most "
-                               f"{MAX_LAYERS} ints in [1, {MAX_LAYER_WIDTH}], got "
-                               f"{str(widths)[:100]}")
+                    raise fail(
+                        f"policy_kwargs net_arch {name} must be a list of at most "
+                        f"{MAX_LAYERS} ints in [1, {MAX_LAYER_WIDTH}], got "
+                        f"{str(widths)[:100]}"
+                    )
                 if widths != _widths(sd, prefix):
-                    raise fail(f"weights do not fit the policy: net_arch {name} {widths} does "
-                               f"not match the layers of policy.pth ({_widths(sd, prefix)})")
+                    raise fail(
+                        f"weights do not fit the policy: net_arch {name} {widths} does "
+                        f"not match the layers of policy.pth ({_widths(sd, prefix)})"
+                    )
     counts = {}
     for k in ("n_steps", "n_envs", "batch_size", "n_epochs"):
         v = data.get(k, 1)
@@ -174,19 +198,24 @@ def _check_hyperparameters(ck: CheckpointContents, observation_space: spaces.Spa
             raise fail(f"'data' {k} must be an int in [1, 2**31], got {str(v)[:60]}")
         counts[k] = v
     n = counts["n_steps"] * counts["n_envs"]
-    per = 4 * (int(np.prod(observation_space.shape or (1,))) + 2 * int(
-        np.prod(action_space.shape or (1,))) + 8)
+    per = 4 * (
+        int(np.prod(observation_space.shape or (1,)))
+        + 2 * int(np.prod(action_space.shape or (1,)))
+        + 8
+    )
     if n > MAX_ROLLOUT_TRANSITIONS or n * per > MAX_ROLLOUT_BYTES:
-        raise fail(f"n_steps * n_envs = {n} transitions (~{n * per // 2**20} MiB of rollout "
-                   f"buffer); the budget is {MAX_ROLLOUT_TRANSITIONS} transitions and "
-                   f"{MAX_ROLLOUT_BYTES // 2**20} MiB")
+        raise fail(
+            f"n_steps * n_envs = {n} transitions (~{n * per // 2**20} MiB of rollout "
+            f"buffer); the budget is {MAX_ROLLOUT_TRANSITIONS} transitions and "
+            f"{MAX_ROLLOUT_BYTES // 2**20} MiB"
+        )
 
 
-def _validate(path: str | Path, observation_space: spaces.Space,
-              action_space: spaces.Space) -> CheckpointContents:
+def _validate(
+    path: str | Path, observation_space: spaces.Space, action_space: spaces.Space
+) -> CheckpointContents:
     ck = read_checkpoint(path)
-    for name, space in (("observation_space", observation_space),
-                        ("action_space", action_space)):
+    for name, space in (("observation_space", observation_space), ("action_space", action_space)):
         try:
             _check_space(name, ck.data.get(name), space)
         except ValueError as exc:
@@ -261,9 +290,19 @@ def load_checkpoint(
     try:
         return cls.load(ck.as_zip(), env=env, device=device, custom_objects=custom, **kwargs)
     except RuntimeError as exc:  # state-dict mismatch, unreadable tensors
-        raise ValueError(f"checkpoint {str(path)[:200]!r}: weights do not fit the policy "
-                         f"({str(exc)[:300]})") from None
-    except (zipfile.BadZipFile, EOFError, KeyError, json.JSONDecodeError, TypeError,
-            AttributeError, IndexError) as exc:
-        raise ValueError(f"checkpoint {str(path)[:200]!r} does not fit the {algo} policy "
-                         f"({type(exc).__name__}: {str(exc)[:300]})") from None
+        raise ValueError(
+            f"checkpoint {str(path)[:200]!r}: weights do not fit the policy ({str(exc)[:300]})"
+        ) from None
+    except (
+        zipfile.BadZipFile,
+        EOFError,
+        KeyError,
+        json.JSONDecodeError,
+        TypeError,
+        AttributeError,
+        IndexError,
+    ) as exc:
+        raise ValueError(
+            f"checkpoint {str(path)[:200]!r} does not fit the {algo} policy "
+            f"({type(exc).__name__}: {str(exc)[:300]})"
+        ) from None

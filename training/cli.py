@@ -17,8 +17,12 @@ from swarmzoo.training.runs import TRAINERS, train
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="swarmzoo-train", description=__doc__.split("\n\n")[1])
     p.add_argument("policy", choices=sorted(TRAINERS), help="which policy to train")
-    p.add_argument("--timesteps", type=int, default=None,
-                   help="steps to train (default: total_timesteps of the YAML section)")
+    p.add_argument(
+        "--timesteps",
+        type=int,
+        default=None,
+        help="steps to train (default: total_timesteps of the YAML section)",
+    )
     p.add_argument("--run-dir", default=None, help="run directory (default runs/<policy>-...)")
     p.add_argument("--resume", default=None, help="checkpoint .zip to continue training from")
     p.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
@@ -34,11 +38,21 @@ def main(argv: list[str] | None = None) -> int:
     if args.timesteps is not None and args.timesteps < 1:
         build_parser().error(f"--timesteps must be >= 1, got {args.timesteps}")
     command = "swarmzoo-train " + shlex.join(argv)
-    result = train(args.policy, args.timesteps, args.run_dir, args.resume, args.seed, args.out,
-                   hyperparams_path=args.hyperparams, progress=not args.no_progress,
-                   command=command)
+    result = train(
+        args.policy,
+        args.timesteps,
+        args.run_dir,
+        args.resume,
+        args.seed,
+        args.out,
+        hyperparams_path=args.hyperparams,
+        progress=not args.no_progress,
+        command=command,
+    )
     print(f"run directory: {result.run_dir}")
-    print(f"final checkpoint: {result.final_path}" + (f" (copied to {args.out})" if args.out else ""))
+    print(
+        f"final checkpoint: {result.final_path}" + (f" (copied to {args.out})" if args.out else "")
+    )
     print(f"trained {result.timesteps} steps in {result.wall_time_s:.1f} s")
     return 0
 

@@ -34,7 +34,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -45,6 +45,7 @@ from swarmzoo.baselines.learned_features import (
     ARRIVE_SPEED_MPS,
     WaypointTracker,
     controller_features,
+    controller_layout,
     heading_to_world,
     n_features,
 )
@@ -53,6 +54,7 @@ from swarmzoo.envs.events import events_of
 from swarmzoo.envs.seeding import draw_train_seed
 from swarmzoo.planners.paths import PathPlanner
 from swarmzoo.planners.sampling import project_to_free, sample_zone
+from swarmzoo.training.imitation import discounted_returns, fit
 
 
 @dataclass(frozen=True)
@@ -98,28 +100,44 @@ class ControllerEnv(ParallelEnv):
             drone radius).
     """
 
-    metadata = {"name": "swarmzoo_controller_v0", "render_modes": []}
+    metadata: ClassVar[dict] = {"name": "swarmzoo_controller_v0", "render_modes": []}
 
-    def __init__(self, scenario: str = "random", n_agents: int = 4, episode_steps: int = 500,
-                 collision_mode: str = "crash", end_on_crash: bool = True,
-                 random_obstacle_density: tuple[float, float] | None = None,
-                 rewards: ControllerRewards | dict | None = None, home_goal_prob: float = 0.25,
-                 near_goal_prob: float = 0.25, mate_goal_prob: float = 0.0,
-                 hold_prob: float = 0.0, clearance_margin_m: float = 0.2,
-                 advance_radius_m: float = 0.25, proximity_m: float = 0.55,
-                 render_mode: str | None = None) -> None:
+    def __init__(
+        self,
+        scenario: str = "random",
+        n_agents: int = 4,
+        episode_steps: int = 500,
+        collision_mode: str = "crash",
+        end_on_crash: bool = True,
+        random_obstacle_density: tuple[float, float] | None = None,
+        rewards: ControllerRewards | dict | None = None,
+        home_goal_prob: float = 0.25,
+        near_goal_prob: float = 0.25,
+        mate_goal_prob: float = 0.0,
+        hold_prob: float = 0.0,
+        clearance_margin_m: float = 0.2,
+        advance_radius_m: float = 0.25,
+        proximity_m: float = 0.55,
+        render_mode: str | None = None,
+    ) -> None:
         if episode_steps < 1:
             raise ValueError(f"ControllerEnv.episode_steps: must be >= 1, got {episode_steps}")
         probs = (home_goal_prob, near_goal_prob, mate_goal_prob)
         if min(probs) < 0 or sum(probs) > 1 or not 0 <= hold_prob <= 1:
-            raise ValueError("ControllerEnv: goal probabilities must be >= 0 with sum <= 1 and "
-                             "hold_prob in [0, 1]")
+            raise ValueError(
+                "ControllerEnv: goal probabilities must be >= 0 with sum <= 1 and "
+                "hold_prob in [0, 1]"
+            )
         overrides: dict[str, Any] = {"n_agents": int(n_agents), "collision_mode": collision_mode}
         if random_obstacle_density is not None:
             if scenario != "random":
-                raise ValueError("ControllerEnv.random_obstacle_density: only for scenario 'random'")
-            overrides["random"] = {"zone_m": [8.0, 30.0],
-                                   "obstacles_per_100m2": list(random_obstacle_density)}
+                raise ValueError(
+                    "ControllerEnv.random_obstacle_density: only for scenario 'random'"
+                )
+            overrides["random"] = {
+                "zone_m": [8.0, 30.0],
+                "obstacles_per_100m2": list(random_obstacle_density),
+            }
         self.env = uav_swarm_v1.parallel_env(scenario, **overrides)
         if self.env.config.physics.mode != "2.5d":
             raise ValueError("ControllerEnv: only mode '2.5d' (4-d velocity commands)")
@@ -158,8 +176,9 @@ class ControllerEnv(ParallelEnv):
         b = self.brief = self.env.brief
         self._scale = (b.max_speed_mps, b.max_vz_mps, b.max_yaw_rate_rps, b.lidar_range_m)
         raw = self._take_off(raw)
-        self.planner = PathPlanner(b.obstacles, b.zone_size,
-                                   b.drone_radius_m + self.clearance_margin_m)
+        self.planner = PathPlanner(
+            b.obstacles, b.zone_size, b.drone_radius_m + self.clearance_margin_m
+        )
         self._raw = raw
         self._trackers: dict[str, WaypointTracker] = {}
         self._dist: dict[str, float] = {}
@@ -177,9 +196,13 @@ class ControllerEnv(ParallelEnv):
             z = {a: float(L.get(o, "pos")[2]) for a, o in raw.items()}
             if all(abs(alt - v) < 0.05 for v in z.values()) or not self.env.agents:
                 break
-            act = {a: np.array([0.0, 0.0, np.clip(3.0 * (alt - z[a]) / self.brief.max_vz_mps,
-                                                  -1, 1), 0.0], np.float32)
-                   for a in self.env.agents}
+            act = {
+                a: np.array(
+                    [0.0, 0.0, np.clip(3.0 * (alt - z[a]) / self.brief.max_vz_mps, -1, 1), 0.0],
+                    np.float32,
+                )
+                for a in self.env.agents
+            }
             raw, *_ = self.env.step(act)
         return raw
 
@@ -194,36 +217,42 @@ class ControllerEnv(ParallelEnv):
             ang, r = rng.uniform(0, 2 * math.pi), rng.uniform(0.5, 5.0)
             goal = pos + r * np.array([math.cos(ang), math.sin(ang)])
             goal = np.clip(goal, 0.0, np.asarray(b.zone_size))
-        elif u < self.home_goal_prob + self.near_goal_prob + self.mate_goal_prob and \
-                len(self.agents) > 1:
+        elif (
+            u < self.home_goal_prob + self.near_goal_prob + self.mate_goal_prob
+            and len(self.agents) > 1
+        ):
             other = self.agents[int(rng.integers(len(self.agents)))]
             other = other if other != agent else self.agents[self.agents.index(agent) - 1]
             ang, r = rng.uniform(0, 2 * math.pi), rng.uniform(0.0, 1.5)
-            goal = self.layout.get(self._raw[other], "pos")[:2].astype(np.float64) + \
-                r * np.array([math.cos(ang), math.sin(ang)])
+            goal = self.layout.get(self._raw[other], "pos")[:2].astype(np.float64) + r * np.array(
+                [math.cos(ang), math.sin(ang)]
+            )
             goal = np.clip(goal, 0.0, np.asarray(b.zone_size))
         else:
             goal = sample_zone(b.zone_size, 1, rng, b.obstacles, clearance)[0]
-        goal = project_to_free(goal[None, :], b.obstacles, clearance, b.zone_size,
-                               b.drone_radius_m)[0]
+        goal = project_to_free(
+            goal[None, :], b.obstacles, clearance, b.zone_size, b.drone_radius_m
+        )[0]
         path = self.planner.plan(pos, goal)
-        self._trackers[agent] = tr = WaypointTracker(path, b.cruise_altitude_m,
-                                                     self.advance_radius_m)
+        self._trackers[agent] = tr = WaypointTracker(
+            path, b.cruise_altitude_m, self.advance_radius_m
+        )
         self._dist[agent] = tr.distance_to_goal(pos)
         self._hold.pop(agent, None)
 
     def _start_hold(self, agent: str) -> None:
         """Hold the arrival spot for 2-6 s (a station-keeping task, like the AMP's scan)."""
         pos = self.layout.get(self._raw[agent], "pos")[:2].astype(np.float64)
-        self._trackers[agent] = WaypointTracker(np.array([pos, pos]),
-                                                self.brief.cruise_altitude_m,
-                                                self.advance_radius_m)
+        self._trackers[agent] = WaypointTracker(
+            np.array([pos, pos]), self.brief.cruise_altitude_m, self.advance_radius_m
+        )
         self._dist[agent] = 0.0
         self._hold[agent] = self._t + int(self._rng.integers(20, 61))
 
     def _features(self, agent: str) -> np.ndarray:
-        return controller_features(self._raw[agent], self.layout, self._trackers[agent],
-                                   *self._scale)
+        return controller_features(
+            self._raw[agent], self.layout, self._trackers[agent], *self._scale
+        )
 
     # ------------------------------------------------------------------ step
     def step(self, actions: dict[str, np.ndarray]):
@@ -288,15 +317,20 @@ class ControllerEnv(ParallelEnv):
                 gap = math.hypot(m_dx, m_dy) - 2.0 * b.drone_radius_m
                 r += w.mate_proximity * min(max((0.6 - gap) / 0.6, 0.0), 1.0)
         near = float(np.min(L.get(o, "lidar")))
-        r += w.proximity * float(np.clip((self.proximity_m - near) /
-                                         (self.proximity_m - b.drone_radius_m), 0.0, 1.0))
+        r += w.proximity * float(
+            np.clip((self.proximity_m - near) / (self.proximity_m - b.drone_radius_m), 0.0, 1.0)
+        )
         if "collision" in events:
             r += w.collision
         if "crashed" in events:
             r += w.crash
         speed = float(np.hypot(*L.get(o, "vel")[:2]))
-        arrived = (tr.is_final and float(np.hypot(*(tr.goal - pos[:2]))) < ARRIVE_POS_M
-                   and speed < ARRIVE_SPEED_MPS and dz < ARRIVE_DZ_M)
+        arrived = (
+            tr.is_final
+            and float(np.hypot(*(tr.goal - pos[:2]))) < ARRIVE_POS_M
+            and speed < ARRIVE_SPEED_MPS
+            and dz < ARRIVE_DZ_M
+        )
         if agent in self._hold:
             arrived = False  # holding: no arrival bonus, the timer ends the hold
         if arrived:
@@ -339,8 +373,9 @@ def expert_action(env: ControllerEnv, agent: str, follower: Any) -> np.ndarray:
     return np.array([c * w[0] + s * w[1], -s * w[0] + c * w[1], w[2], w[3]], np.float32)
 
 
-def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
-                           noise: float = 0.3, gamma: float = 0.99):
+def collect_demonstrations(
+    env_cfg: dict[str, Any], n_samples: int, seed: int, noise: float = 0.3, gamma: float = 0.99
+):
     """``(features, expert actions, discounted returns)`` from the scripted follower.
 
     The executed action is the expert's plus Gaussian noise (so states off the expert's own
@@ -375,33 +410,42 @@ def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
             for a, r in rew.items():
                 rews[a].append(r)
         R.extend([0.0] * (len(X) - len(R)))
-        for a in traj:
-            g = 0.0
-            for idx, r in zip(reversed(traj[a]), reversed(rews[a])):
-                g = r + gamma * g
+        for a, steps in traj.items():
+            for idx, g in zip(reversed(steps), reversed(discounted_returns(rews[a], gamma))):
                 R[idx] = g
     n = n_samples
-    return (np.asarray(X[:n], np.float32), np.asarray(Y[:n], np.float32),
-            np.asarray(R[:n], np.float32))
+    return (
+        np.asarray(X[:n], np.float32),
+        np.asarray(Y[:n], np.float32),
+        np.asarray(R[:n], np.float32),
+    )
 
 
-def _near_mate_weights(X: np.ndarray, layout_rays: int, n_mates: int, near_m: float,
-                       weight: float) -> np.ndarray:
+def _near_mate_weights(
+    X: np.ndarray, layout_rays: int, n_mates: int, near_m: float, weight: float
+) -> np.ndarray:
     """Sample weights: ``weight`` where a valid teammate is within ``near_m`` (rare, critical
     states), 1 elsewhere."""
-    from swarmzoo.baselines.learned_features import N_WAYPOINT_FEATURES
-
-    j = N_WAYPOINT_FEATURES + layout_rays
-    mates = X[:, j:j + 4 * n_mates].reshape(len(X), n_mates, 4)
+    teammates = controller_layout(layout_rays, n_mates)["teammates"]
+    mates = X[:, teammates].reshape(len(X), n_mates, 4)
     d = 4.0 * np.hypot(mates[..., 0], mates[..., 1])
     near = np.any((mates[..., 3] > 0.5) & (d < near_m), axis=1)
     return np.where(near, weight, 1.0).astype(np.float32)
 
 
-def pretrain(model: Any, env_cfg: dict[str, Any], seed: int, samples: int = 100000,
-             epochs: int = 20, noise: float = 0.3, lr: float = 1e-3, batch_size: int = 1024,
-             log_std: float = -1.5, near_mate_m: float = 1.5,
-             near_mate_weight: float = 1.0) -> dict[str, float]:
+def pretrain(
+    model: Any,
+    env_cfg: dict[str, Any],
+    seed: int,
+    samples: int = 100000,
+    epochs: int = 20,
+    noise: float = 0.3,
+    lr: float = 1e-3,
+    batch_size: int = 1024,
+    log_std: float = -1.5,
+    near_mate_m: float = 1.5,
+    near_mate_weight: float = 1.0,
+) -> dict[str, float]:
     """Behaviour-clone the scripted follower into ``model``'s actor (and fit its critic to the
     demonstrations' returns), then set the policy's log-std to ``log_std`` for fine-tuning.
     Samples with a teammate within ``near_mate_m`` weigh ``near_mate_weight`` in the loss."""
@@ -411,26 +455,20 @@ def pretrain(model: Any, env_cfg: dict[str, Any], seed: int, samples: int = 1000
     lay = make_env(env_cfg, next(iter(env_cfg.get("scenarios", ["random"])))).layout
     W = _near_mate_weights(X, lay.n_lidar_rays, lay.n_teammates, near_mate_m, near_mate_weight)
     pol = model.policy
-    opt = th.optim.Adam(pol.parameters(), lr=lr)
     xs, ys, rs = th.as_tensor(X), th.as_tensor(Y), th.as_tensor(R)[:, None]
     ws = th.as_tensor(W)[:, None]
-    gen = th.Generator().manual_seed(seed)
-    stats = {}
-    for epoch in range(epochs):
-        perm = th.randperm(len(xs), generator=gen)
-        tot_a = tot_v = 0.0
-        for i in range(0, len(xs), batch_size):
-            idx = perm[i:i + batch_size]
-            feats = pol.extract_features(xs[idx])
-            lat_pi, lat_vf = pol.mlp_extractor(feats)
-            loss_a = th.mean(ws[idx] * (pol.action_net(lat_pi) - ys[idx]) ** 2)
-            loss_v = th.mean((pol.value_net(lat_vf) - rs[idx]) ** 2)
-            opt.zero_grad()
-            (loss_a + 0.1 * loss_v).backward()
-            opt.step()
-            tot_a += float(loss_a.detach()) * len(idx)
-            tot_v += float(loss_v.detach()) * len(idx)
-        stats = {"epoch": epoch, "action_mse": tot_a / len(xs), "value_mse": tot_v / len(xs)}
+
+    def batch_loss(idx):
+        feats = pol.extract_features(xs[idx])
+        lat_pi, lat_vf = pol.mlp_extractor(feats)
+        loss_a = th.mean(ws[idx] * (pol.action_net(lat_pi) - ys[idx]) ** 2)
+        loss_v = th.mean((pol.value_net(lat_vf) - rs[idx]) ** 2)
+        return loss_a + 0.1 * loss_v, {
+            "action_mse": float(loss_a.detach()) * len(idx),
+            "value_mse": float(loss_v.detach()) * len(idx),
+        }
+
+    stats = fit(pol, len(xs), batch_loss, epochs, lr, batch_size, seed)
     with th.no_grad():
         pol.log_std.fill_(log_std)
     stats["samples"] = len(xs)

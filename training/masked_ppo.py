@@ -45,8 +45,7 @@ class MaskedRolloutBuffer(RolloutBuffer):
     def get(self, batch_size: int | None = None) -> Generator[RolloutBufferSamples, None, None]:
         assert self.full, "the rollout buffer is not full"
         if not self.generator_ready:
-            for name in ("observations", "actions", "values", "log_probs", "advantages",
-                         "returns"):
+            for name in ("observations", "actions", "values", "log_probs", "advantages", "returns"):
                 self.__dict__[name] = self.swap_and_flatten(self.__dict__[name])
             self.flat_masks = self.swap_and_flatten(self.masks[..., None]).reshape(-1)
             self.generator_ready = True
@@ -55,7 +54,7 @@ class MaskedRolloutBuffer(RolloutBuffer):
         if batch_size is None:
             batch_size = max(len(idx), 1)
         for start in range(0, len(idx), batch_size):
-            yield self._get_samples(idx[start:start + batch_size])
+            yield self._get_samples(idx[start : start + batch_size])
 
 
 class MaskedPPO(PPO):
@@ -80,8 +79,10 @@ class MaskedPPO(PPO):
         while not hasattr(env, "acted_mask") and hasattr(env, "venv"):
             env = env.venv
         if not hasattr(env, "acted_mask"):
-            raise TypeError(f"MaskedPPO: the env {type(self.env).__name__} has no acted_mask; "
-                            "use BatchedVecEnv or ParallelVecEnv")
+            raise TypeError(
+                f"MaskedPPO: the env {type(self.env).__name__} has no acted_mask; "
+                "use BatchedVecEnv or ParallelVecEnv"
+            )
         return np.asarray(env.acted_mask, dtype=bool)
 
     def collect_rollouts(self, *args: Any, **kwargs: Any) -> bool:

@@ -24,7 +24,7 @@ that arrive asynchronously, one drone at a time, better than the synchronous `Pa
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -32,6 +32,7 @@ from gymnasium import spaces
 from swarmzoo.baselines.learned_reassign import N_ACTIONS, N_DECISION_FEATURES, ReassignTeam
 from swarmzoo.envs import uav_swarm_v1
 from swarmzoo.envs.seeding import draw_train_seed, policy_seed
+from swarmzoo.training.imitation import discounted_returns, fit
 
 
 class ReassignEnv(gym.Env):
@@ -43,11 +44,15 @@ class ReassignEnv(gym.Env):
         end_on_detection: Find Target episodes end at the first detection.
     """
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict] = {"render_modes": []}
 
-    def __init__(self, scenarios: tuple[str, ...] | list[str] = ("find_target_20x20_random_target",),
-                 time_scale_s: float = 10.0, end_on_detection: bool = True,
-                 render_mode: str | None = None) -> None:
+    def __init__(
+        self,
+        scenarios: tuple[str, ...] | list[str] = ("find_target_20x20_random_target",),
+        time_scale_s: float = 10.0,
+        end_on_detection: bool = True,
+        render_mode: str | None = None,
+    ) -> None:
         if not scenarios:
             raise ValueError("ReassignEnv.scenarios: give at least one scenario id")
         if not time_scale_s > 0:
@@ -125,9 +130,11 @@ class ReassignEnv(gym.Env):
         live = g.live()
         if not live:
             return True, False, m, True
-        stuck = (all(a in g.done for a in live) and not g.free_points()
-                 and all(amp.state in ("finished", "stopped", "idle")
-                         for amp in self.team.amps.values()))
+        stuck = (
+            all(a in g.done for a in live)
+            and not g.free_points()
+            and all(amp.state in ("finished", "stopped", "idle") for amp in self.team.amps.values())
+        )
         if stuck and not (self.brief.mission == "explore" and m["success"]):
             return True, False, m, True
         return None
@@ -144,10 +151,15 @@ class ReassignEnv(gym.Env):
             r -= max(self.brief.max_steps * self.brief.dt - self.team.now, 0.0) / self.time_scale_s
         self._agent = None
         self._mask = np.ones(N_ACTIONS, dtype=bool)
-        info = {"scenario": self.scenario, "time_to_find_s": m["time_to_find_s"],
-                "mission_time_s": m["time_s"] if m["success"] else float("nan"),
-                "success": bool(m["success"]), "is_success": bool(m["success"] or (
-                    self.brief.mission == "find_target" and m["target_found"]))}
+        info = {
+            "scenario": self.scenario,
+            "time_to_find_s": m["time_to_find_s"],
+            "mission_time_s": m["time_s"] if m["success"] else float("nan"),
+            "success": bool(m["success"]),
+            "is_success": bool(
+                m["success"] or (self.brief.mission == "find_target" and m["target_found"])
+            ),
+        }
         obs = np.zeros(N_DECISION_FEATURES, dtype=np.float32)
         return obs, float(r), terminated, truncated, info
 
@@ -162,7 +174,7 @@ def make_vec_env(env_cfg: dict[str, Any], n_envs: int, seed: int):
 
     def factory(i: int):
         # each copy starts at a different scenario so the mix is even from the first rollout
-        order = scen[i % len(scen):] + scen[:i % len(scen)]
+        order = scen[i % len(scen) :] + scen[: i % len(scen)]
         return lambda: Monitor(ReassignEnv(scenarios=order, **kw))
 
     venv = DummyVecEnv([factory(i) for i in range(int(n_envs))])
@@ -179,8 +191,9 @@ def teacher_action(features: np.ndarray, mask: np.ndarray) -> int:
     return teacher_choice(features, mask)
 
 
-def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
-                           epsilon: float = 0.2, gamma: float = 1.0):
+def collect_demonstrations(
+    env_cfg: dict[str, Any], n_samples: int, seed: int, epsilon: float = 0.2, gamma: float = 1.0
+):
     """``(features, masks, teacher actions, returns-to-go)``; with probability ``epsilon`` a
     random valid action is executed instead of the teacher's (the label stays the teacher's)."""
     rng = np.random.default_rng(seed)
@@ -199,47 +212,48 @@ def collect_demonstrations(env_cfg: dict[str, Any], n_samples: int, seed: int,
         obs, r, term, trunc, _ = env.step(a)
         rews.append(r)
         if term or trunc:
-            g, out = 0.0, []
-            for rr in reversed(rews):
-                g = rr + gamma * g
-                out.append(g)
-            G.extend(reversed(out))
+            G.extend(discounted_returns(rews, gamma))
             rews = []
             if len(X) >= n_samples:
                 break
             obs, _ = env.reset()
-    return (np.asarray(X, np.float32), np.asarray(M, bool), np.asarray(Y, np.int64),
-            np.asarray(G, np.float32))
+    return (
+        np.asarray(X, np.float32),
+        np.asarray(M, bool),
+        np.asarray(Y, np.int64),
+        np.asarray(G, np.float32),
+    )
 
 
-def pretrain(model: Any, env_cfg: dict[str, Any], seed: int, samples: int = 5000,
-             epochs: int = 30, epsilon: float = 0.2, lr: float = 1e-3,
-             batch_size: int = 256) -> dict[str, float]:
+def pretrain(
+    model: Any,
+    env_cfg: dict[str, Any],
+    seed: int,
+    samples: int = 5000,
+    epochs: int = 30,
+    epsilon: float = 0.2,
+    lr: float = 1e-3,
+    batch_size: int = 256,
+) -> dict[str, float]:
     """Behaviour-clone `teacher_action` into ``model``'s masked actor (cross-entropy over the
     allowed actions) and fit its critic to the demonstrations' returns."""
     import torch as th
 
     X, M, Y, G = collect_demonstrations(env_cfg, samples, seed, epsilon, model.gamma)
     pol = model.policy
-    opt = th.optim.Adam(pol.parameters(), lr=lr)
     xs, ms, ys, gs = th.as_tensor(X), th.as_tensor(M), th.as_tensor(Y), th.as_tensor(G)[:, None]
-    gen = th.Generator().manual_seed(seed)
-    stats: dict[str, float] = {}
-    for epoch in range(epochs):
-        perm = th.randperm(len(xs), generator=gen)
-        tot = acc = 0.0
-        for i in range(0, len(xs), batch_size):
-            idx = perm[i:i + batch_size]
-            lat_pi, lat_vf = pol.mlp_extractor(pol.extract_features(xs[idx]))
-            logits = pol.action_net(lat_pi).masked_fill(~ms[idx], -1e9)
-            loss = th.nn.functional.cross_entropy(logits, ys[idx])
-            loss = loss + 0.1 * th.mean((pol.value_net(lat_vf) - gs[idx]) ** 2)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            tot += float(loss.detach()) * len(idx)
-            acc += float((logits.argmax(-1) == ys[idx]).float().sum())
-        stats = {"epoch": epoch, "loss": tot / len(xs), "accuracy": acc / len(xs)}
+
+    def batch_loss(idx):
+        lat_pi, lat_vf = pol.mlp_extractor(pol.extract_features(xs[idx]))
+        logits = pol.action_net(lat_pi).masked_fill(~ms[idx], -1e9)
+        loss = th.nn.functional.cross_entropy(logits, ys[idx])
+        loss = loss + 0.1 * th.mean((pol.value_net(lat_vf) - gs[idx]) ** 2)
+        return loss, {
+            "loss": float(loss.detach()) * len(idx),
+            "accuracy": float((logits.argmax(-1) == ys[idx]).float().sum()),
+        }
+
+    stats = fit(pol, len(xs), batch_loss, epochs, lr, batch_size, seed)
     stats["samples"] = len(xs)
     return stats
 

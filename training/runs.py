@@ -1,4 +1,4 @@
-"""Training runs: hyperparameters, a run directory per run, checkpoints, resume, learning curves.
+"""Training runs: hyperparameters, a run directory per run, checkpoints, resume.
 
 A run directory (default ``runs/<policy>-<YYYYmmdd-HHMMSS>-s<seed>/``) holds
 
@@ -48,8 +48,9 @@ def _merge(base: dict[str, Any], over: dict[str, Any], where: str) -> dict[str, 
     out = copy.deepcopy(base)
     for k, v in over.items():
         if k not in out:
-            raise ValueError(f"hyperparameter override {where}{k!r}: unknown key; "
-                             f"allowed: {sorted(out)}")
+            raise ValueError(
+                f"hyperparameter override {where}{k!r}: unknown key; allowed: {sorted(out)}"
+            )
         if isinstance(v, dict) and isinstance(out[k], dict) and k != "net_arch":
             out[k] = _merge(out[k], v, f"{where}{k}.")
         else:
@@ -72,13 +73,16 @@ def load_hyperparams(
     missing = [s for s in _SECTIONS if s not in hp]
     unknown = [s for s in hp if s not in _SECTIONS + _OPTIONAL]
     if missing or unknown:
-        raise ValueError(f"hyperparameter file {p}, section {policy!r}: missing {missing}, "
-                         f"unknown {unknown}; sections are {list(_SECTIONS + _OPTIONAL)}")
+        raise ValueError(
+            f"hyperparameter file {p}, section {policy!r}: missing {missing}, "
+            f"unknown {unknown}; sections are {list(_SECTIONS + _OPTIONAL)}"
+        )
     return _merge(hp, overrides or {}, "") if overrides else copy.deepcopy(hp)
 
 
-def make_run_dir(policy: str, seed: int, run_dir: str | Path | None = None,
-                 root: str | Path = "runs") -> Path:
+def make_run_dir(
+    policy: str, seed: int, run_dir: str | Path | None = None, root: str | Path = "runs"
+) -> Path:
     """Create (or reuse) the run directory and its ``checkpoints`` folder."""
     if run_dir is None:
         run_dir = Path(root) / f"{policy}-{time.strftime('%Y%m%d-%H%M%S')}-s{seed}"
@@ -102,8 +106,11 @@ def _versions() -> dict[str, str]:
     import stable_baselines3
     import torch
 
-    return {"python": platform.python_version(), "torch": torch.__version__,
-            "stable_baselines3": stable_baselines3.__version__}
+    return {
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+    }
 
 
 def _callback(run_dir: Path, every: int, total: int, progress: bool):
@@ -118,8 +125,9 @@ def _callback(run_dir: Path, every: int, total: int, progress: bool):
             if progress:
                 from tqdm import tqdm
 
-                self._bar = tqdm(total=total, unit="step", desc=run_dir.name, file=sys.stderr,
-                                 mininterval=5.0)
+                self._bar = tqdm(
+                    total=total, unit="step", desc=run_dir.name, file=sys.stderr, mininterval=5.0
+                )
             self._start = self.model.num_timesteps
 
         def _on_step(self) -> bool:
@@ -158,26 +166,48 @@ def train(
     if steps < 1:
         raise ValueError(f"timesteps must be >= 1, got {steps}")
     rdir = make_run_dir(policy, seed, run_dir)
-    config = {"policy": policy, "seed": seed, "timesteps": steps, "resume": str(resume or ""),
-              "command": command or "", "hyperparams": hp, "versions": _versions()}
+    config = {
+        "policy": policy,
+        "seed": seed,
+        "timesteps": steps,
+        "resume": str(resume or ""),
+        "command": command or "",
+        "hyperparams": hp,
+        "versions": _versions(),
+    }
     (rdir / "config.json").write_text(json.dumps(config, indent=2))
     trainer = importlib.import_module(TRAINERS[policy])
     venv = trainer.make_vec_env(hp["env"], int(hp["n_envs"]), seed)
     if resume is not None:
-        model = load_checkpoint(resume, hp["algo"], venv.observation_space, venv.action_space,
-                                env=venv)
+        model = load_checkpoint(
+            resume, hp["algo"], venv.observation_space, venv.action_space, env=venv
+        )
     else:
         cls = algo_class(hp["algo"])
-        model = cls("MlpPolicy", venv, seed=seed, device="cpu", verbose=0,
-                    policy_kwargs=hp["policy_kwargs"], **hp["ppo"])
+        model = cls(
+            "MlpPolicy",
+            venv,
+            seed=seed,
+            device="cpu",
+            verbose=0,
+            policy_kwargs=hp["policy_kwargs"],
+            **hp["ppo"],
+        )
     bc_stats = None
     if resume is None and hp.get("bc"):
         t_bc = time.perf_counter()
         bc_stats = trainer.pretrain(model, hp["env"], seed, **hp["bc"])
         bc_stats["wall_time_s"] = round(time.perf_counter() - t_bc, 1)
         (rdir / "bc.json").write_text(json.dumps(bc_stats, indent=2))
-    model.set_logger(Logger(str(rdir), [CSVOutputFormat(str(rdir / "progress.csv")),
-                                        TensorBoardOutputFormat(str(rdir / "tb"))]))
+    model.set_logger(
+        Logger(
+            str(rdir),
+            [
+                CSVOutputFormat(str(rdir / "progress.csv")),
+                TensorBoardOutputFormat(str(rdir / "tb")),
+            ],
+        )
+    )
     t0 = time.perf_counter() - (bc_stats or {}).get("wall_time_s", 0.0)
     from stable_baselines3.common.callbacks import CallbackList
 
@@ -190,11 +220,18 @@ def train(
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(final, out)
-        meta = {"command": command or "", "policy": policy, "timesteps": steps,
-                "total_timesteps": int(model.num_timesteps), "wall_time_s": round(wall, 1),
-                "seed": seed, "resumed_from": str(resume or ""), "hyperparams": hp,
-                "versions": _versions(), "machine": f"{platform.machine()}, "
-                f"{_cpu_count()} cores"}
+        meta = {
+            "command": command or "",
+            "policy": policy,
+            "timesteps": steps,
+            "total_timesteps": int(model.num_timesteps),
+            "wall_time_s": round(wall, 1),
+            "seed": seed,
+            "resumed_from": str(resume or ""),
+            "hyperparams": hp,
+            "versions": _versions(),
+            "machine": f"{platform.machine()}, {_cpu_count()} cores",
+        }
         out.with_suffix(".json").write_text(json.dumps(meta, indent=2))
     venv.close()
     return TrainResult(model, rdir, final, wall, steps)
@@ -204,29 +241,3 @@ def _cpu_count() -> int:
     import os
 
     return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-
-
-def plot_learning_curve(run_dir: str | Path, png: str | Path,
-                        keys: tuple[str, ...] = ("rollout/ep_rew_mean",)) -> Path:
-    """Plot columns of a run's ``progress.csv`` against ``time/total_timesteps`` to ``png``."""
-    import csv
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    with open(Path(run_dir) / "progress.csv", encoding="utf-8") as f:
-        rows = list(csv.DictReader(f))
-    fig, axes = plt.subplots(len(keys), 1, figsize=(6, 2.5 * len(keys)), squeeze=False)
-    for ax, key in zip(axes[:, 0], keys):
-        pts = [(float(r["time/total_timesteps"]), float(r[key])) for r in rows
-               if r.get(key) not in (None, "")]
-        if pts:
-            ax.plot(*zip(*pts))
-        ax.set_xlabel("timesteps")
-        ax.set_ylabel(key)
-    fig.tight_layout()
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
-    return Path(png)

@@ -266,7 +266,11 @@ class ParallelVecEnv(VecEnv):
             setattr(self.envs[c], attr_name, value)
 
     def env_method(
-        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
     ) -> list[Any]:
         copies = self._copies_of(indices)
         values = {

@@ -1,4 +1,4 @@
-"""`DispatchGmp`: a GMP that hands out one mission point at a time (for ``learned_reassign``).
+"""`DispatchGmp`: a GMP that hands out one mission point at a time (``learned_reassign``'s).
 
 Steps 1-3 of the paper's GMP (sampling, k-means, mission points) are run exactly as for
 ``gmp_paper`` (same seed, so both fly the same points); steps 4-5 (fixed routes) are replaced by
@@ -11,8 +11,8 @@ decides whether to scan at the point or only fly through it.
   *flown* once a fly-through is done. Flown points leave the pool; when the pool is empty and the
   mission is not over (no detection, coverage goal not reached) they are re-opened once, now
   with a forced scan, so a fly-through never loses a point for good.
-* **Completion** is read from the AMP's messages (the GMP's channel is tapped: the last task's
-  `TaskCompleted`, or a `Heartbeat` saying the current mission is finished).
+* **Completion** is read from the AMP's messages (kept through the GMP's `on_message` hook:
+  the last task's `TaskCompleted`, or a `Heartbeat` saying the current mission is finished).
 * **Lost drones** (failure event, crash or heartbeat timeout, as in the base GMP): the point a
   lost drone had claimed goes back to the pool; the survivors pick it up.
 * **Seen-area estimate** (for the chooser's features): cells of a 1 m grid within 2 m of a
@@ -50,39 +50,28 @@ _CELL_M, _FLY_R_M, _SCAN_R_FRAC = 1.0, 2.0, 0.9
 STOP_MARGIN = 0.0
 
 
-class _Tap:
-    """Channel proxy that also keeps a copy of what the GMP receives."""
-
-    def __init__(self, inner: Any) -> None:
-        self.inner = inner
-        self.inbox: list[m.Message] = []
-
-    def send(self, msg: m.Message, now: float) -> bool:
-        return self.inner.send(msg, now)
-
-    def receive(self, dest: str, now: float) -> list[m.Message]:
-        out = self.inner.receive(dest, now)
-        if dest == m.GMP_ADDRESS:
-            self.inbox.extend(out)
-        return out
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.inner, name)
-
-
 class DispatchGmp(GlobalMissionPlanner):
     """A GMP that dispatches one mission point at a time (see the module docstring)."""
 
-    def __init__(self, brief: MissionBrief, channel: Any, seed: int = 0,
-                 params: GmpParams | None = None) -> None:
+    def __init__(
+        self, brief: MissionBrief, channel: Any, seed: int = 0, params: GmpParams | None = None
+    ) -> None:
         params = params or GmpParams()
         full = plan_mission(brief, PaperStrategy(), np.random.default_rng(seed), params, seed)
         idle = {a: Mission(0, (Hover(0.0),)) for a in brief.agents}  # placeholder, never sent
-        plan = Plan(full.samples, full.labels, full.mission_points, full.routes, idle,
-                    full.cpu_s, full.timings)
-        self.tap = _Tap(channel)
-        super().__init__(brief, self.tap, seed=seed, params=params, replan_lost_agents=True,
-                         plan=plan)
+        plan = Plan(
+            full.samples,
+            full.labels,
+            full.mission_points,
+            full.routes,
+            idle,
+            full.cpu_s,
+            full.timings,
+        )
+        self._inbox: list[m.Message] = []  # what `step` received, for `_note_completions`
+        super().__init__(
+            brief, channel, seed=seed, params=params, replan_lost_agents=True, plan=plan
+        )
         self.acked = {a: 0 for a in brief.agents}  # the placeholder needs no acknowledgement
         self.claims: dict[str, int | None] = {a: None for a in brief.agents}
         self.claim_scan: dict[str, bool] = {a: True for a in brief.agents}
@@ -109,10 +98,14 @@ class DispatchGmp(GlobalMissionPlanner):
         self.scan_r = _SCAN_R_FRAC * brief.camera.detection_range_m
 
     # --- monitoring -------------------------------------------------------------------------
+    def on_message(self, msg: m.Message, now: float) -> None:
+        """Keep every received message: completions are read from them after the base `step`."""
+        self._inbox.append(msg)
+
     def step(self, now: float) -> None:
         """The base GMP's message handling, then completions and the seen-area estimate."""
         super().step(now)
-        inbox, self.tap.inbox = self.tap.inbox, []
+        inbox, self._inbox = self._inbox, []
         for msg in inbox:
             a = msg.src
             if a not in self.assigned or a in self.lost:
@@ -150,7 +143,7 @@ class DispatchGmp(GlobalMissionPlanner):
 
     def unseen_near(self, xy: np.ndarray) -> float:
         """Fraction of grid cells within the scan radius of ``xy`` not yet (estimated) seen."""
-        near = np.sum((self.cells - xy) ** 2, axis=1) <= self.scan_r ** 2
+        near = np.sum((self.cells - xy) ** 2, axis=1) <= self.scan_r**2
         n = int(near.sum())
         return float(np.sum(near & ~self.seen)) / n if n else 0.0
 
