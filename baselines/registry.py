@@ -8,6 +8,7 @@ registry works on a core install without the ``train`` extra.
 
 from __future__ import annotations
 
+import functools
 import importlib
 from collections.abc import Callable
 from typing import Any
@@ -37,6 +38,40 @@ POLICIES["learned_reassign"] = _lazy("swarmzoo.baselines.learned", "make_learned
 POLICIES["learned_reassign_teacher"] = _lazy(
     "swarmzoo.baselines.learned_reassign", "make_learned_reassign_teacher"
 )
+
+
+#: Environment variable naming exported policies to register in every process that imports the
+#: registry (worker processes too): ``NAME=PATH`` entries separated by ``;`` (see
+#: `register_export`; ``swarmzoo-eval --rllib-policy NAME=PATH`` sets it).
+EXPORTS_ENV = "SWARMZOO_RLLIB_POLICIES"
+
+
+def register_export(name: str, path: str) -> str:
+    """Register the RLlib export at ``path`` (a ``.npz`` from ``swarmzoo-rllib --out``) as
+    policy ``name`` in this process and, through `EXPORTS_ENV`, in processes started from it."""
+    import os
+
+    from swarmzoo.integrations.rllib_policy import register_rllib_policy
+
+    register_rllib_policy(name, path)
+    entries = [e for e in os.environ.get(EXPORTS_ENV, "").split(";") if e]
+    entries = [e for e in entries if e.split("=", 1)[0] != name] + [f"{name}={path}"]
+    os.environ[EXPORTS_ENV] = ";".join(entries)
+    return name
+
+
+def _register_env_exports() -> None:
+    import os
+
+    for entry in os.environ.get(EXPORTS_ENV, "").split(";"):
+        if "=" in entry:
+            name, path = entry.split("=", 1)
+            POLICIES[name] = functools.partial(
+                _lazy("swarmzoo.integrations.rllib_policy", "make_rllib_policy"), path=path
+            )
+
+
+_register_env_exports()
 
 
 def list_policies() -> list[str]:

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 from swarmzoo.envs.brief import CameraModel
+from swarmzoo.envs.geometry import wrap_angle
 from swarmzoo.envs.lidar import CircleIndex
 
 
@@ -188,7 +189,7 @@ class TargetCamera:
         rel = rel[cand]
         horiz = np.hypot(rel[:, 0], rel[:, 1])
         bearing = np.arctan2(rel[:, 1], rel[:, 0]) - yaw[cand]
-        bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
+        bearing = wrap_angle(bearing)
         elevation = np.arctan2(rel[:, 2], horiz)
         ok = (np.abs(bearing) <= self.half_hfov) & (np.abs(elevation) <= self.half_vfov)
         facing = self.facing_rad if facing_rad is None else float(facing_rad)

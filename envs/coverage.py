@@ -24,6 +24,7 @@ import math
 from collections.abc import Callable
 
 import numpy as np
+from swarmzoo.envs.geometry import wrap_angle
 
 # A function (origins (n, 2), yaw_bins (n,)) -> None when no obstacle is near any of the drones,
 # else (rows, free_len): drones with an obstacle near (None = all) and their rays' free lengths.
@@ -76,7 +77,7 @@ def sector_stencils(
     rx = ((odx[None, :] + 0.5) - sub[:, None])[None, :, :]  # (1, q, C): varies with qx
     dist = np.broadcast_to(np.hypot(rx, ry)[None], (n_yaw, q, q, len(ody)))
     rel = np.arctan2(ry, rx)[None] - yaws[:, None, None, None]
-    rel = (rel + np.pi) % (2.0 * np.pi) - np.pi
+    rel = wrap_angle(rel)
     inside = (dist * cell_size <= view_range) & (np.abs(rel) <= hfov / 2.0)
     inside = inside.reshape(n_yaw * q * q, -1)
     dist = dist.reshape(inside.shape)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
+from swarmzoo.envs.geometry import wrap_angle
 
 # Up to this many circles, the "dense" path tests every circle; above it, a KD-tree selects them.
 BRUTE_FORCE_MAX_CIRCLES = 48
@@ -91,7 +92,7 @@ def fan_pair_hits(
         i, wx, wy, r2, d2 = i[keep], wx[keep], wy[keep], r2[keep], d2[keep]
     rel = np.arctan2(wy, wx) - yaw[i]
     if not wrap:
-        rel = (rel + np.pi) % (2.0 * np.pi) - np.pi
+        rel = wrap_angle(rel)
     u = (rel - start) / step
     half = np.arcsin(np.sqrt(r2 / d2)) / step
     cone = cone_rays(u, half, n_rays, clip=not wrap)

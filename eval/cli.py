@@ -35,6 +35,31 @@ from swarmzoo.eval.runner import run_episode, run_many
 DEV_SEED_START = 0
 
 
+def add_export_option(p: argparse.ArgumentParser) -> None:
+    """``--rllib-policy NAME=PATH`` (repeatable): evaluate an RLlib export as policy NAME."""
+    p.add_argument(
+        "--rllib-policy",
+        action="append",
+        default=[],
+        metavar="NAME=PATH",
+        help="register an RLlib export (swarmzoo-rllib --out) as policy NAME",
+    )
+
+
+def register_exports(parser: argparse.ArgumentParser, specs: list[str]) -> None:
+    """Register each ``NAME=PATH`` of ``--rllib-policy``; a bad spec or file is a usage error."""
+    from swarmzoo.baselines.registry import register_export
+
+    for spec in specs:
+        name, sep, path = spec.partition("=")
+        if not sep or not name.isidentifier() or not path:
+            parser.error(f"--rllib-policy: expected NAME=PATH, got {spec!r}")
+        try:
+            register_export(name, path)
+        except (ValueError, OSError, ImportError) as exc:
+            parser.error(f"--rllib-policy {spec!r}: {exc}")
+
+
 def available_policies() -> list[str]:
     """Registered policy names."""
     return list(list_policies())
@@ -87,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Evaluate a registered policy on a scenario over several seeds.",
     )
     p.add_argument("--policy", required=True, help="registered policy name")
+    add_export_option(p)
     p.add_argument("--scenario", required=True, help="scenario id or YAML path")
     p.add_argument("--seeds", type=int, default=10, help="number of seeds (default 10)")
     p.add_argument(
@@ -276,6 +302,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     check_run_args(parser, args)
+    register_exports(parser, args.rllib_policy)
     validate_names(parser, args.policy, args.scenario)
     args.override_dict = parse_overrides(parser, args.overrides)
     validate_scenario(parser, args.scenario, args.override_dict)

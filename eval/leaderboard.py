@@ -40,7 +40,12 @@ from pathlib import Path
 from typing import Any
 
 from swarmzoo.eval import stats
-from swarmzoo.eval.cli import available_policies, available_scenarios
+from swarmzoo.eval.cli import (
+    add_export_option,
+    available_policies,
+    available_scenarios,
+    register_exports,
+)
 from swarmzoo.eval.formatting import fmt_iv, json_safe
 from swarmzoo.eval.metrics import FIELD_NAMES, TIMING_FIELDS, EpisodeRecord, aggregate
 from swarmzoo.eval.runner import EpisodeError, EpisodeSpec, run_batch
@@ -585,6 +590,7 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"seeds per row (default {DEFAULT_SEEDS}; large swarms fewer)",
     )
     p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
+    add_export_option(p)
     p.add_argument("--workers", type=int, default=None, help="local worker processes")
     p.add_argument("--ray", default=None, metavar="auto|ADDR|local", help="run on Ray")
     p.add_argument(
@@ -640,6 +646,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
+    register_exports(parser, args.rllib_policy)
     registered = available_policies()
     if not registered:
         parser.error("the policy registry (swarmzoo.baselines.registry) is not available")

@@ -13,7 +13,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment, linprog
 from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
-from swarmzoo.planners.geometry import as_points, check_finite
+from swarmzoo.envs.geometry import as_points, check_finite
 
 # Above this many slot-matrix entries (about K^2) the balanced assignment solves a sparse
 # transportation LP over each point's nearest depots instead of a dense K x K assignment.

@@ -56,10 +56,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from swarmzoo.envs.brief import MissionBrief
+from swarmzoo.envs.geometry import wrap_angle
 from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners.comms import Channel
 from swarmzoo.planners.flight_controller import MoveController, PathFollower
-from swarmzoo.planners.geometry import wrap_angle
 from swarmzoo.planners.messages import (
     GMP_ADDRESS,
     AgentAvailable,

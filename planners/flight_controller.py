@@ -26,8 +26,8 @@ from typing import Protocol
 
 import numpy as np
 from swarmzoo.envs.brief import MissionBrief
+from swarmzoo.envs.geometry import wrap_angle
 from swarmzoo.envs.observation_layout import ObsLayout
-from swarmzoo.planners.geometry import wrap_angle
 
 
 class MoveController(Protocol):

@@ -16,7 +16,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from swarmzoo.planners.geometry import as_points
+from swarmzoo.envs.geometry import as_points
 
 # Above this many points the nearest-neighbour chain computes distances per step instead of
 # holding the full distance matrix in memory.

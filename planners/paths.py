@@ -28,7 +28,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra, shortest_path
 from scipy.spatial import cKDTree
-from swarmzoo.planners.geometry import as_obstacles
+from swarmzoo.envs.geometry import as_obstacles
 from swarmzoo.planners.sampling import project_to_free
 
 _APSP_MAX = 1500  # nodes; above this, per-query Dijkstra on the sparse graph

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import cKDTree
-from swarmzoo.planners.geometry import as_obstacles, as_points, check_finite
+from swarmzoo.envs.geometry import as_obstacles, as_points, check_finite
 
 # k-means++ seeding costs O(S * K) (one distance pass per chosen centre); above this many
 # sample-centre products the seeding is a uniform draw of K distinct samples instead.

@@ -38,8 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from swarmzoo.envs.brief import MissionBrief
+from swarmzoo.envs.geometry import wrap_angle
 from swarmzoo.envs.sensors import SensorSuite
-from swarmzoo.planners.geometry import wrap_angle
 from swarmzoo.planners.paths import PathPlanner
 
 

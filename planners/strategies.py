@@ -18,8 +18,8 @@ from collections.abc import Callable
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
+from swarmzoo.envs.geometry import as_points, check_finite
 from swarmzoo.planners.allocation import assign_balanced, assign_nearest
-from swarmzoo.planners.geometry import as_points, check_finite
 from swarmzoo.planners.minmax import auction, polish, ruin_and_recreate
 from swarmzoo.planners.ordering import order_progressive_nearest, two_opt
 from swarmzoo.planners.routing_api import RouteContext

@@ -4,6 +4,7 @@ registry policy that eval's runner plays."""
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -77,7 +78,7 @@ def test_train_export_register_and_evaluate(ray_local, tmp_path):
         POLICIES.pop(name, None)
 
 
-def test_cli_trains_and_exports(ray_local, tmp_path, capsys):
+def test_cli_trains_and_exports(ray_local, tmp_path, capsys, monkeypatch):
     out, hist = tmp_path / "cli.npz", tmp_path / "cli.json"
     rc = rllib_main(
         [
@@ -103,6 +104,36 @@ def test_cli_trains_and_exports(ray_local, tmp_path, capsys):
     assert [h["iteration"] for h in summary["history"]] == [1]
     assert summary["history"][0]["env_steps"] >= 200 and summary["env_steps_per_s"] > 0
     assert MlpActor(out).header["overrides"] == {"max_steps": 50}
+    # The export is a registry policy for the evaluation CLIs: swarmzoo-eval runs it by name.
+    from swarmzoo.baselines.registry import EXPORTS_ENV, POLICIES
+    from swarmzoo.eval.cli import main as eval_main
+
+    monkeypatch.setenv(EXPORTS_ENV, "")  # restored after the test
+    monkeypatch.setitem(POLICIES, "rllib_cli", None)  # the registration is undone too
+    doc = tmp_path / "eval.json"
+    rc = eval_main(
+        [
+            "--rllib-policy",
+            f"rllib_cli={out}",
+            "--policy",
+            "rllib_cli",
+            "--scenario",
+            "find_target_9x10",
+            "--seeds",
+            "2",
+            "--max-steps",
+            "40",
+            "--json",
+            str(doc),
+            "--no-progress",
+        ]
+    )
+    assert rc == 0 and "rllib_cli" in POLICIES and f"rllib_cli={out}" in os.environ[EXPORTS_ENV]
+    records = json.loads(doc.read_text())["records"]
+    assert [r["policy"] for r in records] == ["rllib_cli"] * 2
+    assert all(r["steps"] == 40 or r["success"] for r in records)
+    with pytest.raises(SystemExit):
+        eval_main(["--rllib-policy", "no-equals-sign", "--policy", "x", "--scenario", "y"])
 
 
 def test_env_ends_when_the_swarm_is_done_even_if_mixed():

@@ -1,4 +1,4 @@
-"""Geometry helpers shared by the planners: point-array validation and angle wrapping."""
+"""Geometry helpers shared by the env and the planners: point-array validation and angle wrapping."""
 
 from __future__ import annotations
 
@@ -40,6 +40,6 @@ def check_finite(names: str, *arrays: np.ndarray) -> None:
         raise ValueError(f"{names}: must be finite")
 
 
-def wrap_angle(a: float) -> float:
-    """Wrap to [-pi, pi)."""
+def wrap_angle(a):
+    """Wrap an angle (a float or an array) to [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
