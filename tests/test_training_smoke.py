@@ -130,3 +130,46 @@ def test_trainer_cli_save_reload_resume_episode(policy, small_yaml, tmp_path):
         assert pol.team.gmp.decisions >= 1
         assert m["target_found"]  # it hands out points until every one is done
     assert 1 <= m["steps"] <= m["max_steps"] and m["path_length_m"] > 1.0
+
+
+def test_the_same_run_writes_the_same_file_and_reports_what_it_trained(
+    small_yaml, tmp_path, capsys
+):
+    """Reproducible checkpoint bytes (no wall-clock metadata), the steps actually trained, and
+    the warm start's size from the command line."""
+    outs = []
+    for k, bc in enumerate(["300", "300", "0"]):
+        out = tmp_path / f"c{k}.zip"
+        rc = cli.main(
+            [
+                "controller",
+                "--timesteps",
+                "300",
+                "--run-dir",
+                str(tmp_path / f"run{k}"),
+                "--seed",
+                "2",
+                "--out",
+                str(out),
+                "--hyperparams",
+                str(small_yaml),
+                "--bc-samples",
+                bc,
+                "--no-progress",
+            ]
+        )
+        assert rc == 0
+        outs.append(out)
+        printed = capsys.readouterr().out
+        meta = json.loads(out.with_suffix(".json").read_text())
+        # 300 requested, PPO trains whole rollouts: n_steps 256 x 2 rows = 512 per rollout.
+        assert meta["timesteps"] == 300 and meta["trained_timesteps"] == 512
+        assert "trained 512 steps" in printed and "requested 300" in printed
+        bc_file = tmp_path / f"run{k}" / "bc.json"
+        assert bc_file.is_file() == (bc != "0")
+        if bc != "0":
+            assert meta["hyperparams"]["bc"]["samples"] == 300
+    assert outs[0].read_bytes() == outs[1].read_bytes()  # the same command, the same bytes
+    assert outs[0].read_bytes() != outs[2].read_bytes()  # no warm start: other weights
+    with pytest.raises(SystemExit):
+        cli.main(["controller", "--bc-samples", "-1"])

@@ -27,6 +27,7 @@ from __future__ import annotations
 import json
 import re
 import zipfile
+from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -79,13 +80,39 @@ def _policy_class(algo: str) -> type:
 
 
 def save_checkpoint(model: Any, path: str | Path) -> Path:
-    """Save ``model`` (an SB3 algorithm) to ``path`` (``.zip``), creating the folder."""
+    """Save ``model`` (an SB3 algorithm) to ``path`` (``.zip``), creating the folder.
+
+    The file is made reproducible: SB3 stores the wall-clock start time and each episode's
+    wall time (``ep_info_buffer[i]["t"]``), and zip entries carry the time they were written;
+    those are saved as 0 and 1980-01-01, so the same run writes the same bytes.
+    """
     path = Path(path)
     if path.suffix != ".zip":
         raise ValueError(f"checkpoint path must end in .zip, got {str(path)!r}")
     path.parent.mkdir(parents=True, exist_ok=True)
-    model.save(path)
+    buf, start = getattr(model, "ep_info_buffer", None), getattr(model, "start_time", None)
+    if buf is not None:
+        model.ep_info_buffer = deque(
+            ({k: v for k, v in e.items() if k != "t"} for e in buf), maxlen=buf.maxlen
+        )
+    model.start_time = 0
+    try:
+        model.save(path)
+    finally:
+        model.ep_info_buffer, model.start_time = buf, start
+    _normalise_zip(path)
     return path
+
+
+def _normalise_zip(path: Path) -> None:
+    """Rewrite the zip with fixed entry times (same names, order and contents)."""
+    with zipfile.ZipFile(path) as z:
+        entries = [(i.filename, z.read(i)) for i in z.infolist()]
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as z:
+        for name, data in entries:
+            info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            z.writestr(info, data)
 
 
 def describe_space(space: spaces.Space) -> dict[str, Any]:

@@ -28,6 +28,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="seed of the run (default 0)")
     p.add_argument("--out", default=None, help="copy the final checkpoint here (+ .json)")
     p.add_argument("--hyperparams", default=None, help="alternative hyperparameter YAML")
+    p.add_argument(
+        "--bc-samples",
+        type=int,
+        default=None,
+        help="imitation warm-start samples (the YAML's bc.samples; 0 skips the warm start)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -37,7 +43,12 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.timesteps is not None and args.timesteps < 1:
         build_parser().error(f"--timesteps must be >= 1, got {args.timesteps}")
+    if args.bc_samples is not None and args.bc_samples < 0:
+        build_parser().error(f"--bc-samples must be >= 0, got {args.bc_samples}")
     command = "swarmzoo-train " + shlex.join(argv)
+    overrides = None
+    if args.bc_samples is not None:
+        overrides = {"bc": None} if args.bc_samples == 0 else {"bc": {"samples": args.bc_samples}}
     result = train(
         args.policy,
         args.timesteps,
@@ -45,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         args.resume,
         args.seed,
         args.out,
+        overrides=overrides,
         hyperparams_path=args.hyperparams,
         progress=not args.no_progress,
         command=command,
@@ -53,7 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"final checkpoint: {result.final_path}" + (f" (copied to {args.out})" if args.out else "")
     )
-    print(f"trained {result.timesteps} steps in {result.wall_time_s:.1f} s")
+    print(
+        f"trained {result.timesteps} steps in {result.wall_time_s:.1f} s (requested "
+        f"{result.requested_timesteps}; PPO trains whole rollouts of n_steps x rows)"
+    )
     return 0
 
 

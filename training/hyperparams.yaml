@@ -7,7 +7,8 @@
 #   env              keyword arguments of the training env (see its module docstring)
 #   ppo              keyword arguments of the SB3 algorithm
 #   policy_kwargs    network; plain JSON values only (the checkpoint loader refuses pickles)
-#   bc               optional imitation warm start before PPO (the trainer's `pretrain` kwargs)
+#   bc               optional imitation warm start before PPO (the trainer's `pretrain` kwargs;
+#                    swarmzoo-train --bc-samples N sets bc.samples, 0 skips it)
 
 controller:
   algo: masked_ppo
@@ -21,6 +22,22 @@ controller:
     collision_mode: crash
     end_on_crash: true
     random_obstacle_density: [1.0, 7.0]
+    # Goal mix (the rest: anywhere free) and reward weights (ControllerEnv's docstring).
+    home_goal_prob: 0.25
+    near_goal_prob: 0.25
+    mate_goal_prob: 0.0
+    hold_prob: 0.0
+    rewards:
+      progress: 1.0
+      arrival: 3.0
+      time: -0.005
+      altitude: -0.05
+      heading: 0.005
+      proximity: -0.1
+      mate_proximity: 0.0
+      cross_track: -0.2
+      collision: -5.0
+      crash: -5.0
   ppo:
     n_steps: 256
     batch_size: 1536

@@ -99,7 +99,8 @@ class TrainResult:
     run_dir: Path
     final_path: Path
     wall_time_s: float
-    timesteps: int
+    timesteps: int  # the steps this run trained (PPO trains whole rollouts: >= the request)
+    requested_timesteps: int
 
 
 def _versions() -> dict[str, str]:
@@ -213,8 +214,10 @@ def train(
 
     callbacks = [_callback(rdir, int(hp["checkpoint_every"]), steps, progress)]
     callbacks += getattr(trainer, "make_callbacks", list)()
+    start = 0 if resume is None else int(model.num_timesteps)
     model.learn(steps, callback=CallbackList(callbacks), reset_num_timesteps=resume is None)
     wall = time.perf_counter() - t0
+    trained = int(model.num_timesteps) - start
     final = save_checkpoint(model, rdir / "final.zip")
     if out is not None:
         out = Path(out)
@@ -224,6 +227,7 @@ def train(
             "command": command or "",
             "policy": policy,
             "timesteps": steps,
+            "trained_timesteps": trained,
             "total_timesteps": int(model.num_timesteps),
             "wall_time_s": round(wall, 1),
             "seed": seed,
@@ -234,7 +238,7 @@ def train(
         }
         out.with_suffix(".json").write_text(json.dumps(meta, indent=2))
     venv.close()
-    return TrainResult(model, rdir, final, wall, steps)
+    return TrainResult(model, rdir, final, wall, trained, steps)
 
 
 def _cpu_count() -> int:
