@@ -12,8 +12,7 @@ an instrumented extra run: each sensor, ``world.step`` (pymunk plus the velocity
 altitude/yaw kinematics and collision bookkeeping) and the rest of ``env.step`` (action
 parsing, observation assembly, rewards, infos).
 
-Targets (issue #2): >= 5,000 env-steps/s on ``explore_20x30``; agent-steps/s at the largest size
->= 1/3 of that at 6 drones.
+Run it with ``swarmzoo-bench`` (the one bench command; ``--vector`` benches the batched core).
 """
 
 from __future__ import annotations
@@ -245,24 +244,3 @@ def format_env_bench(result: dict[str, Any]) -> str:
         f"shared the cores)"
     )
     return "\n".join(lines)
-
-
-def main(argv: list[str] | None = None) -> None:
-    """``python -m swarmzoo.eval.bench_env [--seconds S] [--json PATH]``."""
-    import argparse
-    import json
-
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--seconds", type=float, default=3.0)
-    p.add_argument("--sizes", type=int, nargs="+", default=[6, 16, 64, 256])
-    p.add_argument("--json", default=None)
-    a = p.parse_args(argv)
-    res = run_env_bench(a.seconds, tuple(a.sizes))
-    print(format_env_bench(res))
-    if a.json:
-        with open(a.json, "w") as f:
-            json.dump(res, f, indent=2, default=str)
-
-
-if __name__ == "__main__":
-    main()

@@ -1,5 +1,6 @@
-"""Paper fidelity (issue 15): ``gmp_paper``'s message discipline, given-up mission points, the
-paper's whole-zone sampling, and the camera options (defaults = the v1 sensor)."""
+"""Paper fidelity (see planners/FIDELITY.md): ``gmp_paper``'s message discipline, given-up
+mission points, the paper's whole-zone sampling, and the camera options (defaults = the v1
+sensor)."""
 
 from __future__ import annotations
 
