@@ -378,8 +378,20 @@ class TorchActor:
             raise ValueError(f"TorchActor: activation {activation!r} unsupported (only tanh)")
 
     @classmethod
-    def load(cls, path: str | Path, obs_dim: int, act_kind: str, act_dim: int) -> TorchActor:
+    def load(
+        cls,
+        path: str | Path,
+        obs_dim: int,
+        act_kind: str,
+        act_dim: int,
+        actor_prefix: bool = False,
+    ) -> TorchActor:
         """Load and check: ``obs_dim`` observation size, ``act_kind`` ``"box"``/``"discrete"``.
+
+        With ``actor_prefix`` the checkpoint is a centralised-critic one
+        (`swarmzoo.training.mappo`): its rows are longer (the critic's inputs follow), its
+        ``policy_kwargs`` say ``actor_dim``, and the actor reads the first ``obs_dim`` = ``actor_dim``
+        entries; ``act`` then takes ``obs_dim`` features.
 
         The whole file is validated first (`read_checkpoint`); every failure is a ValueError
         naming the file and the entry.
@@ -389,13 +401,24 @@ class TorchActor:
         obs = _space_info(data.get("observation_space"), "observation_space", path)
         act = _space_info(data.get("action_space"), "action_space", path)
         shape = obs.get("_shape")
-        if not isinstance(shape, list) or shape != [obs_dim]:
+        pk = data.get("policy_kwargs")
+        if actor_prefix:
+            declared = pk.get("actor_dim") if isinstance(pk, dict) else None
+            if declared != obs_dim:
+                raise _fail(
+                    path,
+                    f"policy_kwargs actor_dim {str(declared)[:40]}, expected {obs_dim} "
+                    "(not a centralised-critic checkpoint for these features)",
+                )
+            ok = isinstance(shape, list) and len(shape) == 1 and isinstance(shape[0], int)
+            if not ok or shape[0] < obs_dim:
+                raise _fail(path, f"observation shape {str(shape)[:80]}, expected [>= {obs_dim}]")
+        elif not isinstance(shape, list) or shape != [obs_dim]:
             raise _fail(path, f"observation shape {str(shape)[:80]}, expected [{obs_dim}]")
         t = act[":type:"]
         kind = "box" if "Box" in t else "discrete" if "Discrete" in t else t[:80]
         if kind != act_kind:
             raise _fail(path, f"action space {t[:80]}, expected {act_kind}")
-        pk = data.get("policy_kwargs")
         if isinstance(pk, dict) and "activation_fn" in pk and "Tanh" not in str(pk)[:10000]:
             raise _fail(
                 path, "policy_kwargs sets an activation_fn; only SB3's default tanh is supported"

@@ -33,6 +33,7 @@ POLICIES["gmp_learned_controller"] = _lazy(
     "swarmzoo.baselines.learned", "make_gmp_learned_controller"
 )
 POLICIES["learned_reassign"] = _lazy("swarmzoo.baselines.learned", "make_learned_reassign")
+POLICIES["mappo_e2e"] = _lazy("swarmzoo.baselines.mappo_e2e", "make_mappo_e2e")
 # The scripted teacher of learned_reassign's warm start, on the leaderboard beside it (the
 # teacher of gmp_learned_controller is the scripted path follower: that is gmp_paper).
 POLICIES["learned_reassign_teacher"] = _lazy(

@@ -50,6 +50,7 @@ class BatchedVecEnv(VecEnv):
         self._starts = np.zeros(rows)
         self._seed: int | None = None
         self._actions: np.ndarray | None = None
+        self.last_info: dict[str, Any] = {}  # the vector env's infos of the last step
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
         self._seed = None if seed is None else int(seed)
@@ -82,6 +83,7 @@ class BatchedVecEnv(VecEnv):
         obs, rew, term, trunc, info = self.venv.step(
             actions.reshape(self.B, self.n, -1).astype(np.float64)
         )
+        self.last_info = info
         obs = obs.reshape(self.num_envs, -1)
         rew = rew.reshape(-1)
         term, trunc = term.reshape(-1), trunc.reshape(-1)

@@ -35,7 +35,7 @@ import numpy as np
 from gymnasium import spaces
 from swarmzoo.baselines.learned_actor import CheckpointContents, read_checkpoint
 
-ALGOS = ("ppo", "masked_ppo", "maskable_ppo")
+ALGOS = ("ppo", "masked_ppo", "maskable_ppo", "mappo")
 
 #: Serialized ``data`` entries that are training-loop state; SB3 rebuilds them (set to None).
 _REBUILT = (
@@ -58,7 +58,7 @@ def algo_class(algo: str) -> type:
         from stable_baselines3 import PPO
 
         return PPO
-    if algo == "masked_ppo":
+    if algo in ("masked_ppo", "mappo"):
         from swarmzoo.training.masked_ppo import MaskedPPO
 
         return MaskedPPO
@@ -70,6 +70,10 @@ def algo_class(algo: str) -> type:
 
 
 def _policy_class(algo: str) -> type:
+    if algo == "mappo":
+        from swarmzoo.training.mappo import CentralCriticPolicy
+
+        return CentralCriticPolicy
     if algo in ("ppo", "masked_ppo"):
         from stable_baselines3.common.policies import ActorCriticPolicy
 
@@ -157,6 +161,7 @@ _POLICY_KWARGS = (
     "use_expln",
     "share_features_extractor",
     "normalize_images",
+    "actor_dim",
 )
 
 

@@ -86,3 +86,56 @@ reassign:
     epsilon: 0.2
     lr: 0.001
     batch_size: 256
+
+# The end-to-end MAPPO policy (swarmzoo.training.mappo): one section per mission, both loaded by
+# `mappo_e2e`. n_envs = worlds of the batched core (rows = worlds x drones); total_timesteps and
+# checkpoint_every count agent steps (rows); env: scenario, scenario overrides (a shorter step
+# limit than evaluation's, so more episodes start per minute of training) and the env's reward
+# weights (swarmzoo.envs.config.RewardWeights).
+mappo_explore:
+  algo: mappo
+  total_timesteps: 11993088  # 244 rollouts of 64 x 6 x 128
+  checkpoint_every: 2000000
+  n_envs: 64
+  env:
+    scenario: explore_20x30
+    overrides: {max_steps: 3000}
+    rewards: {coverage: 10.0, success: 10.0, landed_home: 1.0, collision: -1.0, crash: -5.0, time: -0.01}
+  ppo:
+    n_steps: 128
+    batch_size: 4096
+    n_epochs: 5
+    learning_rate: 0.0003
+    gamma: 0.995
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: {pi: [128, 128], vf: [256, 256]}
+    log_std_init: -0.5
+
+mappo_find_target:
+  algo: mappo
+  total_timesteps: 9994240  # 305 rollouts of 64 x 4 x 128
+  checkpoint_every: 2000000
+  n_envs: 64
+  env:
+    scenario: find_target_20x20_random_target
+    overrides: {max_steps: 1500}
+    rewards: {coverage: 10.0, detection: 10.0, success: 10.0, landed_home: 1.0, collision: -1.0, crash: -5.0, time: -0.01}
+  ppo:
+    n_steps: 128
+    batch_size: 4096
+    n_epochs: 5
+    learning_rate: 0.0003
+    gamma: 0.995
+    gae_lambda: 0.95
+    clip_range: 0.2
+    ent_coef: 0.0
+    vf_coef: 0.5
+    max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: {pi: [128, 128], vf: [256, 256]}
+    log_std_init: -0.5

@@ -258,7 +258,7 @@ def pretrain(
     return stats
 
 
-def make_callbacks() -> list:
+def make_callbacks(run_dir: Any = None) -> list:
     """A callback logging, per scenario, the mean time to find / mission time of the last 50
     finished episodes (``reassign/<scenario>/...`` in TensorBoard and ``progress.csv``)."""
     from collections import defaultdict, deque

@@ -12,7 +12,9 @@ A run directory (default ``runs/<policy>-<YYYYmmdd-HHMMSS>-s<seed>/``) holds
 ``--resume PATH`` loads a checkpoint (validated, see `swarmzoo.training.checkpoints`), attaches
 a fresh env and continues counting steps (``reset_num_timesteps=False``). ``--out PATH`` copies
 the final checkpoint there and writes ``PATH`` with ``.json`` suffix: the exact command,
-timesteps, wall time, seed and hyperparameters (the provenance of a shipped checkpoint).
+timesteps, wall time, seed and hyperparameters (the provenance of a shipped checkpoint); a
+trainer with ``SHIP_PROGRESS`` (MAPPO) also copies ``progress.csv`` there as
+``<stem>_progress.csv``, its learning curve.
 
 Seeding: the algorithm's ``seed`` is SB3's, which seeds Python's, NumPy's and torch's global
 generators (SB3 has no other way to seed network initialisation and action sampling); the envs
@@ -39,6 +41,8 @@ HYPERPARAMS_PATH = Path(__file__).resolve().parent / "hyperparams.yaml"
 TRAINERS = {
     "controller": "swarmzoo.training.controller_env",
     "reassign": "swarmzoo.training.reassign_env",
+    "mappo_explore": "swarmzoo.training.mappo",
+    "mappo_find_target": "swarmzoo.training.mappo",
 }
 _SECTIONS = ("algo", "total_timesteps", "checkpoint_every", "n_envs", "env", "ppo", "policy_kwargs")
 _OPTIONAL = ("bc",)
@@ -185,13 +189,16 @@ def train(
         )
     else:
         cls = algo_class(hp["algo"])
+        policy_cls, policy_kwargs = "MlpPolicy", hp["policy_kwargs"]
+        if hasattr(trainer, "policy_spec"):  # a trainer with its own policy class (mappo)
+            policy_cls, policy_kwargs = trainer.policy_spec(venv, policy_kwargs)
         model = cls(
-            "MlpPolicy",
+            policy_cls,
             venv,
             seed=seed,
             device="cpu",
             verbose=0,
-            policy_kwargs=hp["policy_kwargs"],
+            policy_kwargs=policy_kwargs,
             **hp["ppo"],
         )
     bc_stats = None
@@ -213,7 +220,8 @@ def train(
     from stable_baselines3.common.callbacks import CallbackList
 
     callbacks = [_callback(rdir, int(hp["checkpoint_every"]), steps, progress)]
-    callbacks += getattr(trainer, "make_callbacks", list)()
+    if hasattr(trainer, "make_callbacks"):
+        callbacks += trainer.make_callbacks(rdir)
     start = 0 if resume is None else int(model.num_timesteps)
     model.learn(steps, callback=CallbackList(callbacks), reset_num_timesteps=resume is None)
     wall = time.perf_counter() - t0
@@ -237,8 +245,17 @@ def train(
             "machine": f"{platform.machine()}, {_cpu_count()} cores",
         }
         out.with_suffix(".json").write_text(json.dumps(meta, indent=2))
+        if getattr(trainer, "SHIP_PROGRESS", False) and (rdir / "progress.csv").exists():
+            # the learning curve travels with the checkpoint (swarmzoo.eval.learning_curve)
+            shutil.copyfile(rdir / "progress.csv", progress_path(out))
     venv.close()
     return TrainResult(model, rdir, final, wall, trained, steps)
+
+
+def progress_path(checkpoint: str | Path) -> Path:
+    """Where a shipped checkpoint's learning curve (its run's ``progress.csv``) is copied."""
+    checkpoint = Path(checkpoint)
+    return checkpoint.with_name(checkpoint.stem + "_progress.csv")
 
 
 def _cpu_count() -> int:
