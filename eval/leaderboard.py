@@ -61,6 +61,8 @@ LEARNED_TEACHERS: dict[str, str] = {
     "learned_reassign": "learned_reassign_teacher",
     "gmp_learned_controller": "gmp_paper",
 }
+#: Learned policies without a scripted teacher (end to end): compared with `BASELINE` only.
+LEARNED_END_TO_END: tuple[str, ...] = ("mappo_e2e",)
 TEACHER_NOTES = {"gmp_paper": " (the same GMP, with the scripted controller)"}
 #: The per-episode fields a row stores (``row["episodes"]``, one list per field, seed order):
 #: everything in an `EpisodeRecord` but the row's policy/scenario and the timings.
@@ -340,6 +342,8 @@ def scenario_comparisons(
     for learned, teacher in LEARNED_TEACHERS.items():
         wanted.append((learned, teacher, "learned_vs_teacher"))
         wanted.append((learned, baseline, "learned_vs_baseline"))
+    for learned in LEARNED_END_TO_END:
+        wanted.append((learned, baseline, "learned_vs_baseline"))
     pairs: dict[tuple[str, str], list[str]] = {}
     for pol, base, role in wanted:
         if pol != base and pol in ok and base in ok:
@@ -466,7 +470,13 @@ def render_markdown(
             f"not significant. Per scenario: the fastest policy and the best min-max planner vs "
             f"`{BASELINE}`, and each learned policy vs its scripted teacher and vs `{BASELINE}`."
         ),
-        f"Each learned policy's scripted teacher has its own row: {teachers}.",
+        f"Each learned policy's scripted teacher has its own row: {teachers}."
+        + "".join(
+            f" `{p}` is learned end to end and has no scripted teacher: it is compared with "
+            f"`{BASELINE}` only."
+            for p in LEARNED_END_TO_END
+            if p in policies
+        ),
         "",
         f"Policies: {', '.join(policies)}.",
     ]
@@ -609,9 +619,59 @@ def build_parser() -> argparse.ArgumentParser:
         help="re-render the files from leaderboard.json and leaderboard_timings.json "
         "already in --out (runs no episode)",
     )
+    p.add_argument(
+        "--update",
+        action="store_true",
+        help="run only --policies/--scenarios and replace those rows of the leaderboard "
+        "already in --out (same --seeds); every other row is kept as it is",
+    )
     p.add_argument("--no-chart", action="store_true", help="skip leaderboard.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
+
+
+def _committed(out: Path, n_seeds: int) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The leaderboard already in ``out`` (for ``--update``); ValueError names the problem."""
+    try:
+        doc = json.loads((out / "leaderboard.json").read_text(encoding="utf-8"))
+        timings = json.loads((out / "leaderboard_timings.json").read_text())["rows"]
+        rows, per_row = doc["rows"], doc["seeds_per_row"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ValueError(f"--update: cannot read the leaderboard in {out}: {exc!r}") from None
+    if per_row != n_seeds:
+        raise ValueError(
+            f"--update: the leaderboard in {out} has {per_row} seeds per row; pass --seeds "
+            f"{per_row} (or regenerate it whole)"
+        )
+    if not isinstance(rows, list) or len(rows) != len(timings):
+        raise ValueError(f"--update: {out}: rows and timings do not match")
+    return doc, timings
+
+
+def merge_rows(
+    base: tuple[dict[str, Any], list[dict[str, Any]]],
+    rows: list[dict[str, Any]],
+    timings: list[dict[str, Any]],
+    registered: list[str],
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], tuple[SuiteEntry, ...], list[str]]:
+    """``base``'s rows with the (policy, scenario) rows of ``rows`` replaced or added; rows in
+    suite x policy order (the policies sorted as in ``registered``)."""
+    doc, old_timings = base
+    table = {(r["policy"], r["scenario"]): (r, t) for r, t in zip(doc["rows"], old_timings)}
+    table.update({(r["policy"], r["scenario"]): (r, t) for r, t in zip(rows, timings)})
+    order = {p: i for i, p in enumerate(registered)}
+    policies = sorted({p for p, _ in table}, key=lambda p: (order.get(p, len(order)), p))
+    by_name = {e.scenario: e for e in SUITE}
+    names = [s["scenario"] for s in doc["suite"]]
+    names += [r["scenario"] for r in rows if r["scenario"] not in names]
+    suite = tuple(by_name.get(n) or SuiteEntry(n, "", None) for n in names)
+    keys = [(p, e.scenario) for e in suite for p in policies if (p, e.scenario) in table]
+    return (
+        [table[k][0] for k in keys],
+        [table[k][1] for k in keys],
+        tuple(sorted(suite, key=lambda e: names.index(e.scenario))),
+        policies,
+    )
 
 
 def _render_only(out: Path, no_chart: bool) -> int:
@@ -666,6 +726,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"scenarios {missing} are not registered in swarmzoo.envs")
     if args.render_only:
         return _render_only(args.out, args.no_chart)
+    base = None
+    if args.update:
+        try:
+            base = _committed(args.out, args.seeds)
+        except ValueError as exc:
+            parser.error(str(exc))
     t0 = time.perf_counter()
     try:
         rows, timings = run_leaderboard(
@@ -680,12 +746,15 @@ def main(argv: list[str] | None = None) -> int:
     except (RuntimeError, ImportError) as exc:  # e.g. no Ray cluster, a missing extra
         print(f"swarmzoo-leaderboard: error: {exc}", file=sys.stderr)
         return 1
+    n_run = len(rows)
+    if base is not None:
+        rows, timings, suite, policies = merge_rows(base, rows, timings, registered)
     paths = write_leaderboard(
         args.out, rows, timings, suite, args.seeds, policies, chart=not args.no_chart
     )
     for p in paths.values():
         print(f"wrote {p}")
-    print(f"{len(rows)} rows in {time.perf_counter() - t0:.0f} s")
+    print(f"{n_run} rows in {time.perf_counter() - t0:.0f} s")
     return 0
 
 

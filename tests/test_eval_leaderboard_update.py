@@ -1,0 +1,68 @@
+"""``swarmzoo-leaderboard --update``: rerun some rows, keep the rest, same files as a full run."""
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from swarmzoo.eval import leaderboard as lbm
+
+RESULTS = Path(__file__).resolve().parents[1] / "eval" / "results"
+
+
+@pytest.fixture
+def copy_of_results(tmp_path):
+    for name in ("leaderboard.json", "leaderboard_timings.json", "leaderboard.md"):
+        shutil.copy(RESULTS / name, tmp_path / name)
+    return tmp_path
+
+
+def test_update_reruns_one_row_and_reproduces_the_committed_files(copy_of_results):
+    out = copy_of_results
+    before = json.loads((out / "leaderboard.json").read_text())
+    argv = ["--update", "--policies", "random", "--scenarios", "find_target_9x10"]
+    argv += ["--seeds", str(before["seeds_per_row"]), "--out", str(out)]
+    assert lbm.main([*argv, "--workers", "1", "--no-chart", "--no-progress"]) == 0
+    after = json.loads((out / "leaderboard.json").read_text())
+    # the same code gives the same row, so every file is what was committed
+    assert after == before
+    assert (out / "leaderboard.md").read_text() == (RESULTS / "leaderboard.md").read_text()
+
+
+def test_merge_replaces_and_adds_rows_in_suite_and_registry_order():
+    suite = lbm.SUITE[:2]
+    a, b = suite[0].scenario, suite[1].scenario
+
+    def row(p, s, tag):
+        return {"policy": p, "scenario": s, "tag": tag}
+
+    doc = {
+        "suite": [{"scenario": e.scenario} for e in suite],
+        "rows": [row("gmp_paper", a, 0), row("random", a, 0), row("gmp_paper", b, 0)],
+    }
+    timings = [{"t": 0}] * 3
+    new = [row("random", a, 1), row("mappo_e2e", b, 1)]
+    rows, tim, merged_suite, policies = lbm.merge_rows(
+        (doc, timings), new, [{"t": 1}] * 2, ["gmp_paper", "mappo_e2e", "random"]
+    )
+    assert policies == ["gmp_paper", "mappo_e2e", "random"]
+    assert [(r["policy"], r["scenario"], r["tag"]) for r in rows] == [
+        ("gmp_paper", a, 0),
+        ("random", a, 1),
+        ("gmp_paper", b, 0),
+        ("mappo_e2e", b, 1),
+    ]
+    assert [t["t"] for t in tim] == [0, 1, 0, 1]
+    assert [e.scenario for e in merged_suite] == [a, b]
+
+
+def test_update_refuses_another_seed_count(copy_of_results, capsys):
+    with pytest.raises(SystemExit):
+        lbm.main(["--update", "--policies", "random", "--seeds", "3", "--out", str(copy_of_results)])
+    assert "seeds per row" in capsys.readouterr().err
+
+
+def test_update_needs_a_leaderboard(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        lbm.main(["--update", "--policies", "random", "--out", str(tmp_path)])
+    assert "cannot read the leaderboard" in capsys.readouterr().err
