@@ -1,13 +1,25 @@
 """Goal-conditioned low-level controller task on the real env (``swarmzoo-train controller``).
 
-`ControllerEnv` is a PettingZoo ``ParallelEnv`` over ``uav_swarm_v1``: a few drones take off
-(scripted, to the cruise altitude, as the AMP's Takeoff task does), then each one is given a goal
-and the path planner's waypoints to it (`swarmzoo.planners.paths.PathPlanner`, the AMP's own
-trajectory planner with the same clearance), and must fly them; on arrival it gets a new goal.
+`ControllerEnv` is a PettingZoo ``ParallelEnv`` over ``uav_swarm_v1``: a swarm takes off
+(scripted, to the cruise altitude, as the AMP's Takeoff task does), then each drone is given a
+goal and the path planner's waypoints to it (`swarmzoo.planners.paths.PathPlanner`, the AMP's own
+trajectory planner with the same clearance), and must fly them; on arrival it gets a new goal
+(or, with ``hold_prob``, first holds its spot for 2-6 s as the AMP's scan does).
 Goals are drawn from the reset seed: its own takeoff point (the AMP's ReturnHome), a point a few
-metres away (consecutive mission points) or anywhere free in the zone. Obstacle layouts are drawn
-from the reset seed too (the scenarios' ``layout_seed`` is unset), so the controller is trained
-on many layouts and evaluated on unseen ones.
+metres away (consecutive mission points), a point beyond a teammate (crossing traffic) or
+anywhere free in the zone; a goal within ``min_goal_dist_m`` of the drone is re-drawn, so the
+arrival bonus is never paid twice without a move. Obstacle layouts are drawn from the reset seed
+too (the scenarios' ``layout_seed`` is unset), so the controller is trained on many layouts and
+evaluated on unseen ones.
+
+**Swarm size and take-off layout** are drawn per episode from the reset seed too: ``n_agents``
+is one size or a range ``[lo, hi]``, ``takeoff_layouts`` a list of the env's layouts (``edge``:
+a row along the bottom side, 1.25 m apart with 16 drones in 20 m as in ``explore_swarm_64``;
+``clustered``: a 1.2 m grid in a corner). Sizes a scenario cannot hold are left out of its draw
+(``n_agents_range`` says what remains; the ``random`` scenario's smallest zone side grows until
+the drones fit). ``possible_agents`` are those of the largest size, so in a `ParallelVecEnv` an
+episode with fewer drones leaves the rest of its copy's rows inactive (and out of `MaskedPPO`'s
+loss).
 
 * **Observation**: `swarmzoo.baselines.learned_features.controller_features` — the env's own
   observation fields a flight controller needs (velocity, altitude, yaw rate, flight state,
@@ -50,6 +62,7 @@ from swarmzoo.baselines.learned_features import (
     n_features,
 )
 from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs.config import TAKEOFF_LAYOUTS
 from swarmzoo.envs.events import events_of
 from swarmzoo.envs.seeding import draw_train_seed
 from swarmzoo.planners.paths import PathPlanner
@@ -63,7 +76,8 @@ class ControllerRewards:
 
     ``mate_proximity`` (per teammate at overlapping altitude, ramping from a 0.6 m gap to
     contact) is off by default: with it (and ``hold_prob``/``mate_goal_prob`` traffic) the
-    controller collided no less often on the Table I scenarios and flew ReturnHome slower.
+    4-drone controller collided no less often on the Table I scenarios and flew ReturnHome
+    slower. The shipped 2-16-drone configuration uses a small one (-0.1, with collision -10).
     """
 
     progress: float = 1.0
@@ -78,22 +92,41 @@ class ControllerRewards:
     crash: float = -5.0
 
 
+def _size_range(n_agents: Any) -> tuple[int, int]:
+    """``n_agents`` as ``(lo, hi)``: an int is one size, a pair ``[lo, hi]`` a range."""
+    if isinstance(n_agents, (list, tuple)):
+        if len(n_agents) != 2:
+            raise ValueError(f"ControllerEnv.n_agents: an int or [lo, hi], got {n_agents!r}")
+        lo, hi = int(n_agents[0]), int(n_agents[1])
+    else:
+        lo = hi = int(n_agents)
+    if not 1 <= lo <= hi:
+        raise ValueError(f"ControllerEnv.n_agents: need 1 <= lo <= hi, got {n_agents!r}")
+    return lo, hi
+
+
 class ControllerEnv(ParallelEnv):
     """Waypoint flight on ``uav_swarm_v1`` for training the learned controller.
 
     Args:
         scenario: env scenario id (layouts are drawn from the reset seed).
-        n_agents: drones per episode.
+        n_agents: drones per episode, or ``[lo, hi]`` to draw the size per episode.
         episode_steps: control steps per episode (after the scripted take-off).
         collision_mode: the env's ``"crash"`` or ``"penalty"``.
         end_on_crash: a crash ends the episode of every drone of this copy.
         random_obstacle_density: ``(lo, hi)`` obstacles per 100 m^2 for the ``random`` scenario.
         rewards: reward weights.
         home_goal_prob, near_goal_prob, mate_goal_prob: goal mix: own takeoff point, a point
-            0.5-5 m away, a point within 1.5 m of another drone (crossing traffic); the rest
-            anywhere free.
+            0.5-5 m away, a point ``mate_goal_m`` beyond another drone as seen from this one
+            (its path runs past that drone: crossing traffic); ``lane_goal_prob``: a point 3-10 m
+            straight ahead along y, toward the far side (with the ``edge`` take-off, neighbours
+            fly parallel lanes 1.25 m apart whose paths merge around obstacles, as in
+            ``explore_swarm_64``); the rest anywhere free.
         hold_prob: after an arrival, probability of holding position for 2-6 s (as the AMP's
             scan at a mission point does), so teammates meet hovering drones too.
+        takeoff_layouts: take-off layouts drawn per episode (None: the scenario's own).
+        min_goal_dist_m: a goal closer than this to the drone when drawn is re-drawn (above the
+            AMP's 0.2 m arrival tolerance, so every arrival bonus needs a move).
         clearance_margin_m: path clearance beyond the drone radius (the GMP's default 0.2 m).
         advance_radius_m: intermediate waypoints count as passed within this distance.
         proximity_m: lidar range below which the proximity penalty ramps up (contact at the
@@ -105,7 +138,7 @@ class ControllerEnv(ParallelEnv):
     def __init__(
         self,
         scenario: str = "random",
-        n_agents: int = 4,
+        n_agents: int | tuple[int, int] | list[int] = 4,
         episode_steps: int = 500,
         collision_mode: str = "crash",
         end_on_crash: bool = True,
@@ -114,33 +147,57 @@ class ControllerEnv(ParallelEnv):
         home_goal_prob: float = 0.25,
         near_goal_prob: float = 0.25,
         mate_goal_prob: float = 0.0,
+        lane_goal_prob: float = 0.0,
         hold_prob: float = 0.0,
         clearance_margin_m: float = 0.2,
         advance_radius_m: float = 0.25,
         proximity_m: float = 0.55,
+        takeoff_layouts: tuple[str, ...] | list[str] | None = None,
+        min_goal_dist_m: float = 0.5,
+        mate_goal_m: tuple[float, float] | list[float] = (1.0, 3.0),
         render_mode: str | None = None,
     ) -> None:
         if episode_steps < 1:
             raise ValueError(f"ControllerEnv.episode_steps: must be >= 1, got {episode_steps}")
-        probs = (home_goal_prob, near_goal_prob, mate_goal_prob)
+        probs = (home_goal_prob, near_goal_prob, mate_goal_prob, lane_goal_prob)
         if min(probs) < 0 or sum(probs) > 1 or not 0 <= hold_prob <= 1:
             raise ValueError(
                 "ControllerEnv: goal probabilities must be >= 0 with sum <= 1 and "
                 "hold_prob in [0, 1]"
             )
-        overrides: dict[str, Any] = {"n_agents": int(n_agents), "collision_mode": collision_mode}
-        if random_obstacle_density is not None:
-            if scenario != "random":
+        self.scenario = scenario
+        lo, hi = _size_range(n_agents)
+        layouts = tuple(takeoff_layouts) if takeoff_layouts else (None,)
+        for lay in layouts:
+            if lay is not None and lay not in TAKEOFF_LAYOUTS:
                 raise ValueError(
-                    "ControllerEnv.random_obstacle_density: only for scenario 'random'"
+                    f"ControllerEnv.takeoff_layouts: {lay!r} is not one of {list(TAKEOFF_LAYOUTS)}"
                 )
-            overrides["random"] = {
-                "zone_m": [8.0, 30.0],
-                "obstacles_per_100m2": list(random_obstacle_density),
-            }
-        self.env = uav_swarm_v1.parallel_env(scenario, **overrides)
-        if self.env.config.physics.mode != "2.5d":
-            raise ValueError("ControllerEnv: only mode '2.5d' (4-d velocity commands)")
+        if min_goal_dist_m < 0:
+            raise ValueError(f"ControllerEnv.min_goal_dist_m: must be >= 0, got {min_goal_dist_m}")
+        if not 0 <= mate_goal_m[0] <= mate_goal_m[1]:
+            raise ValueError(f"ControllerEnv.mate_goal_m: need 0 <= lo <= hi, got {mate_goal_m}")
+        if random_obstacle_density is not None and scenario != "random":
+            raise ValueError("ControllerEnv.random_obstacle_density: only for scenario 'random'")
+        self._density = None if random_obstacle_density is None else list(random_obstacle_density)
+        self._collision_mode = collision_mode
+        self._envs: dict[tuple[int, str | None], Any] = {}
+        # Every (swarm size, takeoff layout) this scenario can hold: sizes that do not fit its
+        # zone (e.g. 30 drones in the edge rows of a 9 m side) are left out of the draw.
+        self._options = [
+            (n, lay)
+            for n in range(lo, hi + 1)
+            for lay in layouts
+            if self._world(n, lay) is not None
+        ]
+        if not self._options:
+            raise ValueError(
+                f"ControllerEnv: no swarm size in [{lo}, {hi}] fits scenario {scenario!r}"
+            )
+        n_max = max(n for n, _ in self._options)
+        self.n_agents_range = (min(n for n, _ in self._options), n_max)
+        self.takeoff_layouts = layouts
+        self.env = self._world(*next(o for o in self._options if o[0] == n_max))
         self.scenario = scenario
         self.render_mode = render_mode
         self.possible_agents = list(self.env.possible_agents)
@@ -153,12 +210,40 @@ class ControllerEnv(ParallelEnv):
         self.rewards = rewards or ControllerRewards()
         self.home_goal_prob, self.near_goal_prob = float(home_goal_prob), float(near_goal_prob)
         self.mate_goal_prob, self.hold_prob = float(mate_goal_prob), float(hold_prob)
+        self.lane_goal_prob = float(lane_goal_prob)
         self.clearance_margin_m = float(clearance_margin_m)
         self.advance_radius_m = float(advance_radius_m)
         self.proximity_m = float(proximity_m)
+        self.min_goal_dist_m = float(min_goal_dist_m)
+        self.mate_goal_m = (float(mate_goal_m[0]), float(mate_goal_m[1]))
         self._obs_space = spaces.Box(-1.0, 1.0, (n_features(self.layout),), np.float32)
         self._act_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
         self._rng: np.random.Generator | None = None
+
+    def _world(self, n: int, layout: str | None):
+        """The one-world env for ``n`` drones and ``layout`` (cached; None if it cannot hold
+        them). For the ``random`` scenario the smallest zone side grows until ``n`` fit."""
+        key = (n, layout)
+        if key not in self._envs:
+            self._envs[key] = None
+            over: dict[str, Any] = {"n_agents": int(n), "collision_mode": self._collision_mode}
+            if layout is not None:
+                over["takeoff_layout"] = layout
+            for zone_lo in (8.0, 12.0, 16.0, 20.0, 25.0) if self.scenario == "random" else (0,):
+                if self.scenario == "random":
+                    over["random"] = {
+                        "zone_m": [zone_lo, 30.0],
+                        "obstacles_per_100m2": self._density or [1.0, 3.0],
+                    }
+                try:
+                    env = uav_swarm_v1.parallel_env(self.scenario, **over)
+                except ValueError:
+                    continue
+                if env.config.physics.mode != "2.5d":
+                    raise ValueError("ControllerEnv: only mode '2.5d' (4-d velocity commands)")
+                self._envs[key] = env
+                break
+        return self._envs[key]
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self._obs_space
@@ -172,7 +257,10 @@ class ControllerEnv(ParallelEnv):
             self._rng = np.random.default_rng(seed)
         elif self._rng is None:
             self._rng = np.random.default_rng()
+        if len(self._options) > 1:
+            self.env = self._world(*self._options[int(self._rng.integers(len(self._options)))])
         raw, _ = self.env.reset(seed=draw_train_seed(self._rng))
+        self.layout = self.env.obs_layout
         b = self.brief = self.env.brief
         self._scale = (b.max_speed_mps, b.max_vz_mps, b.max_yaw_rate_rps, b.lidar_range_m)
         raw = self._take_off(raw)
@@ -206,11 +294,11 @@ class ControllerEnv(ParallelEnv):
             raw, *_ = self.env.step(act)
         return raw
 
-    def _new_goal(self, agent: str) -> None:
+    def _draw_goal(self, agent: str, pos: np.ndarray, kind: float) -> np.ndarray:
+        """One goal of the mix (``kind`` in [0, 1) picks home, near, teammate, lane or anywhere)."""
         b, rng = self.brief, self._rng
-        pos = self.layout.get(self._raw[agent], "pos")[:2].astype(np.float64)
         clearance = b.drone_radius_m + self.clearance_margin_m
-        u = rng.random()
+        u = kind
         if u < self.home_goal_prob:
             goal = np.asarray(b.takeoff_point(agent), dtype=np.float64)
         elif u < self.home_goal_prob + self.near_goal_prob:
@@ -221,18 +309,48 @@ class ControllerEnv(ParallelEnv):
             u < self.home_goal_prob + self.near_goal_prob + self.mate_goal_prob
             and len(self.agents) > 1
         ):
+            # A point 1-3 m beyond a teammate, seen from this drone (within +-45 deg): the
+            # path runs past the teammate (crossing traffic) but the goal is not on it.
             other = self.agents[int(rng.integers(len(self.agents)))]
             other = other if other != agent else self.agents[self.agents.index(agent) - 1]
-            ang, r = rng.uniform(0, 2 * math.pi), rng.uniform(0.0, 1.5)
-            goal = self.layout.get(self._raw[other], "pos")[:2].astype(np.float64) + r * np.array(
-                [math.cos(ang), math.sin(ang)]
-            )
+            mate = self.layout.get(self._raw[other], "pos")[:2].astype(np.float64)
+            off = mate - pos
+            base = math.atan2(off[1], off[0]) if np.hypot(*off) > 1e-6 else 0.0
+            ang = base + rng.uniform(-math.pi / 4, math.pi / 4)
+            r = rng.uniform(*self.mate_goal_m)
+            goal = mate + r * np.array([math.cos(ang), math.sin(ang)])
+            goal = np.clip(goal, 0.0, np.asarray(b.zone_size))
+        elif self.lane_goal_prob > 0 and u < (
+            self.home_goal_prob + self.near_goal_prob + self.mate_goal_prob + self.lane_goal_prob
+        ):
+            H = float(b.zone_size[1])
+            dy = rng.uniform(3.0, 10.0) * (1.0 if pos[1] < H / 2 else -1.0)
+            goal = pos + np.array([rng.uniform(-0.3, 0.3), dy])
             goal = np.clip(goal, 0.0, np.asarray(b.zone_size))
         else:
             goal = sample_zone(b.zone_size, 1, rng, b.obstacles, clearance)[0]
-        goal = project_to_free(
+        return project_to_free(
             goal[None, :], b.obstacles, clearance, b.zone_size, b.drone_radius_m
         )[0]
+
+    def _new_goal(self, agent: str) -> None:
+        """A new goal and its path. A goal that lands within ``min_goal_dist_m`` of the drone
+        (its own takeoff point right after ReturnHome, a near or teammate goal projected back
+        onto it) is re-drawn, so the arrival bonus is never paid again without a move; after
+        8 tries the farthest of a few goals anywhere free is taken."""
+        b, rng = self.brief, self._rng
+        pos = self.layout.get(self._raw[agent], "pos")[:2].astype(np.float64)
+        goal = None
+        for _ in range(8):
+            cand = self._draw_goal(agent, pos, rng.random())
+            if float(np.hypot(*(cand - pos))) >= self.min_goal_dist_m:
+                goal = cand
+                break
+        if goal is None:
+            clearance = b.drone_radius_m + self.clearance_margin_m
+            cands = sample_zone(b.zone_size, 8, rng, b.obstacles, clearance)
+            cands = project_to_free(cands, b.obstacles, clearance, b.zone_size, b.drone_radius_m)
+            goal = cands[int(np.argmax(np.hypot(*(cands - pos).T)))]
         path = self.planner.plan(pos, goal)
         self._trackers[agent] = tr = WaypointTracker(
             path, b.cruise_altitude_m, self.advance_radius_m
@@ -338,7 +456,9 @@ class ControllerEnv(ParallelEnv):
         return float(r), arrived
 
     def close(self) -> None:
-        self.env.close()
+        for env in self._envs.values():
+            if env is not None:
+                env.close()
 
 
 def make_env(env_cfg: dict[str, Any], scenario: str) -> ControllerEnv:

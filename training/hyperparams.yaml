@@ -12,21 +12,31 @@
 
 controller:
   algo: masked_ppo
-  total_timesteps: 1200000
-  checkpoint_every: 200000
+  total_timesteps: 1000000
+  checkpoint_every: 250000
   n_envs: 6
   env:
-    scenarios: [find_target_9x10, find_target_20x20, explore_20x30, random, random, random]
-    n_agents: 4
+    scenarios: [find_target_9x10, find_target_20x20, explore_20x30, explore_20x30, random, random]
+    # Swarm size drawn per episode (sizes a scenario cannot hold are left out of its draw;
+    # rows = copies x 16, an episode with fewer drones leaves the rest inactive) and the
+    # take-off layout (edge: one row, 1.25 m apart with 16 drones as in explore_swarm_64).
+    n_agents: [2, 16]
+    takeoff_layouts: [edge, clustered]
     episode_steps: 500
     collision_mode: crash
     end_on_crash: true
     random_obstacle_density: [1.0, 7.0]
     # Goal mix (the rest: anywhere free) and reward weights (ControllerEnv's docstring).
+    # Teammate traffic: goals 1-3 m beyond a teammate (crossing) and drones holding their spot
+    # after an arrival (as the AMP's scan does). Goals within min_goal_dist_m are re-drawn.
+    # (lane_goal_prob 0.2 with mate_proximity -0.3 collided more often in explore_swarm_64.)
     home_goal_prob: 0.25
     near_goal_prob: 0.25
-    mate_goal_prob: 0.0
-    hold_prob: 0.0
+    mate_goal_prob: 0.2
+    mate_goal_m: [1.0, 3.0]
+    lane_goal_prob: 0.0
+    hold_prob: 0.3
+    min_goal_dist_m: 0.5
     rewards:
       progress: 1.0
       arrival: 3.0
@@ -34,13 +44,13 @@ controller:
       altitude: -0.05
       heading: 0.005
       proximity: -0.1
-      mate_proximity: 0.0
+      mate_proximity: -0.1
       cross_track: -0.2
-      collision: -5.0
+      collision: -10.0
       crash: -5.0
   ppo:
     n_steps: 256
-    batch_size: 1536
+    batch_size: 4096
     n_epochs: 5
     learning_rate: 0.0001
     gamma: 0.99
@@ -58,6 +68,7 @@ controller:
     lr: 0.001
     batch_size: 1024
     log_std: -1.6
+    near_mate_weight: 3.0
 
 reassign:
   algo: maskable_ppo
