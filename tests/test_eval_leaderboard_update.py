@@ -58,7 +58,9 @@ def test_merge_replaces_and_adds_rows_in_suite_and_registry_order():
 
 def test_update_refuses_another_seed_count(copy_of_results, capsys):
     with pytest.raises(SystemExit):
-        lbm.main(["--update", "--policies", "random", "--seeds", "3", "--out", str(copy_of_results)])
+        lbm.main(
+            ["--update", "--policies", "random", "--seeds", "3", "--out", str(copy_of_results)]
+        )
     assert "seeds per row" in capsys.readouterr().err
 
 
