@@ -72,7 +72,7 @@ controller:
 
 reassign:
   algo: maskable_ppo
-  total_timesteps: 25000
+  total_timesteps: 50000
   checkpoint_every: 5000
   n_envs: 2
   env:
