@@ -11,6 +11,17 @@ from swarmzoo.training.controller_env import ControllerEnv, expert_action, make_
 from swarmzoo.training.runs import load_hyperparams
 
 
+def _expert_actions(env, fol, seen):
+    """The scripted follower's action for every live drone (restarted on a new path)."""
+    acts = {}
+    for a in env.agents:
+        if env._trackers[a] is not seen[a]:
+            fol[a].reset()
+            seen[a] = env._trackers[a]
+        acts[a] = expert_action(env, a, fol[a])
+    return acts
+
+
 def _fly_expert(env: ControllerEnv, seed: int) -> dict:
     """One episode flown by the scripted follower; every goal draw and arrival is recorded."""
     draws: list[float] = []  # distance from the drone to each goal when it is drawn
@@ -28,13 +39,7 @@ def _fly_expert(env: ControllerEnv, seed: int) -> dict:
     last: dict[str, int] = {}
     gaps: list[int] = []  # steps between consecutive arrivals of one drone
     while env.agents:
-        acts = {}
-        for a in env.agents:
-            if env._trackers[a] is not seen[a]:
-                fol[a].reset()
-                seen[a] = env._trackers[a]
-            acts[a] = expert_action(env, a, fol[a])
-        _, rew, _, _, infos = env.step(acts)
+        _, rew, _, _, infos = env.step(_expert_actions(env, fol, seen))
         for a, info in infos.items():
             if info["arrived"]:
                 assert rew[a] > 2.0  # the arrival bonus was paid
@@ -177,13 +182,7 @@ def test_teammate_goals_lie_beyond_the_teammate_not_on_it():
         fol = {a: PathFollower(env.brief) for a in env.agents}
         seen = {a: env._trackers[a] for a in env.agents}
         while env.agents:
-            acts = {}
-            for a in env.agents:
-                if env._trackers[a] is not seen[a]:
-                    fol[a].reset()
-                    seen[a] = env._trackers[a]
-                acts[a] = expert_action(env, a, fol[a])
-            env.step(acts)
+            env.step(_expert_actions(env, fol, seen))
     rec = np.array(records)
     assert len(rec) >= 6
     assert rec[:, 0].min() > 2 * env.brief.drone_radius_m  # never on the teammate
