@@ -3,18 +3,18 @@
 Each world's padded grid (`swarmzoo.envs.coverage.CoverageGrid`: border cells that never count
 stand in for the walls) is a block of one ``(B * S,)`` bool array, with the row stride of the
 largest zone the scenario can draw, so one set of sector-stencil offsets serves every world.
-Poses are snapped to stencil variants exactly as `CoverageGrid.snap` does, the cells in view that
-are not seen yet are gathered for all drones in one call, camera rays are cast only for drones
-that have such cells and an obstacle within camera reach (pairs, not every drone x every
-obstacle), and the newly seen cells are counted per world without sorting (a stamp array: of the
-duplicates of a cell, exactly one entry reads its own index back). The marked cells are those a
+`BatchCoverage.update` runs the compiled kernel of a one-world grid
+(`swarmzoo.envs.sensor_kernels.coverage_batch`: snap each pose to its stencil variant as
+`CoverageGrid.snap` does, cast the camera rays of a drone with unseen cells in view against its
+world's obstacles, mark what they reach) world after world, so the marked cells are those a
 `CoverageGrid` of the same world marks from the same poses.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from swarmzoo.envs.coverage import CoverageGrid, _flat_offsets, grid_shape, snap_poses
+from swarmzoo.envs.coverage import CoverageGrid, _flat_offsets, grid_shape
+from swarmzoo.envs.sensor_kernels import coverage_batch
 
 
 class BatchCoverage:
@@ -42,10 +42,8 @@ class BatchCoverage:
         self._offsets = _flat_offsets(key, self.stride)
         self._ray, self._dist = ref._ray, ref._dist
         self.ray_dx, self.ray_dy = ref.ray_dx, ref.ray_dy
-        self.yaw_bins, self.ray_start, self.ray_step = ref.yaw_bins, ref.ray_start, ref.ray_step
         self.seen = np.zeros(self.B * self.S, dtype=bool)
         self.done = np.ones(self.B * self.S, dtype=bool)
-        self._stamp = np.zeros(self.B * self.S, dtype=np.int32)
         self.n_seen = np.zeros(self.B, dtype=np.int64)
         self.n_free = np.zeros(self.B, dtype=np.int64)
         self.n_free_safe = np.ones(self.B, dtype=np.int64)  # n_free, 1 where there is none
@@ -53,9 +51,7 @@ class BatchCoverage:
         self.shapes: list[tuple[int, int]] = [ref.shape] * self.B
         self._free: list[np.ndarray | None] = [None] * self.B
         self.sub_max = np.zeros((self.B, 2), dtype=np.intp)
-        self._sub_weights = np.array([1, self.q], dtype=np.intp)
-        self._cell_weights = np.array([1, self.stride], dtype=np.intp)
-        self._origin = self.pad * (self.stride + 1)
+        self._snap = ref._snap_consts  # its stride and origin are this batch's
 
     def block(self, a: np.ndarray, b: int) -> np.ndarray:
         """World ``b``'s padded ``(rows, stride)`` block of flat array ``a`` (a view)."""
@@ -97,62 +93,29 @@ class BatchCoverage:
         out[ok] = self.n_seen[ok] / self.n_free[ok]
         return out
 
-    def update(self, world: np.ndarray, pos: np.ndarray, yaw: np.ndarray, occlusion) -> np.ndarray:
-        """Mark the cells seen by drones ``(A,)`` of worlds ``world`` at ``pos`` ``(A, 2)``,
-        ``yaw`` ``(A,)``; returns ``(B,)`` counts of newly seen free cells.
-
-        ``occlusion(rows, origins, yaw_bins)`` gives ``(rows', free_len)``: the drones among
-        ``rows`` with an obstacle in camera reach and the free length of their camera rays
-        ``(len(rows'), n_rays)``, or None when there are none.
-        """
-        new_per_world = np.zeros(self.B, dtype=np.int64)
-        if len(pos) == 0:
-            return new_per_world
-        q = self.q
-        sub, yb, variant, base = snap_poses(
-            pos,
-            yaw,
-            q,
-            self.cell_size,
-            self.n_yaw,
-            self.sub_max[world],
-            self._sub_weights,
-            self._cell_weights,
-            self._origin + world * self.S,
-        )
-        flat = self._offsets[variant]
-        flat += base[:, None]
-        fresh = ~self.done[flat]
-        rows = np.flatnonzero(np.logical_or.reduce(fresh, axis=1))
-        if rows.size == 0:
-            return new_per_world
-        origins = (sub[rows] + 0.5) * (self.cell_size / q)
-        occ = occlusion(rows, origins, yb[rows])
-        if occ is not None:
-            orows, free_len = occ
-            fresh[orows] &= self._visible(variant[orows], free_len)
-        new = flat[fresh]
-        if new.size == 0:
-            return new_per_world
-        self.done[new] = True
-        self.seen[new] = True
-        if self.B == 1 and self.S <= max(65536, 64 * new.size):  # one small grid: count it
-            n_new = int(np.count_nonzero(self.seen)) - int(self.n_seen[0])
-            self.n_seen[0] += n_new
-            new_per_world[0] = n_new
-            return new_per_world
-        k = np.arange(new.size, dtype=np.int32)
-        self._stamp[new] = k
-        first = new[self._stamp[new] == k]  # one entry per distinct cell
-        new_per_world = np.bincount(first // self.S, minlength=self.B)
-        self.n_seen += new_per_world
-        return new_per_world
-
-    def _visible(self, variant: np.ndarray, free_len: np.ndarray) -> np.ndarray:
-        """``(r, P)`` bool: stencil cell closer than the free length of its camera ray."""
-        ray = self._ray[variant]
-        ray += (np.arange(len(variant)) * self.n_rays)[:, None]
-        return self._dist[variant] <= free_len.reshape(-1)[ray]
+    def update(
+        self,
+        local: np.ndarray,
+        worlds: np.ndarray,
+        pos: np.ndarray,
+        yaw: np.ndarray,
+        active: np.ndarray,
+        obstacles: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> None:
+        """Mark the cells seen by the active drones of row ``local[t]`` of ``pos`` ``(b, n, 2)``
+        / ``yaw`` / ``active`` in world ``worlds[t]``'s grid, each camera ray occluded by that
+        world's row of ``obstacles`` = ``(x, y, r**2)`` ``(B, M)`` (padded with ``r**2 = -inf``);
+        adds the newly seen free cells to `n_seen`. One compiled loop
+        (`swarmzoo.envs.sensor_kernels.coverage_batch`), the kernel a one-world
+        `CoverageGrid` runs too."""
+        if len(worlds) == 0:
+            return
+        ox, oy, or2 = obstacles
+        coverage_batch(
+            local, worlds, pos, yaw, active, ox, oy, or2, self._snap, self.sub_max, self.S,
+            self._offsets, self._ray, self._dist, self.ray_dx, self.ray_dy,
+            self.done, self.seen, self.n_seen,
+        )  # fmt: skip
 
 
 def max_zone_of(cfg) -> tuple[float, float]:

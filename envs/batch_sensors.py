@@ -3,26 +3,24 @@
 Each world keeps a `swarmzoo.envs.sensors.SensorSuite` (its obstacle index, target camera and,
 for large worlds, its own coverage grid). Worlds in the *dense* regime of `SensorSuite` (at most
 `DRONE_TREE_MIN_N` drones and `BRUTE_FORCE_MAX_CIRCLES` obstacles: every Table I scenario) are
-computed together here:
+computed together here, by the compiled kernels the one-world suite runs
+(`swarmzoo.envs.sensor_kernels`), looping over the worlds inside one call:
 
-- **lidar**: every drone against its own world's obstacles and other flying drones. The
-  (drone, circle) candidates of all worlds are screened by the reach test of `SensorSuite`
-  (``D**2 - r**2 <= R**2 + 2 R r_max``), and only the pairs within reach are solved for every ray
-  (the ray-circle formula of `swarmzoo.envs.lidar.dense_ray_hits`, term for term), then reduced
-  per drone with ``fmin.reduceat``; walls by `swarmzoo.envs.lidar.wall_distances`' formula with
-  each world's zone.
-- **teammates**: the nearest flying teammates of each drone within its own world (the dense
-  path of `SensorSuite.nearest_teammates`, over a ``(B, n, n)`` distance array).
-- **coverage**: `swarmzoo.envs.batch_coverage.BatchCoverage`, whose camera rays are cast here.
+- **lidar**: every ray of every drone against its own world's obstacles (a row of a ``(B, M)``
+  array, padded with circles of ``r**2 = -inf`` that are never hit) and other flying drones,
+  then its zone's walls (`sensor_kernels.lidar_batch`).
+- **teammates**: the nearest flying teammates of each drone within its own world
+  (`sensor_kernels.nearest_teammates_batch`).
+- **coverage**: `swarmzoo.envs.batch_coverage.BatchCoverage` (`sensor_kernels.coverage_batch`).
 - **target camera**: the range test for every drone at once; the worlds with a drone within
   range (few) run `SensorSuite.target_visible` on their own.
 
-Every value is computed with the same floating-point operations, in the same order, as the
-one-world `SensorSuite` computes it (min-reductions are exact whatever their order), so a world
-reads the same sensors whatever the batch around it. Worlds outside the dense regime (large
-swarms) call their `SensorSuite` one world at a time: their drones are already vectorised. So does
-a batch of one world (the PettingZoo env): the suite's kernels compute the same numbers in fewer
-numpy calls. `tests/test_env_vector.py` checks the two paths against each other bit for bit.
+The ray directions (``cos`` / ``sin``) are computed by numpy for all worlds at once, as the suite
+computes them for one, so a world reads the same sensors whatever the batch around it. Worlds
+outside the dense regime (large swarms) call their `SensorSuite` one world at a time: their
+drones are already vectorised (KD-tree pairs). So does a batch of one world (the PettingZoo env).
+`tests/test_env_vector.py` checks the batch against one-world envs bit for bit, and
+`tests/test_env_sensor_kernels.py` the kernels against the numpy formulas.
 """
 
 from __future__ import annotations
@@ -30,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 from swarmzoo.envs.batch_coverage import BatchCoverage, max_zone_of
 from swarmzoo.envs.config import ScenarioConfig
-from swarmzoo.envs.lidar import cone_rays
+from swarmzoo.envs.sensor_kernels import lidar_batch, nearest_teammates_batch
 from swarmzoo.envs.sensors import DRONE_TREE_MIN_N, SensorSuite
 
 
@@ -158,39 +156,16 @@ class BatchSensors:
     def _lidar_dense(
         self, pos: np.ndarray, yaw: np.ndarray, flying: np.ndarray, idx: slice | np.ndarray
     ) -> np.ndarray:
-        m, n, R = self._m, self.n, self.n_rays
-        nb = len(pos)
+        """Worlds ``idx``' lidar (`swarmzoo.envs.sensor_kernels.lidar_batch`: a one-world
+        suite's kernel, world after world, against each world's padded obstacle row)."""
         d = np.cos(yaw[None, :, :, None] + self._ray_phase)  # (2, b, n, R): cos, sin
-        cx = np.concatenate((self._ox[idx], pos[..., 0]), axis=1)  # (b, K) circles per world
-        cy = np.concatenate((self._oy[idx], pos[..., 1]), axis=1)
-        rd2 = self.drone_radius * self.drone_radius
-        r2 = np.concatenate((self._or2[idx], np.where(flying, rd2, -np.inf)), axis=1)
-        wx = cx[:, None, :] - pos[:, :, 0:1]  # (b, n, K)
-        wy = cy[:, None, :] - pos[:, :, 1:2]
-        cc = wx * wx
-        cc += wy * wy
-        cc -= r2[:, None, :]
-        cc[:, self._diag, m + self._diag] = np.inf  # a drone is not its own obstacle
-        fan = (yaw.reshape(-1), 0.0, 2.0 * np.pi / R, True)
-        ranges = _ray_pairs(
-            wx, wy, cc, self._lidar_cc[idx], d[0].reshape(nb * n, R), d[1].reshape(nb * n, R), fan
-        ).reshape(nb, n, R)
-        np.minimum(ranges, self._walls(pos, d, self.half[idx]), out=ranges)
-        np.minimum(ranges, self.lidar_range, out=ranges)
-        return ranges
-
-    @staticmethod
-    def _walls(pos: np.ndarray, d: np.ndarray, half: np.ndarray) -> np.ndarray:
-        """`swarmzoo.envs.lidar.wall_distances` with one zone per world: ``(b, n, R)``."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / d
-            t = np.abs(inv)
-            t *= half.T[:, :, None, None]
-            inv *= (pos - half[:, None, :]).transpose(2, 0, 1)[..., None]
-            t -= inv
-        t = np.fmin(t[0], t[1])
-        np.maximum(t, 0.0, out=t)
-        return t
+        out = np.empty((len(pos), self.n, self.n_rays))
+        lidar_batch(
+            np.arange(len(pos)), pos, flying, self._ox[idx], self._oy[idx], self._or2[idx],
+            self.drone_radius * self.drone_radius, d[0], d[1], self.half[idx],
+            self.lidar_range, out,
+        )  # fmt: skip
+        return out
 
     # ---- teammates --------------------------------------------------------------------------
 
@@ -203,33 +178,12 @@ class BatchSensors:
         B, n, m = len(pos3), self.n, self.n_teammates
         if self.B == 1:
             return self.suites[0].nearest_teammates(pos3[0], alive[0])[None]
+        if n <= DRONE_TREE_MIN_N:
+            return nearest_teammates_batch(pos3, alive, m)
         out = np.zeros((B, n, m, 4))
-        if n <= 1 or m == 0:
-            return out
-        if n > DRONE_TREE_MIN_N:
-            worlds = range(self.B) if ix is None else np.asarray(ix).tolist()
-            for j, b in enumerate(worlds):
-                out[j] = self.suites[b].nearest_teammates(pos3[j], alive[j])
-            return out
-        diff = pos3[:, None, :, :] - pos3[:, :, None, :]  # (B, n, n, 3): j - i
-        d2 = np.add.reduce(diff * diff, axis=3)
-        all_alive = bool(np.logical_and.reduce(alive, axis=None))
-        if not all_alive:
-            np.copyto(d2, np.inf, where=~alive[:, None, :])
-        d2[:, self._diag, self._diag] = np.inf
-        k = min(m, n - 1)
-        order = np.argsort(d2, axis=2, kind="stable")[:, :, :k]
-        bi, ii = self._mate_ix.get(B) or self._mate_ix.setdefault(
-            B, (np.arange(B)[:, None, None], np.arange(n)[None, :, None])
-        )
-        if all_alive:  # every slot holds a teammate: skip the validity mask
-            out[:, :, :k, :3] = diff[bi, ii, order]
-            out[:, :, :k, 3] = 1.0
-            return out
-        valid = np.isfinite(d2[bi, ii, order])
-        rel = diff[bi, ii, order]
-        out[:, :, :k, :3] = rel * valid[..., None]
-        out[:, :, :k, 3] = valid
+        worlds = range(self.B) if ix is None else np.asarray(ix).tolist()
+        for j, b in enumerate(worlds):
+            out[j] = self.suites[b].nearest_teammates(pos3[j], alive[j])
         return out
 
     # ---- coverage ---------------------------------------------------------------------------
@@ -243,53 +197,17 @@ class BatchSensors:
             self.suites[0].update_coverage(pos[0], yaw[0], flying[0])
             self._frac[0] = self.suites[0].coverage_fraction
             return
-        worlds = None if ix is None else np.asarray(ix)
-        if self._all_dense:
-            local, drone = np.nonzero(flying)
-            world = local if worlds is None else worlds[local]
-        else:
-            worlds = np.arange(self.B) if worlds is None else worlds
-            dense = self.dense[worlds]
-            local, drone = np.nonzero(flying & dense[:, None])
-            world = worlds[local]
+        worlds = np.arange(self.B) if ix is None else np.asarray(ix)
+        dense = self.dense[worlds]
+        local = np.flatnonzero(dense & np.logical_or.reduce(flying, axis=1))
         self.coverage_grids.update(
-            world,
-            pos[local, drone],
-            yaw[local, drone],
-            lambda rows, org, yb: self._camera_rays(world[rows], org, yb, rows),
+            local, worlds[local], pos, yaw, flying, (self._ox, self._oy, self._or2)
         )
         if not self._all_dense:
             for j in np.flatnonzero(~dense).tolist():
                 if flying[j].any():
                     self.suites[worlds[j]].update_coverage(pos[j], yaw[j], flying[j])
         self._refresh_fraction(worlds)
-
-    def _camera_rays(
-        self, world: np.ndarray, origins: np.ndarray, yb: np.ndarray, rows: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray] | None:
-        """Free length of each camera ray of the drones at ``origins`` (snapped) of ``world``,
-        for those with an obstacle within camera reach: ``(rows among the given, free_len)``."""
-        if self._m == 0:
-            return None
-        wx = self._ox[world] - origins[:, 0:1]  # (r, M)
-        wy = self._oy[world] - origins[:, 1:2]
-        cc = wx * wx + wy * wy - self._or2[world]
-        near = cc <= self._cam_cc[world][:, None]
-        has = np.flatnonzero(np.logical_or.reduce(near, axis=1))
-        if has.size == 0:
-            return None
-        g = self.coverage_grids
-        fan = (g.yaw_bins[yb[has]], g.ray_start, g.ray_step, False)
-        free = _ray_pairs(
-            wx[has, None, :],
-            wy[has, None, :],
-            cc[has, None, :],
-            self._cam_cc[world[has]],
-            g.ray_dx[yb[has]],
-            g.ray_dy[yb[has]],
-            fan,
-        )
-        return rows[has], free
 
     # ---- target camera ----------------------------------------------------------------------
 
@@ -317,105 +235,3 @@ class BatchSensors:
         for j in np.flatnonzero(np.logical_or.reduce(near, axis=1)).tolist():
             out[j] = self.suites[worlds[j]].target_visible(pos3[j], yaw[j], targets[j], flying[j])
         return out
-
-
-#: Below this many (drone, circle, ray) triples `_ray_pairs` solves them all by broadcasting
-#: (fewer, larger numpy calls); the result is the same (see `_ray_dense`).
-DENSE_MAX_ELEMENTS = 4096
-#: Angular margin (rad) added to each circle's tangent cone: a ray farther than this outside the
-#: cone misses the circle by far more than rounding, so skipping it cannot change a minimum.
-CONE_MARGIN_RAD = 1e-7
-
-
-def _ray_pairs(
-    wx: np.ndarray,
-    wy: np.ndarray,
-    cc: np.ndarray,
-    reach_cc: np.ndarray,
-    dx: np.ndarray,
-    dy: np.ndarray,
-    fan: tuple[np.ndarray, float, float, bool],
-) -> np.ndarray:
-    """Nearest hit per ray, solving only the (drone, circle) pairs within reach and, of each
-    pair, only the rays inside the circle's tangent cone.
-
-    ``wx, wy, cc``: ``(b, n, K)`` candidate circles per drone (`dense_ray_hits`' quantities:
-    centre offset and ``D**2 - r**2``), ``reach_cc``: ``(b,)`` reach bound on ``cc``;
-    ``dx, dy``: ``(b * n, R)`` ray directions; ``fan = (heading (b * n,), start, step, wrap)``:
-    ray ``k`` of drone ``f`` points at ``heading[f] + start + step * k`` (``wrap``: a full
-    circle, indices modulo ``R``). Each solved ray uses `dense_ray_hits`' formula term for term;
-    the rays skipped miss the circle (outside its cone by more than `CONE_MARGIN_RAD`).
-    Returns ``(b * n, R)``: the distance to the nearest circle each ray hits in front (``inf``
-    for none; every ray of a drone that starts inside a circle reads 0).
-    """
-    nb, n, K = cc.shape
-    R = dx.shape[1]
-    if nb * n * K * R <= DENSE_MAX_ELEMENTS:
-        # Circles out of every drone's reach cannot change a clipped result: drop them first.
-        keep = np.logical_or.reduce(cc <= reach_cc[:, None, None], axis=(0, 1)).nonzero()[0]
-        if len(keep) == 0:
-            return np.full((nb * n, R), np.inf)
-        if len(keep) < K:
-            wx, wy, cc = wx[..., keep], wy[..., keep], cc[..., keep]
-        return _ray_dense(wx, wy, cc, dx, dy)
-    out = np.full(nb * n * R, np.inf)
-    sel = cc <= reach_cc[:, None, None]
-    drone = np.nonzero(sel.reshape(nb * n, -1))[0]
-    if drone.size == 0:
-        return out.reshape(nb * n, R)
-    pwx, pwy, pcc = wx[sel], wy[sel], cc[sel]
-    heading, start, step, wrap = fan
-    d2 = pwx * pwx + pwy * pwy
-    inside = pcc < 0.0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        half = np.arcsin(np.minimum(np.sqrt((d2 - pcc) / d2), 1.0)) + CONE_MARGIN_RAD
-    half[inside | ~np.isfinite(half)] = np.pi
-    rel = np.arctan2(pwy, pwx) - heading[drone] - start
-    if wrap:
-        rel = np.remainder(rel, 2.0 * np.pi)
-    else:
-        rel = np.remainder(rel + start + np.pi, 2.0 * np.pi) - np.pi - start
-    cone = cone_rays(rel / step, half / step, R, clip=not wrap)
-    if cone is not None:
-        rep, k = cone
-        if wrap:
-            k %= R
-        f = drone[rep]
-        flat = f * R + k
-        dxf, dyf = dx.reshape(-1)[flat], dy.reshape(-1)[flat]
-        b = pwx[rep] * dxf
-        b += pwy[rep] * dyf
-        disc = b * b
-        disc -= pcc[rep]
-        with np.errstate(invalid="ignore"):
-            np.sqrt(disc, out=disc)  # NaN where the ray misses; fmin below skips NaN
-        front = b >= 0.0
-        b -= disc
-        b[~front] = np.nan
-        np.fmin.at(out, flat, b)
-    out = out.reshape(nb * n, R)
-    if inside.any():  # some drone starts inside a circle (rare)
-        out[np.unique(drone[inside])] = 0.0
-    return out
-
-
-def _ray_dense(
-    wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, dx: np.ndarray, dy: np.ndarray
-) -> np.ndarray:
-    """`_ray_pairs` for small batches: every ray against every candidate circle (the formula of
-    `swarmzoo.envs.lidar.dense_ray_hits`). Circles out of reach or outside a ray's cone cannot
-    change a result that the caller clips to the sensor's range, so both paths agree."""
-    nb, n, _ = cc.shape
-    R = dx.shape[1]
-    b = wx[..., None] * dx.reshape(nb, n, 1, R)
-    b += wy[..., None] * dy.reshape(nb, n, 1, R)
-    disc = b * b
-    disc -= cc[..., None]
-    with np.errstate(invalid="ignore"):
-        np.sqrt(disc, out=disc)  # NaN where the ray misses; fmin below skips NaN
-    front = b >= 0.0
-    b -= disc
-    out = np.fmin.reduce(b, axis=2, where=front, initial=np.inf).reshape(nb * n, R)
-    if np.minimum.reduce(cc, axis=None) < 0.0:  # some drone starts inside a circle (rare)
-        out[np.logical_or.reduce(cc < 0.0, axis=2).reshape(-1)] = 0.0
-    return out

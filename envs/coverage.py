@@ -25,6 +25,7 @@ from collections.abc import Callable
 
 import numpy as np
 from swarmzoo.envs.geometry import wrap_angle
+from swarmzoo.envs.sensor_kernels import coverage_dense
 
 # A function (origins (n, 2), yaw_bins (n,)) -> None when no obstacle is near any of the drones,
 # else (rows, free_len): drones with an obstacle near (None = all) and their rays' free lengths.
@@ -183,6 +184,19 @@ class CoverageGrid:
         self._sub_max = np.array([nx * self.q - 1, ny * self.q - 1])
         self._sub_weights = np.array([1, self.q], dtype=np.intp)
         self._cell_weights = np.array([1, self._stride], dtype=np.intp)
+        self._snap_consts = np.array(
+            [
+                self.q / self.cell_size,
+                self.q,
+                nx * self.q - 1,
+                ny * self.q - 1,
+                self.n_yaw / (2.0 * np.pi),
+                self.n_yaw,
+                self._stride,
+                self._pad * (self._stride + 1),
+                self.cell_size / self.q,
+            ]
+        )
 
     @property
     def coverage(self) -> np.ndarray:
@@ -258,6 +272,31 @@ class CoverageGrid:
             n_new = int(np.count_nonzero(self._seen_flat)) - self.n_seen
         self.n_seen += n_new
         return int(n_new)
+
+    def update_dense(self, pos: np.ndarray, yaw: np.ndarray, active: np.ndarray, circles) -> int:
+        """`update` for every drone of ``pos`` ``(n, 2)`` with ``active`` set, every camera ray
+        occluded by every circle of ``circles`` (a `swarmzoo.envs.lidar.CircleIndex`): the same
+        cells as `update` with the dense occlusion of `swarmzoo.envs.sensors.SensorSuite`, in
+        one compiled loop (`swarmzoo.envs.sensor_kernels.coverage_dense`). Returns the number
+        of newly seen free cells."""
+        n_new = coverage_dense(
+            pos,
+            yaw,
+            active,
+            circles.x,
+            circles.y,
+            circles.r2,
+            self._snap_consts,
+            self._offsets,
+            self._ray,
+            self._dist,
+            self.ray_dx,
+            self.ray_dy,
+            self._done_flat,
+            self._seen_flat,
+        )
+        self.n_seen += n_new
+        return n_new
 
     def _visible(self, variant: np.ndarray, free_len: np.ndarray) -> np.ndarray:
         """``(r, P)`` bool: stencil cell closer than the free length of its camera ray."""

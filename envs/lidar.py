@@ -4,8 +4,10 @@ These kernels serve the lidar (a fan of rays all round each drone) and the camer
 its field of view, whose free length bounds what the coverage map marks as seen). Two kernels
 compute the same thing, for two regimes:
 
-- `dense_ray_hits`: every ray of every drone against every candidate circle, by broadcasting. Few
-  drones and few circles: numpy's per-call overhead dominates, so fewer, larger calls win.
+- `dense_ray_hits`: every ray of every drone against every candidate circle, by broadcasting.
+  This is the reference formula of the dense regime (few drones, few circles); the env runs it
+  compiled, term for term (`swarmzoo.envs.sensor_kernels`, tested against this function bit for
+  bit), because numpy's per-call overhead dominates arrays this small.
 - `fan_pair_hits`: from a sparse list of (drone, circle) pairs (from KD-tree queries), only the
   rays that actually hit each circle (those inside its tangent cone) are expanded and solved, then
   scattered into the ranges with ``np.minimum.at``. Cost grows with the number of nearby pairs,

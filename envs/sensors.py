@@ -17,7 +17,8 @@ from scipy.spatial import cKDTree
 from swarmzoo.envs.brief import CameraModel
 from swarmzoo.envs.camera import TargetCamera, detection_range
 from swarmzoo.envs.coverage import CoverageGrid
-from swarmzoo.envs.lidar import CircleIndex, dense_ray_hits, fan_pair_hits, wall_distances
+from swarmzoo.envs.lidar import CircleIndex, fan_pair_hits, wall_distances
+from swarmzoo.envs.sensor_kernels import lidar_dense, nearest_teammates_dense
 
 __all__ = ["DRONE_TREE_MIN_N", "SensorSuite", "detection_range"]
 
@@ -109,7 +110,6 @@ class SensorSuite:
         self._tree_key: np.ndarray | None = None
         self._tree: cKDTree | None = None
         self._rows: dict[int, np.ndarray] = {}
-        self._dense_bufs: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]] = {}
 
     # --- shared helpers -------------------------------------------------------------------
     def _dense(self, n: int) -> bool:
@@ -155,55 +155,40 @@ class SensorSuite:
         pos = np.asarray(pos, dtype=np.float64)[:, :2]
         yaw = np.asarray(yaw, dtype=np.float64)
         active = np.asarray(active, dtype=bool)
+        grid = self._grid
+        if self._dense(len(pos)):  # every camera ray against every obstacle, compiled
+            return grid.update_dense(pos, yaw, active, self._circles)
         all_pos = pos
         if not np.logical_and.reduce(active):
             pos, yaw = pos[active], yaw[active]
         if len(pos) == 0 or self._circles.n == 0:
-            return self._grid.update(pos, yaw, None)
-        grid = self._grid
-        if self._dense(len(all_pos)):
-            cx, cy, cr2 = self._circles.x, self._circles.y, self._circles.r2
+            return grid.update(pos, yaw, None)
+        # Pairs from the true positions, with a margin for the snap to the stencil origin.
+        pi, pj = self._obstacle_pairs(all_pos, self.detection_range + grid.cell_size)
+        local = np.cumsum(active) - 1
+        keep = active[pi]
+        pi, pj = local[pi[keep]], pj[keep]
 
-            def occlusion(origins: np.ndarray, yb: np.ndarray) -> tuple[None, np.ndarray] | None:
-                wx = cx[:, None] - origins[None, :, 0]
-                wy = cy[:, None] - origins[None, :, 1]
-                cc = wx * wx + wy * wy - cr2[:, None]
-                rows = np.logical_or.reduce(cc <= self._cam_reach_cc, axis=1).nonzero()[0]
-                if len(rows) == 0:
-                    return None
-                if len(rows) < len(cc):
-                    wx, wy, cc = wx[rows], wy[rows], cc[rows]
-                return None, dense_ray_hits(wx, wy, cc, grid.ray_dx[yb], grid.ray_dy[yb])
-
-        else:
-            # Pairs from the true positions, with a margin for the snap to the stencil origin.
-            pi, pj = self._obstacle_pairs(all_pos, self.detection_range + grid.cell_size)
-            local = np.cumsum(active) - 1
-            keep = active[pi]
-            pi, pj = local[pi[keep]], pj[keep]
-
-            def occlusion(
-                origins: np.ndarray, yb: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray] | None:
-                if len(pi) == 0:
-                    return None
-                c = self._circles
-                wx = c.x[pj] - origins[pi, 0]
-                wy = c.y[pj] - origins[pi, 1]
-                free_len = fan_pair_hits(
-                    len(origins),
-                    pi,
-                    wx,
-                    wy,
-                    c.r2[pj],
-                    grid.yaw_bins[yb],
-                    grid.ray_start,
-                    grid.ray_step,
-                    grid.n_rays,
-                    wrap=False,
-                )
-                rows = np.unique(pi)
-                return rows, free_len[rows]
+        def occlusion(origins: np.ndarray, yb: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+            if len(pi) == 0:
+                return None
+            c = self._circles
+            wx = c.x[pj] - origins[pi, 0]
+            wy = c.y[pj] - origins[pi, 1]
+            free_len = fan_pair_hits(
+                len(origins),
+                pi,
+                wx,
+                wy,
+                c.r2[pj],
+                grid.yaw_bins[yb],
+                grid.ray_start,
+                grid.ray_step,
+                grid.n_rays,
+                wrap=False,
+            )
+            rows = np.unique(pi)
+            return rows, free_len[rows]
 
         return grid.update(pos, yaw, occlusion)
 
@@ -218,50 +203,17 @@ class SensorSuite:
             return np.zeros((0, self.n_rays))
         # cos of (angle, angle - pi/2) = (dx, dy) in one call
         d = np.cos(yaw[None, :, None] + self._ray_phase)
-        if self._dense(n):
-            ranges = self._lidar_dense(pos, active, d[0], d[1])
+        if self._dense(n):  # one compiled loop (same arithmetic as the numpy formulas)
+            c = self._circles
+            rd2 = self.drone_radius * self.drone_radius
+            return lidar_dense(
+                pos, active, c.x, c.y, c.r2, rd2, d[0], d[1], self._half_size, self.lidar_range
+            )
         else:
             ranges = self._lidar_pairs(pos, yaw, active)
         np.minimum(ranges, wall_distances(pos, d, self._half_size), out=ranges)
         np.minimum(ranges, self.lidar_range, out=ranges)
         return ranges
-
-    def _lidar_dense(
-        self, pos: np.ndarray, active: np.ndarray, dx: np.ndarray, dy: np.ndarray
-    ) -> np.ndarray:
-        """Every ray against every obstacle and every other active drone."""
-        n = len(pos)
-        buf = self._dense_bufs.get(n)
-        if buf is None:
-            buf = self._dense_bufs[n] = self._make_dense_buf(n)
-        cx, cy, r2, slots, m = buf
-        cx[m:] = pos[:, 0]
-        cy[m:] = pos[:, 1]
-        np.copyto(
-            r2[m:], np.where(active, self.drone_radius * self.drone_radius, -np.inf)
-        )  # inactive: never hit
-        wx = cx[:, None] - pos[:, 0]
-        wy = cy[:, None] - pos[:, 1]
-        cc = wx * wx
-        cc += wy * wy
-        cc -= r2[:, None]
-        cc.reshape(-1)[slots] = np.inf
-        # Drop circles out of every drone's reach (D - r > range): fewer rows for the kernel.
-        rows = np.logical_or.reduce(cc <= self._lidar_reach_cc, axis=1).nonzero()[0]
-        if len(rows) < len(cc):
-            wx, wy, cc = wx[rows], wy[rows], cc[rows]
-        return dense_ray_hits(wx, wy, cc, dx, dy)
-
-    def _make_dense_buf(self, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-        """Candidate-circle buffers for ``n`` drones: obstacles first, then the drones."""
-        c = self._circles
-        cx = np.concatenate((c.x, np.zeros(n)))
-        cy = np.concatenate((c.y, np.zeros(n)))
-        r2 = np.concatenate((c.r2, np.zeros(n)))
-        slots = (c.n + np.arange(n)) * n + np.arange(
-            n
-        )  # flat index of (row M + j, column j): drone j itself
-        return cx, cy, r2, slots, c.n
 
     def _lidar_pairs(self, pos: np.ndarray, yaw: np.ndarray, active: np.ndarray) -> np.ndarray:
         """Rays against the obstacles and active drones found near each drone by KD-trees."""
@@ -344,41 +296,27 @@ class SensorSuite:
         out = np.zeros((n, m, 4))
         if n <= 1 or m == 0:
             return out
+        if n <= DRONE_TREE_MIN_N:  # all pairs, compiled
+            return nearest_teammates_dense(pos3, active, m)
         rows = self._rows.get(n)
         if rows is None:
             rows = self._rows[n] = np.arange(n)[:, None]
-        if n <= DRONE_TREE_MIN_N:
-            diff = pos3[None, :, :] - pos3[:, None, :]
-            d2 = np.add.reduce(diff * diff, axis=2)
-            all_active = np.logical_and.reduce(active)
-            if not all_active:
-                d2[:, ~active] = np.inf
-            d2.reshape(-1)[:: n + 1] = np.inf
-            k = min(m, n - 1)
-            order = np.argsort(d2, axis=1, kind="stable")[:, :k]
-            if all_active:  # every slot holds a teammate: skip the validity mask
-                out[:, :k, :3] = diff[rows, order]
-                out[:, :k, 3] = 1.0
-                return out
-            valid = np.isfinite(d2[rows, order])
-            rel = diff[rows, order]
-        else:
-            act = np.flatnonzero(active)
-            if act.size == 0:
-                return out
-            kq = min(m + 1, act.size)
-            _, idx = cKDTree(pos3[act]).query(pos3, k=kq)
-            gid = act[idx.reshape(n, kq)]
-            # Drop the drone itself (at most one slot per row): slot c is taken from column
-            # c + (number of self slots in columns <= c).
-            k = min(m, kq)
-            is_self = gid == rows
-            cols = np.arange(k) + np.cumsum(is_self, axis=1)[:, :k]
-            valid = cols < kq  # fewer active drones than slots: the last one may run out
-            np.minimum(cols, kq - 1, out=cols)
-            gid = gid[rows, cols]
-            valid &= gid != rows
-            rel = pos3[gid] - pos3[:, None, :]
+        act = np.flatnonzero(active)
+        if act.size == 0:
+            return out
+        kq = min(m + 1, act.size)
+        _, idx = cKDTree(pos3[act]).query(pos3, k=kq)
+        gid = act[idx.reshape(n, kq)]
+        # Drop the drone itself (at most one slot per row): slot c is taken from column
+        # c + (number of self slots in columns <= c).
+        k = min(m, kq)
+        is_self = gid == rows
+        cols = np.arange(k) + np.cumsum(is_self, axis=1)[:, :k]
+        valid = cols < kq  # fewer active drones than slots: the last one may run out
+        np.minimum(cols, kq - 1, out=cols)
+        gid = gid[rows, cols]
+        valid &= gid != rows
+        rel = pos3[gid] - pos3[:, None, :]
         out[:, :k, :3] = rel * valid[:, :, None]
         out[:, :k, 3] = valid
         return out
