@@ -45,6 +45,12 @@ def _actor(path: str, obs_dim: int, kind: str, act_dim: int) -> TorchActor:
     return TorchActor.load(path, obs_dim, kind, act_dim)
 
 
+def controller_scale(brief: MissionBrief) -> tuple[float, float, float, float]:
+    """The brief's normalising scales of the controller's features (`controller_features`):
+    max speed, max climb rate, max yaw rate, lidar range."""
+    return (brief.max_speed_mps, brief.max_vz_mps, brief.max_yaw_rate_rps, brief.lidar_range_m)
+
+
 class LearnedMoveController:
     """`MoveController` (the AMP's hook) backed by the learned controller.
 
@@ -64,12 +70,7 @@ class LearnedMoveController:
         path = str(checkpoint or CONTROLLER_CHECKPOINT)
         self.actor = _actor(path, n_features(layout), "box", 4)
         self.advance_radius_m = float(advance_radius_m)
-        self._scale = (
-            brief.max_speed_mps,
-            brief.max_vz_mps,
-            brief.max_yaw_rate_rps,
-            brief.lidar_range_m,
-        )
+        self._scale = controller_scale(brief)
         self._tracker: WaypointTracker | None = None
         self._path_id: int | None = None
 
@@ -86,6 +87,19 @@ class LearnedMoveController:
         path: np.ndarray | None = None,
         speed_scale: float = 1.0,
     ) -> np.ndarray:
+        f = self.features(obs, layout, target_xyz, path)
+        act = self.actor.act(f)
+        return heading_to_world(act, float(layout.get(obs, "yaw")[0]))
+
+    def features(
+        self,
+        obs: np.ndarray,
+        layout: ObsLayout,
+        target_xyz: np.ndarray,
+        path: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """The policy's input for this step (advances the waypoint tracker along ``path``; a
+        new path object restarts it; no path: straight to ``target_xyz``)."""
         target = np.asarray(target_xyz, dtype=np.float64)
         if path is None or len(path) < 2:
             path = np.array([layout.get(obs, "pos")[:2], target[:2]], dtype=np.float64)
@@ -93,9 +107,7 @@ class LearnedMoveController:
             self._tracker = WaypointTracker(path, float(target[2]), self.advance_radius_m)
             self._path_id = id(path)
         self._tracker.update(layout.get(obs, "pos")[:2].astype(np.float64))
-        f = controller_features(obs, layout, self._tracker, *self._scale)
-        act = self.actor.act(f)
-        return heading_to_world(act, float(layout.get(obs, "yaw")[0]))
+        return controller_features(obs, layout, self._tracker, *self._scale)
 
 
 def make_gmp_learned_controller(

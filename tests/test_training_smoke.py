@@ -21,7 +21,11 @@ SMALL = {
         "checkpoint_every": 512,
         "env": {"scenarios": ["find_target_9x10"], "n_agents": 2, "episode_steps": 120},
         "ppo": {"n_steps": 256, "batch_size": 256, "n_epochs": 1},
-        "bc": {"samples": 1500, "epochs": 2},
+        "bc": {
+            "samples": 1500,
+            "epochs": 2,
+            "dagger": {"rounds": 1, "samples": 200, "epochs": 1, "mission_samples": 200},
+        },
     },
     "reassign": {
         "n_envs": 1,

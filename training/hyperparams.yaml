@@ -12,7 +12,11 @@
 
 controller:
   algo: masked_ppo
-  total_timesteps: 1000000
+  # No PPO: the imitation warm start (behaviour cloning + DAgger, the `bc` section) is the
+  # controller. PPO after it made teammate and pole avoidance worse (1M steps: 27/30 at 16 drones
+  # in explore_20x30, 3M: 7/10) and landing near clustered homes too (17/20 vs 20/20 on the
+  # development seeds of find_target_20x20_clustered); total_timesteps 0 skips it.
+  total_timesteps: 0
   checkpoint_every: 250000
   n_envs: 6
   env:
@@ -60,7 +64,9 @@ controller:
     vf_coef: 0.5
     max_grad_norm: 0.5
   policy_kwargs:
-    net_arch: {pi: [64, 64], vf: [64, 64]}
+    # pi 256x256: the 64x64 actor could not fit the follower's braking near poles (lidar
+    # range 0.3-0.55 m: a few hundredths of the normalised feature) closely enough.
+    net_arch: {pi: [256, 256], vf: [64, 64]}
   bc:
     samples: 150000
     epochs: 30
@@ -69,6 +75,40 @@ controller:
     batch_size: 1024
     log_std: -1.6
     near_mate_weight: 3.0
+    # The labelling expert: the AMP's PathFollower, braking away from lidar hits from 0.75 m
+    # (the AMP's own: 0.55 m, r + 0.25) - with that one the scripted GMP/AMP itself collided
+    # (1 of 30 explore_20x30 16-drone episodes, development seeds), this one did not (0/60,
+    # same mission time), and a cloned controller needs the margin more than its teacher.
+    expert: {safety_m: 0.75}
+    # DAgger (swarmzoo.training.dagger): `rounds` times, fly the current policy, label every
+    # state it visits with the expert, add them to the data set and refit on all of it.
+    # `samples` states per round from the controller env with `env` merged in (crowds of
+    # 8-16 drones, edge and clustered take-offs, parallel lanes), `mission_samples` from whole
+    # gmp_learned_controller missions (training seeds) cycling over `missions`: 16 drones leaving
+    # an edge row, explore_swarm_64's density, clustered homes - where the BC controller
+    # collided with poles while a teammate squeezed it.
+    dagger:
+      rounds: 6
+      samples: 25000
+      epochs: 10
+      noise: 0.1
+      weight: 1.0
+      env:
+        scenarios: [explore_20x30, find_target_20x20, explore_20x30, random]
+        n_agents: [8, 16]
+        takeoff_layouts: [edge, clustered]
+        lane_goal_prob: 0.2
+        episode_steps: 300
+      mission_samples: 50000
+      mission_noise: 0.05
+      mission_max_steps: 1500
+      missions:
+        - {scenario: explore_20x30, n_agents: 16}
+        - {scenario: explore_swarm_64, max_steps: 300}
+        - {scenario: explore_20x30, n_agents: 10}
+        - {scenario: find_target_20x20_clustered}
+        - {scenario: explore_20x30, n_agents: 16}
+        - {scenario: find_target_20x20, n_agents: 8}
 
 reassign:
   algo: maskable_ppo

@@ -168,8 +168,8 @@ def train(
 
     hp = load_hyperparams(policy, hyperparams_path, overrides)
     steps = int(timesteps if timesteps is not None else hp["total_timesteps"])
-    if steps < 1:
-        raise ValueError(f"timesteps must be >= 1, got {steps}")
+    if steps < 0 or (steps == 0 and not hp.get("bc")):
+        raise ValueError(f"timesteps must be >= 1 (0 only with a bc warm start), got {steps}")
     rdir = make_run_dir(policy, seed, run_dir)
     config = {
         "policy": policy,
@@ -223,7 +223,8 @@ def train(
     if hasattr(trainer, "make_callbacks"):
         callbacks += trainer.make_callbacks(rdir)
     start = 0 if resume is None else int(model.num_timesteps)
-    model.learn(steps, callback=CallbackList(callbacks), reset_num_timesteps=resume is None)
+    if steps > 0:  # 0: the imitation warm start alone (no PPO)
+        model.learn(steps, callback=CallbackList(callbacks), reset_num_timesteps=resume is None)
     wall = time.perf_counter() - t0
     trained = int(model.num_timesteps) - start
     final = save_checkpoint(model, rdir / "final.zip")
