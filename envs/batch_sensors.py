@@ -52,18 +52,14 @@ class BatchSensors:
         self._ox = np.zeros((B, 0))
         self._oy = np.zeros((B, 0))
         self._or2 = np.zeros((B, 0))
-        self._lidar_cc = np.zeros(B)
-        self._cam_cc = np.zeros(B)
         suite = self._suite((1.0, 1.0), np.zeros((0, 3)))
         self.detection_range = float(suite.detection_range)
         self.cell_size = suite.cell_size
         self.coverage_grids = BatchCoverage(
             B, ph.camera.hfov_rad, self.detection_range, ph.coverage_cell, max_zone_of(cfg)
         )
-        self._diag = np.arange(n)
         self._all_dense = False
         self._frac = np.zeros(B)
-        self._mate_ix: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def _suite(self, zone: tuple[float, float], obstacles: np.ndarray) -> SensorSuite:
         ph = self.ph
@@ -99,8 +95,6 @@ class BatchSensors:
             # Padding slots: r**2 = -inf gives cc = +inf, never within reach, never hit.
             self._ox[b], self._oy[b], self._or2[b] = 0.0, 0.0, -np.inf
             self._ox[b, : c.n], self._oy[b, : c.n], self._or2[b, : c.n] = c.x, c.y, c.r2
-            self._lidar_cc[b] = s._lidar_reach_cc
-            self._cam_cc[b] = s._cam_reach_cc
             self.coverage_grids.set_world(b, zone, s.free_mask)
         else:
             self.coverage_grids.reset_world(b)

@@ -99,12 +99,6 @@ class SensorSuite:
         )
         self.cell_size = self._grid.cell_size
         self.free_mask = self._grid.free_mask
-        # cc = D**2 - r**2 <= R**2 + 2 R r_max  <=>  D - r <= R for every r <= r_max (conservative)
-        r_max = max(self._circles.max_r, self.drone_radius)
-        self._lidar_reach_cc = self.lidar_range**2 + 2.0 * self.lidar_range * r_max
-        self._cam_reach_cc = (self.detection_range + self.cell_size) ** 2 + 2.0 * (
-            self.detection_range + self.cell_size
-        ) * self._circles.max_r
         self._pair_reach = max(self.lidar_range, self.detection_range + self.cell_size)
         self._pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._tree_key: np.ndarray | None = None
@@ -293,11 +287,11 @@ class SensorSuite:
         pos3 = np.asarray(pos3, dtype=np.float64)
         active = np.asarray(active, dtype=bool)
         n, m = len(pos3), self.n_teammates
-        out = np.zeros((n, m, 4))
-        if n <= 1 or m == 0:
-            return out
         if n <= DRONE_TREE_MIN_N:  # all pairs, compiled
             return nearest_teammates_dense(pos3, active, m)
+        out = np.zeros((n, m, 4))
+        if m == 0:
+            return out
         rows = self._rows.get(n)
         if rows is None:
             rows = self._rows[n] = np.arange(n)[:, None]
