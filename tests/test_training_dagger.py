@@ -44,7 +44,7 @@ def _near(env_cfg: dict, X: np.ndarray) -> np.ndarray:
     return _near_mate_weights(X, lay.n_lidar_rays, lay.n_teammates, 1.5, 2.0) > 1.0
 
 
-@pytest.mark.parametrize("expert", [None, {"safety_m": 0.75}])
+@pytest.mark.parametrize("expert", [None, load_hyperparams("controller")["bc"]["expert"]])
 def test_labels_are_the_experts_actions_on_the_states_the_policy_visits(expert):
     X, Y, R = collect_on_policy(_hover, CROWD, 200, seed=7, noise=0.0, expert=expert)
     assert X.shape == (200, len(X[0])) and Y.shape == (200, 4) and R.shape == (200,)
@@ -176,6 +176,8 @@ def test_pretrain_runs_the_configured_rounds_and_rejects_unknown_keys():
     assert [s["round"] for s in stats["dagger"]] == [0, 1]
     with pytest.raises(ValueError, match="unknown keys"):
         pretrain(model, cfg, 0, samples=10, epochs=1, dagger={"round": 1})
+    with pytest.raises(ValueError, match=r"controller.bc.expert: unknown keys \['kpos'\]"):
+        pretrain(model, cfg, 0, samples=10, epochs=1, expert={"safety_m": 0.75, "kpos": 2.5})
     venv.close()
 
 

@@ -607,11 +607,18 @@ def pretrain(
     ``near_mate_m`` weigh ``near_mate_weight`` in the loss, and (times) those with a lidar ray
     shorter than ``near_obstacle_m`` ``near_obstacle_weight``. ``expert``: keyword arguments of
     the labelling `PathFollower` (e.g. ``safety_m``: the lidar range under which it brakes
-    away from a hit; default the AMP's own follower). ``on_round(r, data)`` is called after
-    each DAgger round."""
+    away from a hit; ``k_pos``: its gain on the distance left near the goal; default the AMP's
+    own follower). ``on_round(r, data)`` is called after each DAgger round."""
+    import inspect
+
     import torch as th
+    from swarmzoo.planners.flight_controller import PathFollower
     from swarmzoo.training.dagger import DAGGER_KEYS, run_dagger
 
+    allowed = sorted(set(inspect.signature(PathFollower.__init__).parameters) - {"self", "brief"})
+    bad = sorted(set(expert or {}) - set(allowed))
+    if bad:
+        raise ValueError(f"controller.bc.expert: unknown keys {bad}; PathFollower takes {allowed}")
     dagger = dict(dagger or {})
     unknown = sorted(set(dagger) - set(DAGGER_KEYS))
     if unknown:

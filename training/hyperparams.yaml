@@ -79,7 +79,12 @@ controller:
     # (the AMP's own: 0.55 m, r + 0.25) - with that one the scripted GMP/AMP itself collided
     # (1 of 30 explore_20x30 16-drone episodes, development seeds), this one did not (0/60,
     # same mission time), and a cloned controller needs the margin more than its teacher.
-    expert: {safety_m: 0.75}
+    # k_pos 2.5 (the AMP's: 1.5): the last metre to a goal at 2.5 x the distance left instead
+    # of 1.5 x, so a drone meets the AMP's arrival test (within 0.2 m, slower than 0.3 m/s)
+    # sooner. Flying GMP missions itself, this follower was 0.2-1.8 s faster than the AMP's on
+    # development seeds, without a collision at 16 drones; the clone of the k_pos 1.5 expert
+    # was 0.1-0.8 s slower than gmp_paper on the leaderboard.
+    expert: {safety_m: 0.75, k_pos: 2.5}
     # DAgger (swarmzoo.training.dagger): `rounds` times, fly the current policy, label every
     # state it visits with the expert, add them to the data set and refit on all of it.
     # `samples` states per round from the controller env with `env` merged in (crowds of
