@@ -5,11 +5,12 @@
   the AMP's ``move_controller`` hook. It still gets the path planner's waypoints and flies them
   waypoint to waypoint (`swarmzoo.baselines.learned_features`); Takeoff, Hover, TurnInYaw, Land
   and the Find Target manoeuvres stay scripted, as the AMP's other tasks.
-* ``learned_reassign``: see `swarmzoo.baselines.learned_reassign`.
+* ``learned_reassign`` (a learned correction of the teacher's score) and
+  ``learned_reassign_ppo`` (a MaskablePPO chooser): see `swarmzoo.baselines.learned_reassign`.
 
-Both run the shipped checkpoints (``training/checkpoints/*.zip``) in plain torch on CPU with
-deterministic actions (`swarmzoo.baselines.learned_actor.TorchActor`); pass ``checkpoint=PATH``
-to use another one.
+They run the shipped checkpoints (``training/checkpoints/``): the networks in plain torch on
+CPU with deterministic actions (`swarmzoo.baselines.learned_actor.TorchActor`), the scorer from
+its JSON file; pass ``checkpoint=PATH`` to use another one.
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ from swarmzoo.planners.gmp import GmpParams
 #: The shipped checkpoints, package data of ``swarmzoo.training`` (found wherever it is installed).
 CHECKPOINT_DIR = importlib.resources.files("swarmzoo.training") / "checkpoints"
 CONTROLLER_CHECKPOINT = CHECKPOINT_DIR / "controller.zip"
-REASSIGN_CHECKPOINT = CHECKPOINT_DIR / "reassign.zip"
+REASSIGN_CHECKPOINT = CHECKPOINT_DIR / "reassign_scorer.json"
+REASSIGN_PPO_CHECKPOINT = CHECKPOINT_DIR / "reassign.zip"
 
 
 @functools.lru_cache(maxsize=8)
@@ -133,7 +135,20 @@ def make_gmp_learned_controller(
 
 
 def make_learned_reassign(seed: int = 0, checkpoint: str | Path | None = None, **kwargs: Any):
-    """``learned_reassign``: see `swarmzoo.baselines.learned_reassign.LearnedReassignPolicy`."""
+    """``learned_reassign``: the teacher's score with a correction learned by the cross-entropy
+    method (`swarmzoo.baselines.reassign_scorer`); see
+    `swarmzoo.baselines.learned_reassign.LearnedReassignPolicy`."""
     from swarmzoo.baselines.learned_reassign import LearnedReassignPolicy
 
     return LearnedReassignPolicy(seed=seed, checkpoint=checkpoint or REASSIGN_CHECKPOINT, **kwargs)
+
+
+def make_learned_reassign_ppo(seed: int = 0, checkpoint: str | Path | None = None, **kwargs: Any):
+    """``learned_reassign_ppo``: the same machinery with the MaskablePPO chooser
+    (``swarmzoo-train reassign``)."""
+    from swarmzoo.baselines.learned_reassign import LearnedReassignPolicy
+
+    kwargs.setdefault("name", "learned_reassign_ppo")
+    return LearnedReassignPolicy(
+        seed=seed, checkpoint=checkpoint or REASSIGN_PPO_CHECKPOINT, **kwargs
+    )

@@ -211,7 +211,9 @@ class ReassignTeam(Team):
 
 
 class LearnedReassignPolicy:
-    """``learned_reassign``: `ReassignTeam` with the learned chooser (or ``chooser="greedy"``)."""
+    """``learned_reassign`` and ``learned_reassign_ppo``: `ReassignTeam` with the learned chooser
+    (a scorer ``.json`` checkpoint, `swarmzoo.baselines.reassign_scorer`, or a MaskablePPO
+    ``.zip``), or a scripted one (``chooser="greedy"``, ...)."""
 
     def __init__(
         self,
@@ -234,12 +236,17 @@ class LearnedReassignPolicy:
         elif chooser == "noscan":
             self._choose = lambda f, m: N_CANDIDATES if m[N_CANDIDATES] else 0
         elif chooser == "learned":
-            from swarmzoo.baselines.learned_actor import TorchActor
-
             if checkpoint is None:
                 raise ValueError("LearnedReassignPolicy: checkpoint is required for 'learned'")
-            actor = TorchActor.load(checkpoint, N_DECISION_FEATURES, "discrete", N_ACTIONS)
-            self._choose = lambda f, m: int(actor.act(f, m))
+            if str(checkpoint).endswith(".json"):  # the scorer (swarmzoo-train reassign_cem)
+                from swarmzoo.baselines.reassign_scorer import load_scorer
+
+                self._choose = load_scorer(checkpoint)
+            else:  # a MaskablePPO checkpoint (swarmzoo-train reassign)
+                from swarmzoo.baselines.learned_actor import TorchActor
+
+                actor = TorchActor.load(checkpoint, N_DECISION_FEATURES, "discrete", N_ACTIONS)
+                self._choose = lambda f, m: int(actor.act(f, m))
         elif callable(chooser):
             self._choose = chooser
         else:

@@ -33,9 +33,10 @@ POLICIES["gmp_learned_controller"] = _lazy(
     "swarmzoo.baselines.learned", "make_gmp_learned_controller"
 )
 POLICIES["learned_reassign"] = _lazy("swarmzoo.baselines.learned", "make_learned_reassign")
+POLICIES["learned_reassign_ppo"] = _lazy("swarmzoo.baselines.learned", "make_learned_reassign_ppo")
 POLICIES["mappo_e2e"] = _lazy("swarmzoo.baselines.mappo_e2e", "make_mappo_e2e")
-# The scripted teacher of learned_reassign's warm start, on the leaderboard beside it (the
-# teacher of gmp_learned_controller is the scripted path follower: that is gmp_paper).
+# The scripted teacher of learned_reassign and learned_reassign_ppo, on the leaderboard beside
+# them (the teacher of gmp_learned_controller is the scripted path follower: gmp_paper).
 POLICIES["learned_reassign_teacher"] = _lazy(
     "swarmzoo.baselines.learned_reassign", "make_learned_reassign_teacher"
 )

@@ -19,7 +19,8 @@ on the paired per-seed difference (`swarmzoo.eval.stats.paired_difference`): its
 interval over seeds must exclude zero. Each row stores its per-episode results (``episodes``,
 column-wise, in seed order, timings left out), so ``--render-only`` recomputes the comparisons;
 ``leaderboard.json`` keeps them per scenario under ``comparisons``. Each learned policy is compared
-with its scripted teacher (`LEARNED_TEACHERS`, which have their own rows) and with `BASELINE`.
+with its scripted teacher (`LEARNED_TEACHERS`, which have their own rows) and with `BASELINE`;
+the learned reassignment also with `auction_minmax_flyby` (`LEARNED_RIVALS`).
 
 Reproducibility: ``leaderboard.md`` and ``leaderboard.json`` are bit-identical for the same
 seeds, policies and code, because they hold no timestamps and no timings at all. Planner CPU
@@ -59,7 +60,14 @@ BASELINE = "gmp_paper"
 #: learned policy -> its scripted teacher (each has its own row; both are compared per seed).
 LEARNED_TEACHERS: dict[str, str] = {
     "learned_reassign": "learned_reassign_teacher",
+    "learned_reassign_ppo": "learned_reassign_teacher",
     "gmp_learned_controller": "gmp_paper",
+}
+#: learned policy -> the strongest scripted planner doing the same job (the learned
+#: reassignment against the auction that re-plans around lost drones and scans only where needed).
+LEARNED_RIVALS: dict[str, str] = {
+    "learned_reassign": "auction_minmax_flyby",
+    "learned_reassign_ppo": "auction_minmax_flyby",
 }
 #: Learned policies without a scripted teacher (end to end): compared with `BASELINE` only.
 LEARNED_END_TO_END: tuple[str, ...] = ("mappo_e2e",)
@@ -74,6 +82,7 @@ ROLE_LABELS = {
     "best_minmax": "best min-max planner by mission-time IQM",
     "learned_vs_teacher": "learned policy vs its scripted teacher",
     "learned_vs_baseline": f"learned policy vs {BASELINE}",
+    "learned_vs_rival": "learned policy vs the strongest scripted planner for its job",
 }
 
 
@@ -327,7 +336,8 @@ def scenario_comparisons(
 
     The fastest policy (lowest mission-time IQM) and the fastest min-max planner against
     ``baseline``; each learned policy (`LEARNED_TEACHERS`) against its scripted teacher and
-    against ``baseline``. Rows that are missing or raised are skipped; a pair asked for by several
+    against ``baseline``, and (`LEARNED_RIVALS`) against the strongest scripted planner for its
+    job. Rows that are missing or raised are skipped; a pair asked for by several
     roles is compared once, with all its roles.
     """
     ok = {r["policy"]: r for r in rows if r.get("aggregates") is not None}
@@ -342,6 +352,8 @@ def scenario_comparisons(
     for learned, teacher in LEARNED_TEACHERS.items():
         wanted.append((learned, teacher, "learned_vs_teacher"))
         wanted.append((learned, baseline, "learned_vs_baseline"))
+    for learned, rival in LEARNED_RIVALS.items():
+        wanted.append((learned, rival, "learned_vs_rival"))
     for learned in LEARNED_END_TO_END:
         wanted.append((learned, baseline, "learned_vs_baseline"))
     pairs: dict[tuple[str, str], list[str]] = {}

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from swarmzoo.baselines.learned import CONTROLLER_CHECKPOINT, REASSIGN_CHECKPOINT
+from swarmzoo.baselines.learned import (
+    CONTROLLER_CHECKPOINT,
+    REASSIGN_CHECKPOINT,
+    REASSIGN_PPO_CHECKPOINT,
+)
 from swarmzoo.baselines.learned_actor import TorchActor
 from swarmzoo.baselines.learned_features import WaypointTracker, heading_to_world, n_features
 from swarmzoo.baselines.registry import list_policies, make_policy
@@ -23,7 +27,9 @@ def _episode(name: str, scenario: str, seed: int):
 
 
 def test_registered():
-    assert {"gmp_learned_controller", "learned_reassign"} <= set(list_policies())
+    assert {"gmp_learned_controller", "learned_reassign", "learned_reassign_ppo"} <= set(
+        list_policies()
+    )
 
 
 def test_gmp_learned_controller_completes_find_target():
@@ -34,17 +40,20 @@ def test_gmp_learned_controller_completes_find_target():
     assert type(amp.move_controller).__name__ == "LearnedMoveController"
 
 
-def test_learned_reassign_completes_find_target():
-    policy, m = _episode("learned_reassign", "find_target_9x10", 7)
+@pytest.mark.parametrize("name", ["learned_reassign", "learned_reassign_ppo"])
+def test_learned_reassign_completes_find_target(name):
+    policy, m = _episode(name, "find_target_9x10", 7)
+    assert policy.name == name
     assert m["target_found"] and m["success"]
     g = policy.team.gmp
     assert g.decisions >= 1 and g.target_estimate is not None
 
 
 def test_shipped_checkpoints_load_and_are_small():
-    for path in (CONTROLLER_CHECKPOINT, REASSIGN_CHECKPOINT):
+    for path in (CONTROLLER_CHECKPOINT, REASSIGN_PPO_CHECKPOINT):
         assert path.is_file() and path.stat().st_size < 500_000
         assert path.with_suffix(".json").is_file()
+    assert REASSIGN_CHECKPOINT.suffix == ".json" and REASSIGN_CHECKPOINT.stat().st_size < 100_000
     with pytest.raises(ValueError, match="observation shape"):
         TorchActor.load(CONTROLLER_CHECKPOINT, 7, "box", 4)
     with pytest.raises(ValueError, match="action space"):

@@ -134,6 +134,7 @@ def _fake_rows():
         ),
         _fake_row("learned_reassign", [t + 2.0 for t in BASE_T]),
         _fake_row("learned_reassign_teacher", [t + 2.0 for t in BASE_T]),
+        _fake_row("auction_minmax_flyby", [t + 4.0 for t in BASE_T]),
         _fake_row("gmp_learned_controller", [t + 1.0 for t in BASE_T], collisions=1, crashed=1),
     ]
 
@@ -146,6 +147,7 @@ def test_paired_comparisons_from_fake_records():
         ("gmp_minmax", "gmp_paper"),
         ("learned_reassign", "learned_reassign_teacher"),
         ("learned_reassign", "gmp_paper"),
+        ("learned_reassign", "auction_minmax_flyby"),
         ("gmp_learned_controller", "gmp_paper"),
     }
     mm = comps[("gmp_minmax", "gmp_paper")]
@@ -162,13 +164,17 @@ def test_paired_comparisons_from_fake_records():
     assert lr["roles"] == ["learned_vs_teacher"]
     assert lr["mission_time_s"]["estimate"] == pytest.approx(0.0)
     assert not lr["mission_time_s"]["significant"]
+    rival = comps[("learned_reassign", "auction_minmax_flyby")]
+    assert rival["roles"] == ["learned_vs_rival"]
+    assert rival["mission_time_s"]["estimate"] == pytest.approx(-2.0)
+    assert rival["mission_time_s"]["significant"]
     glc = comps[("gmp_learned_controller", "gmp_paper")]
     assert glc["roles"] == ["learned_vs_teacher", "learned_vs_baseline"]  # teacher == baseline
     assert glc["mission_time_s"]["estimate"] == pytest.approx(1.0)
     assert glc["mission_time_s"]["significant"]
 
     lines = lbm.compare(rows)
-    assert len(lines) == 5 and all("overlap" not in ln for ln in lines)
+    assert len(lines) == 6 and all("overlap" not in ln for ln in lines)
     fastest = next(ln for ln in lines if ln.startswith("Fastest by mission-time IQM:"))
     assert "lawnmower vs gmp_paper, paired per seed" in fastest
     assert "over the 18 seeds both succeeded on, not significant" in fastest

@@ -14,7 +14,7 @@ import pytest
 import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from swarmzoo.baselines.learned import REASSIGN_CHECKPOINT
+from swarmzoo.baselines.learned import REASSIGN_PPO_CHECKPOINT
 from swarmzoo.baselines.learned_actor import (
     MAX_TOTAL_BYTES,
     TorchActor,
@@ -22,7 +22,7 @@ from swarmzoo.baselines.learned_actor import (
 )
 from swarmzoo.baselines.learned_reassign import N_ACTIONS, N_DECISION_FEATURES
 
-GOOD = REASSIGN_CHECKPOINT
+GOOD = REASSIGN_PPO_CHECKPOINT
 DIMS = (N_DECISION_FEATURES, "discrete", N_ACTIONS)
 
 

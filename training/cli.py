@@ -1,5 +1,6 @@
-"""``swarmzoo-train controller|reassign [--timesteps N] [--run-dir DIR] [--resume PATH]
-[--seed S] [--out CHECKPOINT] [--hyperparams YAML]``.
+"""``swarmzoo-train POLICY [--timesteps N] [--run-dir DIR] [--resume PATH] [--seed S]
+[--out CHECKPOINT] [--hyperparams YAML]`` (POLICY: controller, reassign, reassign_cem,
+mappo_explore, mappo_find_target).
 
 Trains one learned policy with the hyperparameters of ``training/hyperparams.yaml`` (see
 `swarmzoo.training.runs`) and prints where the run directory and checkpoint went.
@@ -11,7 +12,7 @@ import argparse
 import shlex
 import sys
 
-from swarmzoo.training.runs import TRAINERS, train
+from swarmzoo.training.runs import TRAINERS, load_hyperparams, train
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -45,6 +46,21 @@ def main(argv: list[str] | None = None) -> int:
         build_parser().error(f"--timesteps must be >= 1, got {args.timesteps}")
     if args.bc_samples is not None and args.bc_samples < 0:
         build_parser().error(f"--bc-samples must be >= 0, got {args.bc_samples}")
+    if load_hyperparams(args.policy, args.hyperparams)["algo"] == "cem":
+        given = [
+            flag
+            for flag, v in (
+                ("--timesteps", args.timesteps),
+                ("--resume", args.resume),
+                ("--bc-samples", args.bc_samples),
+            )
+            if v is not None
+        ]
+        if given:
+            build_parser().error(
+                f"{args.policy} trains by the cross-entropy method: {', '.join(given)} does not "
+                f"apply (set generations, population and seeds in the YAML's {args.policy}.cem)"
+            )
     command = "swarmzoo-train " + shlex.join(argv)
     overrides = None
     if args.bc_samples is not None:
@@ -65,10 +81,13 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"final checkpoint: {result.final_path}" + (f" (copied to {args.out})" if args.out else "")
     )
-    print(
-        f"trained {result.timesteps} steps in {result.wall_time_s:.1f} s (requested "
-        f"{result.requested_timesteps}; PPO trains whole rollouts of n_steps x rows)"
-    )
+    if isinstance(result.model, dict):  # the cross-entropy search: episodes, not steps
+        print(f"flew {result.timesteps} episodes in {result.wall_time_s:.1f} s")
+    else:
+        print(
+            f"trained {result.timesteps} steps in {result.wall_time_s:.1f} s (requested "
+            f"{result.requested_timesteps}; PPO trains whole rollouts of n_steps x rows)"
+        )
     return 0
 
 

@@ -143,6 +143,26 @@ reassign:
     lr: 0.001
     batch_size: 256
 
+# learned_reassign's scorer (swarmzoo.training.reassign_cem): the teacher's score plus a linear
+# correction per mission kind, searched by the cross-entropy method. Each generation flies
+# `population` candidates (the first: the current mean) and the teacher on the same `seeds`
+# fresh training seeds, and refits the mean and spread to the `elite` fastest. A failed episode
+# counts `penalty_s`. sigma: the initial spread of the weights (sigma_threshold: of the Explore
+# scan threshold); workers: episode processes (the result does not depend on it).
+reassign_cem:
+  algo: cem
+  cem:
+    missions: {explore: explore_20x30_failure, find_target: find_target_20x20_random_target}
+    generations: 8
+    population: 10
+    elite: 3
+    seeds: 16
+    sigma: 1.0
+    sigma_threshold: 0.05
+    sigma_min: 0.05
+    penalty_s: 300.0
+    workers: 2
+
 # The end-to-end MAPPO policy (swarmzoo.training.mappo): one section per mission, both loaded by
 # `mappo_e2e`. n_envs = worlds of the batched core (rows = worlds x drones); total_timesteps and
 # checkpoint_every count agent steps (rows); env: scenario, scenario overrides (a shorter step

@@ -41,11 +41,14 @@ HYPERPARAMS_PATH = Path(__file__).resolve().parent / "hyperparams.yaml"
 TRAINERS = {
     "controller": "swarmzoo.training.controller_env",
     "reassign": "swarmzoo.training.reassign_env",
+    "reassign_cem": "swarmzoo.training.reassign_cem",
     "mappo_explore": "swarmzoo.training.mappo",
     "mappo_find_target": "swarmzoo.training.mappo",
 }
 _SECTIONS = ("algo", "total_timesteps", "checkpoint_every", "n_envs", "env", "ppo", "policy_kwargs")
 _OPTIONAL = ("bc",)
+#: Sections of a non-SB3 algorithm (the cross-entropy search of `swarmzoo.training.reassign_cem`).
+_CEM_SECTIONS = ("algo", "cem")
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any], where: str) -> dict[str, Any]:
@@ -74,12 +77,13 @@ def load_hyperparams(
     if not isinstance(table, dict) or policy not in table:
         raise ValueError(f"hyperparameter file {p}: no section {policy!r}")
     hp = table[policy]
-    missing = [s for s in _SECTIONS if s not in hp]
-    unknown = [s for s in hp if s not in _SECTIONS + _OPTIONAL]
+    required, optional = (_CEM_SECTIONS, ()) if hp.get("algo") == "cem" else (_SECTIONS, _OPTIONAL)
+    missing = [s for s in required if s not in hp]
+    unknown = [s for s in hp if s not in required + optional]
     if missing or unknown:
         raise ValueError(
             f"hyperparameter file {p}, section {policy!r}: missing {missing}, "
-            f"unknown {unknown}; sections are {list(_SECTIONS + _OPTIONAL)}"
+            f"unknown {unknown}; sections are {list(required + optional)}"
         )
     return _merge(hp, overrides or {}, "") if overrides else copy.deepcopy(hp)
 
@@ -167,6 +171,8 @@ def train(
     from stable_baselines3.common.logger import CSVOutputFormat, Logger, TensorBoardOutputFormat
 
     hp = load_hyperparams(policy, hyperparams_path, overrides)
+    if hp["algo"] == "cem":
+        return _train_cem(policy, hp, timesteps, run_dir, resume, seed, out, overrides, command)
     steps = int(timesteps if timesteps is not None else hp["total_timesteps"])
     if steps < 0 or (steps == 0 and not hp.get("bc")):
         raise ValueError(f"timesteps must be >= 1 (0 only with a bc warm start), got {steps}")
@@ -251,6 +257,31 @@ def train(
             shutil.copyfile(rdir / "progress.csv", progress_path(out))
     venv.close()
     return TrainResult(model, rdir, final, wall, trained, steps)
+
+
+def _train_cem(policy, hp, timesteps, run_dir, resume, seed, out, overrides, command):
+    """The cross-entropy search (`swarmzoo.training.reassign_cem.train`): no steps, resume or
+    warm start to set, so those options are errors rather than ignored."""
+    given = [
+        name
+        for name, v in (
+            ("--timesteps", timesteps),
+            ("--resume", resume),
+            ("--bc-samples", overrides),
+        )
+        if v is not None
+    ]
+    if given:
+        raise ValueError(
+            f"{policy} trains by the cross-entropy method: {', '.join(given)} does not apply "
+            f"(set generations, population and seeds in the YAML's {policy}.cem)"
+        )
+    rdir = make_run_dir(policy, seed, run_dir)
+    config = {"policy": policy, "seed": seed, "command": command or "", "hyperparams": hp}
+    (rdir / "config.json").write_text(json.dumps(config, indent=2))
+    trainer = importlib.import_module(TRAINERS[policy])
+    params, final, wall, episodes = trainer.train(hp, seed, rdir, out, command or "", _versions())
+    return TrainResult(params, rdir, final, wall, episodes, episodes)
 
 
 def progress_path(checkpoint: str | Path) -> Path:
