@@ -488,6 +488,11 @@ def render_markdown(
             f"`{BASELINE}` only."
             for p in LEARNED_END_TO_END
             if p in policies
+        )
+        + "".join(
+            f" `{p}` is also compared with `{r}`, the strongest scripted planner for its job."
+            for p, r in LEARNED_RIVALS.items()
+            if p in policies and r in policies
         ),
         "",
         f"Policies: {', '.join(policies)}.",
