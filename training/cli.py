@@ -12,7 +12,7 @@ import argparse
 import shlex
 import sys
 
-from swarmzoo.training.runs import TRAINERS, load_hyperparams, train
+from swarmzoo.training.runs import TRAINERS, cem_option_error, load_hyperparams, train
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -47,20 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.bc_samples is not None and args.bc_samples < 0:
         build_parser().error(f"--bc-samples must be >= 0, got {args.bc_samples}")
     if load_hyperparams(args.policy, args.hyperparams)["algo"] == "cem":
-        given = [
-            flag
-            for flag, v in (
-                ("--timesteps", args.timesteps),
-                ("--resume", args.resume),
-                ("--bc-samples", args.bc_samples),
-            )
-            if v is not None
-        ]
-        if given:
-            build_parser().error(
-                f"{args.policy} trains by the cross-entropy method: {', '.join(given)} does not "
-                f"apply (set generations, population and seeds in the YAML's {args.policy}.cem)"
-            )
+        error = cem_option_error(args.policy, args.timesteps, args.resume, args.bc_samples)
+        if error:
+            build_parser().error(error)
     command = "swarmzoo-train " + shlex.join(argv)
     overrides = None
     if args.bc_samples is not None:

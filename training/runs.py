@@ -259,23 +259,31 @@ def train(
     return TrainResult(model, rdir, final, wall, trained, steps)
 
 
-def _train_cem(policy, hp, timesteps, run_dir, resume, seed, out, overrides, command):
-    """The cross-entropy search (`swarmzoo.training.reassign_cem.train`): no steps, resume or
-    warm start to set, so those options are errors rather than ignored."""
+def cem_option_error(policy: str, timesteps: Any, resume: Any, bc_samples: Any) -> str | None:
+    """Why ``--timesteps``/``--resume``/``--bc-samples`` do not apply to the cross-entropy search
+    ``policy`` (``None`` when none of them was given): they are errors, never ignored."""
     given = [
-        name
-        for name, v in (
+        flag
+        for flag, v in (
             ("--timesteps", timesteps),
             ("--resume", resume),
-            ("--bc-samples", overrides),
+            ("--bc-samples", bc_samples),
         )
         if v is not None
     ]
-    if given:
-        raise ValueError(
-            f"{policy} trains by the cross-entropy method: {', '.join(given)} does not apply "
-            f"(set generations, population and seeds in the YAML's {policy}.cem)"
-        )
+    if not given:
+        return None
+    return (
+        f"{policy} trains by the cross-entropy method: {', '.join(given)} does not apply "
+        f"(set generations, population and seeds in the YAML's {policy}.cem)"
+    )
+
+
+def _train_cem(policy, hp, timesteps, run_dir, resume, seed, out, overrides, command):
+    """The cross-entropy search (`swarmzoo.training.reassign_cem.train`)."""
+    error = cem_option_error(policy, timesteps, resume, overrides)
+    if error:
+        raise ValueError(error)
     rdir = make_run_dir(policy, seed, run_dir)
     config = {"policy": policy, "seed": seed, "command": command or "", "hyperparams": hp}
     (rdir / "config.json").write_text(json.dumps(config, indent=2))
