@@ -1,7 +1,7 @@
 """The `MissionBrief`: what a swarm is told before a mission starts.
 
 The brief is the only description of the world that planners and policies receive at reset
-(DESIGN.md, "Contracts"). It carries the mission zone, the takeoff points, the *known* obstacle
+(docs/design.md, "Contracts"). It carries the mission zone, the takeoff points, the *known* obstacle
 map (the paper's obstacles carry visual markers and are mapped), the flight envelope and the
 camera model. It never carries the target's position, the scenario's id or name, or the seed
 (v0 carried ``scenario_id``, from which a registered scenario's fixed target followed).
@@ -13,7 +13,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from swarmzoo.envs.observation_layout import ObsLayout
+from swarmzoo.envs.channel import ChannelModel
+from swarmzoo.envs.observation_layout import ObsLayout, StationLayout
 
 MISSIONS = ("find_target", "explore")
 MODES = ("2.5d", "2d")
@@ -148,14 +149,6 @@ def default_mission_points(
 
 
 @dataclass(frozen=True)
-class CommsConfig:
-    """The simulated GMP <-> AMP network: one-way latency and independent message loss."""
-
-    latency_s: float = 0.0
-    loss_prob: float = 0.0
-
-
-@dataclass(frozen=True)
 class MissionBrief:
     """Everything the swarm knows at reset. Frozen; arrays are read-only copies.
 
@@ -180,8 +173,12 @@ class MissionBrief:
             file's value, else `default_mission_points`).
         obs_layout: the named layout of each agent's observation vector.
         mode: ``"2.5d"`` (take-off and landing) or ``"2d"`` (fixed altitude).
-        comms: latency and loss of the GMP <-> AMP channel in this scenario.
+        comms: the env's radio channel in this scenario (`swarmzoo.envs.channel.ChannelModel`:
+            latency, loss, jitter, range, bandwidth and payloads). A description: the env
+            applies the scenario's own, whatever a policy does with this copy.
         lidar_range_m: maximum lidar range.
+        station_layout: the named layout of the ground station's observation (None when the
+            scenario has no station).
     """
 
     mission: str
@@ -203,8 +200,9 @@ class MissionBrief:
     n_mission_points: int
     obs_layout: ObsLayout
     mode: str = "2.5d"
-    comms: CommsConfig = field(default_factory=CommsConfig)
+    comms: ChannelModel = field(default_factory=ChannelModel)
     lidar_range_m: float = 4.0
+    station_layout: StationLayout | None = None
 
     def __post_init__(self) -> None:
         if self.mission not in MISSIONS:

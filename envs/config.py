@@ -299,7 +299,16 @@ class ScenarioConfig:
         max_steps: step limit (truncation).
         coverage_goal: Explore succeeds at this fraction of free area seen.
         home_radius: Find Target needs drones landed within this of their takeoff point.
-        comms_latency_s, comms_loss_prob: the GMP <-> AMP channel, carried in the brief.
+        comms_latency_s, comms_loss_prob, comms_jitter_s, comms_range_m, comms_slots,
+            comms_packet_bytes: the env's radio channel between the parties (latency, loss,
+            extra uniform delay, drone <-> drone range or None, messages per party per step,
+            bytes per packet); see `swarmzoo.envs.channel`. Carried in the brief.
+        comms_station_slots: packets the station sends and reads per step (None: one per drone,
+            at least ``comms_slots``).
+        comms_queue_len: packets a receiver's queue holds; one arriving at a full queue is lost.
+        comm_dim: floats each drone (and the station) broadcasts per step (0: none).
+        packets: give every party a byte-packet outbox and inbox (the scripted planners' link).
+        station: ``"party"`` (the ground station ``gcs`` is an agent of the env) or ``"none"``.
         faults: injected drone failures.
         random: if not None, zone and obstacle count are drawn at reset from these ranges.
         physics: the `EnvConfig`.
@@ -322,6 +331,15 @@ class ScenarioConfig:
     home_radius: float = 0.5
     comms_latency_s: float = 0.0
     comms_loss_prob: float = 0.0
+    comms_jitter_s: float = 0.0
+    comms_range_m: float | None = None
+    comms_slots: int = 4
+    comms_station_slots: int | None = None
+    comms_queue_len: int = 256
+    comms_packet_bytes: int = 256
+    comm_dim: int = 0
+    packets: bool = False
+    station: str = "party"
     faults: tuple[FaultSpec, ...] = ()
     random: RandomRanges | None = None
     physics: EnvConfig = field(default_factory=EnvConfig)
@@ -368,12 +386,9 @@ class ScenarioConfig:
         )
         _check_real(self.coverage_goal, "coverage_goal", 0.0, 1.0)
         _check_real(self.home_radius, "home_radius", 0.0, 1e4)
-        _check_real(self.comms_latency_s, "comms_latency_s", 0.0, 3600.0, lo_open=False)
-        _check(
-            finite_and(self.comms_loss_prob, lambda v: 0 <= v < 1),
-            "comms_loss_prob",
-            f"must be in [0, 1), got {_short(self.comms_loss_prob)}",
-        )
+        from swarmzoo.envs.channel_config import check_channel_keys
+
+        check_channel_keys(self)
         _check(
             self.layout_seed is None
             or (

@@ -20,12 +20,21 @@ name               size   meaning
 ``target``         4      visible (0/1), dx, dy, dz (m, relative) of the target when the
                           camera sees it this step, zeros otherwise
 ``elapsed``        1      time since the mission started (s): the drone's own clock
+``comm``           C*(D+3) with ``comm_dim`` D > 0: one slot per other party (C = parties
+                          - 1, in party index order): the newest D-float vector delivered
+                          from it, its sender index, age (s) and valid (0/1)
+``packets``        S*(4+P) with ``packets``: S slots of delivered byte packets, oldest first:
+                          valid (0/1), sender index, age (s), length, then P bytes (0-255)
 =================  =====  ===========================================================
 
-Every field is an *onboard* quantity (DESIGN.md, "Contracts"): what the drone's own state
-estimator, lidar, proximity sensor, camera and clock give it. Team knowledge (coverage so far,
-whether someone found the target) is not observed; it travels through the planners' lossy
-channel. (``uav_swarm_v0`` had a ``progress`` field holding the env's ground-truth team coverage
+The ground station's observation (`StationLayout`) is ``elapsed``, ``comm`` and ``packets``
+only: what its clock says and what it received.
+
+Every field is an *onboard* quantity (docs/design.md, "Contracts"): what the drone's own state
+estimator, lidar, proximity sensor, camera and clock give it, and what its radio received
+(``comm``, ``packets``). Team knowledge (coverage so far, whether someone found the target) is
+not observed; it reaches a drone only as messages through the env's lossy channel.
+(``uav_swarm_v0`` had a ``progress`` field holding the env's ground-truth team coverage
 and "target found by anyone": judge state, removed in v1.)
 """
 
@@ -38,12 +47,55 @@ import numpy as np
 FLIGHT_STATES = ("landed", "flying", "crashed", "failed")
 
 
+def _channel_fields(lay) -> list[tuple[str, int]]:
+    out = []
+    if lay.comm_dim:
+        out.append(("comm", lay.comm_slots * (lay.comm_dim + 3)))
+    if lay.packet_slots:
+        out.append(("packets", lay.packet_slots * (4 + lay.packet_bytes)))
+    return out
+
+
+def _set_slices(lay, sizes: list[tuple[str, int]]) -> None:
+    slices: dict[str, slice] = {}
+    start = 0
+    for name, n in sizes:
+        slices[name] = slice(start, start + n)
+        start += n
+    object.__setattr__(lay, "slices", slices)
+    object.__setattr__(lay, "size", start)
+
+
+class _Fields:
+    """Named-field access shared by the layouts."""
+
+    slices: dict[str, slice]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.slices)
+
+    def get(self, vec: np.ndarray, name: str) -> np.ndarray:
+        try:
+            return vec[..., self.slices[name]]
+        except KeyError:
+            raise KeyError(f"unknown field {name!r}; fields are {self.names}") from None
+
+    def comm_slots_of(self, vec: np.ndarray) -> np.ndarray:
+        """``(C, D + 3)`` rows of the ``comm`` field: payload, sender, age, valid."""
+        return self.get(vec, "comm").reshape(self.comm_slots, self.comm_dim + 3)
+
+
 @dataclass(frozen=True)
-class ObsLayout:
+class ObsLayout(_Fields):
     """Slices of the named fields of one agent's observation vector."""
 
     n_lidar_rays: int
     n_teammates: int
+    comm_slots: int = 0
+    comm_dim: int = 0
+    packet_slots: int = 0
+    packet_bytes: int = 0
     slices: dict[str, slice] = field(init=False, repr=False, compare=False)
     size: int = field(init=False)
 
@@ -62,14 +114,9 @@ class ObsLayout:
             ("teammates", 4 * self.n_teammates),
             ("target", 4),
             ("elapsed", 1),
+            *_channel_fields(self),
         ]
-        slices: dict[str, slice] = {}
-        start = 0
-        for name, n in sizes:
-            slices[name] = slice(start, start + n)
-            start += n
-        object.__setattr__(self, "slices", slices)
-        object.__setattr__(self, "size", start)
+        _set_slices(self, sizes)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -89,3 +136,41 @@ class ObsLayout:
     def teammates(self, obs: np.ndarray) -> np.ndarray:
         """``(M, 4)`` rows of dx, dy, dz, valid."""
         return self.get(obs, "teammates").reshape(self.n_teammates, 4)
+
+
+@dataclass(frozen=True)
+class StationLayout(_Fields):
+    """Slices of the ground station's observation: ``elapsed`` (s), ``comm``, ``packets``."""
+
+    comm_slots: int = 0
+    comm_dim: int = 0
+    packet_slots: int = 0
+    packet_bytes: int = 0
+    slices: dict[str, slice] = field(init=False, repr=False, compare=False)
+    size: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        _set_slices(self, [("elapsed", 1), *_channel_fields(self)])
+
+
+@dataclass(frozen=True)
+class ActionLayout(_Fields):
+    """Slices of one party's action: ``move`` (the drone's ``[vx, vy, (vz,) yaw_rate]``, absent
+    for the station), ``comm`` (``comm_dim`` floats in [-1, 1], broadcast) and ``packets``
+    (``slots`` x (destination, length, ``packet_bytes`` bytes); length 0 = no packet; the
+    destination is a party index, or the number of parties for a broadcast)."""
+
+    move_dim: int
+    comm_dim: int = 0
+    packet_slots: int = 0
+    packet_bytes: int = 0
+    slices: dict[str, slice] = field(init=False, repr=False, compare=False)
+    size: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        sizes = [("move", self.move_dim)] if self.move_dim else []
+        if self.comm_dim:
+            sizes.append(("comm", self.comm_dim))
+        if self.packet_slots:
+            sizes.append(("packets", self.packet_slots * (2 + self.packet_bytes)))
+        _set_slices(self, sizes)

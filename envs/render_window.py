@@ -27,7 +27,7 @@ def _pygame() -> Any:
 class RenderWindow:
     """A window that shows RGB frames (``(H, W, 3)`` uint8) at up to ``fps`` frames/s."""
 
-    def __init__(self, fps: float = 10.0, title: str = "swarmzoo uav_swarm_v1") -> None:
+    def __init__(self, fps: float = 10.0, title: str = "swarmzoo uav_swarm_v2") -> None:
         if not (isinstance(fps, (int, float)) and not isinstance(fps, bool) and fps > 0):
             raise ValueError(f"fps: must be a positive number, got {fps!r}")
         self.fps = float(fps)

@@ -1,4 +1,4 @@
-"""Mission judgement and per-step rewards of `uav_swarm_v1`.
+"""Mission judgement and per-step rewards of `uav_swarm_v2`.
 
 Success (terminates all agents), judged without knowing any planner's mission points:
 
@@ -26,6 +26,9 @@ Team term (shared, mission progress):
                                                                search itself for Find Target
   + ``detection``  on the step the target is first detected  -- Find Target only
   + ``success``    on the step the mission succeeds          -- both (success: see the env doc)
+
+The ground station ``gcs`` (a party of the env, `swarmzoo.envs.channel`) receives the team term
+alone: it flies nothing, so only the mission's progress is its to earn.
 
 Individual terms:
     ``landed_home`` the first time agent i lands where the mission wants it once the goal is met
@@ -88,23 +91,32 @@ def success(
     return out
 
 
-def step_rewards(
+def team_reward(
     w: RewardWeights,
     new_coverage_frac: np.ndarray,
     first_detection: np.ndarray,
     success: np.ndarray,
+) -> np.ndarray:
+    """``(B,)`` team term of the step (also the ground station's reward)."""
+    team = w.coverage * new_coverage_frac
+    if np.count_nonzero(first_detection):
+        team = np.where(first_detection, team + w.detection, team)
+    if np.count_nonzero(success):
+        team = np.where(success, team + w.success, team)
+    return team
+
+
+def step_rewards(
+    w: RewardWeights,
+    team: np.ndarray,
     collisions: np.ndarray | None,
     crashed: np.ndarray | None,
     landed_goal: np.ndarray | None,
     shape: tuple[int, int],
 ) -> np.ndarray:
     """``(B, n)`` rewards for all drones of every world (the env keeps the entries of the
-    agents that acted). ``None`` event arrays mean no such event this step."""
-    team = w.coverage * new_coverage_frac
-    if np.count_nonzero(first_detection):
-        team = np.where(first_detection, team + w.detection, team)
-    if np.count_nonzero(success):
-        team = np.where(success, team + w.success, team)
+    agents that acted); ``team`` is `team_reward`'s ``(B,)``. ``None`` event arrays mean no
+    such event this step."""
     if collisions is None:  # w.collision * 0 + x == x bit for bit: one broadcast suffices
         r = np.repeat((team + w.time)[:, None], shape[1], axis=1)
     else:

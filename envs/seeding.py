@@ -1,4 +1,4 @@
-"""Seed ranges and seed derivation shared by evaluation and training (DESIGN.md, "Evaluation").
+"""Seed ranges and seed derivation shared by evaluation and training (docs/design.md, "Seeds").
 
 Three disjoint ranges of episode seeds:
 
@@ -6,8 +6,9 @@ Three disjoint ranges of episode seeds:
 * ``TRAIN_SEEDS`` (10,000 .. 999,999): what training draws its env seeds from;
 * ``TEST_SEEDS`` (1,000,000 .. 1,999,999): held out, used only by the leaderboard.
 
-A policy is never seeded with the env's seed. `policy_seed` spawns its seed from the episode seed
-through a `numpy.random.SeedSequence` with a key of its own (`POLICY_SPAWN_KEY`), so the policy's
+A policy is never seeded with the env's seed. `policy_seed` spawns each party's seed from the
+episode seed through a `numpy.random.SeedSequence` with a key of its own (`POLICY_SPAWN_KEY` and
+the party's index), so the policy's
 random stream (GMP sampling, channel loss, ...) is statistically independent of the env's stream
 (obstacle layout, random target, fault times) and cannot replay it.
 """
@@ -24,15 +25,17 @@ TEST_SEEDS = range(1_000_000, 2_000_000)
 POLICY_SPAWN_KEY = 0x706F6C696379
 
 
-def policy_seed(episode_seed: int) -> int:
-    """The seed a policy gets for the episode seeded ``episode_seed`` (an int >= 0)."""
+def policy_seed(episode_seed: int, party: int = 0) -> int:
+    """The seed party ``party`` (its index: drone ``i`` is ``i``, the station ``n``) gets for the
+    episode seeded ``episode_seed`` (an int >= 0)."""
     if isinstance(episode_seed, (bool, np.bool_)) or not isinstance(
         episode_seed, (int, np.integer)
     ):
         raise TypeError(f"episode_seed must be an int, got {type(episode_seed).__name__}")
     if episode_seed < 0:
         raise ValueError(f"episode_seed must be >= 0, got {episode_seed}")
-    ss = np.random.SeedSequence(int(episode_seed), spawn_key=(POLICY_SPAWN_KEY,))
+    key = (POLICY_SPAWN_KEY,) if party == 0 else (POLICY_SPAWN_KEY, int(party))
+    ss = np.random.SeedSequence(int(episode_seed), spawn_key=key)
     return int(ss.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
 
 

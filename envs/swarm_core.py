@@ -1,4 +1,4 @@
-"""The batched core of `uav_swarm_v1`: ``B`` worlds' episodes stepped together.
+"""The batched core of `uav_swarm_v2`: ``B`` worlds' episodes stepped together.
 
 One `SwarmCore` holds ``B`` worlds of the same scenario. Physics (`swarmzoo.envs.batch_world`),
 sensors (`swarmzoo.envs.batch_sensors`), observations, rewards, events, the success rule and the
@@ -8,8 +8,10 @@ and the vector env (`swarmzoo.envs.vector_env`) the ``B``-world one; there is no
 simulator. World ``b`` draws everything from its own generator (seeded by `reset_world`), so it
 plays the same episode, bit for bit, whatever the batch around it.
 
-The core takes commands as finite ``(B, n, 4)`` float64 arrays already clipped to [-1, 1]; the
-envs above it parse and validate what users pass.
+The core takes commands as finite ``(B, n, 4)`` float64 arrays already clipped to [-1, 1], and
+the parties' messages already checked (`swarmzoo.envs.spaces`); the envs above it parse and
+validate what users pass. The radio channel between the parties (`swarmzoo.envs.channel`) is
+part of the core: messages sent with a step's actions reach the observations of later steps.
 """
 
 from __future__ import annotations
@@ -23,14 +25,14 @@ from swarmzoo.envs import layout as layout_mod
 from swarmzoo.envs import rewards as mission
 from swarmzoo.envs.batch_sensors import BatchSensors
 from swarmzoo.envs.batch_world import CRASHED, FAILED, FLYING, STATE_NAMES, BatchWorld, WorldEvents
-from swarmzoo.envs.brief import CommsConfig, MissionBrief, default_mission_points
+from swarmzoo.envs.brief import MissionBrief, default_mission_points
+from swarmzoo.envs.channel_port import ChannelPort
 from swarmzoo.envs.config import ScenarioConfig
 from swarmzoo.envs.events import EVENT_NAMES
 from swarmzoo.envs.observation_layout import FLIGHT_STATES
+from swarmzoo.envs.spaces import STATE_PER_DRONE, PartySpaces
 
 _ONE_HOT = np.eye(len(FLIGHT_STATES))
-#: Global-state entries per drone: pos(3), yaw(1), vel(3), flight_state one-hot(4).
-STATE_PER_DRONE = 11
 
 
 @dataclasses.dataclass
@@ -51,6 +53,7 @@ class StepResult:
     truncated: np.ndarray
     ended: np.ndarray
     events: np.ndarray | None
+    team: np.ndarray | None = None
 
 
 class SwarmCore:
@@ -60,18 +63,19 @@ class SwarmCore:
         self,
         cfg: ScenarioConfig,
         n_worlds: int,
-        obs_low: np.ndarray,
-        obs_high: np.ndarray,
-        brief_camera: Any,
-        obs_layout: Any,
+        sp: PartySpaces,
         record_trajectories: bool = True,
     ) -> None:
         self.cfg, ph = cfg, cfg.physics
         self.B, self.n = B, n = int(n_worlds), cfg.n_agents
         self.world = BatchWorld(B, n, ph, cfg.cruise_altitude)
         self.sensors = BatchSensors(B, n, cfg)
-        self._low, self._high = obs_low, obs_high
-        self._brief_camera, self._obs_layout = brief_camera, obs_layout
+        self.spaces = sp
+        self._low, self._high = sp.obs_low, sp.obs_high
+        self._brief_camera, self._obs_layout = sp.brief_camera, sp.obs_layout
+        self.ch = sp.channel
+        self.port = ChannelPort(sp, B, ph.dt, cfg.max_steps * ph.dt)
+        self.channel = self.port.channel
         self._dt, self._max_steps, self._weights = ph.dt, cfg.max_steps, ph.rewards
         self._mode_2d = ph.mode == "2d"
         self._mate_range2 = float(ph.lidar_range) ** 2
@@ -132,6 +136,8 @@ class SwarmCore:
             else np.random.default_rng(int(rng.integers(2**63)))
         )
         self._random_camera = not suite.camera_is_deterministic  # a scenario-wide property
+        # The channel's own generator: a spawn of the world's (consumes nothing of its stream).
+        self.channel.reset_world(b, rng.spawn(1)[0])
         k = cfg.n_mission_points
         if k is None or cfg.random is not None:  # the rule, on the drawn zone for ``random``
             k = default_mission_points(lay.zone, lay.obstacles, ph.camera.detection_range_m)
@@ -180,20 +186,35 @@ class SwarmCore:
             n_mission_points=int(self.mission_points[b]),
             obs_layout=self._obs_layout,
             mode=ph.mode,
-            comms=CommsConfig(cfg.comms_latency_s, cfg.comms_loss_prob),
+            # A copy: even a policy that forces a field of its brief's model changes nothing.
+            comms=dataclasses.replace(self.ch),
+            station_layout=self.spaces.station_layout,
             lidar_range_m=ph.lidar_range,
         )
 
     # ---- step -------------------------------------------------------------------------------
 
-    def step(self, cmd: np.ndarray) -> StepResult:
+    def step(
+        self,
+        cmd: np.ndarray,
+        comm: np.ndarray | None = None,
+        packets: list[list[tuple[int, list[tuple[int, bytes]]]]] | None = None,
+        station_sends: bool = True,
+    ) -> StepResult:
         """Advance every world one step under ``cmd`` ``(B, n, 4)`` (finite, in [-1, 1]; rows of
         drones that are out are ignored). Worlds whose episode ended must be reset first.
+        ``comm`` ``(B, P, comm_dim)``: each party's broadcast vector (the station's row, if
+        any, only when ``station_sends``; None: nobody sends); ``packets``: per
+        world, ``[(sender party, [(dst, payload)])]`` (checked by `swarmzoo.envs.spaces`).
 
-        Phases: physics (`BatchWorld.step`), injected faults, sensing (`observe`), the target's
-        first sightings, the judge (goal, landings, success), rewards, the events table and the
-        episode ends."""
+        Phases: sending (the channel), physics (`BatchWorld.step`), injected faults, sensing
+        and delivery (`observe`), the target's first sightings, the judge (goal, landings,
+        success), rewards, the events table and the episode ends."""
         live = self.live.copy()
+        if comm is not None or packets:
+            w = self.world
+            pos3 = np.concatenate((w.pos, w.z[..., None]), axis=2)
+            self.port.send(self.steps, live, pos3, comm, packets, station_sends)
         ev = self.world.step(cmd)
         self.steps += 1
         t = self.steps * self._dt
@@ -203,15 +224,9 @@ class SwarmCore:
         new_cov = self.sensors.coverage_fraction() - cov_before
         first_det, newly_seen = self._sightings(t)
         success, goal_landed = self._judge(ev.landed)
+        team = mission.team_reward(self._weights, new_cov, first_det, success)
         rew = mission.step_rewards(
-            self._weights,
-            new_cov,
-            first_det,
-            success,
-            ev.collisions,
-            ev.crashed,
-            goal_landed,
-            (self.B, self.n),
+            self._weights, team, ev.collisions, ev.crashed, goal_landed, (self.B, self.n)
         )
         self._record_traj()
         events = _events_table(ev, failed, newly_seen, (self.B, self.n))
@@ -225,7 +240,7 @@ class SwarmCore:
             out = self._no_out
             if np.count_nonzero(ended):
                 self._retire(out, ended)
-        return StepResult(obs, rew, live, out, success, truncated, ended, events)
+        return StepResult(obs, rew, live, out, success, truncated, ended, events, team)
 
     def _inject_faults(self, t: np.ndarray) -> np.ndarray | None:
         """Fail the drones whose fault time has come; ``(B, n)`` newly failed, or None."""
@@ -347,6 +362,7 @@ class SwarmCore:
             tgt[seen, :, 1:] = rel[seen]
         el = np.empty((B, n, 1))
         el[...] = (self.steps[sel] * self._dt)[:, None, None]
+        chan = self.port.observe(self.steps, self.live, ix, B)
         o = np.concatenate(
             (
                 pos3,
@@ -359,6 +375,7 @@ class SwarmCore:
                 mates.reshape(B, n, -1),
                 tgt,
                 el,
+                *chan,
             ),
             axis=2,
             dtype=np.float32,
@@ -366,6 +383,12 @@ class SwarmCore:
         np.minimum(o, self._high, out=o)
         np.maximum(o, self._low, out=o)
         return o
+
+    @property
+    def station_obs(self) -> np.ndarray | None:
+        """``(B, station_obs_dim)``: the station's observation of the last `observe` (None
+        without a station)."""
+        return self.port.station_obs
 
     # ---- read-outs --------------------------------------------------------------------------
 

@@ -1,9 +1,8 @@
-"""The PettingZoo parallel env of swarmzoo (`swarmzoo.envs.uav_swarm_v1`)."""
+"""The PettingZoo parallel env of swarmzoo (`swarmzoo.envs.uav_swarm_v2`)."""
 
 from __future__ import annotations
 
-import dataclasses
-import math
+import copy
 from typing import Any, ClassVar
 
 import numpy as np
@@ -11,43 +10,17 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from swarmzoo.envs.batch_world import WorldView
 from swarmzoo.envs.brief import MissionBrief
+from swarmzoo.envs.channel import STATION, ChannelStats
 from swarmzoo.envs.config import ScenarioConfig
-from swarmzoo.envs.events import EVENT_NAMES
-from swarmzoo.envs.observation_layout import ObsLayout
+from swarmzoo.envs.events import party_infos
+from swarmzoo.envs.party_actions import PartyActions
 from swarmzoo.envs.scenario_registry import load_scenario
-from swarmzoo.envs.swarm_core import STATE_PER_DRONE as _STATE_PER_DRONE
+from swarmzoo.envs.spaces import build_spaces
 from swarmzoo.envs.swarm_core import SwarmCore
-
-_NO_EVENTS = dict.fromkeys(EVENT_NAMES, 0)
-
-
-def state_layout(n_agents: int) -> dict[str, slice]:
-    """Named slices of the global state vector of an ``n_agents`` swarm (`UavSwarmEnv.state`).
-
-    ``drones`` is ``n_agents`` rows of pos(3), yaw(1), vel(3), flight_state(4), flattened.
-    """
-    d = n_agents * _STATE_PER_DRONE
-    out = {
-        "drones": slice(0, d),
-        "elapsed_frac": slice(d, d + 1),
-        "coverage": slice(d + 1, d + 2),
-        "target_found": slice(d + 2, d + 3),
-        "target_present": slice(d + 3, d + 4),
-        "target_xyz": slice(d + 4, d + 7),
-    }
-    return _StateLayout(out, d + 7)
-
-
-class _StateLayout(dict):
-    """A dict of named slices with the vector's ``size``."""
-
-    def __init__(self, slices: dict[str, slice], size: int) -> None:
-        super().__init__(slices)
-        self.size = size
 
 
 class UavSwarmEnv(ParallelEnv):
-    """UAV swarm mission env (PettingZoo ``ParallelEnv``), ``uav_swarm_v1``.
+    """UAV swarm mission env (PettingZoo ``ParallelEnv``), ``uav_swarm_v2``.
 
     A swarm of Parrot AR.Drone 2.0-like quadrotors flies a rectangular zone ``[0, W] x [0, H]``
     with vertical cylindrical obstacles, on a *Find Target* or *Explore* mission (Sampedro et
@@ -61,18 +34,43 @@ class UavSwarmEnv(ParallelEnv):
     keys and impossible values raise ValueError. ``render_mode``: None, ``"rgb_array"`` (`render`
     returns a frame) or ``"human"`` (a pygame window, drawn at every reset and step).
 
-    **Agents**: ``uav_0 ... uav_{N-1}``; a crashed or failed agent terminates and leaves
-    ``env.agents``; success terminates all; the step limit truncates all.
+    **Agents (parties)**: the drones ``uav_0 ... uav_{N-1}`` and the ground station ``gcs``
+    (`swarmzoo.envs.channel.STATION`), last in ``possible_agents``. The station is a party as in
+    the paper, where the Global Mission Planner runs on a ground computer and talks to every
+    drone over Wi-Fi: it flies nothing, never crashes, observes only its clock and what it
+    received, and acts only by sending. ``station="none"`` leaves it out (drones talk only to
+    each other), for training set-ups that want drones only; the registered scenarios keep it.
+    A crashed or failed drone terminates and leaves ``env.agents``; success terminates all (the
+    station too); the step limit truncates all; with no drone left the station terminates.
+    ``env.drones`` lists the drone names, ``env.live_drones`` the drones in ``env.agents``.
 
-    **Action space**: ``Box(-1, 1, (4,), float32)`` = normalised world-frame
+    **The channel** (`swarmzoo.envs.channel`): every message between parties is part of the
+    sender's action and reaches the receiver's observation through the env, after the scenario's
+    latency (``comms_latency_s`` plus uniform ``comms_jitter_s``), dropped with
+    ``comms_loss_prob``, drone <-> drone within ``comms_range_m`` (None: unlimited; the station
+    reaches the whole zone), at most ``comms_slots`` messages per party per step of at most
+    ``comms_packet_bytes`` bytes, FIFO per link, all drawn from a generator the env spawns at
+    reset. Two payloads: ``comm_dim=K`` floats every drone (and the station) broadcasts each step,
+    and, with ``packets=True``, addressed byte packets (the scripted planners' codec,
+    `swarmzoo.planners.codec`). ``brief.comms`` describes the channel; no value a policy holds
+    changes what the env does. ``env.channel_stats()`` counts what it carried (privileged).
+
+    **Action space** (`ActionLayout`, ``env.act_layout``): a drone's ``move`` command, then its
+    ``comm`` vector (``comm_dim`` floats in [-1, 1]) and its ``packets`` outbox (``comms_slots``
+    x (destination party index or the number of parties for a broadcast, length, bytes); length
+    0 = no packet; values are read as their floor) where the env has them; the station's action
+    is ``comm`` and ``packets`` only (``Box`` of shape ``(0,)`` without them: its action may then
+    be left out). ``move`` is ``Box(-1, 1, (4,), float32)`` = normalised world-frame
     ``[vx, vy, vz, yaw_rate]`` scaled by ``max_speed`` (1 m/s), ``max_vz`` (0.7 m/s),
     ``max_yaw_rate`` (pi/2 rad/s); in ``mode="2d"`` ``(3,)`` = ``[vx, vy, yaw_rate]``. The
     horizontal command's norm is clipped to ``max_speed`` and tracked with ``max_accel``
     (2 m/s^2). Each action is a real numpy array (int or float dtype, or an ``__array__`` object
     such as a CPU tensor) or a list/tuple of real numbers; out-of-range finite values are
     clipped to [-1, 1]; strings (numeric ones too), bools, complex numbers, other objects, ints
-    beyond the float range, NaN/inf, a wrong shape, a missing action of a live agent or an
-    unknown agent name raise ValueError naming the agent; ``actions`` that is not a dict raises
+    beyond the float range, NaN/inf (named by field), a wrong shape, a missing action of a live
+    agent, an unknown agent name, and a malformed packet (a destination that is no party, a
+    length beyond ``comms_packet_bytes``, a byte outside [0, 255]) raise ValueError naming the
+    agent and the field (`swarmzoo.envs.party_actions`); ``actions`` that is not a dict raises
     TypeError. Actions for agents that already terminated are ignored, so
     a policy may act on the last observation dict it was given. A landed drone takes off when
     commanded vz > 0 and ignores the other components; a flying drone lands when it reaches
@@ -86,7 +84,7 @@ class UavSwarmEnv(ParallelEnv):
     ones are not reported), target(4: visible, dx, dy, dz:
     what the camera sees this step), elapsed(1: s since the start, the drone's clock). SI
     units, world frame. Team knowledge (coverage, who found the target) is not observed: it
-    travels through the planners' channel. Bounds: pos in ``[0, W] x [0, H] x [0,
+    travels only through the env's channel, into the ``comm`` and ``packets`` fields. Bounds: pos in ``[0, W] x [0, H] x [0,
     max_altitude]`` (the largest drawable zone for ``random``), yaw in [-pi, pi], vel within
     2 x ``max_speed`` / ``max_vz``, lidar in ``[0, lidar_range]``, relative offsets within the
     zone's extent, flags in [0, 1], elapsed in ``[0, max_steps * dt]``; values are clipped to
@@ -110,11 +108,21 @@ class UavSwarmEnv(ParallelEnv):
     ``target``        4       --, m  visible {0, 1}, dx in +-W, dy in +-H, dz in +-z_max
                                      (zeros when the camera does not see it this step)
     ``elapsed``       1       s      [0, T]
+    ``comm``          C x     --     with ``comm_dim`` D > 0: one slot per other party (C =
+                      (D + 3)        parties - 1, in party index order): payload in [-1, 1]^D
+                                     (the newest delivered from it), sender index, age in [0, T]
+                                     s, valid {0, 1}; zeros until a first message arrives
+    ``packets``       S x     --     with ``packets``: S = ``comms_slots`` delivered packets,
+                      (4 + P)        oldest first: valid {0, 1}, sender index, age (s), length
+                                     in [0, P], then P = ``comms_packet_bytes`` bytes in [0, 255]
     ================  ======  =====  =============================================================
+
+    The station's observation (`StationLayout`, ``env.station_layout``, also
+    ``brief.station_layout``) is ``elapsed``, ``comm`` (one slot per drone) and ``packets``.
 
     **Global state** (``state()``, ``state_space``; for centralised training only, e.g. a MAPPO
     critic, never for a policy acting in evaluation): per drone (all ``possible_agents``, in
-    order) pos(3), yaw(1), vel(3), flight_state one-hot(4); then elapsed fraction
+    order; not the station) pos(3), yaw(1), vel(3), flight_state one-hot(4); then elapsed fraction
     ``t / (max_steps dt)``, team coverage fraction, target found (0/1), target present (0/1),
     target x, y, z (zeros without a target). Layout: `state_layout`. Drones start landed on
     their takeoff points facing +y (yaw pi/2); in 2D mode flying at ``cruise_altitude``.
@@ -122,7 +130,8 @@ class UavSwarmEnv(ParallelEnv):
     **Rewards** (`swarmzoo.envs.rewards`, weights ``rewards=RewardWeights(...)``): team term
     ``10 x new coverage fraction + 10 on first detection + 10 on success``; individual
     ``+1`` landing where the mission wants it after the goal, ``-1`` per collision, ``-5`` on a
-    crash, ``-0.01`` per step. Only agents live at the start of the step are rewarded.
+    crash, ``-0.01`` per step. Only agents live at the start of the step are rewarded. The
+    station receives the team term alone.
 
     **Success** (terminates all): Find Target = target detected by someone and every drone
     landed within ``home_radius`` of its takeoff point; Explore = coverage of the free area
@@ -135,7 +144,8 @@ class UavSwarmEnv(ParallelEnv):
     a wall or another drone at overlapping altitude (|dz| < 0.4 m) crashes the drone(s);
     ``"penalty"`` — counted and penalised, the drone keeps flying.
 
-    **Infos** per live agent: this step's events only, as ints (`swarmzoo.envs.events`):
+    **Infos** per live drone (the station's info is empty): this step's events only, as ints
+    (`swarmzoo.envs.events`):
     ``took_off``, ``landed``, ``collision`` (contacts), ``crashed``, ``failed`` (injected
     fault), ``target_detected`` (the first step this agent sees the target). The same keys
     every step. On the step the episode ends each info also holds ``episode_metrics``: the numeric
@@ -147,14 +157,14 @@ class UavSwarmEnv(ParallelEnv):
 
     **Seeding**: ``reset(seed=s)`` (``s`` an int >= 0, else ValueError) seeds the env's one
     ``np.random.Generator`` (obstacle layout unless the scenario fixes ``layout_seed``, random
-    target and zone, fault times); ``reset()`` without a seed continues that generator (fresh OS
+    target and zone, fault times; the channel's generator is spawned from it); ``reset()`` without a seed continues that generator (fresh OS
     entropy if never seeded), as in Gymnasium. No reset ``options`` are defined; any given are
     ignored. ``snapshot()``, ``episode_metrics()`` and ``render()`` before the first reset raise
     RuntimeError.
 
     **Copying**: before the first reset the env pickles and (deep-)copies as its config (a fresh
     env); after it, copying raises TypeError (pymunk's C objects): give workers a constructor
-    (``functools.partial(uav_swarm_v1.parallel_env, scenario, **overrides)``).
+    (``functools.partial(uav_swarm_v2.parallel_env, scenario, **overrides)``).
 
     **Limits** (bad input is a ValueError naming the field, within a second): see the budgets in
     `swarmzoo.envs.config` (grid cells, lidar rays, obstacle packing, ``random`` ranges) and
@@ -162,21 +172,25 @@ class UavSwarmEnv(ParallelEnv):
 
     **Performance**: this env is the one-world view of the batched core
     (`swarmzoo.envs.swarm_core.SwarmCore`, pymunk physics with 4 substeps per step, every sensor
-    batched over drones in numpy); ``uav_swarm_v1.vector_env(scenario, num_envs=B)`` steps ``B``
+    batched over drones in numpy); ``uav_swarm_v2.vector_env(scenario, num_envs=B)`` steps ``B``
     worlds of the same core together, and its world ``b`` plays bit for bit the episode this env
     plays from the same seed. ``swarmzoo-bench [--vector]`` measures env- and agent-steps/s.
 
     **Example** (checked by the test suite as a doctest):
 
     >>> import numpy as np
-    >>> from swarmzoo.envs import FLIGHT_STATES, uav_swarm_v1
-    >>> env = uav_swarm_v1.parallel_env(scenario="find_target_9x10")
+    >>> from swarmzoo.envs import FLIGHT_STATES, uav_swarm_v2
+    >>> env = uav_swarm_v2.parallel_env(scenario="find_target_9x10", comm_dim=2)
     >>> obs, infos = env.reset(seed=0)
     >>> env.agents, env.observation_space("uav_0").shape, env.action_space("uav_0").shape
-    (['uav_0', 'uav_1'], (45,), (4,))
+    (['uav_0', 'uav_1', 'gcs'], (55,), (6,))
+    >>> env.act_layout.slices
+    {'move': slice(0, 4, None), 'comm': slice(4, 6, None)}
     >>> rng = np.random.default_rng(0)
-    >>> for _ in range(5):  # 0.5 s of random commands
-    ...     actions = {a: rng.uniform(-1.0, 1.0, 4).astype(np.float32) for a in env.agents}
+    >>> for _ in range(5):  # 0.5 s of random commands; uav_0 says (0.5, -0.25)
+    ...     actions = {a: rng.uniform(-1.0, 1.0, 6).astype(np.float32) for a in env.live_drones}
+    ...     actions["uav_0"][4:] = (0.5, -0.25)
+    ...     actions["gcs"] = np.zeros(2, dtype=np.float32)
     ...     obs, rewards, terminations, truncations, infos = env.step(actions)
     >>> all(env.observation_space(a).contains(o) for a, o in obs.items())
     True
@@ -184,12 +198,21 @@ class UavSwarmEnv(ParallelEnv):
     array([0.5], dtype=float32)
     >>> FLIGHT_STATES[int(env.obs_layout.get(obs["uav_0"], "flight_state").argmax())]
     'flying'
-    >>> sorted(infos["uav_0"])
-    ['collision', 'crashed', 'failed', 'landed', 'target_detected', 'took_off']
+    >>> env.obs_layout.comm_slots_of(obs["uav_1"])[0]  # from uav_0: payload, sender, age, valid
+    array([ 0.5 , -0.25,  0.  ,  0.1 ,  1.  ], dtype=float32)
+    >>> sorted(infos["uav_0"]), infos["gcs"]
+    (['collision', 'crashed', 'failed', 'landed', 'target_detected', 'took_off'], {})
     >>> env.close()
 
     **Version history**:
 
+    * v2 — the env carries every message. The ground station ``gcs`` is a party (an agent
+      with its own spaces; ``station="none"`` hides it); messages between parties travel in
+      actions and observations through the env's channel (latency, jitter, loss, range,
+      bandwidth, drawn from the env's stream), as ``comm_dim`` floats or byte ``packets``. In v1
+      the channel lived inside each policy, so a policy chose its own loss. New scenario keys
+      ``comms_jitter_s``, ``comms_range_m``, ``comms_slots``, ``comms_packet_bytes``,
+      ``comm_dim``, ``packets``, ``station``; ``brief.comms`` is a `ChannelModel`.
     * v1 — benchmark integrity. Success needs every drone not failed by an injected fault
       landed (at home for Find Target): a crashed drone fails the mission. Observations hold
       onboard quantities only: the ``progress`` field (ground-truth team coverage and "target
@@ -204,7 +227,7 @@ class UavSwarmEnv(ParallelEnv):
     """
 
     metadata: ClassVar[dict[str, Any]] = {
-        "name": "uav_swarm_v1",
+        "name": "uav_swarm_v2",
         "render_modes": ["human", "rgb_array"],
         "render_fps": 10,
         "is_parallelizable": True,
@@ -222,74 +245,35 @@ class UavSwarmEnv(ParallelEnv):
             )
         self.render_mode = render_mode
         self.config = cfg = load_scenario(scenario, **overrides)
-        ph = cfg.physics
-        self.metadata = dict(self.metadata, render_fps=round(1.0 / ph.dt))
+        self.metadata = dict(self.metadata, render_fps=round(1.0 / cfg.physics.dt))
         self.n = n = cfg.n_agents
-        self.possible_agents = [f"uav_{i}" for i in range(n)]
+        self.spaces = sp = build_spaces(cfg)
+        self.possible_agents = sp.agents
+        self.drones = self.possible_agents[:n]
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[str] = []
-        self.obs_layout = ObsLayout(ph.lidar_rays, ph.n_teammates)
-        self._act_dim = 3 if ph.mode == "2d" else 4
-        self._obs_space, self._low, self._high = self._make_obs_space()
-        # The marker's facing is a property of the (hidden) target, not of the camera: the brief's
-        # camera model leaves it out; the env's own sensors keep it.
-        self._brief_camera = dataclasses.replace(ph.camera, marker_facing_deg=None)
-        self.state_layout = state_layout(n)
-        self.state_space = self._make_state_space()
-        self._act_space = spaces.Box(-1.0, 1.0, (self._act_dim,), dtype=np.float32)
+        self.obs_layout = sp.obs_layout
+        self.station_layout = sp.station_layout
+        self.act_layout = sp.act_layout
+        self.state_layout = sp.state_layout
+        self.state_space = sp.state_space()
+        self._obs_space = sp.observation_space()
+        self._act_space = sp.action_space()
+        self._station = sp.station_layout is not None
+        if self._station:
+            self._st_obs_space = sp.observation_space(station=True)
+            self._st_act_space = sp.action_space(station=True)
+        self._parser = PartyActions(sp, self.possible_agents)
         self._core: SwarmCore | None = None
         self.brief: MissionBrief | None = None
 
     # ---- spaces -----------------------------------------------------------------------------
 
-    def _make_obs_space(self) -> tuple[spaces.Box, np.ndarray, np.ndarray]:
-        cfg, ph, L = self.config, self.config.physics, self.obs_layout
-        W, H = cfg.zone
-        if cfg.random is not None:
-            W = H = max(W, H, cfg.random.zone_m[1])
-        zmax = ph.max_altitude
-        vmax = 2.0 * ph.max_speed
-        lo = np.zeros(L.size, dtype=np.float32)
-        hi = np.zeros(L.size, dtype=np.float32)
-
-        def put(name: str, low: list[float], high: list[float]) -> None:
-            s = L.slices[name]
-            k = s.stop - s.start
-            lo[s] = np.resize(np.asarray(low, dtype=np.float32), k)
-            hi[s] = np.resize(np.asarray(high, dtype=np.float32), k)
-
-        put("pos", [0, 0, 0], [W, H, zmax])
-        put("yaw", [-math.pi], [math.pi])
-        put("vel", [-vmax, -vmax, -2 * ph.max_vz], [vmax, vmax, 2 * ph.max_vz])
-        put("yaw_rate", [-ph.max_yaw_rate], [ph.max_yaw_rate])
-        put("flight_state", [0], [1])
-        put("lidar", [0], [ph.lidar_range])
-        put("teammates", [-W, -H, -zmax, 0], [W, H, zmax, 1])
-        put("target", [0, -W, -H, -zmax], [1, W, H, zmax])
-        put("elapsed", [0], [cfg.max_steps * ph.dt])
-        return spaces.Box(lo, hi, dtype=np.float32), lo, hi
-
-    def _make_state_space(self) -> spaces.Box:
-        lo_o, hi_o = self._low, self._high
-        L, S = self.obs_layout, self.state_layout
-        lo = np.zeros(S.size, dtype=np.float32)
-        hi = np.ones(S.size, dtype=np.float32)
-        per = [(name, L.slices[name]) for name in ("pos", "yaw", "vel", "flight_state")]
-        for i in range(self.n):
-            j = i * _STATE_PER_DRONE
-            for _, sl in per:
-                k = sl.stop - sl.start
-                lo[j : j + k], hi[j : j + k] = lo_o[sl], hi_o[sl]
-                j += k
-        t = S["target_xyz"]
-        lo[t], hi[t] = lo_o[L.slices["pos"]], hi_o[L.slices["pos"]]
-        return spaces.Box(lo, hi, dtype=np.float32)
-
     def observation_space(self, agent: str) -> spaces.Box:
-        return self._obs_space
+        return self._st_obs_space if agent == STATION and self._station else self._obs_space
 
     def action_space(self, agent: str) -> spaces.Box:
-        return self._act_space
+        return self._st_act_space if agent == STATION and self._station else self._act_space
 
     # ---- reset ------------------------------------------------------------------------------
 
@@ -305,18 +289,23 @@ class UavSwarmEnv(ParallelEnv):
             raise ValueError(f"reset: seed must be an int >= 0 or None, got {seed!r}")
         core = self._core
         if core is None:
-            core = self._core = SwarmCore(
-                self.config, 1, self._low, self._high, self._brief_camera, self.obs_layout
-            )
+            core = self._core = SwarmCore(self.config, 1, self.spaces)
         core.reset_world(0, None if seed is None else int(seed))
-        self.brief = core.brief(0, tuple(self.possible_agents))
+        self.brief = core.brief(0, tuple(self.drones))
         self.agents = list(self.possible_agents)
-        self._cmd = np.zeros((1, self.n, 4))
         obs = core.observe()[0]
-        infos = self._infos(None, self.agents, None)
+        out = {a: obs[i] for i, a in enumerate(self.drones)}
+        if self._station:
+            out[STATION] = core.station_obs[0].copy()
+        infos = party_infos(None, self.agents, self._index)
         if self.render_mode == "human":
             self.render()
-        return {a: obs[i] for i, a in enumerate(self.agents)}, infos
+        return out, infos
+
+    @property
+    def live_drones(self) -> list[str]:
+        """The drones among `agents` (the parties that fly)."""
+        return [a for a in self.agents if a != STATION]
 
     @property
     def world(self) -> WorldView:
@@ -328,81 +317,10 @@ class UavSwarmEnv(ParallelEnv):
     def _layout(self):
         return self._core.layouts[0]
 
-    # ---- step -------------------------------------------------------------------------------
-
-    def _parse_actions(self, actions: dict[str, Any]) -> np.ndarray:
-        """The ``(1, N, 4)`` command array of ``actions``, or a ValueError naming the agent.
-
-        Accepted per live agent (`swarmzoo.envs.validation.action_vector`): a numpy array of
-        integer or float dtype (or an object with ``__array__`` that converts to one, e.g. a CPU
-        tensor), or a list/tuple of Python or numpy ints/floats, of shape ``(act_dim,)``.
-        Refused with ValueError: strings (numeric ones too), bools and bool arrays, complex
-        numbers, None and other objects, ints too large for a float (``10**400``), NaN/inf, a
-        wrong shape, a missing live agent, an unknown agent name. ``actions`` not a dict:
-        TypeError. Finite values outside [-1, 1] are clipped.
-        """
-        live = self.agents
-        if not isinstance(actions, dict):
-            raise TypeError(
-                f"actions: must be a dict {{agent: action}}, got {type(actions).__name__}"
-            )
-        try:
-            vals = [actions[a] for a in live]
-        except KeyError:
-            vals = None
-        arr = None
-        if vals is not None and all(type(v) is np.ndarray and v.dtype.kind in "iuf" for v in vals):
-            try:
-                arr = np.array(vals, dtype=np.float64)
-            except ValueError:  # ragged shapes
-                arr = None
-        if arr is None or arr.shape != (len(live), self._act_dim):
-            arr = self._explain_bad_actions(actions)
-        if len(actions) != len(live):
-            for a in actions:
-                if a not in self._index:
-                    from swarmzoo.envs.validation import short
-
-                    raise ValueError(
-                        f"actions: unknown agent {short(a, 60)}; agents are "
-                        f"{self.possible_agents[:16]}"
-                    )
-        if np.count_nonzero(np.isfinite(arr)) != arr.size:
-            from swarmzoo.envs.validation import short
-
-            bad = live[int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])]
-            raise ValueError(
-                f"actions[{bad!r}]: NaN or inf in {short(actions[bad])}; actions "
-                f"must be finite (values outside [-1, 1] are clipped)"
-            )
-        np.minimum(arr, 1.0, out=arr)
-        np.maximum(arr, -1.0, out=arr)
-        if len(live) == self.n and self._act_dim == 4:
-            return arr[None]
-        cmd = self._cmd
-        cmd.fill(0.0)
-        lv = self._core.live[0]
-        if self._act_dim == 4:
-            cmd[0, lv] = arr
-        else:
-            cmd[0, lv, 0:2] = arr[:, 0:2]
-            cmd[0, lv, 3] = arr[:, 2]
-        return cmd
-
-    def _explain_bad_actions(self, actions: dict[str, Any]) -> np.ndarray:
-        """The slow path of `_parse_actions`: check each live agent's action in turn and return
-        the stacked float64 array, or raise a ValueError naming the first bad agent."""
-        from swarmzoo.envs.validation import action_vector
-
-        rows = []
-        for a in self.agents:
-            if a not in actions:
-                raise ValueError(
-                    f"actions: missing action for live agent {a!r}; every agent in "
-                    f"env.agents needs one"
-                )
-            rows.append(action_vector(actions[a], a, self._act_dim))
-        return np.stack(rows) if rows else np.zeros((0, self._act_dim))
+    def channel_stats(self) -> ChannelStats:
+        """What the channel carried this episode (privileged: metrics only)."""
+        self._need_reset("channel_stats")
+        return copy.deepcopy(self._core.channel.stats[0])
 
     # ---- copying --------------------------------------------------------------------------
 
@@ -412,7 +330,7 @@ class UavSwarmEnv(ParallelEnv):
         Before `reset` the env is its config: a copy is a fresh env built from the same
         `ScenarioConfig` and ``render_mode``. After `reset` it holds a pymunk space (C objects
         that cannot be copied or pickled faithfully), so copying raises TypeError: give worker
-        processes a constructor instead (``functools.partial(uav_swarm_v1.parallel_env,
+        processes a constructor instead (``functools.partial(uav_swarm_v2.parallel_env,
         scenario, **overrides)``) and reset each copy with its own seed; the same seed gives the
         same episode bit for bit.
         """
@@ -420,7 +338,7 @@ class UavSwarmEnv(ParallelEnv):
             raise TypeError(
                 f"{type(self).__name__} cannot be pickled or copied after reset(): it holds a "
                 "pymunk space (C objects). Copy or pickle it before the first reset, or pass a "
-                "constructor to workers instead, e.g. functools.partial(uav_swarm_v1."
+                "constructor to workers instead, e.g. functools.partial(uav_swarm_v2."
                 "parallel_env, scenario, **overrides), and reset each env with its own seed"
             )
         return (type(self), (self.config, self.render_mode))
@@ -435,9 +353,10 @@ class UavSwarmEnv(ParallelEnv):
                 "step() called with no live agents (before reset() or after the "
                 "episode ended); call reset()"
             )
-        cmd = self._parse_actions(actions)
-        r = self._core.step(cmd)
-        live_names = self.agents
+        core = self._core
+        cmd, comm, packets = self._parser.parse(actions, self.agents, core.live[0])
+        r = core.step(cmd, comm, packets)
+        live_names = [a for a in self.agents if a != STATION]
         index = self._index
         obs, rl = r.obs[0], r.rewards[0].tolist()
         success, truncate = bool(r.success[0]), bool(r.truncated[0])
@@ -455,12 +374,18 @@ class UavSwarmEnv(ParallelEnv):
             rewards = {a: rl[i] for a, i in zip(live_names, idx)}
             observations = {a: obs[i] for a, i in zip(live_names, idx)}
         ended = bool(r.ended[0])
+        if self._station:
+            observations[STATION] = core.station_obs[0].copy()
+            rewards[STATION] = float(r.team[0])
+            truncations[STATION] = truncate and not success
+            terminations[STATION] = ended and not truncations[STATION]
+            live_names = [*live_names, STATION]
         events = None if r.events is None else r.events[0]
-        infos = self._infos(events, live_names, ended)
+        infos = party_infos(events, live_names, self._index, self._metrics() if ended else None)
         if ended:
             self.agents = []
         elif np.count_nonzero(out):
-            self.agents = [a for a in live_names if not out[index[a]]]
+            self.agents = [a for a in self.agents if a == STATION or not out[index[a]]]
         if self.render_mode == "human":
             self.render()
         return observations, rewards, terminations, truncations, infos
@@ -469,26 +394,6 @@ class UavSwarmEnv(ParallelEnv):
 
     def _metrics(self) -> dict[str, Any]:
         return self._core.metrics(0)
-
-    def _infos(
-        self, events: np.ndarray | None, names: list[str], final: bool | None
-    ) -> dict[str, dict]:
-        index = self._index
-        if events is None:
-            out = {a: dict(_NO_EVENTS) for a in names}
-        else:
-            rows = events.tolist()
-            out = {a: dict(zip(EVENT_NAMES, rows[index[a]])) for a in names}
-        if final:
-            m = self._metrics()
-            ep = {
-                k: (float(v) if isinstance(v, float) else int(v))
-                for k, v in m.items()
-                if not (isinstance(v, float) and math.isnan(v))
-            }
-            for a in names:
-                out[a]["episode_metrics"] = dict(ep)
-        return out
 
     # ---- public extras ----------------------------------------------------------------------
 
@@ -501,7 +406,7 @@ class UavSwarmEnv(ParallelEnv):
         self._need_reset("episode_metrics")
         m = self._metrics()
         m["path_length_per_agent"] = dict(
-            zip(self.possible_agents, self._core.world.path_length[0].tolist())
+            zip(self.drones, self._core.world.path_length[0].tolist())
         )
         return m
 
@@ -515,7 +420,7 @@ class UavSwarmEnv(ParallelEnv):
     def snapshot(self) -> dict[str, Any]:
         """Privileged world state (metrics and rendering only, never for policies)."""
         self._need_reset("snapshot")
-        return self._core.snapshot(0, self.possible_agents)
+        return self._core.snapshot(0, self.drones)
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:

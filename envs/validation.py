@@ -195,7 +195,7 @@ def build(cls: type, d: Mapping[str, Any], prefix: str) -> Any:
 ACTION_KINDS = "iuf"
 
 
-def action_vector(v: Any, agent: str, act_dim: int) -> np.ndarray:
+def action_vector(v: Any, agent: str, act_dim: int, names: str | None = None) -> np.ndarray:
     """One agent's action as a float64 ``(act_dim,)`` array, or an error naming the agent.
 
     Accepted: a numpy array (or an object with ``__array__``, e.g. a CPU tensor) of integer or
@@ -204,7 +204,8 @@ def action_vector(v: Any, agent: str, act_dim: int) -> np.ndarray:
     complex numbers, ``None`` and other objects, values too large for a float (``10**400``),
     a wrong shape. NaN/inf are reported by the caller.
     """
-    names = "[vx, vy, yaw_rate]" if act_dim == 3 else "[vx, vy, vz, yaw_rate]"
+    if names is None:
+        names = "[vx, vy, yaw_rate]" if act_dim == 3 else "[vx, vy, vz, yaw_rate]"
     allowed = (
         f"allowed: a ({act_dim},) = {names} numpy array of int/float dtype or a "
         f"list/tuple of {act_dim} real numbers"

@@ -1,9 +1,9 @@
-"""``uav_swarm_v1.vector_env``: ``B`` worlds of one scenario stepped together, as arrays.
+"""``uav_swarm_v2.vector_env``: ``B`` worlds of one scenario stepped together, as arrays.
 
 The batched view of the core (`swarmzoo.envs.swarm_core.SwarmCore`) that the PettingZoo env is
 the one-world view of, in the style of Gymnasium 1.x vector envs and VMAS::
 
-    venv = uav_swarm_v1.vector_env("explore_20x30", num_envs=1024)
+    venv = uav_swarm_v2.vector_env("explore_20x30", num_envs=1024)
     obs, infos = venv.reset(seed=0)                 # (B, n, obs_dim) float32
     obs, rew, term, trunc, infos = venv.step(act)   # act (B, n, act_dim); rew/term/trunc (B, n)
     venv.active                                     # (B, n) bool: drones live now
@@ -34,6 +34,16 @@ RuntimeError. Gymnasium's ``next_step`` mode is not offered: every world advance
 call. Every step's infos also hold ``"events"``, ``(B, n, len(EVENT_NAMES))`` ints
 (`swarmzoo.envs.events`), and ``"ended"`` ``(B,)`` bool.
 
+**The station and the channel.** Rows are drones only. With the ground station (the default,
+``station="party"``) ``infos["station_obs"]`` ``(B, station_obs_dim)`` is its observation after
+every ``reset`` and ``step`` (``infos["final_station_obs"]`` the finished episodes' last one,
+masked like ``final_obs``; ``infos["station_reward"]`` its reward; ``venv.station_obs`` the
+current ones, after `reset_worlds` too), and ``step(actions, station_actions=...)`` takes its
+``(B, station_act_dim)`` actions; without ``station_actions`` the station sends nothing that
+step. A drone's action row holds its ``comm`` vector and ``packets`` outbox where the scenario
+has them (`swarmzoo.envs.observation_layout.ActionLayout`, ``venv.act_layout``), and its
+observation row what the channel delivered to it, exactly as in ``parallel_env``.
+
 Actions: an array-like of shape ``(B, n, act_dim)`` (4: vx, vy, vz, yaw rate; 3 in 2D mode)
 of real numbers; finite values are clipped to [-1, 1]; a wrong shape, a non-numeric dtype or a
 NaN/inf in a live drone's row raises ValueError naming the world and drone.
@@ -45,9 +55,12 @@ from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
+from swarmzoo.envs.channel import STATION
 from swarmzoo.envs.events import EVENT_NAMES
+from swarmzoo.envs.scenario_registry import load_scenario
+from swarmzoo.envs.spaces import build_spaces, parse_outbox
 from swarmzoo.envs.swarm_core import SwarmCore
-from swarmzoo.envs.uav_swarm import UavSwarmEnv
+from swarmzoo.envs.validation import short
 
 AUTORESET_MODES = ("same_step", "disabled")
 METRIC_NAMES = (
@@ -64,11 +77,17 @@ METRIC_NAMES = (
 )
 
 
+def _field(layout: Any, row: np.ndarray) -> str:
+    """The name of the field of ``layout`` holding ``row``'s first non-finite value."""
+    c = int(np.flatnonzero(~np.isfinite(row))[0])
+    return next(k for k, s in layout.slices.items() if s.start <= c < s.stop)
+
+
 class UavSwarmVectorEnv:
     """``num_envs`` worlds of one scenario (see the module docstring)."""
 
     metadata: ClassVar[dict[str, Any]] = {
-        "name": "uav_swarm_v1_vector",
+        "name": "uav_swarm_v2_vector",
         "autoreset_mode": "same_step",
     }
 
@@ -90,38 +109,41 @@ class UavSwarmVectorEnv:
             raise ValueError(
                 f"autoreset_mode: {autoreset_mode!r} is not one of {list(AUTORESET_MODES)}"
             )
-        spec = UavSwarmEnv(scenario, **overrides)  # validates the scenario, builds the spaces
-        self.config = spec.config
+        self.config = cfg = load_scenario(scenario, **overrides)
+        self.spaces = sp = build_spaces(cfg)
         self.num_envs = B = int(num_envs)
-        self.n_agents = n = spec.n
-        self.possible_agents = list(spec.possible_agents)
+        self.n_agents = n = cfg.n_agents
+        self.possible_agents = sp.agents[:n]
+        self.has_station = sp.station_layout is not None
         self.autoreset_mode = autoreset_mode
         self.render_mode = None
         self.metadata = dict(self.metadata, autoreset_mode=autoreset_mode)
-        self.obs_layout = spec.obs_layout
-        self.state_layout = spec.state_layout
-        self.single_observation_space = spec.observation_space(self.possible_agents[0])
-        self.single_action_space = spec.action_space(self.possible_agents[0])
-        self.state_space = spec.state_space
+        self.obs_layout = sp.obs_layout
+        self.act_layout = sp.act_layout
+        self.station_layout = sp.station_layout
+        self.state_layout = sp.state_layout
+        self.single_observation_space = sp.observation_space()
+        self.single_action_space = sp.action_space()
+        self.state_space = sp.state_space()
         self.obs_dim = self.single_observation_space.shape[0]
         self.act_dim = self.single_action_space.shape[0]
         self.state_dim = self.state_space.shape[0]
-        so = self.single_observation_space
+        so, sa = self.single_observation_space, self.single_action_space
         self.observation_space = spaces.Box(
             np.broadcast_to(so.low, (B, n, self.obs_dim)),
             np.broadcast_to(so.high, (B, n, self.obs_dim)),
             dtype=np.float32,
         )
-        self.action_space = spaces.Box(-1.0, 1.0, (B, n, self.act_dim), dtype=np.float32)
-        self._core = SwarmCore(
-            spec.config,
-            B,
-            spec._low,
-            spec._high,
-            spec._brief_camera,
-            spec.obs_layout,
-            record_trajectories=record_trajectories,
+        self.action_space = spaces.Box(
+            np.broadcast_to(sa.low, (B, n, self.act_dim)),
+            np.broadcast_to(sa.high, (B, n, self.act_dim)),
+            dtype=np.float32,
         )
+        if self.has_station:
+            self.single_station_observation_space = sp.observation_space(station=True)
+            self.single_station_action_space = sp.action_space(station=True)
+        self._move_dim = sp.act_layout.slices["move"].stop
+        self._core = SwarmCore(cfg, B, sp, record_trajectories=record_trajectories)
         self._cmd = np.zeros((B, n, 4))
         self._waiting = np.zeros(B, dtype=bool)
         self._started = False
@@ -162,9 +184,12 @@ class UavSwarmVectorEnv:
         self._started = True
         obs = self._core.observe()
         self._last_obs = obs.copy()
-        return obs, {
+        infos: dict[str, Any] = {
             "events": np.zeros((self.num_envs, self.n_agents, len(EVENT_NAMES)), dtype=np.int64)
         }
+        if self.has_station:
+            infos["station_obs"] = self._core.station_obs.copy()
+        return obs, infos
 
     def reset_worlds(self, worlds: Any, seed: Any = None) -> np.ndarray:
         """Reset the worlds selected by ``worlds`` (a ``(B,)`` bool mask or indices); ``seed``:
@@ -210,38 +235,96 @@ class UavSwarmVectorEnv:
         """``(B, n)`` bool: drones live now (they act at the next step)."""
         return self._core.live.copy()
 
-    def _parse(self, actions: Any) -> np.ndarray:
-        B, n, k = self.num_envs, self.n_agents, self.act_dim
+    @property
+    def station_obs(self) -> np.ndarray:
+        """``(B, station_obs_dim)``: the station's observations now (after `reset_worlds` too)."""
+        self._need_reset("station_obs")
+        if not self.has_station:
+            raise AttributeError("station_obs: this env has no station (station='none')")
+        return self._core.station_obs.copy()
+
+    def _array(self, actions: Any, shape: tuple[int, ...], what: str, dims: str) -> np.ndarray:
         try:
             a = np.asarray(actions)
         except Exception as e:  # noqa: BLE001 - any conversion failure is a bad action
-            raise ValueError(f"actions: cannot convert to an array ({e})") from None
+            raise ValueError(f"{what}: cannot convert to an array ({e})") from None
         if a.dtype.kind not in "iuf":
-            raise ValueError(f"actions: expected real numbers, got dtype {a.dtype}")
-        if a.shape != (B, n, k):
-            raise ValueError(
-                f"actions: expected shape ({B}, {n}, {k}) (worlds, drones, act_dim), got {a.shape}"
-            )
-        a = a.astype(np.float64)
+            raise ValueError(f"{what}: expected real numbers, got dtype {a.dtype}")
+        if a.shape != shape:
+            raise ValueError(f"{what}: expected shape {shape} ({dims}), got {a.shape}")
+        return a.astype(np.float64)
+
+    def _parse(self, actions: Any, station_actions: Any) -> tuple:
+        B, n, k = self.num_envs, self.n_agents, self.act_dim
+        a = self._array(actions, (B, n, k), "actions", "worlds, drones, act_dim")
         live = self._core.live
         bad = ~np.isfinite(a).all(axis=2) & live
         if bad.any():
             b, i = (int(v[0]) for v in np.nonzero(bad))
             raise ValueError(
-                f"actions[{b}, {i}] (world {b}, uav_{i}): NaN or inf in "
-                f"{a[b, i].tolist()}; actions of live drones must be finite"
+                f"actions[{b}, {i}] (world {b}, uav_{i}): NaN or inf in field "
+                f"{_field(self.act_layout, a[b, i])!r} of {short(a[b, i])}; actions of live "
+                "drones must be finite"
             )
-        np.clip(a, -1.0, 1.0, out=a)
         a[~live] = 0.0
-        if k == 4:
-            return a
+        ch, A, m = self.spaces.channel, self.act_layout, self._move_dim
+        mv = a[..., :m]
+        np.clip(mv, -1.0, 1.0, out=mv)
+        st = None
+        if station_actions is not None:
+            if not self.has_station:
+                raise ValueError("station_actions: this env has no station (station='none')")
+            sk = self.single_station_action_space.shape[0]
+            st = self._array(station_actions, (B, sk), "station_actions", "worlds, station_act_dim")
+            if not np.isfinite(st).all():
+                b = int(np.flatnonzero(~np.isfinite(st).all(axis=1))[0])
+                raise ValueError(
+                    f"station_actions[{b}] (world {b}, {STATION}): NaN or inf in field "
+                    f"{_field(self.station_layout_act, st[b])!r} of {short(st[b])}; actions "
+                    "must be finite"
+                )
+        comm = packets = None
+        if ch.comm_dim:
+            comm = np.zeros((B, self.spaces.n_parties, ch.comm_dim))
+            comm[:, :n] = np.clip(a[..., A.slices["comm"]], -1.0, 1.0)
+            if st is not None:
+                comm[:, n] = np.clip(st[:, self.station_layout_act.slices["comm"]], -1.0, 1.0)
+        if ch.packets:
+            packets = self._packets(a, st, live)
+        if m == 4 and k == 4:
+            return a, comm, packets, st is not None
         cmd = self._cmd
-        cmd[..., 0:2] = a[..., 0:2]
-        cmd[..., 3] = a[..., 2]
-        return cmd
+        if m == 4:
+            cmd[:] = mv
+        else:
+            cmd[..., 0:2] = mv[..., 0:2]
+            cmd[..., 3] = mv[..., 2]
+        return cmd, comm, packets, st is not None
+
+    @property
+    def station_layout_act(self):
+        return self.spaces.station_act_layout
+
+    def _packets(self, a: np.ndarray, st: np.ndarray | None, live: np.ndarray) -> list:
+        ch, P, n = self.spaces.channel, self.spaces.n_parties, self.n_agents
+        s = self.act_layout.slices["packets"]
+        out = []
+        for b in range(self.num_envs):
+            sends = []
+            for i in np.flatnonzero(live[b]).tolist():
+                pk = parse_outbox(a[b, i, s], f"{b}, uav_{i}", ch, P)
+                if pk:
+                    sends.append((i, pk))
+            if st is not None:
+                ss = self.station_layout_act.slices["packets"]
+                pk = parse_outbox(st[b, ss], f"{b}, {STATION}", ch, P, station=True)
+                if pk:
+                    sends.append((n, pk))
+            out.append(sends)
+        return out
 
     def step(
-        self, actions: Any
+        self, actions: Any, station_actions: Any = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         self._need_reset("step")
         if self._waiting.any():
@@ -250,7 +333,8 @@ class UavSwarmVectorEnv:
                 "ended and wait for reset_worlds() (autoreset_mode='disabled')"
             )
         core = self._core
-        r = core.step(self._parse(actions))
+        cmd, comm, packets, st_sends = self._parse(actions, station_actions)
+        r = core.step(cmd, comm, packets, station_sends=st_sends)
         live = r.live
         obs = r.obs
         obs[~live] = 0.0
@@ -263,6 +347,8 @@ class UavSwarmVectorEnv:
             else np.where(live[..., None], r.events, 0)
         )
         infos: dict[str, Any] = {"events": events, "ended": r.ended.copy()}
+        if self.has_station:
+            infos["station_reward"] = r.team.copy()
         ended = np.flatnonzero(r.ended)
         if ended.size and self.autoreset_mode == "same_step":
             infos["final_obs"] = np.zeros_like(obs)
@@ -280,10 +366,15 @@ class UavSwarmVectorEnv:
             infos["_final_metrics"] = r.ended.copy()
             for b in ended.tolist():
                 core.reset_world(b)
+            if self.has_station:
+                infos["final_station_obs"] = np.zeros_like(core.station_obs)
+                infos["final_station_obs"][ended] = core.station_obs[ended]
             obs[ended] = core.observe(ended)
         elif ended.size:
             self._waiting[ended] = True
         self._last_obs = obs
+        if self.has_station:
+            infos["station_obs"] = core.station_obs.copy()
         return obs, rew, term, trunc, infos
 
     # ---- read-outs --------------------------------------------------------------------------

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from pettingzoo.test import api_test, parallel_api_test
-from swarmzoo.envs import MissionBrief, list_scenarios, uav_swarm_v1
+from swarmzoo.envs import MissionBrief, list_scenarios, uav_swarm_v2
 from swarmzoo.envs.events import EVENT_NAMES
 
 SCENARIOS = [s for s in list_scenarios() if s != "explore_swarm_256"]
@@ -16,7 +16,7 @@ SCENARIOS = [s for s in list_scenarios() if s != "explore_swarm_256"]
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_parallel_api(scenario):
     cycles = 40 if scenario == "explore_swarm_64" else 300
-    parallel_api_test(uav_swarm_v1.parallel_env(scenario), num_cycles=cycles)
+    parallel_api_test(uav_swarm_v2.parallel_env(scenario), num_cycles=cycles)
 
 
 @pytest.mark.parametrize(
@@ -28,45 +28,50 @@ def test_parallel_api(scenario):
     ],
 )
 def test_parallel_api_modes(kw):
-    parallel_api_test(uav_swarm_v1.parallel_env("explore_20x30", **kw), num_cycles=400)
+    parallel_api_test(uav_swarm_v2.parallel_env("explore_20x30", **kw), num_cycles=400)
 
 
 def test_parallel_api_256_drones_few_cycles():
-    parallel_api_test(uav_swarm_v1.parallel_env("explore_swarm_256"), num_cycles=5)
+    parallel_api_test(uav_swarm_v2.parallel_env("explore_swarm_256"), num_cycles=5)
 
 
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_aec_api(scenario):
-    api_test(uav_swarm_v1.env(scenario), num_cycles=5 if scenario == "explore_swarm_64" else 30)
+    api_test(uav_swarm_v2.env(scenario), num_cycles=5 if scenario == "explore_swarm_64" else 30)
 
 
 def test_raw_env_is_aec_of_the_same_env():
-    raw = uav_swarm_v1.raw_env("find_target_9x10")
+    raw = uav_swarm_v2.raw_env("find_target_9x10")
     raw.reset(seed=0)
-    assert raw.possible_agents == ["uav_0", "uav_1"] and raw.agent_selection == "uav_0"
-    assert raw.unwrapped.metadata["name"] == "uav_swarm_v1"
+    assert raw.possible_agents == ["uav_0", "uav_1", "gcs"] and raw.agent_selection == "uav_0"
+    assert raw.unwrapped.metadata["name"] == "uav_swarm_v2"
 
 
 def test_metadata_spaces_and_brief():
-    env = uav_swarm_v1.parallel_env("find_target_20x20")
-    assert env.metadata["name"] == "uav_swarm_v1" and env.metadata["is_parallelizable"]
+    env = uav_swarm_v2.parallel_env("find_target_20x20")
+    assert env.metadata["name"] == "uav_swarm_v2" and env.metadata["is_parallelizable"]
     assert env.metadata["render_modes"] == ["human", "rgb_array"]
     assert env.metadata["render_fps"] == 10
-    assert env.possible_agents == ["uav_0", "uav_1", "uav_2", "uav_3"]
+    assert env.possible_agents == ["uav_0", "uav_1", "uav_2", "uav_3", "gcs"]
+    assert env.drones == ["uav_0", "uav_1", "uav_2", "uav_3"]
     assert env.observation_space("uav_0") is env.observation_space("uav_3")
     assert env.action_space("uav_0") is env.action_space("uav_1")
     assert env.action_space("uav_0").shape == (4,)
+    # The station: nothing to say without comm vectors or packets; its clock only.
+    assert env.action_space("gcs").shape == (0,) and env.observation_space("gcs").shape == (1,)
     obs, infos = env.reset(seed=4)
     b = env.brief
     assert isinstance(b, MissionBrief) and b.mission == "find_target"
-    assert b.zone_size == (20.0, 20.0) and b.agents == tuple(env.possible_agents)
+    assert b.zone_size == (20.0, 20.0) and b.agents == tuple(env.drones)
     assert b.obstacles.shape == (11, 3) and b.takeoff_points.shape == (4, 2)
     assert b.obs_layout is env.obs_layout and b.obs_layout.size == obs["uav_0"].shape[0]
     assert b.n_mission_points == 25
     for leak in ("target", "scenario_id", "seed", "id", "name"):
         assert not hasattr(b, leak), leak
     L = env.obs_layout
-    for i, a in enumerate(env.agents):
+    assert env.live_drones == env.drones and set(obs) == set(env.agents)
+    assert obs["gcs"].tolist() == [0.0] and infos["gcs"] == {}
+    for a in env.drones:
         assert obs[a].dtype == np.float32 and env.observation_space(a).contains(obs[a])
         assert np.allclose(L.get(obs[a], "pos")[:2], b.takeoff_point(a))
         assert L.flight_state(obs[a]) == "landed"
@@ -89,12 +94,12 @@ def test_metadata_spaces_and_brief():
     assert snap["coverage"].shape == snap["free_mask"].shape == (80, 80)
     assert len(snap["trajectories"]) == 4 and snap["trajectories"][0].shape == (1, 2)
     m = env.episode_metrics()
-    assert set(m["path_length_per_agent"]) == set(env.possible_agents)
+    assert set(m["path_length_per_agent"]) == set(env.drones)
 
 
 def test_lidar_in_obs_sees_wall():
     """A drone at (2, 5) facing +y in a 20 x 10 zone: ray 0 (along yaw) reads 5 m -> range 4."""
-    env = uav_swarm_v1.parallel_env("find_target_9x10", mode="2d")
+    env = uav_swarm_v2.parallel_env("find_target_9x10", mode="2d")
     obs, _ = env.reset(seed=0)
     L = env.obs_layout
     lid = L.get(obs["uav_0"], "lidar")
@@ -125,7 +130,7 @@ def _equal(a, b) -> bool:
     ],
 )
 def test_determinism_500_steps(scenario, kw):
-    envs = [uav_swarm_v1.parallel_env(scenario, **kw) for _ in range(2)]
+    envs = [uav_swarm_v2.parallel_env(scenario, **kw) for _ in range(2)]
     rngs = [np.random.default_rng(123) for _ in range(2)]
     traces = [[], []]
     for env, rng, tr in zip(envs, rngs, traces):
@@ -133,12 +138,12 @@ def test_determinism_500_steps(scenario, kw):
         for _ in range(500):
             if not env.agents:
                 tr.append(env.reset())  # continues the seeded generator
-            act = {a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents}
+            act = {a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.live_drones}
             tr.append(env.step(act))
     assert _equal(traces[0], traces[1])
     assert _equal(envs[0].snapshot(), envs[1].snapshot())
     # And a different seed gives a different world.
-    other = uav_swarm_v1.parallel_env(scenario, **kw)
+    other = uav_swarm_v2.parallel_env(scenario, **kw)
     obs, _ = other.reset(seed=78)
     assert not _equal(obs, traces[0][0][0]) or not _equal(
         other.snapshot()["obstacles"], envs[0].snapshot()["obstacles"]
@@ -146,49 +151,53 @@ def test_determinism_500_steps(scenario, kw):
 
 
 def test_reset_without_seed_continues_generator():
-    a = uav_swarm_v1.parallel_env("explore_20x30")
-    b = uav_swarm_v1.parallel_env("explore_20x30")
+    a = uav_swarm_v2.parallel_env("explore_20x30")
+    b = uav_swarm_v2.parallel_env("explore_20x30")
     a.reset(seed=5)
     b.reset(seed=5)
     a.reset()
     b.reset()
     assert np.array_equal(a.brief.obstacles, b.brief.obstacles)
-    first = uav_swarm_v1.parallel_env("explore_20x30")
+    first = uav_swarm_v2.parallel_env("explore_20x30")
     first.reset(seed=5)
     assert not np.array_equal(a.brief.obstacles, first.brief.obstacles)
 
 
 def test_terminated_agent_leaves_and_rewards_only_for_live():
-    env = uav_swarm_v1.parallel_env("explore_20x30", faults=[{"agent": 2, "time_s": 0.1}])
+    env = uav_swarm_v2.parallel_env("explore_20x30", faults=[{"agent": 2, "time_s": 0.1}])
     env.reset(seed=0)
-    obs, rew, term, _, inf = env.step({a: np.zeros(4) for a in env.agents})
+    obs, rew, term, _, inf = env.step({a: np.zeros(4) for a in env.live_drones})
     assert term["uav_2"] and "uav_2" in obs and "uav_2" in rew
-    assert "uav_2" not in env.agents and len(env.agents) == 5
-    obs, rew, term, _trunc, inf = env.step({a: np.zeros(4) for a in env.agents})
+    assert "uav_2" not in env.agents and len(env.live_drones) == 5
+    assert not term["gcs"] and env.agents[-1] == "gcs"  # the station never dies mid-episode
+    obs, rew, term, _trunc, inf = env.step({a: np.zeros(4) for a in env.live_drones})
     assert set(obs) == set(rew) == set(term) == set(inf) == set(env.agents)
+    assert "uav_2" not in obs and "gcs" in obs
 
 
 def test_truncation_at_step_limit():
-    env = uav_swarm_v1.parallel_env("find_target_9x10", max_steps=7)
+    env = uav_swarm_v2.parallel_env("find_target_9x10", max_steps=7)
     env.reset(seed=0)
     for k in range(7):
-        obs, _rew, term, trunc, _inf = env.step({a: np.zeros(4) for a in env.agents})
-        assert all(trunc.values()) == (k == 6)
+        obs, _rew, term, trunc, _inf = env.step({a: np.zeros(4) for a in env.live_drones})
+        assert set(trunc) == {"uav_0", "uav_1", "gcs"}
+        assert all(trunc.values()) == (k == 6) and any(trunc.values()) == (k == 6)
     assert env.agents == [] and not any(term.values())
     assert env.obs_layout.get(obs["uav_0"], "elapsed")[0] == pytest.approx(0.7)
     ep = _inf["uav_0"]["episode_metrics"]  # the final step's infos carry the episode metrics
     assert ep["time_s"] == pytest.approx(0.7) and ep["success"] == 0
     assert "time_to_find_s" not in ep  # absent, not NaN: never found
+    assert _inf["gcs"] == {"episode_metrics": ep}
 
 
 def test_render_rgb_array():
     from swarmzoo.envs.render import OBSTACLE, Canvas, agent_colors, render_frame
 
-    env = uav_swarm_v1.parallel_env("find_target_9x10", render_mode="rgb_array")
+    env = uav_swarm_v2.parallel_env("find_target_9x10", render_mode="rgb_array")
     assert env.render_mode == "rgb_array"
     env.reset(seed=0)
     for _ in range(5):  # take off and drift: the frame follows the world
-        env.step({a: np.array([0.3, 0.2, 1.0, 0.0], np.float32) for a in env.agents})
+        env.step({a: np.array([0.3, 0.2, 1.0, 0.0], np.float32) for a in env.live_drones})
     frame = env.render()
     snap = env.snapshot()
     assert frame.dtype == np.uint8 and frame.shape == (
@@ -205,9 +214,9 @@ def test_render_rgb_array():
     for x, y, _r in snap["obstacles"]:
         r, c = cv.pixel_of((x, y))
         assert tuple(frame[r, c]) == OBSTACLE
-    assert uav_swarm_v1.parallel_env("find_target_9x10").render() is None
+    assert uav_swarm_v2.parallel_env("find_target_9x10").render() is None
     with pytest.raises(ValueError, match="render_mode"):
-        uav_swarm_v1.parallel_env("find_target_9x10", render_mode="ansi")
+        uav_swarm_v2.parallel_env("find_target_9x10", render_mode="ansi")
 
 
 def test_success_terminates_every_agent_with_the_documented_rewards():
@@ -227,7 +236,7 @@ def test_success_terminates_every_agent_with_the_documented_rewards():
             "max_steps": 500,
         }
     )
-    env = uav_swarm_v1.parallel_env(cfg)
+    env = uav_swarm_v2.parallel_env(cfg)
     env.reset(seed=0)
     w = cfg.physics.rewards
     plan = [[0, 0, 1, 0]] * 19 + [[0, 0, 0, -1]] * 10 + [[0, 0, -1, 0]] * 40
@@ -244,11 +253,14 @@ def test_success_terminates_every_agent_with_the_documented_rewards():
         if m["success"]:
             break
         assert rew["uav_1"] == pytest.approx(team + w.time, abs=1e-9)
+        assert rew["gcs"] == pytest.approx(team, abs=1e-9)
         assert not any(term.values()) and not any(trunc.values())
     assert k < len(plan) - 1, "the mission should have succeeded"
-    assert term == {"uav_0": True, "uav_1": True} and trunc == {"uav_0": False, "uav_1": False}
+    assert term == {"uav_0": True, "uav_1": True, "gcs": True}
+    assert trunc == {"uav_0": False, "uav_1": False, "gcs": False}
     assert env.agents == []
     team += w.success
+    assert rew["gcs"] == pytest.approx(team, abs=1e-9)  # the station gets the team term
     # uav_0 lands home now (+landed_home); uav_1 was landed home once the target was found.
     assert rew["uav_0"] == pytest.approx(team + w.landed_home + w.time, abs=1e-9)
     assert rew["uav_1"] == pytest.approx(team + w.time, abs=1e-9)
@@ -264,19 +276,20 @@ def test_success_terminates_every_agent_with_the_documented_rewards():
 )
 def test_observations_lie_inside_the_box_without_clipping(scenario, kw):
     """The env clips observations to the Box; over random flights the clip must be a no-op."""
-    env = uav_swarm_v1.parallel_env(scenario, max_steps=250, **kw)
-    space = env.observation_space("uav_0")
-    env._low = np.full_like(env._low, -np.inf)  # switch the clip off to see raw values
-    env._high = np.full_like(env._high, np.inf)
+    env = uav_swarm_v2.parallel_env(scenario, max_steps=250, **kw)
+    env.reset(seed=0)
+    core = env._core  # the core clips; switch its clip off to see raw values
+    core._low = np.full_like(core._low, -np.inf)
+    core._high = np.full_like(core._high, np.inf)
     rng = np.random.default_rng(0)
     n = 0
     for seed in range(2):
         obs, _ = env.reset(seed=seed)
         while env.agents:
-            for o in obs.values():
-                assert space.contains(o), env.obs_layout.slices
-                n += 1
+            for a, o in obs.items():
+                assert env.observation_space(a).contains(o), (a, env.obs_layout.slices)
+                n += a != "gcs"
             obs, *_ = env.step(
-                {a: np.clip(rng.normal([0, 0, 0.5, 0], 1.0) * 2, -1, 1) for a in env.agents}
+                {a: np.clip(rng.normal([0, 0, 0.5, 0], 1.0) * 2, -1, 1) for a in env.live_drones}
             )
     assert n > 400

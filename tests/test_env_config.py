@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from swarmzoo.envs import ScenarioConfig, list_scenarios, load_scenario, uav_swarm_v1
+from swarmzoo.envs import ScenarioConfig, list_scenarios, load_scenario, uav_swarm_v2
 from swarmzoo.envs.config import EnvConfig, FaultSpec, RewardWeights
 from swarmzoo.envs.scenario_registry import read_scenario_file
 
@@ -99,7 +99,7 @@ def test_unknown_keys_list_allowed_ones():
     with pytest.raises(ValueError, match="unknown keys"):
         load_scenario("explore_20x30", n_drones=3)
     with pytest.raises(ValueError, match="unknown keys"):
-        uav_swarm_v1.parallel_env("explore_20x30", flying=True)
+        uav_swarm_v2.parallel_env("explore_20x30", flying=True)
 
 
 def test_overrides_apply_and_revalidate():
@@ -157,31 +157,34 @@ def test_malformed_yaml_is_rejected(tmp_path, text, match):
 def test_yaml_path_loads(tmp_path):
     p = tmp_path / "mine.yaml"
     p.write_text("mission: explore\nzone: [12, 8]\nn_agents: 3\nn_obstacles: 2\nmax_steps: 50\n")
-    env = uav_swarm_v1.parallel_env(str(p))
+    env = uav_swarm_v2.parallel_env(str(p))
     env.reset(seed=1)
     assert env.brief.zone_size == (12.0, 8.0) and env.config.id == "mine"
-    assert len(env.possible_agents) == 3 and len(env.brief.obstacles) == 2
+    assert env.possible_agents == ["uav_0", "uav_1", "uav_2", "gcs"]
+    assert len(env.drones) == 3 and len(env.brief.obstacles) == 2
 
 
 @pytest.fixture()
 def env():
-    e = uav_swarm_v1.parallel_env("find_target_9x10")
+    e = uav_swarm_v2.parallel_env("find_target_9x10")
     e.reset(seed=0)
     return e
 
 
 def test_nan_and_inf_actions_raise(env):
     for bad in (np.nan, np.inf):
-        a = {ag: np.zeros(4, np.float32) for ag in env.agents}
+        a = {ag: np.zeros(4, np.float32) for ag in env.live_drones}
         a["uav_1"] = np.array([0, bad, 0, 0], np.float32)
         with pytest.raises(ValueError, match="uav_1.*NaN or inf"):
             env.step(a)
 
 
 def test_wrong_shape_missing_and_unknown_actions_raise(env):
-    a = {ag: np.zeros(4, np.float32) for ag in env.agents}
+    a = {ag: np.zeros(4, np.float32) for ag in env.live_drones}
     with pytest.raises(ValueError, match=r"uav_0.*shape \(3,\)"):
         env.step({**a, "uav_0": np.zeros(3)})
+    with pytest.raises(ValueError, match=r"gcs.*shape \(4,\)"):  # the station's is (0,)
+        env.step({**a, "gcs": np.zeros(4)})
     with pytest.raises(ValueError, match="missing action.*uav_1"):
         env.step({"uav_0": np.zeros(4)})
     with pytest.raises(ValueError, match="unknown agent 'uav_9'"):
@@ -190,23 +193,28 @@ def test_wrong_shape_missing_and_unknown_actions_raise(env):
         env.step({**a, "uav_0": ["up", 0, 0, 0]})
     with pytest.raises(TypeError, match="actions: must be a dict"):
         env.step([np.zeros(4), np.zeros(4)])
-    assert env.agents == ["uav_0", "uav_1"]  # nothing above advanced or broke the episode
-    _, rew, *_ = env.step(a)
-    assert set(rew) == {"uav_0", "uav_1"}
+    with pytest.raises(ValueError, match="unknown agent 'uav_9'"):  # with the station too
+        env.step({**a, "gcs": np.zeros(0), "uav_9": np.zeros(4)})
+    # nothing above advanced or broke the episode
+    assert env.agents == ["uav_0", "uav_1", "gcs"] and int(env._core.steps[0]) == 0
+    _, rew, *_ = env.step(a)  # the station's empty action may be left out
+    assert set(rew) == {"uav_0", "uav_1", "gcs"}
+    _, rew, *_ = env.step({**a, "gcs": np.zeros(0, np.float32)})  # or given
+    assert set(rew) == {"uav_0", "uav_1", "gcs"}
 
 
 def test_actions_for_terminated_agents_are_ignored():
-    env = uav_swarm_v1.parallel_env("find_target_9x10", faults=[{"agent": 0, "time_s": 0.1}])
+    env = uav_swarm_v2.parallel_env("find_target_9x10", faults=[{"agent": 0, "time_s": 0.1}])
     env.reset(seed=0)
-    env.step({a: np.zeros(4) for a in env.agents})
-    assert env.agents == ["uav_1"]
+    env.step({a: np.zeros(4) for a in env.live_drones})
+    assert env.agents == ["uav_1", "gcs"]
     obs, *_ = env.step({"uav_0": np.full(4, np.nan), "uav_1": np.zeros(4)})
-    assert set(obs) == {"uav_1"}
+    assert set(obs) == {"uav_1", "gcs"}
 
 
 @pytest.mark.parametrize("seed", [-1, 1.5, "7", True])
 def test_bad_reset_seed_raises(seed):
-    env = uav_swarm_v1.parallel_env("find_target_9x10")
+    env = uav_swarm_v2.parallel_env("find_target_9x10")
     with pytest.raises(ValueError, match="reset: seed must be an int >= 0"):
         env.reset(seed=seed)
     env.reset(seed=np.int64(3))
@@ -214,7 +222,7 @@ def test_bad_reset_seed_raises(seed):
 
 
 def test_privileged_calls_before_reset_raise():
-    env = uav_swarm_v1.parallel_env("find_target_9x10", render_mode="rgb_array")
+    env = uav_swarm_v2.parallel_env("find_target_9x10", render_mode="rgb_array")
     for call in (env.snapshot, env.episode_metrics, env.render):
         with pytest.raises(RuntimeError, match="before reset"):
             call()
@@ -225,18 +233,18 @@ def test_privileged_calls_before_reset_raise():
 def test_out_of_range_actions_are_clipped():
     runs = []
     for scale in (1.0, 50.0):
-        e = uav_swarm_v1.parallel_env("find_target_9x10", collision_mode="penalty")
+        e = uav_swarm_v2.parallel_env("find_target_9x10", collision_mode="penalty")
         e.reset(seed=3)
         for _ in range(15):
-            obs, *_ = e.step({a: np.array([0.6, 1.0, 1.0, -1.0]) * scale for a in e.agents})
-        runs.append(np.stack([obs[a] for a in e.possible_agents]))
+            obs, *_ = e.step({a: np.array([0.6, 1.0, 1.0, -1.0]) * scale for a in e.live_drones})
+        runs.append(np.stack([obs[a] for a in e.drones]))
     clipped = runs[1]
     # Clipping is exactly [-1, 1]: the same run with the clipped command is bit-identical.
-    e = uav_swarm_v1.parallel_env("find_target_9x10", collision_mode="penalty")
+    e = uav_swarm_v2.parallel_env("find_target_9x10", collision_mode="penalty")
     e.reset(seed=3)
     for _ in range(15):
-        obs, *_ = e.step({a: np.array([1.0, 1.0, 1.0, -1.0]) for a in e.agents})
-    assert np.stack([obs[a] for a in e.possible_agents]).tobytes() == clipped.tobytes()
+        obs, *_ = e.step({a: np.array([1.0, 1.0, 1.0, -1.0]) for a in e.live_drones})
+    assert np.stack([obs[a] for a in e.drones]).tobytes() == clipped.tobytes()
     lay = e.obs_layout
     assert np.isfinite(clipped).all()
     # a x 50 clips to [1, 1, 1, -1]: horizontal command norm clipped to max_speed (1 m/s).

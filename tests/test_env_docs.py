@@ -12,7 +12,7 @@ import re
 from pathlib import Path
 
 import pytest
-from swarmzoo.envs import ObsLayout, uav_swarm, uav_swarm_v1
+from swarmzoo.envs import ObsLayout, uav_swarm, uav_swarm_v2
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 TABLE_HEADER = re.compile(r"field\s+size\s+units\s+range")
@@ -41,15 +41,15 @@ def test_class_page_has_an_observation_table_example_and_version_history():
 
 @pytest.mark.parametrize("name", ["parallel_env", "env", "raw_env"])
 def test_help_on_every_entry_point_shows_the_page(name):
-    text = pydoc.render_doc(getattr(uav_swarm_v1, name), renderer=pydoc.plaintext)
+    text = pydoc.render_doc(getattr(uav_swarm_v2, name), renderer=pydoc.plaintext)
     assert TABLE_HEADER.search(text) and "**Version history**" in text
     assert ">>> obs, infos = env.reset(seed=0)" in text
-    summary = getattr(uav_swarm_v1, name).__doc__.splitlines()[0]  # its own line comes first
+    summary = getattr(uav_swarm_v2, name).__doc__.splitlines()[0]  # its own line comes first
     assert ("parallel env" if name == "parallel_env" else "AEC env") in summary
 
 
 def test_readme_points_help_at_an_entry_point_that_shows_the_page():
-    targets = re.findall(r"help\(uav_swarm_v1\.(\w+)\)", README.read_text(encoding="utf-8"))
+    targets = re.findall(r"help\(uav_swarm_v2\.(\w+)\)", README.read_text(encoding="utf-8"))
     assert targets, "README.md no longer says where the documentation page is"
     for name in targets:
-        assert TABLE_HEADER.search(getattr(uav_swarm_v1, name).__doc__ or ""), name
+        assert TABLE_HEADER.search(getattr(uav_swarm_v2, name).__doc__ or ""), name

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.envs.events import events_of
 
 
@@ -20,7 +20,7 @@ def make(n=1, takeoff=((2.0, 5.0),), obstacles=(), mission="explore", **kw):
     d.update(kw)
     from swarmzoo.envs import ScenarioConfig
 
-    env = uav_swarm_v1.parallel_env(ScenarioConfig.from_dict({"id": "physics", **d}))
+    env = uav_swarm_v2.parallel_env(ScenarioConfig.from_dict({"id": "physics", **d}))
     obs, infos = env.reset(seed=0)
     return env, obs, infos
 
@@ -35,7 +35,7 @@ def own_collisions(env, agent):
 
 
 def act(env, v):
-    return {a: np.asarray(v, dtype=np.float32) for a in env.agents}
+    return {a: np.asarray(v, dtype=np.float32) for a in env.live_drones}
 
 
 def test_speed_and_acceleration_limits_hold():
@@ -156,8 +156,9 @@ def test_drone_contacts_need_overlapping_altitudes():
         )
         if any(term.values()):
             break
-    assert term == {"uav_0": True, "uav_1": True}
-    assert all(events_of(inf[a]) == ["collision", "crashed"] for a in inf)
+    # No drone left: the episode ends, and the station terminates with it.
+    assert term == {"uav_0": True, "uav_1": True, "gcs": True} and env.agents == []
+    assert all(events_of(inf[a]) == ["collision", "crashed"] for a in env.drones)
 
 
 def test_2d_mode_fixed_altitude_and_three_dim_actions():
@@ -180,15 +181,15 @@ def test_fault_injection_at_given_time():
         if k < 20:
             assert not any(term.values())
         if k == 20:
-            assert term == {"uav_0": False, "uav_1": True, "uav_2": False}
+            assert term == {"uav_0": False, "uav_1": True, "uav_2": False, "gcs": False}
             assert events_of(inf["uav_1"]) == ["failed"]
             assert flight(env, "uav_1") == "failed"
-    assert env.agents == ["uav_0", "uav_2"]
+    assert env.agents == ["uav_0", "uav_2", "gcs"]
 
 
 def test_fault_injection_random_window_is_seeded():
     def fail_step(seed):
-        env = uav_swarm_v1.parallel_env("explore_20x30_failure", collision_mode="penalty")
+        env = uav_swarm_v2.parallel_env("explore_20x30_failure", collision_mode="penalty")
         env.reset(seed=seed)
         for k in range(1, 1300):
             _, _, term, _, inf = env.step(act(env, [0, 0, 0, 0]))

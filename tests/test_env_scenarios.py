@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.spatial.distance import cdist
-from swarmzoo.envs import layout, list_scenarios, load_scenario, uav_swarm_v1
+from swarmzoo.envs import layout, list_scenarios, load_scenario, uav_swarm_v2
 from swarmzoo.envs.sensors import SensorSuite
 
 TABLE_I = {
@@ -39,7 +39,7 @@ def test_registered_ids():
 @pytest.mark.parametrize("sid", sorted(TABLE_I))
 def test_table_one_numbers(sid):
     mission, zone, n, m, target = TABLE_I[sid]
-    env = uav_swarm_v1.parallel_env(sid)
+    env = uav_swarm_v2.parallel_env(sid)
     env.reset(seed=11)
     b, snap = env.brief, env.snapshot()
     assert (b.mission, b.zone_size, b.n_agents, len(b.obstacles)) == (mission, zone, n, m)
@@ -111,14 +111,14 @@ def test_takeoff_layouts():
 
 
 def test_layouts_differ_by_seed_and_repeat_for_equal_seed():
-    env = uav_swarm_v1.parallel_env("explore_20x30")
+    env = uav_swarm_v2.parallel_env("explore_20x30")
     env.reset(seed=1)
     a = env.brief.obstacles.copy()
     env.reset(seed=2)
     b = env.brief.obstacles.copy()
     env.reset(seed=1)
     assert np.array_equal(env.brief.obstacles, a) and not np.array_equal(a, b)
-    fixed = uav_swarm_v1.parallel_env("explore_20x30", layout_seed=9)
+    fixed = uav_swarm_v2.parallel_env("explore_20x30", layout_seed=9)
     fixed.reset(seed=1)
     c = fixed.brief.obstacles.copy()
     fixed.reset(seed=2)
@@ -126,7 +126,7 @@ def test_layouts_differ_by_seed_and_repeat_for_equal_seed():
 
 
 def test_random_scenario_draws_zone_and_target():
-    env = uav_swarm_v1.parallel_env("random")
+    env = uav_swarm_v2.parallel_env("random")
     zones, targets = set(), []
     for seed in range(5):
         env.reset(seed=seed)
@@ -137,7 +137,7 @@ def test_random_scenario_draws_zone_and_target():
         assert 0 < t[0] < W and 0 < t[1] < H
         targets.append(t)
         assert env.observation_space("uav_0").contains(
-            env.step({a: np.zeros(4, np.float32) for a in env.agents})[0]["uav_0"]
+            env.step({a: np.zeros(4, np.float32) for a in env.live_drones})[0]["uav_0"]
         )
     assert len(zones) == 5
 

@@ -12,7 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from swarmzoo.envs import config as C
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.envs.scenario_registry import load_scenario
 
 RAW = (
@@ -31,7 +31,7 @@ def refused(overrides: dict, scenario: str = "explore_20x30", reset: bool = True
     """The error message of building (and resetting) the env with ``overrides``."""
     t0 = time.perf_counter()
     try:
-        env = uav_swarm_v1.parallel_env(scenario, **overrides)
+        env = uav_swarm_v2.parallel_env(scenario, **overrides)
         if reset:
             env.reset(seed=0)
     except (ValueError, TypeError) as exc:
@@ -78,6 +78,14 @@ def refused(overrides: dict, scenario: str = "explore_20x30", reset: bool = True
         ({"obstacle_radius": 1e308}, "obstacle_radius"),
         ({"comms_latency_s": 1e300}, "comms_latency_s"),
         ({"comms_loss_prob": complex(0.1, 0)}, "comms_loss_prob"),
+        # Channel memory budgets: P x P comm mailboxes over the delay, P packet inboxes.
+        ({"comm_dim": 8, "comms_latency_s": 3600, "n_agents": 64}, "comm_dim"),
+        ({"comm_dim": 8, "comms_jitter_s": 3600, "n_agents": 64}, "comm_dim"),
+        ({"comm_dim": 64, "n_agents": 1100}, "comm_dim"),
+        (
+            {"packets": True, "comms_slots": 64, "comms_packet_bytes": 4096, "n_agents": 300},
+            "comms_slots",
+        ),
         ({"cruise_altitude": Fraction(10**400, 1)}, "cruise_altitude"),
         ({"mission": ["explore"]}, "mission"),
         ({"mode": np.zeros(3)}, "mode"),
@@ -117,14 +125,14 @@ def test_limits_are_explicit_and_existing_scenarios_fit():
 
 def test_largest_allowed_world_builds_and_resets_in_bounded_time():
     t0 = time.perf_counter()
-    env = uav_swarm_v1.parallel_env("explore_20x30", zone=[400, 400], n_obstacles=4096)
+    env = uav_swarm_v2.parallel_env("explore_20x30", zone=[400, 400], n_obstacles=4096)
     env.reset(seed=3)
     assert time.perf_counter() - t0 < 10.0
 
 
 def test_packing_limit_boundary_resets():
     # 94 obstacles is the most a 20 x 30 m zone takes under the 0.35 packing limit
-    env = uav_swarm_v1.parallel_env("explore_20x30", n_obstacles=94)
+    env = uav_swarm_v2.parallel_env("explore_20x30", n_obstacles=94)
     for s in range(3):
         t0 = time.perf_counter()
         env.reset(seed=s)
@@ -133,7 +141,7 @@ def test_packing_limit_boundary_resets():
 
 
 def test_random_scenario_bounded_ranges_and_feasibility():
-    env = uav_swarm_v1.parallel_env(
+    env = uav_swarm_v2.parallel_env(
         "random", random={"zone_m": [8, 400], "obstacles_per_100m2": [0, 2.0]}
     )
     t0 = time.perf_counter()
@@ -173,7 +181,7 @@ _keys = st.sampled_from(sorted(set(C.ScenarioConfig.allowed_keys()) - {"id"}))
 def test_property_overrides_error_contract(overrides):
     t0 = time.perf_counter()
     try:
-        env = uav_swarm_v1.parallel_env("find_target_9x10", **overrides)
+        env = uav_swarm_v2.parallel_env("find_target_9x10", **overrides)
         env.reset(seed=0)
     except (ValueError, TypeError) as exc:
         msg = str(exc)

@@ -12,18 +12,18 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs import uav_swarm_v2
 
 
 @pytest.fixture(scope="module")
 def env():
-    e = uav_swarm_v1.parallel_env("find_target_9x10")
+    e = uav_swarm_v2.parallel_env("find_target_9x10")
     e.reset(seed=0)
     return e
 
 
 def _zero(env):
-    return {a: np.zeros(4, np.float32) for a in env.agents}
+    return {a: np.zeros(4, np.float32) for a in env.live_drones}
 
 
 @pytest.mark.parametrize(
@@ -57,7 +57,7 @@ def test_hostile_action_is_a_named_value_error(env, bad, match):
     with pytest.raises(ValueError, match=match) as e:
         env.step(a)
     assert "uav_1" in str(e.value) and len(str(e.value)) < 600
-    assert int(env._core.steps[0]) == steps and env.agents == ["uav_0", "uav_1"]
+    assert int(env._core.steps[0]) == steps and env.agents == ["uav_0", "uav_1", "gcs"]
 
 
 def test_accepted_action_kinds(env):
@@ -117,16 +117,16 @@ def test_property_actions_error_contract(env, bad):
 
 
 def test_copy_and_pickle_before_reset_give_a_fresh_env():
-    e = uav_swarm_v1.parallel_env("find_target_9x10", max_steps=50)
+    e = uav_swarm_v2.parallel_env("find_target_9x10", max_steps=50)
     for c in (copy.deepcopy(e), pickle.loads(pickle.dumps(e)), copy.copy(e)):
         assert c is not e and c.config == e.config
         o1, _ = c.reset(seed=4)
-        o2, _ = uav_swarm_v1.parallel_env("find_target_9x10", max_steps=50).reset(seed=4)
+        o2, _ = uav_swarm_v2.parallel_env("find_target_9x10", max_steps=50).reset(seed=4)
         assert all(np.array_equal(o1[k], o2[k]) for k in o1)
 
 
 def test_copy_and_pickle_after_reset_raise_a_clear_type_error():
-    e = uav_swarm_v1.parallel_env("find_target_9x10")
+    e = uav_swarm_v2.parallel_env("find_target_9x10")
     e.reset(seed=0)
     for f in (copy.deepcopy, copy.copy, pickle.dumps):
         with pytest.raises(TypeError, match="after reset.*constructor"):

@@ -1,5 +1,5 @@
-# explore_20x30 over a lossy network: 30 % of GMP <-> AMP messages are dropped and each is
-# delayed 0.2 s (carried in brief.comms; the planners' channel applies it).
+# explore_20x30 over a lossy network: 30 % of the messages between the parties are dropped and
+# each is delayed 0.2 s (the env's channel applies it; brief.comms describes it).
 id: explore_20x30_lossy
 mission: explore
 zone: [20.0, 30.0]
