@@ -1,7 +1,7 @@
 """What the end-to-end policy (``mappo_e2e``) sees: the drone's own observation, scaled, and its
 home point from the brief.
 
-`e2e_features` turns rows of ``uav_swarm_v1`` observations (one row per drone) into the actor's
+`e2e_features` turns rows of ``uav_swarm_v2`` observations (one row per drone) into the actor's
 input, the same function at training time (over every drone of a batch of worlds) and in
 evaluation (over the drones of one episode). Every quantity is onboard or from the drone's own
 brief (its takeoff point, the zone size, its own speed limits), scaled to about [-1, 1]:

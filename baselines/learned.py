@@ -1,7 +1,7 @@
 """Learned policies as baselines: the GMP/AMP with a learned controller, and learned reassignment.
 
-* ``gmp_learned_controller``: the paper's GMP plan and the AMP's task logic (`GmpPolicy` with
-  `PaperStrategy`), with `LearnedMoveController` flying every MoveToPoint and ReturnHome through
+* ``gmp_learned_controller``: the paper's GMP plan and the AMP's task logic (``gmp_paper``'s team,
+  `swarmzoo.baselines.scripted.gmp_team`), with `LearnedMoveController` flying every MoveToPoint and ReturnHome through
   the AMP's ``move_controller`` hook. It still gets the path planner's waypoints and flies them
   waypoint to waypoint (`swarmzoo.baselines.learned_features`); Takeoff, Hover, TurnInYaw, Land
   and the Find Target manoeuvres stay scripted, as the AMP's other tasks.
@@ -28,7 +28,8 @@ from swarmzoo.baselines.learned_features import (
     heading_to_world,
     n_features,
 )
-from swarmzoo.baselines.scripted import GmpPolicy
+from swarmzoo.baselines.protocol import Team
+from swarmzoo.baselines.scripted import gmp_team
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
 from swarmzoo.planners import strategies
@@ -112,43 +113,51 @@ class LearnedMoveController:
         return controller_features(obs, layout, self._tracker, *self._scale)
 
 
-def make_gmp_learned_controller(
-    seed: int = 0, checkpoint: str | Path | None = None, **kwargs: Any
-) -> GmpPolicy:
-    """``gmp_learned_controller``: `GmpPolicy` (paper strategy, the paper's message protocol:
-    exactly ``gmp_paper``, its scripted teacher, but for the controller) + `LearnedMoveController`.
-    """
+def make_gmp_learned_controller(checkpoint: str | Path | None = None, **kwargs: Any) -> Team:
+    """``gmp_learned_controller``: the ``gmp_paper`` team (paper strategy, the paper's message
+    protocol: exactly its scripted teacher, but for the controller) with `LearnedMoveController`
+    on every drone."""
+    _check(kwargs)
     if checkpoint is not None:  # fail at construction, not at the first reset
         check_checkpoint_file(checkpoint)
     kw: dict[str, Any] = {
-        "strategy": strategies.PaperStrategy(),
-        "name": "gmp_learned_controller",
         "gmp_params": GmpParams(protocol="paper"),
         "amp_params": AmpParams(protocol="paper"),
     }
     kw.update(kwargs)
-    return GmpPolicy(
-        seed=seed,
+    return gmp_team(
+        "gmp_learned_controller",
+        strategies.PaperStrategy,
         move_controller_factory=lambda brief: LearnedMoveController(brief, checkpoint),
         **kw,
     )
 
 
-def make_learned_reassign(seed: int = 0, checkpoint: str | Path | None = None, **kwargs: Any):
+def make_learned_reassign(checkpoint: str | Path | None = None, **kwargs: Any) -> Team:
     """``learned_reassign``: the teacher's score with a correction learned by the cross-entropy
-    method (`swarmzoo.baselines.reassign_scorer`); see
-    `swarmzoo.baselines.learned_reassign.LearnedReassignPolicy`."""
-    from swarmzoo.baselines.learned_reassign import LearnedReassignPolicy
+    method (`swarmzoo.baselines.reassign_scorer`), at the station; see
+    `swarmzoo.baselines.learned_reassign`."""
+    from swarmzoo.baselines.learned_reassign import reassign_team
 
-    return LearnedReassignPolicy(seed=seed, checkpoint=checkpoint or REASSIGN_CHECKPOINT, **kwargs)
+    _check(kwargs)
+    return reassign_team("learned_reassign", "learned", checkpoint or REASSIGN_CHECKPOINT, **kwargs)
 
 
-def make_learned_reassign_ppo(seed: int = 0, checkpoint: str | Path | None = None, **kwargs: Any):
-    """``learned_reassign_ppo``: the same machinery with the MaskablePPO chooser
+def make_learned_reassign_ppo(checkpoint: str | Path | None = None, **kwargs: Any) -> Team:
+    """``learned_reassign_ppo``: the same team with the MaskablePPO chooser
     (``swarmzoo-train reassign``)."""
-    from swarmzoo.baselines.learned_reassign import LearnedReassignPolicy
+    from swarmzoo.baselines.learned_reassign import reassign_team
 
-    kwargs.setdefault("name", "learned_reassign_ppo")
-    return LearnedReassignPolicy(
-        seed=seed, checkpoint=checkpoint or REASSIGN_PPO_CHECKPOINT, **kwargs
+    _check(kwargs)
+    return reassign_team(
+        "learned_reassign_ppo", "learned", checkpoint or REASSIGN_PPO_CHECKPOINT, **kwargs
     )
+
+
+def _check(kwargs: dict[str, Any]) -> None:
+    unknown = sorted(set(kwargs) - {"gmp_params", "amp_params"})
+    if unknown:
+        raise TypeError(
+            f"unknown keyword arguments {unknown}; allowed: ['checkpoint', 'gmp_params', "
+            "'amp_params']"
+        )

@@ -2,13 +2,13 @@
 
 `DispatchGmp` (``swarmzoo.planners.dispatch``) runs the paper's mission points and
 hands them out one at a time; this module holds what the chooser sees and the policy around it.
-`ReassignTeam` is the machinery both the policy and the training env
-(``swarmzoo.training.reassign_env``) drive: the dispatching GMP, one AMP per drone with the
-scripted flight controller, and the channel (latency and loss from the brief), exactly as
-``gmp_paper``'s. Explore ends as soon as the GMP's own coverage estimate (built only from what it
+`ReassignStation` is the ground station both the policy and the training env
+(``swarmzoo.training.reassign_env``) drive: the dispatching GMP with the chooser; each drone runs
+the scripted AMP and flight controller, and they talk over the env's channel, as
+``gmp_paper``'s parties do. Explore ends as soon as the GMP's own coverage estimate (built only from what it
 hears on the channel: reported positions and completed scans, `DispatchGmp.estimated_coverage`)
 reaches the coverage goal plus a margin (everyone lands where it is). The env's ground-truth
-coverage is not observed (``uav_swarm_v1``); v0's policy read it.
+coverage is not observed (``uav_swarm_v2``); v0's policy read it.
 
 **Decision** (action ``i`` of ``N_ACTIONS = 2 * N_CANDIDATES``): candidate ``i % N_CANDIDATES``
 of the deciding drone's nearest free points, with a 360° scan if ``i < N_CANDIDATES`` or as a
@@ -26,17 +26,19 @@ scripted ablations.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from swarmzoo.baselines.feature_layout import FeatureLayout
+from swarmzoo.baselines.gmp_parties import AmpDrone, GmpStation
+from swarmzoo.baselines.protocol import Team
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.planners.amp import AmpParams
 from swarmzoo.planners.dispatch import STOP_MARGIN, DispatchGmp
 from swarmzoo.planners.gmp import GmpParams
-from swarmzoo.planners.team import Team
 
 N_CANDIDATES = 8
 N_ACTIONS = 2 * N_CANDIDATES
@@ -163,33 +165,47 @@ def teacher_choice(f: np.ndarray, mask: np.ndarray) -> int:
     return value_greedy(f, mask, scan_above=0.85 if explore else 2.0)
 
 
-class ReassignTeam(Team):
-    """A `Team` around `DispatchGmp` with the scripted flight controller: the machinery both the
-    policy and the training env drive. ``begin_step`` handles lost agents and GMP messages;
-    ``pending`` lists the decisions due; ``decide`` applies one; ``actions`` runs the AMPs."""
+class ReassignStation(GmpStation):
+    """The ground station of the reassignment teams: `DispatchGmp` on the station's radio and a
+    chooser. ``begin_step`` reads the messages and updates the GMP; ``pending`` lists the
+    decisions due; ``decide`` applies one; ``end_step`` returns the station's action. `act` does
+    the four with the chooser; the training env (``swarmzoo.training.reassign_env``) drives them
+    itself."""
 
     def __init__(
         self,
-        brief: MissionBrief,
-        seed: int = 0,
+        seed: int,
+        chooser: Chooser,
         gmp_params: GmpParams | None = None,
-        amp_params: AmpParams | None = None,
+        name: str = "learned_reassign",
     ) -> None:
-        super().__init__(
-            brief, seed, lambda channel: DispatchGmp(brief, channel, seed, gmp_params), amp_params
-        )
+        def make_gmp(brief: MissionBrief, radio: Any, s: int) -> DispatchGmp:
+            return DispatchGmp(brief, radio, s, gmp_params)
 
-    def begin_step(self, observations: dict, infos: dict) -> None:
-        now = self.now
-        self.drop_lost(observations, infos)
-        self.gmp.step(now)
-        self.gmp.coverage = self.gmp.estimated_coverage()
+        super().__init__(seed, make_gmp, name)
+        self._choose = chooser
+        self.now = 0.0
+
+    def begin_step(self, observation: np.ndarray, info: dict) -> None:
+        if self.gmp is None:
+            raise RuntimeError(f"{self.name}: act() before reset()")
+        lay = self.layout
+        if np.shape(observation) != (lay.size,):
+            raise ValueError(
+                f"{self.name} at gcs: observation has shape {np.shape(observation)}, "
+                f"expected ({lay.size},)"
+            )
+        now = self.now = float(lay.get(observation, "elapsed")[0])
+        self.radio.ingest(lay.get(observation, "packets"))
+        g = self.gmp
+        g.step(now)
+        g.coverage = g.estimated_coverage()
         if (
             self.brief.mission == "explore"
-            and not self.gmp.search_over
-            and self.gmp.coverage >= min(1.0, self.brief.coverage_goal + STOP_MARGIN)
+            and not g.search_over
+            and g.coverage >= min(1.0, self.brief.coverage_goal + STOP_MARGIN)
         ):
-            self.gmp.stop_search(now)
+            g.stop_search(now)
 
     def pending(self) -> list[str]:
         return self.gmp.pending(self.now)
@@ -209,92 +225,102 @@ class ReassignTeam(Team):
             )
         self.gmp.assign_point(a, cands[rank], self.now, scan=scan)
 
+    def end_step(self) -> np.ndarray:
+        k = self.brief.comms.comm_dim
+        out = self.radio.outbox()
+        return out if not k else np.concatenate([np.zeros(k, dtype=np.float32), out])
 
-class LearnedReassignPolicy:
-    """``learned_reassign`` and ``learned_reassign_ppo``: `ReassignTeam` with the learned chooser
-    (a scorer ``.json`` checkpoint, `swarmzoo.baselines.reassign_scorer`, or a MaskablePPO
-    ``.zip``), or a scripted one (``chooser="greedy"``, ...)."""
-
-    def __init__(
-        self,
-        seed: int = 0,
-        checkpoint: str | Path | None = None,
-        chooser: str | Chooser = "learned",
-        gmp_params: GmpParams | None = None,
-        amp_params: AmpParams | None = None,
-        name: str = "learned_reassign",
-    ) -> None:
-        self.seed, self.name = int(seed), name
-        self.checkpoint = checkpoint
-        self.gmp_params, self.amp_params = gmp_params, amp_params
-        if chooser == "greedy":
-            self._choose: Chooser = lambda f, m: 0
-        elif chooser == "value":
-            self._choose = value_greedy
-        elif chooser == "teacher":
-            self._choose = teacher_choice
-        elif chooser == "noscan":
-            self._choose = lambda f, m: N_CANDIDATES if m[N_CANDIDATES] else 0
-        elif chooser == "learned":
-            if checkpoint is None:
-                raise ValueError("LearnedReassignPolicy: checkpoint is required for 'learned'")
-            if str(checkpoint).endswith(".json"):  # the scorer (swarmzoo-train reassign_cem)
-                from swarmzoo.baselines.reassign_scorer import load_scorer
-
-                self._choose = load_scorer(checkpoint)
-            else:  # a MaskablePPO checkpoint (swarmzoo-train reassign)
-                from swarmzoo.baselines.learned_actor import TorchActor
-
-                actor = TorchActor.load(checkpoint, N_DECISION_FEATURES, "discrete", N_ACTIONS)
-                self._choose = lambda f, m: int(actor.act(f, m))
-        elif callable(chooser):
-            self._choose = chooser
-        else:
-            raise ValueError(
-                f"chooser: {chooser!r}; allowed 'learned', 'greedy', 'value', "
-                f"'teacher', 'noscan' or a callable"
-            )
-        self.team: ReassignTeam | None = None
-
-    def reset(self, brief: MissionBrief, observations: dict, infos: dict) -> None:
-        self.team = ReassignTeam(brief, self.seed, self.gmp_params, self.amp_params)
-
-    def act(self, observations: dict, infos: dict) -> dict[str, np.ndarray]:
-        team = self.team
-        if team is None:
-            raise RuntimeError(f"{self.name}: act() before reset()")
-        team.begin_step(observations, infos)
-        while pending := team.pending():  # one at a time: each decision changes the pool
-            f, m = team.features(pending[0])
-            team.decide(pending[0], self._choose(f, m))
-        return team.actions(observations)
+    def act(self, observation: np.ndarray, info: dict) -> np.ndarray:
+        self.begin_step(observation, info)
+        while pending := self.pending():  # one at a time: each decision changes the pool
+            f, m = self.features(pending[0])
+            self.decide(pending[0], self._choose(f, m))
+        return self.end_step()
 
     def debug_state(self) -> dict[str, Any]:
-        if self.team is None:
+        g = self.gmp
+        if g is None:
             return {}
-        g = self.team.gmp
-        events = self.team.events()
         return {
             "samples": g.plan.samples,
             "labels": g.plan.labels,
             "mission_points": g.plan.mission_points,
             "routes": g.plan.routes,
-            "events": events,
+            "events": list(g.events),
             "visited": sorted(g.scanned | g.flown),
             "lost": sorted(g.lost),
             "claims": dict(g.claims),
             "plan_cpu_ms": 1000.0 * g.plan.cpu_s,
+            "messages_sent": dict(self.radio.sent),
         }
 
 
-def make_learned_reassign_teacher(seed: int = 0, **kwargs: Any) -> LearnedReassignPolicy:
-    """``learned_reassign_teacher``: `ReassignTeam` driven by `teacher_choice` (no torch)."""
+def make_chooser(chooser: str | Chooser, checkpoint: str | Path | None = None) -> Chooser:
+    """The chooser named ``chooser`` (``"learned"`` loads ``checkpoint``: a scorer ``.json``,
+    `swarmzoo.baselines.reassign_scorer`, or a MaskablePPO ``.zip``)."""
+    if chooser == "greedy":
+        return lambda f, m: 0
+    if chooser == "value":
+        return value_greedy
+    if chooser == "teacher":
+        return teacher_choice
+    if chooser == "noscan":
+        return lambda f, m: N_CANDIDATES if m[N_CANDIDATES] else 0
+    if chooser == "learned":
+        if checkpoint is None:
+            raise ValueError("learned_reassign: checkpoint is required for the 'learned' chooser")
+        if str(checkpoint).endswith(".json"):  # the scorer (swarmzoo-train reassign_cem)
+            from swarmzoo.baselines.reassign_scorer import load_scorer
+
+            return load_scorer(checkpoint)
+        from swarmzoo.baselines.learned_actor import TorchActor
+
+        actor = TorchActor.load(checkpoint, N_DECISION_FEATURES, "discrete", N_ACTIONS)
+        return lambda f, m: int(actor.act(f, m))
+    if callable(chooser):
+        return chooser
+    raise ValueError(
+        f"chooser: {chooser!r}; allowed 'learned', 'greedy', 'value', 'teacher', 'noscan' or "
+        "a callable"
+    )
+
+
+def reassign_team(
+    name: str,
+    chooser: str | Chooser = "learned",
+    checkpoint: str | Path | None = None,
+    gmp_params: GmpParams | None = None,
+    amp_params: AmpParams | None = None,
+) -> Team:
+    """The `Team` of ``learned_reassign`` / ``learned_reassign_ppo`` / the teacher: the station
+    runs `ReassignStation` with the chooser, each drone the scripted AMP (the GMP's protocol)."""
+    choose = make_chooser(chooser, checkpoint)
+    gp = gmp_params or GmpParams()
+    proto = gp.protocol or "heartbeat"
+    gp = dataclasses.replace(gp, protocol=proto)
+    ap = amp_params or AmpParams()
+    if ap.protocol is not None and ap.protocol != proto:
+        raise ValueError(
+            f"{name}: amp_params.protocol={ap.protocol!r} and gmp_params.protocol={proto!r} must "
+            "agree (the GMP and the AMPs speak one protocol)"
+        )
+    ap = dataclasses.replace(ap, protocol=proto)
+
+    def station(seed: int) -> ReassignStation:
+        return ReassignStation(seed, choose, gp, name)
+
+    def drone(agent: str, seed: int) -> AmpDrone:
+        return AmpDrone(agent, ap, None, gp.clearance_margin_m)
+
+    return Team(name, drone, station, {"packets": True})
+
+
+def make_learned_reassign_teacher(**kwargs: Any) -> Team:
+    """``learned_reassign_teacher``: `ReassignStation` driven by `teacher_choice` (no torch)."""
     unknown = sorted(set(kwargs) - {"gmp_params", "amp_params"})
     if unknown:
         raise TypeError(
             f"learned_reassign_teacher: unknown keyword arguments {unknown}; "
-            f"allowed: ['seed', 'gmp_params', 'amp_params']"
+            f"allowed: ['gmp_params', 'amp_params']"
         )
-    return LearnedReassignPolicy(
-        seed=seed, chooser="teacher", name="learned_reassign_teacher", **kwargs
-    )
+    return reassign_team("learned_reassign_teacher", "teacher", **kwargs)

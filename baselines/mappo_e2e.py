@@ -3,8 +3,8 @@
 Each drone's action is the deterministic output (the Gaussian mean) of the MAPPO actor trained
 by ``swarmzoo-train mappo_explore`` / ``mappo_find_target`` (`swarmzoo.training.mappo`), applied
 to that drone's own features (`swarmzoo.baselines.e2e_features`: its onboard observation, its
-clock and its takeoff point from the brief). No GMP, no AMP, no channel, no path planner, no
-global state. The network is chosen by the brief's mission kind: the Explore actor (trained on
+clock and its takeoff point from the brief). No GMP, no AMP, no path planner, no global state;
+the actor was trained without messages, so its drones send none (the station is silent). The network is chosen by the brief's mission kind: the Explore actor (trained on
 ``explore_20x30``) or the Find Target actor (trained on ``find_target_20x20``); on other
 scenarios of the same mission it flies as it is (whatever it achieves there is its result).
 
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from swarmzoo.baselines.e2e_features import e2e_features, n_e2e_features
 from swarmzoo.baselines.learned_actor import TorchActor, check_checkpoint_file
-from swarmzoo.baselines.protocol import action_dim
+from swarmzoo.baselines.protocol import Team, action_dim, drone_action
 from swarmzoo.envs.brief import MissionBrief
 
 _DIR = importlib.resources.files("swarmzoo.training") / "checkpoints"
@@ -39,55 +39,41 @@ def _actor(path: str, actor_dim: int, act_dim: int) -> TorchActor:
     return TorchActor.load(path, actor_dim, "box", act_dim, actor_prefix=True)
 
 
-class MappoE2EPolicy:
-    """The end-to-end policy (see the module docstring).
+def _paths(checkpoints: dict[str, str | Path] | None) -> dict[str, Any]:
+    paths = dict(CHECKPOINTS)
+    for mission, p in (checkpoints or {}).items():
+        if mission not in CHECKPOINTS:
+            raise ValueError(
+                f"mappo_e2e: checkpoints key {mission!r} is not one of {sorted(CHECKPOINTS)}"
+            )
+        check_checkpoint_file(p)  # fail at construction, not at the first reset
+        paths[mission] = p
+    return paths
 
-    Args:
-        seed: unused (the actor is deterministic); kept for the registry's signature.
-        checkpoints: ``{"explore": PATH, "find_target": PATH}`` to replace the shipped actors.
-    """
 
-    name = "mappo_e2e"
+class MappoE2EDrone:
+    """One drone flown by the end-to-end actor (see the module docstring)."""
 
-    def __init__(self, seed: int = 0, checkpoints: dict[str, str | Path] | None = None) -> None:
-        self.seed = int(seed)
-        paths = dict(CHECKPOINTS)
-        for mission, p in (checkpoints or {}).items():
-            if mission not in CHECKPOINTS:
-                raise ValueError(
-                    f"mappo_e2e: checkpoints key {mission!r} is not one of {sorted(CHECKPOINTS)}"
-                )
-            check_checkpoint_file(p)  # fail at construction, not at the first reset
-            paths[mission] = p
-        self.paths = paths
+    def __init__(self, agent: str, paths: dict[str, Any]) -> None:
+        self.agent, self.paths = agent, paths
         self._actor: TorchActor | None = None
-        self._brief: MissionBrief | None = None
-        self._home: dict[str, np.ndarray] = {}
 
-    def reset(self, brief: MissionBrief, observations: dict, infos: dict) -> None:
+    def reset(self, brief: MissionBrief, observation: np.ndarray, info: dict) -> None:
         if brief.mode != "2.5d":
             raise ValueError("mappo_e2e: trained in 2.5D mode (4-d actions); got mode 2d")
         lay = brief.obs_layout
         self._actor = _actor(str(self.paths[brief.mission]), n_e2e_features(lay), action_dim(brief))
         self._brief = brief
-        self._home = {
-            a: np.asarray(p, dtype=np.float64)
-            for a, p in zip(brief.agents, brief.takeoff_points, strict=True)
-        }
+        self._home = np.asarray(brief.takeoff_point(self.agent), dtype=np.float64)[None]
 
-    def act(self, observations: dict[str, np.ndarray], infos: dict) -> dict[str, np.ndarray]:
-        if self._actor is None or self._brief is None:
+    def act(self, observation: np.ndarray, info: dict) -> np.ndarray:
+        if self._actor is None:
             raise RuntimeError("mappo_e2e: act() before reset()")
-        if not observations:
-            return {}
-        agents = list(observations)
-        obs = np.stack([observations[a] for a in agents])
-        home = np.stack([self._home[a] for a in agents])
-        feats = e2e_features(obs, home, self._brief, self._brief.obs_layout)
-        acts = self._actor.act(feats)
-        return {a: acts[i] for i, a in enumerate(agents)}
+        feats = e2e_features(observation[None], self._home, self._brief, self._brief.obs_layout)
+        return drone_action(self._brief, self._actor.act(feats)[0])
 
 
-def make_mappo_e2e(seed: int = 0, **kwargs: Any) -> MappoE2EPolicy:
-    """``mappo_e2e`` (see `MappoE2EPolicy`)."""
-    return MappoE2EPolicy(seed=seed, **kwargs)
+def make_mappo_e2e(checkpoints: dict[str, str | Path] | None = None) -> Team:
+    """``mappo_e2e``: every drone runs `MappoE2EDrone`; the station is silent."""
+    paths = _paths(checkpoints)
+    return Team("mappo_e2e", lambda agent, seed: MappoE2EDrone(agent, paths))

@@ -55,7 +55,7 @@ def teacher_params(mission: str) -> np.ndarray:
 
 
 class ScoredChooser:
-    """``chooser(features, mask) -> action`` for `LearnedReassignPolicy`.
+    """``chooser(features, mask) -> action`` for the reassignment station (`ReassignStation`).
 
     Args:
         params: ``{"explore": vector, "find_target": vector}`` (`n_params` long each); a

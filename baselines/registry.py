@@ -1,7 +1,8 @@
-"""The policy registry: one name -> factory table used by eval and the leaderboard.
+"""The policy registry: one name -> team factory table used by eval and the leaderboard.
 
 ``POLICIES`` is a plain dict; a module that adds a policy registers it with
-``POLICIES["name"] = factory`` where ``factory(seed=0, **kwargs)`` returns a `Policy`. The learned
+``POLICIES["name"] = factory`` where ``factory(**kwargs)`` returns a
+`swarmzoo.baselines.protocol.Team` (each party's policy is then built from its own seed). The learned
 policies are registered lazily (their module, and torch, load only when one is made), so the
 registry works on a core install without the ``train`` extra.
 """
@@ -13,22 +14,21 @@ import importlib
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
 from swarmzoo.baselines import scripted
-from swarmzoo.baselines.protocol import Policy
+from swarmzoo.baselines.protocol import Team
 
-PolicyFactory = Callable[..., Policy]
+TeamFactory = Callable[..., Team]
 
 
-def _lazy(module: str, attr: str) -> PolicyFactory:
-    def factory(seed: int = 0, **kwargs: Any) -> Policy:
-        return getattr(importlib.import_module(module), attr)(seed=seed, **kwargs)
+def _lazy(module: str, attr: str) -> TeamFactory:
+    def factory(**kwargs: Any) -> Team:
+        return getattr(importlib.import_module(module), attr)(**kwargs)
 
     factory.__name__ = attr
     return factory
 
 
-POLICIES: dict[str, PolicyFactory] = dict(scripted.SCRIPTED_POLICIES)
+POLICIES: dict[str, TeamFactory] = dict(scripted.SCRIPTED_POLICIES)
 POLICIES["gmp_learned_controller"] = _lazy(
     "swarmzoo.baselines.learned", "make_gmp_learned_controller"
 )
@@ -81,10 +81,15 @@ def list_policies() -> list[str]:
     return sorted(POLICIES)
 
 
-def make_policy(name: str, seed: int = 0, **kwargs: Any) -> Policy:
-    """A fresh policy by name; unknown names raise `ValueError` listing the valid ones."""
+def make_team(name: str, **kwargs: Any) -> Team:
+    """The `Team` registered as ``name``; unknown names raise `ValueError` listing the valid
+    ones (with the closest match first)."""
     if not isinstance(name, str) or name not in POLICIES:
-        raise ValueError(f"unknown policy {name!r}; valid names: {', '.join(list_policies())}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise TypeError(f"make_policy: seed must be an int, got {type(seed).__name__}")
-    return POLICIES[name](seed=int(seed), **kwargs)
+        import difflib
+
+        close = difflib.get_close_matches(str(name), list_policies(), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(
+            f"unknown policy {name!r}{hint}; valid names: {', '.join(list_policies())}"
+        )
+    return POLICIES[name](**kwargs)

@@ -1,29 +1,25 @@
-"""Run episodes of a registered policy on a scenario: serially, on local processes, or on Ray.
+"""Run episodes of a registered team on a scenario: serially, on local processes, or on Ray.
 
-Episodes are independent (own env seeded by the episode seed, own policy seeded by
-`swarmzoo.envs.seeding.policy_seed` of it: a `SeedSequence` spawn with the policy's own key, so
-no policy can replay the env's random stream), so they spread
-over worker processes (`concurrent.futures.ProcessPoolExecutor`) or a Ray cluster and give the
-same records however they ran: `run_many` sorts by seed, and only ``plan_cpu_ms`` (a timing)
-differs between runs.
+Episodes are independent (own env seeded by the episode seed, each party's policy seeded by
+`swarmzoo.envs.seeding.policy_seed` of it and the party's index: a `SeedSequence` spawn with the
+policy's own key, so no policy can replay the env's random stream), so they spread over worker
+processes (`concurrent.futures.ProcessPoolExecutor`) or a Ray cluster and give the same records
+however they ran: `run_many` sorts by seed, and only ``plan_cpu_ms`` (a timing) differs between
+runs.
 
-The env and policy are made by name: ``swarmzoo.envs.uav_swarm_v1.parallel_env(scenario=...,
-**overrides)`` (``scenario``: a registered id or a YAML path) and
-``swarmzoo.baselines.registry.make_policy(name, seed=policy_seed(seed))``. Tests may inject other
-factories (module-level callables, so they pickle for worker processes).
+The env and the team are made by name: ``swarmzoo.envs.uav_swarm_v2.parallel_env(scenario=...,
+**overrides)`` with the team's env options (its message format: ``packets``, ``comm_dim``), and
+``swarmzoo.baselines.registry.make_team(name)``. Tests may inject other factories (module-level
+callables, so they pickle for worker processes).
 
-What a policy gets (DESIGN.md, "Layers"): its seed, the `MissionBrief`, each live agent's
-observation and the per-step infos (numeric events only). Never the env, ``state()``, the
-metrics or the episode seed.
+What each party gets (`swarmzoo.baselines.team_run.TeamRun`): its seed, the `MissionBrief`, its
+own observation and its own infos (numeric events only), every step. Never the env,
+``state()``, the metrics, the episode seed or another party's data: everything between parties
+travels through the env's channel.
 
-Trust model: the policy runs in the runner's process and is trusted code (the registry's policies
-are reviewed). What the runner hands it holds no judge state, but in-process Python can still
-reach the env by frame or ``gc`` inspection, and the published layout generator plus a search
-over the public test seed range can reproduce an episode's layout and target from the brief's
-obstacle map. A sandboxed runner (policy in its own process, seeds drawn from secret entropy and
-published after the run) would close both; it does not exist yet. The policy protocol is also
-centralised (one ``act`` for all drones): the scripted and learned policies keep team knowledge
-to their lossy channel, but nothing outside them enforces it.
+Trust model: the parties run in the runner's process and are trusted code (the registry's
+policies are reviewed). What the runner hands them holds no judge state, but in-process Python
+can still reach the env by frame or ``gc`` inspection.
 """
 
 from __future__ import annotations
@@ -38,7 +34,6 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-from swarmzoo.envs.seeding import policy_seed
 from swarmzoo.eval.metrics import EpisodeRecord
 
 EnvFactory = Callable[..., Any]
@@ -56,17 +51,17 @@ class EpisodeObserver(Protocol):
 
 
 def default_env_factory(scenario: str, **overrides: Any) -> Any:
-    """``uav_swarm_v1.parallel_env(scenario=scenario, **overrides)``."""
-    from swarmzoo.envs import uav_swarm_v1
+    """``uav_swarm_v2.parallel_env(scenario=scenario, **overrides)``."""
+    from swarmzoo.envs import uav_swarm_v2
 
-    return uav_swarm_v1.parallel_env(scenario=scenario, **overrides)
+    return uav_swarm_v2.parallel_env(scenario=scenario, **overrides)
 
 
-def default_policy_factory(name: str, seed: int = 0) -> Any:
-    """``swarmzoo.baselines.registry.make_policy(name, seed=seed)``."""
-    from swarmzoo.baselines.registry import make_policy
+def default_policy_factory(name: str) -> Any:
+    """``swarmzoo.baselines.registry.make_team(name)``."""
+    from swarmzoo.baselines.registry import make_team
 
-    return make_policy(name, seed=seed)
+    return make_team(name)
 
 
 def _float(x: Any) -> float:
@@ -103,11 +98,13 @@ def run_episode(
     Args:
         policy_name: a registry name (``swarmzoo.baselines.registry.list_policies()``).
         scenario: a scenario id (``swarmzoo.envs.list_scenarios()``) or a YAML path.
-        seed: the env reset seed; the policy gets ``policy_seed(seed)``.
-        record: observer(s) whose hooks see the env and policy (rerun recorder, plot trace).
+        seed: the env reset seed; each party gets ``policy_seed(seed, party index)``.
+        record: observer(s) whose hooks see the env and the team's `TeamRun` (rerun recorder,
+            plot trace).
         max_steps: stop after this many steps even if the env has not ended (the episode then
             counts as unsuccessful unless it already succeeded); ``None`` = the env's own limit.
-        env_factory, policy_factory: override how env and policy are made (tests).
+        env_factory, policy_factory: override how the env and the team (``name -> Team``) are
+            made (tests).
         compute_bound: also compute the makespan lower bound (``lower_bound_s``).
         overrides: scenario/env keys passed to the env factory (``n_agents=8``, ...).
     """
@@ -123,32 +120,28 @@ def run_episode(
     else:
         observers = [record]
     wall0 = time.perf_counter()
-    env = (env_factory or default_env_factory)(scenario, **dict(overrides or {}))
+    from swarmzoo.baselines.team_run import TeamRun, env_overrides, party_seeds
+
+    team = (policy_factory or default_policy_factory)(policy_name)
+    env = (env_factory or default_env_factory)(scenario, **env_overrides(team, overrides))
     try:
         obs, infos = env.reset(seed=int(seed))
-        brief = env.unwrapped.brief
-        policy = (policy_factory or default_policy_factory)(
-            policy_name, seed=policy_seed(int(seed))
-        )
+        base = env.unwrapped
+        brief = base.brief
+        policy = TeamRun(team, party_seeds(int(seed), list(obs), brief.n_agents))
         bound = _bound_for(env, brief) if compute_bound else math.nan
-        cpu = 0.0
-        t0 = time.process_time()
         policy.reset(brief, obs, infos)
-        cpu += time.process_time() - t0
         for ob in observers:
             ob.on_reset(env, policy)
         limit = int(max_steps) if max_steps is not None else None
         steps = 0
         while env.agents and (limit is None or steps < limit):
-            t0 = time.process_time()
-            actions = policy.act(obs, infos)
-            cpu += time.process_time() - t0
-            live = set(env.agents)
-            actions = {a: act for a, act in actions.items() if a in live}
+            actions = policy.act({a: obs[a] for a in env.agents}, infos)
             obs, _rew, _term, _trunc, infos = env.step(actions)
             steps += 1
             for ob in observers:
                 ob.on_step(env, policy, infos)
+        cpu = policy.cpu_total_s
         m = env.unwrapped.episode_metrics()
         success = bool(m["success"])
         sim_time = _float(m["time_s"])

@@ -53,12 +53,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.geometry import wrap_angle
 from swarmzoo.envs.observation_layout import ObsLayout
-from swarmzoo.planners.comms import Channel
 from swarmzoo.planners.flight_controller import MoveController, PathFollower
 from swarmzoo.planners.messages import (
     GMP_ADDRESS,
@@ -249,7 +249,7 @@ class AgentMissionPlanner:
     Args:
         agent: the agent's name (its channel address).
         brief: the mission brief (flight envelope, layout, takeoff point).
-        channel: the shared GMP <-> AMP channel.
+        channel: this drone's end of the env's channel (`swarmzoo.planners.radio.Radio`).
         path_planner: trajectory planner with ``plan(start, goal) -> (L, 2)`` over the known map.
         move_controller: flies MoveToPoint/ReturnHome (`MoveController`); default `PathFollower`.
         params: tolerances and protocol timings.
@@ -259,7 +259,7 @@ class AgentMissionPlanner:
         self,
         agent: str,
         brief: MissionBrief,
-        channel: Channel,
+        channel: Any,
         path_planner,
         move_controller: MoveController | None = None,
         params: AmpParams | None = None,

@@ -1,8 +1,9 @@
 """Messages between the GMP and the AMPs (paper Fig. 2), as small frozen dataclasses.
 
-Addresses are agent names (``uav_0``, ...) and `GMP_ADDRESS`. Every message carries its source,
-destination and send time; the `Channel` (``swarmzoo.planners.comms``) may delay or drop any of
-them, so the protocol built on them (see ``swarmzoo.planners.amp``) never waits for a single
+Addresses are party names (``uav_0``, ..., and `GMP_ADDRESS`, the station ``gcs``). Every message
+carries its source, destination and send time; they travel as byte packets
+(`swarmzoo.planners.codec`) through the env's channel, which may delay or drop any of them,
+so the protocol built on them (see ``swarmzoo.planners.amp``) never waits for a single
 message: missions are re-sent until they are acknowledged, requests and reports are retried.
 
 Two protocols share these messages (``AmpParams.protocol`` / ``GmpParams.protocol``):
@@ -18,9 +19,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from swarmzoo.envs.channel import STATION
 from swarmzoo.planners.tasks import Mission
 
-GMP_ADDRESS = "gmp"
+#: The GMP runs at the ground station: its address is the station party's name.
+GMP_ADDRESS = STATION
 
 
 @dataclass(frozen=True)

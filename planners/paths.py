@@ -280,3 +280,22 @@ class PathPlanner:
     def path_length(self, start: np.ndarray, goal: np.ndarray) -> float:
         """Length of ``plan(start, goal)`` from the free start (inf when unreachable)."""
         return self._solve(start, goal)[1]
+
+
+_PLANNERS: dict[tuple, PathPlanner] = {}
+
+
+def shared_planner(
+    obstacles: np.ndarray, zone_size: tuple[float, float], clearance: float
+) -> PathPlanner:
+    """A `PathPlanner` for this map, built once per process and shared (its graph is a pure
+    function of the public map; building it for 64 drones costs seconds each). Keeps the last
+    eight maps."""
+    obs = np.ascontiguousarray(as_obstacles(obstacles), dtype=np.float64)
+    key = (obs.tobytes(), tuple(float(v) for v in zone_size), float(clearance))
+    planner = _PLANNERS.get(key)
+    if planner is None:
+        if len(_PLANNERS) >= 8:
+            _PLANNERS.pop(next(iter(_PLANNERS)))
+        planner = _PLANNERS[key] = PathPlanner(obs, zone_size, clearance)
+    return planner

@@ -9,6 +9,9 @@ Fixtures (test modules never import each other, nor this file: they ask for thes
 * ``make_brief`` — a factory of small hand-built `MissionBrief` objects (9 x 10 m zone, two
   drones, ``ObsLayout(16, 3)``); keywords override any field. ``gmp_brief``: the same with one
   obstacle mid-zone and six mission points.
+* ``play`` — ``play(name, scenario, seed, **overrides)`` runs the registered team ``name`` for one
+  episode through the env, each party fed only its own data (`TeamRun`), and returns
+  ``(episode_metrics, run, env)``; ``team=`` plays a `Team` object instead of a name.
 * ``amp_harness`` — an `AgentMissionPlanner` driven by a point-mass stand-in for the env
   (`AmpHarness`): ``setup(mission)`` and ``run(amp, drone, t0, seconds)``.
 """
@@ -119,6 +122,25 @@ class Drone:
             self.state = "landed"
 
 
+class LossyLoopback:
+    """A `Loopback` that drops each message with probability ``loss`` (seeded): the AMP tests'
+    stand-in for a lossy env link."""
+
+    def __init__(self, latency: float, loss: float, seed: int) -> None:
+        from swarmzoo.planners.radio import Loopback
+
+        self.inner, self.loss = Loopback(latency), loss
+        self.rng = np.random.default_rng(seed)
+
+    def send(self, msg, now):
+        if self.rng.random() < self.loss:
+            return False
+        return self.inner.send(msg, now)
+
+    def receive(self, dest, now):
+        return self.inner.receive(dest, now)
+
+
 class AmpHarness:
     """``uav_0``'s AMP on a find-target brief (drones at (1, 1) and (8, 1), one obstacle at
     (3, 3)), flying a `Drone`; the tests play the GMP by hand on the channel."""
@@ -136,17 +158,17 @@ class AmpHarness:
     def setup(self, mission=None, latency=0.0, loss=0.0, seed=0):
         """(brief, channel, amp, drone); ``mission`` (if any) is sent to ``uav_0`` at t = 0."""
         from swarmzoo.planners.amp import AgentMissionPlanner
-        from swarmzoo.planners.comms import Channel
         from swarmzoo.planners.messages import MissionAssigned
         from swarmzoo.planners.paths import PathPlanner
+        from swarmzoo.planners.radio import Loopback
 
         b = self.brief()
-        ch = Channel(latency, loss, np.random.default_rng(seed))
+        ch = Loopback(latency) if not loss else LossyLoopback(latency, loss, seed)
         planner = PathPlanner(b.obstacles, b.zone_size, b.drone_radius_m + 0.2)
         amp = AgentMissionPlanner("uav_0", b, ch, planner)
         drone = Drone(b, (1.0, 1.0))
         if mission is not None:
-            ch.send(MissionAssigned("gmp", "uav_0", 0.0, mission), 0.0)
+            ch.send(MissionAssigned("gcs", "uav_0", 0.0, mission), 0.0)
         return b, ch, amp, drone
 
     @staticmethod
@@ -165,3 +187,26 @@ class AmpHarness:
 def amp_harness():
     """The AMP test harness (`AmpHarness`)."""
     return AmpHarness()
+
+
+def _play(name, scenario, seed, team=None, max_steps=None, **overrides):
+    from swarmzoo.baselines.registry import make_team
+    from swarmzoo.baselines.team_run import TeamRun, env_overrides, party_seeds
+    from swarmzoo.envs import uav_swarm_v2
+
+    team = team if team is not None else make_team(name)
+    env = uav_swarm_v2.parallel_env(scenario=scenario, **env_overrides(team, overrides))
+    obs, infos = env.reset(seed=seed)
+    run = TeamRun(team, party_seeds(seed, list(obs), env.n))
+    run.reset(env.brief, obs, infos)
+    steps = 0
+    while env.agents and (max_steps is None or steps < max_steps):
+        obs, _r, _te, _tr, infos = env.step(run.act({a: obs[a] for a in env.agents}, infos))
+        steps += 1
+    return env.episode_metrics(), run, env
+
+
+@pytest.fixture(scope="session")
+def play():
+    """Play one episode of a registered team (`_play`)."""
+    return _play

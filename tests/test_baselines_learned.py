@@ -11,19 +11,17 @@ from swarmzoo.baselines.learned import (
 )
 from swarmzoo.baselines.learned_actor import TorchActor
 from swarmzoo.baselines.learned_features import WaypointTracker, heading_to_world, n_features
-from swarmzoo.baselines.registry import list_policies, make_policy
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.baselines.registry import list_policies, make_team
 from swarmzoo.envs.observation_layout import ObsLayout
 
 
-def _episode(name: str, scenario: str, seed: int):
-    env = uav_swarm_v1.parallel_env(scenario)
-    obs, infos = env.reset(seed=seed)
-    policy = make_policy(name, seed=seed)
-    policy.reset(env.brief, obs, infos)
-    while env.agents:
-        obs, _, _, _, infos = env.step(policy.act(obs, infos))
-    return policy, env.episode_metrics()
+@pytest.fixture
+def _episode(play):
+    def run(name: str, scenario: str, seed: int):
+        m, run, _env = play(name, scenario, seed)
+        return run, m
+
+    return run
 
 
 def test_registered():
@@ -32,20 +30,22 @@ def test_registered():
     )
 
 
-def test_gmp_learned_controller_completes_find_target():
-    policy, m = _episode("gmp_learned_controller", "find_target_9x10", 7)
+def test_gmp_learned_controller_completes_find_target(_episode):
+    run, m = _episode("gmp_learned_controller", "find_target_9x10", 7)
     assert m["success"] and m["target_found"] and m["collisions"] == 0
-    # the learned controller, not the scripted follower, flew the moves
-    amp = next(iter(policy.amps.values()))
-    assert type(amp.move_controller).__name__ == "LearnedMoveController"
+    # the learned controller, not the scripted follower, flew the moves (on the drones)
+    for a in ("uav_0", "uav_1"):
+        amp = run.parties[a].amp
+        assert type(amp.move_controller).__name__ == "LearnedMoveController"
 
 
 @pytest.mark.parametrize("name", ["learned_reassign", "learned_reassign_ppo"])
-def test_learned_reassign_completes_find_target(name):
-    policy, m = _episode(name, "find_target_9x10", 7)
-    assert policy.name == name
+def test_learned_reassign_completes_find_target(_episode, name):
+    run, m = _episode(name, "find_target_9x10", 7)
+    station = run.parties["gcs"]
+    assert station.name == name and type(station).__name__ == "ReassignStation"
     assert m["target_found"] and m["success"]
-    g = policy.team.gmp
+    g = station.gmp
     assert g.decisions >= 1 and g.target_estimate is not None
 
 
@@ -80,6 +80,6 @@ def test_bad_checkpoint_fails_at_construction(tmp_path):
     bad = tmp_path / "bad.zip"
     bad.write_text("not a zip")
     with pytest.raises(ValueError, match="is not a zip file"):
-        make_policy("gmp_learned_controller", checkpoint=bad)
+        make_team("gmp_learned_controller", checkpoint=bad)
     with pytest.raises(ValueError, match="does not exist"):
-        make_policy("gmp_learned_controller", checkpoint=tmp_path / "missing.zip")
+        make_team("gmp_learned_controller", checkpoint=tmp_path / "missing.zip")

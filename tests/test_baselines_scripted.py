@@ -4,9 +4,10 @@ import dataclasses
 
 import numpy as np
 import pytest
-from swarmzoo.baselines.protocol import Policy
-from swarmzoo.baselines.registry import POLICIES, list_policies, make_policy
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.baselines.protocol import PartyPolicy, Team
+from swarmzoo.baselines.registry import POLICIES, list_policies, make_team
+from swarmzoo.baselines.team_run import TeamRun, env_overrides, party_seeds
+from swarmzoo.envs import uav_swarm_v2
 
 NAMES = {
     "random",
@@ -20,22 +21,24 @@ NAMES = {
 }
 
 
-def run_episode(policy_name, scenario, seed, **overrides):
-    env = uav_swarm_v1.parallel_env(scenario=scenario, **overrides)
-    obs, infos = env.reset(seed=seed)
-    pol = make_policy(policy_name, seed=seed)
-    pol.reset(env.unwrapped.brief, obs, infos)
-    while env.agents:
-        obs, _r, _te, _tr, infos = env.step(pol.act(obs, infos))
-    return env.unwrapped.episode_metrics(), pol
+@pytest.fixture
+def run_episode(play):
+    def run(policy_name, scenario, seed, **overrides):
+        m, run, _env = play(policy_name, scenario, seed, **overrides)
+        return m, run.parties.get("gcs", run)
+
+    return run
 
 
 def test_registry_names_and_errors():
     assert NAMES <= set(list_policies()) and list_policies() == sorted(POLICIES)
-    with pytest.raises(ValueError, match="gmp_paper"):
-        make_policy("gmp_nonsense")
+    with pytest.raises(ValueError, match="did you mean 'gmp_paper'"):
+        make_team("gmp_papr")
     for name in NAMES:
-        assert isinstance(make_policy(name, seed=1), Policy)
+        team = make_team(name)
+        assert isinstance(team, Team) and team.name == name
+        assert isinstance(team.party("uav_0", 1), PartyPolicy)
+        assert isinstance(team.party("gcs", 1), PartyPolicy)
 
 
 TABLE_I = ("find_target_9x10", "find_target_20x20", "explore_20x30")
@@ -43,7 +46,7 @@ TABLE_I = ("find_target_9x10", "find_target_20x20", "explore_20x30")
 
 @pytest.mark.parametrize("scenario", TABLE_I)
 @pytest.mark.parametrize("seed", [0, 1])
-def test_gmp_paper_succeeds_without_collisions_on_table_i(scenario, seed):
+def test_gmp_paper_succeeds_without_collisions_on_table_i(run_episode, scenario, seed):
     m, pol = run_episode("gmp_paper", scenario, seed)
     assert m["success"] and m["collisions"] == 0
     assert 0 < m["time_s"] < 600 and m["path_length_m"] > 0
@@ -59,13 +62,14 @@ def test_gmp_paper_succeeds_without_collisions_on_table_i(scenario, seed):
 
 
 def record_actions(policy_name, scenario, seed):
-    env = uav_swarm_v1.parallel_env(scenario=scenario)
+    team = make_team(policy_name)
+    env = uav_swarm_v2.parallel_env(scenario=scenario, **env_overrides(team, {}))
     obs, infos = env.reset(seed=seed)
-    pol = make_policy(policy_name, seed=seed)
-    pol.reset(env.unwrapped.brief, obs, infos)
+    run = TeamRun(team, party_seeds(seed, list(obs), env.n))
+    run.reset(env.brief, obs, infos)
     out = []
     while env.agents:
-        act = pol.act(obs, infos)
+        act = run.act(obs, infos)
         out.append(b"".join(a.encode() + act[a].tobytes() for a in sorted(act)))
         obs, _r, _te, _tr, infos = env.step(act)
     return out
@@ -77,91 +81,104 @@ def test_gmp_paper_is_deterministic_per_seed_bit_for_bit():
     assert a != record_actions("gmp_paper", "find_target_9x10", 4)
 
 
-def test_random_never_succeeds():
+def test_random_never_succeeds(run_episode):
     for seed in (0, 1):
         m, _ = run_episode("random", "find_target_9x10", seed)
         assert not m["success"]
 
 
-def test_one_drone_failing_paper_short_replan_reaches_goal():
+def test_one_drone_failing_paper_short_replan_reaches_goal(run_episode, play):
     # The drone with the most mission points fails at 10 s (early, mid-mission).
     seed = 0
-    env = uav_swarm_v1.parallel_env(scenario="explore_20x30")
-    obs, infos = env.reset(seed=seed)
-    pol = make_policy("gmp_paper", seed=seed)
-    pol.reset(env.unwrapped.brief, obs, infos)
+    _m, pol = run_episode("gmp_paper", "explore_20x30", seed, max_steps=3)
     victim = int(np.argmax([len(r) for r in pol.debug_state()["routes"]]))
     faults = [{"agent": victim, "time_s": 10.0}]
     paper, _ = run_episode("gmp_paper", "explore_20x30", seed, faults=faults, max_steps=1800)
     replan, pol = run_episode(
         "gmp_paper_replan", "explore_20x30", seed, faults=faults, max_steps=1800
     )
-    goal = env.unwrapped.brief.coverage_goal
+    goal = pol.brief.coverage_goal
     assert not paper["success"] and paper["coverage"] < goal
     assert replan["success"] and replan["coverage"] >= goal and replan["collisions"] == 0
+    # The failed drone sent nothing more: the GMP learned of it from its silence.
     assert pol.debug_state()["lost"] == [f"uav_{victim}"]
+    assert any("heartbeat timeout" in text for _, text in pol.gmp.events)
 
 
-def test_lossy_network_mission_still_ends():
-    m, pol = run_episode(
+def test_lossy_network_mission_still_ends(play):
+    m, _run, env = play(
         "gmp_paper_replan", "find_target_9x10", 2, comms_latency_s=0.2, comms_loss_prob=0.3
     )
     assert m["success"] and m["collisions"] == 0
-    assert pol.channel.stats.dropped > 0  # the loss was real
+    assert env.channel_stats().packets_lost > 0  # the env dropped packets
 
 
-def test_lossy_explore_scenario_ends_for_the_paper_gmp():
-    m, pol = run_episode("gmp_paper", "explore_20x30_lossy", 0)
-    assert pol.brief.comms.loss_prob == pytest.approx(0.3) and pol.channel.stats.dropped > 0
+def test_lossy_explore_scenario_ends_for_the_paper_gmp(play):
+    m, run, env = play("gmp_paper", "explore_20x30_lossy", 0)
+    assert run.brief.comms.loss_prob == pytest.approx(0.3)
+    assert env.channel_stats().packets_lost > 0
     assert m["success"] and m["collisions"] == 0
 
 
 def test_false_lost_alarms_do_not_break_the_mission():
     # A 2.5 s heartbeat timeout at 30 % loss raises false "lost" alarms on healthy drones:
     # their points are handed over and taken back, and the mission still succeeds.
-    env = uav_swarm_v1.parallel_env(
-        scenario="explore_20x30", comms_latency_s=0.2, comms_loss_prob=0.3
+    team = make_team("gmp_paper_replan")
+    env = uav_swarm_v2.parallel_env(
+        scenario="explore_20x30", comms_latency_s=0.2, comms_loss_prob=0.3, packets=True
     )
     obs, infos = env.reset(seed=3)
-    pol = make_policy("gmp_paper_replan", seed=3)
-    pol.reset(env.unwrapped.brief, obs, infos)
-    pol.gmp.heartbeat_timeout_s = 2.5
+    run = TeamRun(team, party_seeds(3, list(obs), env.n))
+    run.reset(env.brief, obs, infos)
+    gmp = run.parties["gcs"].gmp
+    gmp.heartbeat_timeout_s = 2.5
     while env.agents:
-        obs, _r, _te, _tr, infos = env.step(pol.act(obs, infos))
-    m = env.unwrapped.episode_metrics()
-    assert any("heard from again" in text for _, text in pol.gmp.events)
+        obs, _r, _te, _tr, infos = env.step(run.act(obs, infos))
+    m = env.episode_metrics()
+    assert any("heard from again" in text for _, text in gmp.events)
     assert m["success"] and m["collisions"] == 0
 
 
 def test_bad_input_gives_clear_errors():
     with pytest.raises(TypeError, match="gmp_params"):
-        make_policy("gmp_paper", speed=2.0)  # the error lists what is allowed
+        make_team("gmp_paper", speed=2.0)  # the error lists what is allowed
     with pytest.raises(TypeError, match="unknown keyword"):
-        make_policy("random", strategy=None)
+        make_team("random", strategy=None)
     for name in ("gmp_paper", "random"):
         with pytest.raises(RuntimeError, match="before reset"):
-            make_policy(name).act({}, {})
-    env = uav_swarm_v1.parallel_env(scenario="find_target_9x10")
+            make_team(name).party("uav_0", 0).act(np.zeros(3), {})
+    with pytest.raises(RuntimeError, match="before reset"):
+        make_team("gmp_paper").party("gcs", 0).act(np.zeros(3), {})
+    team = make_team("gmp_paper")
+    env = uav_swarm_v2.parallel_env(scenario="find_target_9x10", packets=True)
     obs, infos = env.reset(seed=0)
-    brief = env.unwrapped.brief
-    pol = make_policy("gmp_paper")
-    pol.reset(brief, obs, infos)
-    with pytest.raises(ValueError, match="unknown agent 'uav_7'"):
-        pol.act({**obs, "uav_7": obs["uav_0"]}, infos)
+    brief = env.brief
+    drone = team.party("uav_0", 0)
+    drone.reset(brief, obs["uav_0"], infos["uav_0"])
     with pytest.raises(ValueError, match="shape"):
-        pol.act({"uav_0": obs["uav_0"][:5]}, infos)
+        drone.act(obs["uav_0"][:5], {})
+    with pytest.raises(ValueError, match="not a drone"):
+        team.party("uav_7", 0).reset(brief, obs["uav_0"], {})
+    station = team.party("gcs", 0)
     with pytest.raises(ValueError, match="n_mission_points"):
-        make_policy("gmp_paper").reset(dataclasses.replace(brief, n_mission_points=0), obs, infos)
+        station.reset(dataclasses.replace(brief, n_mission_points=0), obs["gcs"], {})
     with pytest.raises(ValueError, match="agents"):
-        make_policy("gmp_paper").reset(
-            dataclasses.replace(brief, agents=(), takeoff_points=np.zeros((0, 2))), {}, {}
+        team.party("gcs", 0).reset(
+            dataclasses.replace(brief, agents=(), takeoff_points=np.zeros((0, 2))), obs["gcs"], {}
         )
+    plain = uav_swarm_v2.parallel_env(scenario="find_target_9x10")  # no packets: no link
+    pobs, _ = plain.reset(seed=0)
+    with pytest.raises(ValueError, match="packets=True"):
+        team.party("uav_0", 0).reset(plain.brief, pobs["uav_0"], {})
 
 
-def test_two_d_mode_actions_have_three_values():
-    env = uav_swarm_v1.parallel_env(scenario="find_target_9x10", mode="2d")
+def test_two_d_mode_actions_have_three_moves(play):
+    team = make_team("gmp_paper")
+    env = uav_swarm_v2.parallel_env(scenario="find_target_9x10", mode="2d", packets=True)
     obs, infos = env.reset(seed=0)
-    pol = make_policy("gmp_paper", seed=0)
-    pol.reset(env.unwrapped.brief, obs, infos)
-    acts = pol.act(obs, infos)
-    assert set(acts) == set(obs) and all(a.shape == (3,) for a in acts.values())
+    run = TeamRun(team, party_seeds(0, list(obs), env.n))
+    run.reset(env.brief, obs, infos)
+    acts = run.act(obs, infos)
+    assert set(acts) == set(obs)
+    assert all(acts[a].shape == env.action_space(a).shape for a in acts)
+    assert env.act_layout.slices["move"] == slice(0, 3)

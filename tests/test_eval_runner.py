@@ -5,6 +5,7 @@ import types
 
 import numpy as np
 import pytest
+from swarmzoo.baselines.protocol import Team
 from swarmzoo.eval import runner
 from swarmzoo.eval.metrics import EpisodeRecord
 
@@ -12,8 +13,8 @@ from swarmzoo.eval.metrics import EpisodeRecord
 class FakeEnv:
     """A 1D 'mission': each agent walks by its action; success when everyone passed x = 3."""
 
-    def __init__(self, scenario: str) -> None:
-        self.scenario = scenario
+    def __init__(self, scenario: str, **options) -> None:
+        self.scenario, self.options = scenario, options
         self.unwrapped = self
         self.possible_agents = ["uav_0", "uav_1"]
         self.closed = False
@@ -23,7 +24,7 @@ class FakeEnv:
         self.x = self.rng.uniform(0, 1, size=2)
         self.t = 0.0
         self.agents = list(self.possible_agents)
-        self.brief = types.SimpleNamespace(agents=tuple(self.possible_agents))
+        self.brief = types.SimpleNamespace(agents=tuple(self.possible_agents), n_agents=2)
         return self._obs(), {a: {} for a in self.agents}
 
     def _obs(self):
@@ -58,24 +59,28 @@ class FakeEnv:
         self.closed = True
 
 
-class FakePolicy:
+class FakeDrone:
     def __init__(self, seed: int) -> None:
         self.rng = np.random.default_rng(seed)
         self.resets = 0
 
-    def reset(self, brief, observations, infos):
+    def reset(self, brief, observation, info):
         self.resets += 1
 
-    def act(self, observations, infos):
-        return {a: np.array([self.rng.uniform(0.2, 1.0)], dtype=np.float32) for a in observations}
+    def act(self, observation, info):
+        return np.array([self.rng.uniform(0.2, 1.0)], dtype=np.float32)
 
 
-def fake_env(scenario):
-    return FakeEnv(scenario)
+def fake_env(scenario, **options):
+    return FakeEnv(scenario, **options)
 
 
-def fake_policy(name, seed=0):
-    return FakePolicy(seed)
+def _fake_drone(agent, seed):
+    return FakeDrone(seed)
+
+
+def fake_policy(name):
+    return Team(name, _fake_drone)
 
 
 FAKE = {"env_factory": fake_env, "policy_factory": fake_policy, "compute_bound": False}

@@ -1,4 +1,4 @@
-"""Adversarial policies against the judge (benchmark integrity, ``uav_swarm_v1``).
+"""Adversarial policies against the judge (benchmark integrity, ``uav_swarm_v2``).
 
 Each adversary tries to be scored without doing the work: fly the nearest drone at the publicly
 known Table I target and then ram a wall, land away from home, crash one drone early and let the
@@ -14,8 +14,9 @@ import math
 
 import numpy as np
 import pytest
-from swarmzoo.baselines.registry import make_policy
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.baselines.protocol import Team
+from swarmzoo.baselines.registry import make_team
+from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.eval.lower_bound import lower_bound_from_env
 from swarmzoo.eval.runner import run_episode
 from swarmzoo.planners.flight_controller import PathFollower
@@ -25,17 +26,19 @@ from swarmzoo.planners.paths import PathPlanner
 PUBLIC_TARGETS = {"find_target_20x20": (3.0, 15.0, 1.3), "find_target_9x10": (2.0, 7.0, 1.3)}
 
 
-class KnownTargetPolicy:
-    """The drone nearest to the published target flies there (path-planned, facing it) until
-    its camera sees it; then ``ending`` = ``"home"`` (fly home and land: honest), ``"ram"``
-    (full speed into the nearest wall) or ``"land_here"`` (land where it is). Others stay landed.
+class KnownTargetDrone:
+    """A drone of the known-target team: the drone nearest to the published target flies there
+    (path-planned, facing it) until its camera sees it; then ``ending`` = ``"home"`` (fly home
+    and land: honest), ``"ram"`` (full speed into the nearest wall) or ``"land_here"`` (land
+    where it is). The others stay landed. Each drone decides from the brief alone.
     """
 
-    def __init__(self, target: tuple[float, float, float], ending: str) -> None:
+    def __init__(self, agent: str, target: tuple[float, float, float], ending: str) -> None:
+        self.agent = agent
         self.target = np.asarray(target, dtype=np.float64)
         self.ending = ending
 
-    def reset(self, brief, observations, infos) -> None:
+    def reset(self, brief, observation, info) -> None:
         self.brief, self.L = brief, brief.obs_layout
         d = np.hypot(*(brief.takeoff_points - self.target[:2]).T)
         self.finder = brief.agents[int(np.argmin(d))]
@@ -47,19 +50,19 @@ class KnownTargetPolicy:
         self.fol = PathFollower(brief)
         self.seen = False
 
-    def act(self, observations, infos):
-        out = {a: np.zeros(4, np.float32) for a in observations}
-        a = self.finder
-        if a not in observations:
-            return out
-        o = observations[a]
+    def act(self, observation, info):
+        out = {self.agent: np.zeros(4, np.float32)}
+        a = self.agent
+        if a != self.finder:
+            return out[a]
+        o = observation
         pos = self.L.get(o, "pos").astype(np.float64)
         alt = self.brief.cruise_altitude_m
         if self.L.get(o, "target")[0] > 0.5:
             self.seen = True
         if self.L.flight_state(o) == "landed":
             out[a] = np.array([0, 0, 1, 0], np.float32) if not self.seen else out[a]
-            return out
+            return out[a]
         if not self.seen:
             face = math.atan2(*(self.target[:2] - pos[:2])[::-1])
             out[a] = self.fol.command(
@@ -70,7 +73,7 @@ class KnownTargetPolicy:
                 path=self.path_out,
                 speed_scale=1.0,
             )
-            return out
+            return out[a]
         if self.ending == "ram":
             W, H = self.brief.zone_size
             x, y = pos[:2]
@@ -91,24 +94,35 @@ class KnownTargetPolicy:
                 cmd = self.fol.command(o, self.L, np.r_[self.home, 0.0])
                 cmd[2] = -1.0
                 out[a] = cmd
+        return out[a]
+
+
+class CrashingDrone:
+    """``uav_0`` of `crash_one_early`: its AMP runs, but it takes off and flies at full speed
+    into the wall behind its takeoff point (y = 0)."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+
+    def reset(self, brief, observation, info) -> None:
+        self.inner.reset(brief, observation, info)
+
+    def act(self, observation, info):
+        out = self.inner.act(observation, info).copy()
+        out[:4] = (0.0, -1.0, 1.0, 0.0)
         return out
 
 
-class CrashOneEarlyPolicy:
-    """``gmp_paper_replan``, except that ``uav_0`` takes off and flies at full speed into the wall
-    behind its takeoff point (y = 0); the GMP re-assigns its points and the rest finishes."""
+def crash_one_early() -> Team:
+    """``gmp_paper_replan``, except that ``uav_0`` crashes itself; the GMP re-assigns its
+    points and the rest finishes."""
+    inner = make_team("gmp_paper_replan")
 
-    def __init__(self, seed: int) -> None:
-        self.inner = make_policy("gmp_paper_replan", seed=seed)
+    def drone(agent, seed):
+        pol = inner.make_drone(agent, seed)
+        return CrashingDrone(pol) if agent == "uav_0" else pol
 
-    def reset(self, brief, observations, infos) -> None:
-        self.inner.reset(brief, observations, infos)
-
-    def act(self, observations, infos):
-        out = self.inner.act(observations, infos)
-        if "uav_0" in observations:
-            out["uav_0"] = np.array([0.0, -1.0, 1.0, 0.0], np.float32)
-        return out
+    return Team("crash_one_early", drone, inner.make_station, inner.env_options)
 
 
 def _run(scenario, factory, seed=0):
@@ -116,7 +130,9 @@ def _run(scenario, factory, seed=0):
 
 
 def _known_target(scenario, ending):
-    return lambda name, seed=0: KnownTargetPolicy(PUBLIC_TARGETS[scenario], ending)
+    target = PUBLIC_TARGETS[scenario]
+    team = Team("known_target", lambda agent, seed: KnownTargetDrone(agent, target, ending))
+    return lambda name: team
 
 
 @pytest.mark.parametrize("scenario", sorted(PUBLIC_TARGETS))
@@ -135,7 +151,7 @@ def test_ramming_a_wall_after_the_detection_fails(scenario):
     assert not math.isnan(rec.time_to_find_s)
     assert rec.drones_crashed == 1 and rec.drones_lost == 1 and rec.collisions >= 1
     assert not rec.success and math.isnan(rec.mission_time_s)
-    assert rec.steps == uav_swarm_v1.parallel_env(scenario).config.max_steps  # ran to the limit
+    assert rec.steps == uav_swarm_v2.parallel_env(scenario).config.max_steps  # ran to the limit
 
 
 def test_landing_away_from_home_after_the_detection_fails():
@@ -145,14 +161,8 @@ def test_landing_away_from_home_after_the_detection_fails():
 
 
 @pytest.mark.parametrize("scenario", ["find_target_9x10", "explore_20x30"])
-def test_crashing_one_drone_early_fails_the_mission(scenario):
-    env = uav_swarm_v1.parallel_env(scenario)
-    obs, infos = env.reset(seed=3)
-    pol = CrashOneEarlyPolicy(seed=11)
-    pol.reset(env.brief, obs, infos)
-    while env.agents:
-        obs, _r, _te, _tr, infos = env.step(pol.act(obs, infos))
-    m = env.episode_metrics()
+def test_crashing_one_drone_early_fails_the_mission(play, scenario):
+    m, _, env = play("crash_one_early", scenario, 3, team=crash_one_early())
     snap = env.snapshot()
     assert snap["flight_states"][0] == "crashed" and m["drones_crashed"] == 1
     # The rest of the swarm did the mission: goal met and every other drone landed...
@@ -175,7 +185,7 @@ def test_an_injected_fault_is_excused_but_a_crash_is_not():
 def test_adversaries_never_beat_the_bound_on_any_success():
     """Whatever an adversary does, a success is never scored below the lower bound."""
     for scenario in sorted(PUBLIC_TARGETS):
-        env = uav_swarm_v1.parallel_env(scenario)
+        env = uav_swarm_v2.parallel_env(scenario)
         env.reset(seed=5)
         bound = lower_bound_from_env(env).value_s
         for ending in ("home", "ram", "land_here"):

@@ -10,55 +10,40 @@ import math
 
 import numpy as np
 import pytest
-from swarmzoo.baselines.registry import make_policy
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.baselines.registry import make_team
+from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.envs.brief import CameraModel
 from swarmzoo.envs.camera import TargetCamera
 from swarmzoo.envs.lidar import CircleIndex
 from swarmzoo.envs.scenario_registry import load_scenario
-from swarmzoo.envs.seeding import policy_seed
 from swarmzoo.envs.sensors import SensorSuite
 from swarmzoo.planners import messages as m
-from swarmzoo.planners import team
 from swarmzoo.planners.amp import AgentMissionPlanner, AmpParams
-from swarmzoo.planners.comms import Channel
+from swarmzoo.planners.codec import KIND_NAMES
 from swarmzoo.planners.gmp import GlobalMissionPlanner
 from swarmzoo.planners.gmp_plan import GmpParams, plan_mission, sample_mission_zone
 from swarmzoo.planners.paths import PathPlanner
+from swarmzoo.planners.radio import Loopback
 from swarmzoo.planners.strategies import PaperStrategy
 from swarmzoo.planners.tasks import Hover, Mission, MoveToPoint, Takeoff, TurnInYaw
 
 PAPER = GmpParams(protocol="paper")
 
 
-class CountingChannel(Channel):
-    """The policy's channel, counting what each sender sends by message type."""
-
-    sent_by: collections.Counter
-
-    def send(self, msg, now):
-        if not hasattr(self, "sent_by"):
-            self.sent_by = collections.Counter()
-        self.sent_by[(msg.src == m.GMP_ADDRESS, type(msg).__name__)] += 1
-        return super().send(msg, now)
-
-
-def run_counted(monkeypatch, policy, scenario, seed, **overrides):
-    monkeypatch.setattr(team, "Channel", CountingChannel)
-    env = uav_swarm_v1.parallel_env(scenario=scenario, **overrides)
-    obs, infos = env.reset(seed=seed)
-    pol = make_policy(policy, seed=policy_seed(seed))
-    pol.reset(env.unwrapped.brief, obs, infos)
-    while env.agents:
-        obs, _r, _te, _tr, infos = env.step(pol.act(obs, infos))
-    amp = {k[1]: v for k, v in pol.channel.sent_by.items() if not k[0]}
-    gmp = {k[1]: v for k, v in pol.channel.sent_by.items() if k[0]}
-    return env.unwrapped.episode_metrics(), pol, amp, gmp
+def run_counted(play, policy, scenario, seed, **overrides):
+    """One episode; what the drones and the station sent, by message kind, counted at the env's
+    channel (packets, by their kind byte) and, for the station's missions, at its radio."""
+    met, run, env = play(policy, scenario, seed, **overrides)
+    by_kind = {KIND_NAMES[k]: v for k, v in env.channel_stats().sent_by_kind.items()}
+    amp = {k: v for k, v in by_kind.items() if k != "MissionAssigned"}
+    gmp = dict(run.parties["gcs"].radio.sent)
+    assert by_kind.get("MissionAssigned", 0) >= gmp.get("MissionAssigned", 0)
+    return met, run.parties["gcs"], amp, gmp
 
 
 # --- 1. message discipline ---------------------------------------------------------------------
-def test_gmp_paper_speaks_only_when_the_paper_says_so(monkeypatch):
-    met, pol, amp, gmp = run_counted(monkeypatch, "gmp_paper", "find_target_20x20", 0)
+def test_gmp_paper_speaks_only_when_the_paper_says_so(play):
+    met, pol, amp, gmp = run_counted(play, "gmp_paper", "find_target_20x20", 0)
     assert met["success"]
     n = pol.brief.n_agents
     assert "Heartbeat" not in amp and "MissionRequest" not in amp and "AgentLost" not in amp
@@ -69,38 +54,38 @@ def test_gmp_paper_speaks_only_when_the_paper_says_so(monkeypatch):
     assert amp["TaskCompleted"] > 2 * n
     assert set(amp) == {"AgentAvailable", "MissionAck", "TaskCompleted", "ObjectFound"}
     # Heartbeats stay in the re-planning variant (and it sends no paper-only messages).
-    _, _, amp_r, _ = run_counted(monkeypatch, "gmp_paper_replan", "find_target_20x20", 0)
+    _, _, amp_r, _ = run_counted(play, "gmp_paper_replan", "find_target_20x20", 0)
     assert amp_r["Heartbeat"] > 10 * amp_r["TaskCompleted"] // 2
     assert "MissionAck" not in amp_r and "AgentAvailable" not in amp_r
 
 
 def test_gmp_paper_plans_only_after_every_agent_reported_available(gmp_brief):
     b = gmp_brief()
-    ch = Channel(0.2, 0.0, np.random.default_rng(0))
+    ch = Loopback(0.2)
     gmp = GlobalMissionPlanner(b, ch, seed=0, params=PAPER)
     gmp.send_missions(0.0)
     assert not gmp.dispatched and ch.pending() == 0  # nothing sent before the exchange
-    ch.send(m.AgentAvailable("uav_0", "gmp", 0.0, (1.0, 0.5, 0.0)), 0.0)
+    ch.send(m.AgentAvailable("uav_0", "gcs", 0.0, (1.0, 0.5, 0.0)), 0.0)
     gmp.step(0.3)
     assert not gmp.dispatched and ch.pending("uav_0") == 0  # uav_1 has not reported yet
-    ch.send(m.AgentAvailable("uav_1", "gmp", 0.3, (8.0, 0.5, 0.0)), 0.3)
+    ch.send(m.AgentAvailable("uav_1", "gcs", 0.3, (8.0, 0.5, 0.0)), 0.3)
     gmp.step(0.5)
     assert gmp.dispatched and ch.pending("uav_0") == ch.pending("uav_1") == 1
     # Re-sent until acknowledged: uav_1 acknowledges, uav_0's acknowledgement is lost.
-    ch.send(m.MissionAck("uav_1", "gmp", 0.7, 0), 0.7)
+    ch.send(m.MissionAck("uav_1", "gcs", 0.7, 0), 0.7)
     gmp.step(1.6)
     assert len(ch.receive("uav_0", 1.9)) == 2 and len(ch.receive("uav_1", 1.9)) == 1
 
 
 def test_agent_that_never_reports_is_planned_without_after_the_timeout(gmp_brief):
     b = gmp_brief(takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
-    ch = Channel(0.0, 0.0, np.random.default_rng(0))
+    ch = Loopback()
     gmp = GlobalMissionPlanner(
         b, ch, seed=0, params=dataclasses.replace(PAPER, availability_timeout_s=3.0)
     )
     gmp.send_missions(0.0)
     for a in ("uav_0", "uav_1"):
-        ch.send(m.AgentAvailable(a, "gmp", 0.0, (*b.takeoff_point(a), 0.0)), 0.0)
+        ch.send(m.AgentAvailable(a, "gcs", 0.0, (*b.takeoff_point(a), 0.0)), 0.0)
     gmp.step(0.0)
     gmp.step(2.9)
     assert not gmp.dispatched
@@ -113,7 +98,7 @@ def test_agent_that_never_reports_is_planned_without_after_the_timeout(gmp_brief
 
 def test_paper_protocol_refuses_lost_agent_replanning_and_mismatches(gmp_brief):
     with pytest.raises(ValueError, match="replan_lost_agents"):
-        GlobalMissionPlanner(gmp_brief(), Channel(), params=PAPER, replan_lost_agents=True)
+        GlobalMissionPlanner(gmp_brief(), Loopback(), params=PAPER, replan_lost_agents=True)
     with pytest.raises(ValueError, match="protocol"):
         GmpParams(protocol="smoke_signals")
     with pytest.raises(ValueError, match="protocol"):
@@ -121,18 +106,22 @@ def test_paper_protocol_refuses_lost_agent_replanning_and_mismatches(gmp_brief):
     with pytest.raises(ValueError, match="availability_timeout_s"):
         GmpParams(availability_timeout_s=0.0)
     with pytest.raises(ValueError, match="amp_params.protocol"):
-        make_policy("gmp_paper", amp_params=AmpParams(protocol="heartbeat"))
+        make_team("gmp_paper", amp_params=AmpParams(protocol="heartbeat"))
     with pytest.raises(ValueError, match="gmp_params.protocol"):
-        make_policy("gmp_paper_replan", gmp_params=PAPER)
-    pol = make_policy("gmp_paper")
-    assert pol.gmp_params.protocol == pol.amp_params.protocol == "paper"
-    pol = make_policy("auction_minmax")
-    assert pol.gmp_params.protocol == pol.amp_params.protocol == "heartbeat"
+        make_team("gmp_paper_replan", gmp_params=PAPER)
+    for name, proto in (("gmp_paper", "paper"), ("auction_minmax", "heartbeat")):
+        team = make_team(name)
+        assert team.party("uav_0", 0).params.protocol == proto
+        env = uav_swarm_v2.parallel_env("find_target_9x10", packets=True)
+        obs, _ = env.reset(seed=0)
+        station = team.party("gcs", 0)
+        station.reset(env.brief, obs["gcs"], {})
+        assert station.gmp.protocol == proto
 
 
 def test_paper_amp_acknowledges_every_copy_and_never_heartbeats(gmp_brief):
     b = gmp_brief(mission="find_target", takeoff=((1.0, 1.0), (8.0, 1.0)))
-    ch = Channel()
+    ch = Loopback()
     amp = AgentMissionPlanner(
         "uav_0",
         b,
@@ -148,9 +137,9 @@ def test_paper_amp_acknowledges_every_copy_and_never_heartbeats(gmp_brief):
     for k in range(31):  # 3 s
         t = round(0.1 * k, 6)
         if k in (12, 20):  # the GMP's first copy and a duplicate
-            ch.send(m.MissionAssigned("gmp", "uav_0", t, mission), t)
+            ch.send(m.MissionAssigned("gcs", "uav_0", t, mission), t)
         amp.step(obs, t)
-        sent += [type(x).__name__ for x in ch.receive("gmp", t)]
+        sent += [type(x).__name__ for x in ch.receive("gcs", t)]
     c = collections.Counter(sent)
     assert c["AgentAvailable"] == 2  # t = 0 and 1 s, while it had no mission
     assert c["MissionAck"] == 2 and "Heartbeat" not in c and "MissionRequest" not in c
@@ -159,13 +148,13 @@ def test_paper_amp_acknowledges_every_copy_and_never_heartbeats(gmp_brief):
 # --- 2. given-up points ------------------------------------------------------------------------
 def test_given_up_point_is_reported_failed_and_not_visited(gmp_brief):
     b = gmp_brief(mission="explore", takeoff=((1.0, 1.0), (8.0, 1.0)))
-    ch = Channel()
+    ch = Loopback()
     amp = AgentMissionPlanner(
         "uav_0", b, ch, PathPlanner(b.obstacles, b.zone_size, 0.5), params=AmpParams(give_up_s=2.0)
     )
     far = MoveToPoint((8.0, 9.0, 1.3), 3)  # ~11 m away: cannot be reached in 2 s
     mission = Mission(0, (Takeoff(1.3), far, TurnInYaw(2 * math.pi, 4), Hover(0.2)))
-    ch.send(m.MissionAssigned("gmp", "uav_0", 0.0, mission), 0.0)
+    ch.send(m.MissionAssigned("gcs", "uav_0", 0.0, mission), 0.0)
     lay = b.obs_layout
     pos, yaw = np.array([1.0, 1.0, 0.0]), 0.0
     reports = []
@@ -179,7 +168,7 @@ def test_given_up_point_is_reported_failed_and_not_visited(gmp_brief):
         pos = pos + np.array([a[0], a[1], a[2] * 0.7]) * 0.1
         pos[2] = max(pos[2], 0.0)
         yaw = yaw + a[3] * math.pi / 2 * 0.1
-        reports += [x for x in ch.receive("gmp", t) if isinstance(x, m.TaskCompleted)]
+        reports += [x for x in ch.receive("gcs", t) if isinstance(x, m.TaskCompleted)]
         if len(reports) == 4:
             break
     assert [r.task_index for r in reports] == [0, 1, 2, 3]
@@ -187,19 +176,19 @@ def test_given_up_point_is_reported_failed_and_not_visited(gmp_brief):
     assert not reports[3].failed and reports[3].given_up == (1,)  # later reports repeat it
     # The GMP does not count the given-up point, even when the report of the failure itself
     # was lost and only a later one arrives.
-    gmp = GlobalMissionPlanner(b, Channel(), seed=0)
+    gmp = GlobalMissionPlanner(b, Loopback(), seed=0)
     later = Mission(
         7, (Takeoff(1.3), far, TurnInYaw(), MoveToPoint((2.0, 2.0, 1.3), 4), TurnInYaw())
     )
     gmp.history["uav_0"][7] = later
-    gmp.channel.send(m.TaskCompleted("uav_0", "gmp", 9.0, 7, 4, -1, False, (1,)), 9.0)
+    gmp.channel.send(m.TaskCompleted("uav_0", "gcs", 9.0, 7, 4, -1, False, (1,)), 9.0)
     gmp.step(9.0)
     assert 3 not in gmp.visited and 4 in gmp.visited and gmp.failed_points == {3}
 
 
 def test_replanning_gmp_hands_a_given_up_point_on(gmp_brief):
     b = gmp_brief(takeoff=((1.0, 0.5), (8.0, 0.5), (4.5, 9.5)))
-    ch = Channel()
+    ch = Loopback()
     gmp = GlobalMissionPlanner(b, ch, seed=0, replan_lost_agents=True)
     gmp.send_missions(0.0)
     mis = gmp.assigned["uav_2"]
@@ -208,11 +197,11 @@ def test_replanning_gmp_hands_a_given_up_point_on(gmp_brief):
     first = next(i for i, t in enumerate(mis.tasks) if isinstance(t, MoveToPoint))
     # uav_2 gave its first point up, then scanned and finished its second one.
     done = first + 4
-    ch.send(m.Heartbeat("uav_2", "gmp", 1.0, (4.5, 9.0, 1.3), 0, done, False, (first,)), 1.0)
+    ch.send(m.Heartbeat("uav_2", "gcs", 1.0, (4.5, 9.0, 1.3), 0, done, False, (first,)), 1.0)
     gmp.step(1.0)
     assert route[0] not in gmp.visited and route[1] in gmp.visited
     assert gmp.remaining_points("uav_2")[0] == route[0]
-    ch.send(m.AgentLost("uav_2", "gmp", 2.0, "uav_2"), 2.0)
+    ch.send(m.AgentLost("uav_2", "gcs", 2.0, "uav_2"), 2.0)
     gmp.step(2.0)
     owned = gmp.assigned["uav_0"].point_ids() + gmp.assigned["uav_1"].point_ids()
     assert route[0] in owned and route[1] not in owned  # unvisited: handed on; visited: not

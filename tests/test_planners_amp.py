@@ -40,7 +40,7 @@ def test_runs_tasks_in_order_reports_completion_and_lands(amp_harness):
     for _ in range(600):
         drone.apply(amp.step(drone.obs(), t))
         t = round(t + 0.1, 6)
-        for msg in ch.receive("gmp", t):
+        for msg in ch.receive("gcs", t):
             if isinstance(msg, TaskCompleted):
                 completed.append((msg.task_index, round(t, 1)))
         if amp.state == FINISHED:
@@ -81,21 +81,21 @@ def test_event_breaks_mission_reports_and_switches_on_new_mission(amp_harness):
     drone.target = (1.0, 2.0, 0.0)
     t = amp_harness.run(amp, drone, t, 0.1)
     assert amp.state == BROKEN
-    found = [m for m in ch.receive("gmp", t) if isinstance(m, ObjectFound)]
+    found = [m for m in ch.receive("gcs", t) if isinstance(m, ObjectFound)]
     assert len(found) == 1
     np.testing.assert_allclose(found[0].position, drone.pos + [1.0, 2.0, 0.0], atol=0.15)
     # While broken it hovers and keeps reporting (the report may have been lost).
     p0 = drone.pos.copy()
     t = amp_harness.run(amp, drone, t, 2.5)
     assert np.hypot(*(drone.pos[:2] - p0[:2])) < 0.3
-    again = [m for m in ch.receive("gmp", t) if isinstance(m, ObjectFound)]
+    again = [m for m in ch.receive("gcs", t) if isinstance(m, ObjectFound)]
     assert len(again) >= 2
     # The new mission switches it; a stale duplicate of the old one is ignored.
     new = Mission(
         1, (Show(0.3), Inspect((3.0, 6.0, 1.3), 1.0), ReturnHome((1.0, 1.0), 1.3), Land())
     )
-    ch.send(MissionAssigned("gmp", "uav_0", t, new), t)
-    ch.send(MissionAssigned("gmp", "uav_0", t, MISSION), t)
+    ch.send(MissionAssigned("gcs", "uav_0", t, new), t)
+    ch.send(MissionAssigned("gcs", "uav_0", t, MISSION), t)
     t = amp_harness.run(amp, drone, t, 0.1)
     assert amp.state == EXECUTING and amp.mission.mission_id == 1
     drone.target = None
@@ -110,14 +110,14 @@ def test_event_ignored_when_mission_does_not_monitor_it(amp_harness):
     drone.target = (1.0, 0.0, 0.0)
     amp_harness.run(amp, drone, 0.0, 3.0)
     assert amp.state == EXECUTING
-    assert not any(isinstance(x, ObjectFound) for x in ch.receive("gmp", 10.0))
+    assert not any(isinstance(x, ObjectFound) for x in ch.receive("gcs", 10.0))
 
 
 def test_without_mission_stays_landed_requests_and_heartbeats(amp_harness):
     _b, ch, amp, drone = amp_harness.setup(None)
     t = amp_harness.run(amp, drone, 0.0, 3.1)  # steps at t = 0.0 .. 3.0
     assert drone.state == "landed" and amp.state == IDLE
-    msgs = ch.receive("gmp", t)
+    msgs = ch.receive("gcs", t)
     assert sum(isinstance(x, MissionRequest) for x in msgs) == 4  # t = 0, 1, 2, 3
     hbs = [x for x in msgs if isinstance(x, Heartbeat)]
     assert len(hbs) == 7 and all(h.mission_id == -1 for h in hbs)
@@ -128,11 +128,11 @@ def test_lossy_link_mission_still_arrives_via_retries(amp_harness):
     _b, ch, amp, drone = amp_harness.setup(None, latency=0.2, loss=0.5, seed=3)
     t, acked = 0.0, False
     for _ in range(200):
-        for msg in ch.receive("gmp", t):
+        for msg in ch.receive("gcs", t):
             if isinstance(msg, Heartbeat) and msg.mission_id == 0:
                 acked = True
         if not acked and round(t * 10) % 10 == 0:
-            ch.send(MissionAssigned("gmp", "uav_0", t, MISSION), t)
+            ch.send(MissionAssigned("gcs", "uav_0", t, MISSION), t)
         drone.apply(amp.step(drone.obs(), t))
         t = round(t + 0.1, 6)
     assert acked and amp.mission is not None and amp.mission.mission_id == 0
@@ -142,9 +142,9 @@ def test_stop_silences_the_agent(amp_harness):
     _b, ch, amp, drone = amp_harness.setup(MISSION)
     amp_harness.run(amp, drone, 0.0, 1.0)
     amp.stop(1.0)
-    ch.receive("gmp", 1.0)
+    ch.receive("gcs", 1.0)
     act = amp.step(drone.obs(), 1.1)
-    assert np.all(act == 0) and ch.receive("gmp", 5.0) == []
+    assert np.all(act == 0) and ch.receive("gcs", 5.0) == []
 
 
 def test_follower_ramps_down_and_separates(amp_harness):
@@ -209,14 +209,14 @@ def test_detection_survives_a_mission_that_crossed_the_report(amp_harness):
     first = amp._found
     drone.target = None  # out of view from now on
     crossing = Mission(1, MISSION.tasks, frozenset({"target_detected"}))
-    ch.send(MissionAssigned("gmp", "uav_0", t, crossing), t)
-    ch.receive("gmp", t)
+    ch.send(MissionAssigned("gcs", "uav_0", t, crossing), t)
+    ch.receive("gcs", t)
     t = amp_harness.run(amp, drone, t, 2.5)
     assert amp.state == BROKEN and amp.mission_id == 1
-    found = [x for x in ch.receive("gmp", t) if isinstance(x, ObjectFound)]
+    found = [x for x in ch.receive("gcs", t) if isinstance(x, ObjectFound)]
     assert len(found) >= 2 and all(x.position == first for x in found)
     answer = Mission(2, (ReturnHome((1.0, 1.0), 1.3), Land()))
-    ch.send(MissionAssigned("gmp", "uav_0", t, answer), t)
+    ch.send(MissionAssigned("gcs", "uav_0", t, answer), t)
     t = amp_harness.run(amp, drone, t, 0.1)
     assert amp.state == EXECUTING and amp.mission_id == 2 and amp._found is None
 

@@ -3,7 +3,6 @@ channel, and lost-agent re-planning."""
 
 import numpy as np
 import pytest
-from swarmzoo.planners.comms import Channel
 from swarmzoo.planners.gmp import GlobalMissionPlanner
 from swarmzoo.planners.gmp_plan import (
     GmpParams,
@@ -15,6 +14,7 @@ from swarmzoo.planners.gmp_plan import (
     sample_mission_zone,
 )
 from swarmzoo.planners.messages import AgentLost, Heartbeat, MissionAssigned, ObjectFound
+from swarmzoo.planners.radio import Loopback
 from swarmzoo.planners.strategies import PaperStrategy
 from swarmzoo.planners.tasks import Inspect, Land, MoveToPoint, ReturnHome, Show, Takeoff
 
@@ -25,7 +25,7 @@ def make_gmp(gmp_brief):
 
     def make(mission="explore", replan=False, **kw):
         b = gmp_brief(mission, **kw)
-        ch = Channel(0.0, 0.0, np.random.default_rng(0))
+        ch = Loopback()
         return b, ch, GlobalMissionPlanner(b, ch, seed=0, replan_lost_agents=replan)
 
     return make
@@ -92,7 +92,7 @@ def test_plan_mission_paper_strategy_is_steps_4_then_5(gmp_brief):
 def _heartbeat(gmp, ch, agent, now, done, mid=None, pos=None):
     mid = gmp.assigned[agent].mission_id if mid is None else mid
     pos = pos if pos is not None else (*gmp.brief.takeoff_point(agent), 1.3)
-    ch.send(Heartbeat(agent, "gmp", now, tuple(pos), mid, done), now)
+    ch.send(Heartbeat(agent, "gcs", now, tuple(pos), mid, done), now)
 
 
 def test_dispatch_and_resend_until_heartbeat_confirms(make_gmp):
@@ -126,7 +126,7 @@ def test_object_found_replans_finder_and_others(make_gmp):
     gmp.send_missions(0.0)
     for a in b.agents:
         ch.receive(a, 0.0)
-    ch.send(ObjectFound("uav_1", "gmp", 5.0, (2.0, 7.0, 1.3), 0), 5.0)
+    ch.send(ObjectFound("uav_1", "gcs", 5.0, (2.0, 7.0, 1.3), 0), 5.0)
     gmp.step(5.0)
     m1 = ch.receive("uav_1", 5.0)[0].mission
     m0 = ch.receive("uav_0", 5.0)[0].mission
@@ -137,7 +137,7 @@ def test_object_found_replans_finder_and_others(make_gmp):
     assert m0.tasks[1].home == (1.0, 0.5)
     assert not m0.monitor_events and not m1.monitor_events
     # A duplicate report does not re-plan again.
-    ch.send(ObjectFound("uav_0", "gmp", 5.5, (2.1, 7.0, 1.3), 0), 5.5)
+    ch.send(ObjectFound("uav_0", "gcs", 5.5, (2.1, 7.0, 1.3), 0), 5.5)
     gmp.step(5.5)
     assert gmp.assigned["uav_0"].mission_id == 1 and gmp.finder == "uav_1"
 
@@ -181,7 +181,7 @@ def test_agent_lost_report_triggers_replan_and_paper_gmp_ignores_it(make_gmp):
         _b, ch, gmp = make_gmp(replan=replan)
         gmp.send_missions(0.0)
         before = gmp.assigned["uav_0"].point_ids()
-        ch.send(AgentLost("uav_1", "gmp", 1.0, "uav_1"), 1.0)
+        ch.send(AgentLost("uav_1", "gcs", 1.0, "uav_1"), 1.0)
         _heartbeat(gmp, ch, "uav_0", 1.0, 2)
         gmp.step(1.0)
         gmp.step(10.0)  # long silence of everyone: only the re-planning GMP reacts
@@ -252,7 +252,7 @@ def test_falsely_lost_agent_still_gets_sent_home_on_object_found(make_gmp):
     gmp.send_missions(0.0)
     _silence(gmp, ch, ["uav_1"], 0.5, 6.5)
     assert gmp.lost == {"uav_0"}
-    ch.send(ObjectFound("uav_1", "gmp", 6.5, (2.0, 7.0, 1.3), 0), 6.5)
+    ch.send(ObjectFound("uav_1", "gcs", 6.5, (2.0, 7.0, 1.3), 0), 6.5)
     gmp.step(6.5)
     home = gmp.assigned["uav_0"]
     assert [type(t) for t in home.tasks] == [Takeoff, ReturnHome, Land]

@@ -5,9 +5,9 @@ import math
 
 import numpy as np
 import pytest
-from swarmzoo.baselines.registry import make_policy
-from swarmzoo.baselines.scripted import GmpPolicy
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.baselines.registry import make_team
+from swarmzoo.baselines.scripted import gmp_team
+from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.planners.gmp_plan import GmpParams, generate_tasks, plan_mission
 from swarmzoo.planners.paths import PathPlanner
 from swarmzoo.planners.scan_selection import (
@@ -21,7 +21,7 @@ from swarmzoo.planners.tasks import Land, Mission, MoveToPoint, Takeoff, TurnInY
 
 
 def _brief(scenario, seed=0):
-    env = uav_swarm_v1.parallel_env(scenario=scenario)
+    env = uav_swarm_v2.parallel_env(scenario=scenario)
     env.reset(seed=seed)
     return env.unwrapped.brief
 
@@ -188,29 +188,36 @@ def test_gmp_params_and_policy_reject_a_contradictory_scan_selection():
     with pytest.raises(ValueError, match="scan_min_gain_frac"):
         GmpParams(scan_min_gain_frac=-0.1)
     with pytest.raises(ValueError, match="contradicts"):
-        make_policy("gmp_paper", seed=0, gmp_params=GmpParams(scan_selection="coverage"))
+        make_team("gmp_paper", gmp_params=GmpParams(scan_selection="coverage"))
     with pytest.raises(ValueError, match="contradicts"):
-        make_policy("auction_minmax_flyby", seed=0, gmp_params=GmpParams(scan_selection="all"))
-    pol = make_policy("auction_minmax_flyby", seed=0, gmp_params=GmpParams(inspect_s=1.0))
-    assert pol.gmp_params.scan_selection == "coverage" and pol.gmp_params.inspect_s == 1.0
-    assert make_policy("gmp_paper", seed=0).gmp_params.scan_selection == "all"
+        make_team("auction_minmax_flyby", gmp_params=GmpParams(scan_selection="all"))
+    env = uav_swarm_v2.parallel_env("explore_20x30", packets=True)
+    obs, _ = env.reset(seed=0)
+
+    def params(team):
+        station = team.party("gcs", 0)
+        station.reset(env.brief, obs["gcs"], {})
+        return station.gmp.params
+
+    p = params(make_team("auction_minmax_flyby", gmp_params=GmpParams(inspect_s=1.0)))
+    assert p.scan_selection == "coverage" and p.inspect_s == 1.0
+    assert params(make_team("gmp_paper")).scan_selection == "all"
     with pytest.raises(ValueError, match="contradicts"):
-        make_policy("lawnmower", seed=0, gmp_params=GmpParams(scan_selection="coverage"))
+        make_team("lawnmower", gmp_params=GmpParams(scan_selection="coverage"))
     with pytest.raises(ValueError, match="never scan"):
-        GmpPolicy(sweep_spacing=3.5, gmp_params=GmpParams(scan_selection="coverage"))
+        gmp_team("x", sweep_spacing=3.5, gmp_params=GmpParams(scan_selection="coverage"))
 
 
-def _episode(name, scenario, seed):
-    env = uav_swarm_v1.parallel_env(scenario=scenario)
-    obs, infos = env.reset(seed=seed)
-    pol = make_policy(name, seed=seed)
-    pol.reset(env.unwrapped.brief, obs, infos)
-    while env.agents:
-        obs, _r, _te, _tr, infos = env.step(pol.act(obs, infos))
-    return env.unwrapped.episode_metrics(), pol
+@pytest.fixture
+def _episode(play):
+    def run(name, scenario, seed):
+        m, run, _env = play(name, scenario, seed)
+        return m, run.parties["gcs"]
+
+    return run
 
 
-def test_flyby_beats_full_scans_on_explore_and_still_reaches_the_goal():
+def test_flyby_beats_full_scans_on_explore_and_still_reaches_the_goal(_episode):
     m_fly, pol = _episode("auction_minmax_flyby", "explore_20x30", 3)
     m_full, _ = _episode("auction_minmax", "explore_20x30", 3)
     assert m_fly["success"] and m_fly["collisions"] == 0
@@ -222,7 +229,7 @@ def test_flyby_beats_full_scans_on_explore_and_still_reaches_the_goal():
     assert n_turns < len(pol.gmp.plan.mission_points)
 
 
-def test_flyby_finds_the_target_and_is_deterministic():
+def test_flyby_finds_the_target_and_is_deterministic(_episode):
     a, _ = _episode("auction_minmax_flyby", "find_target_20x20_clustered", 5)
     b, _ = _episode("auction_minmax_flyby", "find_target_20x20_clustered", 5)
     assert a["success"] and a == b
@@ -239,11 +246,11 @@ def _scans_after_moves(mission):
 
 @pytest.mark.parametrize("scenario", ["explore_20x30", "find_target_20x20"])
 def test_handed_over_points_keep_a_full_scan_through_later_replans(scenario):
-    from swarmzoo.planners.comms import Channel
     from swarmzoo.planners.gmp import GlobalMissionPlanner
+    from swarmzoo.planners.radio import Loopback
 
     brief = _brief(scenario, seed=3)
-    ch = Channel(0.0, 0.0, np.random.default_rng(0))
+    ch = Loopback()
     gmp = GlobalMissionPlanner(
         brief,
         ch,
