@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.training.batched_vec import BatchedVecEnv
 from swarmzoo.training.masked_ppo import MaskedPPO, MaskedRolloutBuffer
 
 
 def _env(B: int = 6, **kw) -> BatchedVecEnv:
     kw.setdefault("max_steps", 120)
-    return BatchedVecEnv(uav_swarm_v1.vector_env("find_target_9x10", num_envs=B, **kw))
+    return BatchedVecEnv(uav_swarm_v2.vector_env("find_target_9x10", num_envs=B, **kw))
 
 
 def test_rows_follow_the_vector_env_and_dead_rows_go_inactive():
@@ -78,5 +78,5 @@ def test_masked_ppo_is_reproducible_and_refuses_an_env_without_masks():
 def test_adapter_refuses_a_vector_env_without_same_step_autoreset():
     with pytest.raises(ValueError, match="same_step"):
         BatchedVecEnv(
-            uav_swarm_v1.vector_env("find_target_9x10", num_envs=2, autoreset_mode="disabled")
+            uav_swarm_v2.vector_env("find_target_9x10", num_envs=2, autoreset_mode="disabled")
         )

@@ -184,10 +184,10 @@ def test_pretrain_runs_the_configured_rounds_and_rejects_unknown_keys():
 def test_mission_controller_sees_the_shipped_features_and_records_the_experts_command():
     from swarmzoo.baselines.learned import LearnedMoveController
     from swarmzoo.baselines.learned_features import heading_to_world
-    from swarmzoo.envs import uav_swarm_v1
+    from swarmzoo.envs import uav_swarm_v2
     from swarmzoo.training.dagger import _RecordingController
 
-    env = uav_swarm_v1.parallel_env("explore_20x30", n_agents=4)
+    env = uav_swarm_v2.parallel_env("explore_20x30", n_agents=4)
     obs, _ = env.reset(seed=11)
     b, L = env.brief, env.obs_layout
     a = b.agents[0]
@@ -218,7 +218,7 @@ def test_mission_controller_sees_the_shipped_features_and_records_the_experts_co
         np.testing.assert_array_equal(sink[-1][0], feats[-1])  # what the policy sees in eval
         np.testing.assert_array_equal(seen[-1][0], feats[-1])
         np.testing.assert_allclose(cmd, heading_to_world(np.full(4, 0.25, np.float32), yaw))
-        obs, *_ = env.step({x: np.array([0.0, 0.0, 1.0, 0.0], np.float32) for x in env.agents})
+        obs, *_ = env.step({x: np.array([0.0, 0.0, 1.0, 0.0], np.float32) for x in env.live_drones})
     assert len(sink) == 5
     env.close()
 
@@ -301,8 +301,10 @@ def test_total_timesteps_zero_ships_the_warm_start_alone_and_reproducibly(tmp_pa
         assert a.read("policy.pth") == b.read("policy.pth")  # same seed, same weights
     # and what ships plays as the baseline's controller
     from swarmzoo.baselines.learned import make_gmp_learned_controller
+    from swarmzoo.training.team_episode import run_team_episode
 
-    make_gmp_learned_controller(seed=0, checkpoint=outs[0])
+    team = make_gmp_learned_controller(checkpoint=outs[0])
+    assert run_team_episode(team, "find_target_9x10", 0, max_steps=30).steps == 30
     # 0 steps without a warm start is refused (nothing would be trained)
     with pytest.raises(ValueError, match="timesteps"):
         train(

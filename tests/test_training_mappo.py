@@ -11,8 +11,9 @@ import torch as th
 from swarmzoo.baselines.e2e_features import TIME_SCALE_S, e2e_features, e2e_layout
 from swarmzoo.baselines.learned import CONTROLLER_CHECKPOINT
 from swarmzoo.baselines.learned_actor import TorchActor
-from swarmzoo.baselines.mappo_e2e import CHECKPOINTS, MappoE2EPolicy
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.baselines.mappo_e2e import CHECKPOINTS, make_mappo_e2e
+from swarmzoo.baselines.team_run import TeamRun, party_seeds
+from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.eval.runner import run_episode
 from swarmzoo.training.checkpoints import load_checkpoint
 from swarmzoo.training.mappo import CriticInputVecEnv, make_vec_env
@@ -125,8 +126,8 @@ def test_same_seed_same_checkpoint_bytes(tiny_run, tmp_path):
 def test_mappo_e2e_flies_an_episode_from_a_checkpoint(tiny_run):
     _, path = tiny_run
 
-    def factory(name, seed=0):
-        return MappoE2EPolicy(seed=seed, checkpoints={"explore": path})
+    def factory(name):
+        return make_mappo_e2e(checkpoints={"explore": path})
 
     rec = run_episode("mappo_e2e", "explore_20x30", 7, max_steps=30, policy_factory=factory)
     again = run_episode("mappo_e2e", "explore_20x30", 7, max_steps=30, policy_factory=factory)
@@ -138,24 +139,25 @@ def test_mappo_e2e_reads_only_observation_and_brief(tiny_run):
     """The policy's inputs are the documented features; an info dict full of judge state
     changes nothing."""
     _, path = tiny_run
-    env = uav_swarm_v1.parallel_env("explore_20x30")
+    env = uav_swarm_v2.parallel_env("explore_20x30")
     obs, infos = env.reset(seed=11)
-    pol = MappoE2EPolicy(checkpoints={"explore": path})
+    pol = TeamRun(make_mappo_e2e(checkpoints={"explore": path}), party_seeds(11, list(obs), 6))
     pol.reset(env.brief, obs, infos)
     a1 = pol.act(obs, infos)
     poisoned = {a: {"coverage": 0.99, "state": env.state(), "target": [1, 2, 3]} for a in obs}
     a2 = pol.act(obs, poisoned)
+    assert set(a1) == set(obs) and len(env.live_drones) == 6
     for a in obs:
         np.testing.assert_array_equal(a1[a], a2[a])
 
 
 def test_bad_checkpoints_and_keys_are_named(tmp_path):
     with pytest.raises(ValueError, match="checkpoints key 'patrol'"):
-        MappoE2EPolicy(checkpoints={"patrol": CONTROLLER_CHECKPOINT})
+        make_mappo_e2e(checkpoints={"patrol": CONTROLLER_CHECKPOINT})
     bad = tmp_path / "bad.zip"
     bad.write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="bad.zip"):
-        MappoE2EPolicy(checkpoints={"explore": bad})
+        make_mappo_e2e(checkpoints={"explore": bad})
     # a checkpoint of another kind (no centralised critic) is refused by name
     with pytest.raises(ValueError, match="actor_dim"):
         TorchActor.load(CONTROLLER_CHECKPOINT, 48, "box", 4, actor_prefix=True)
@@ -173,7 +175,7 @@ def test_env_section_is_checked():
 )
 def test_shipped_actors_fly(mission, scenario):
     """The shipped actors load and take the swarm up and away (60 steps = 6 s)."""
-    lay = uav_swarm_v1.parallel_env(scenario).obs_layout
+    lay = uav_swarm_v2.parallel_env(scenario).obs_layout
     actor = TorchActor.load(CHECKPOINTS[mission], e2e_layout(lay).size, "box", 4, actor_prefix=True)
     assert actor.obs_dim == e2e_layout(lay).size
     rec = run_episode("mappo_e2e", scenario, 1_000_000, max_steps=60)

@@ -14,7 +14,8 @@ from swarmzoo.baselines.learned_reassign import (
     CANDIDATE,
     DECISION,
     N_CANDIDATES,
-    LearnedReassignPolicy,
+    make_chooser,
+    reassign_team,
 )
 from swarmzoo.baselines.reassign_scorer import (
     FORMAT,
@@ -25,10 +26,10 @@ from swarmzoo.baselines.reassign_scorer import (
     save_scorer,
     teacher_params,
 )
-from swarmzoo.envs import uav_swarm_v1
 from swarmzoo.training import cli
-from swarmzoo.training.reassign_cem import run_cem
+from swarmzoo.training.reassign_cem import episode_time, run_cem
 from swarmzoo.training.runs import HYPERPARAMS_PATH, load_hyperparams, train
+from swarmzoo.training.team_episode import run_team_episode
 
 TINY = {
     "missions": {"find_target": "find_target_9x10_random_target"},
@@ -41,24 +42,16 @@ TINY = {
 
 
 def _fly(chooser, scenario: str, seed: int):
-    env = uav_swarm_v1.parallel_env(scenario)
-    obs, infos = env.reset(seed=seed)
-    pol = LearnedReassignPolicy(seed=seed, chooser=chooser)
-    pol.reset(env.brief, obs, infos)
+    inner = make_chooser(chooser)
     seen = []
-    inner = pol._choose
 
     def spy(f, m):
         a = inner(f, m)
         seen.append(a)
         return a
 
-    pol._choose = spy
-    while env.agents:
-        obs, _, _, _, infos = env.step(pol.act(obs, infos))
-    m = env.episode_metrics()
-    env.close()
-    return m, seen
+    ep = run_team_episode(reassign_team("learned_reassign", chooser=spy), scenario, seed)
+    return ep.metrics, seen
 
 
 @pytest.mark.parametrize("scenario", ["explore_20x30_failure", "find_target_20x20_random_target"])
@@ -67,6 +60,25 @@ def test_zero_weights_are_the_teacher_decision_for_decision(scenario):
     b, db = _fly("teacher", scenario, 11)
     assert da == db and len(da) > 10
     assert a["success"] and a["time_s"] == b["time_s"] and a["path_length_m"] == b["path_length_m"]
+
+
+def test_search_episodes_are_the_evaluation_runners_episodes():
+    """The search flies each candidate as `swarmzoo.eval.runner` flies the team (same parties,
+    seeds, channel): its mission time is the runner's record."""
+    from swarmzoo.eval.runner import run_episode
+
+    params = teacher_params("find_target")
+    params[SCORE_FEATURES.index("distance")] = -2.0
+    team = reassign_team("learned_reassign", chooser=ScoredChooser({"find_target": params}))
+    rec = run_episode(
+        "learned_reassign",
+        "find_target_9x10_random_target",
+        12,
+        policy_factory=lambda name: team,
+        compute_bound=False,
+    )
+    t = episode_time("find_target_9x10_random_target", "find_target", params.tolist(), 12, 999.0)
+    assert rec.success and t == rec.mission_time_s
 
 
 def test_weights_move_the_choice():
@@ -149,13 +161,10 @@ def test_cli_trains_a_checkpoint_that_flies_and_rejects_step_options(tmp_path, c
     assert "flew 16 episodes" in printed  # 2 generations x (3 candidates + teacher) x 2 seeds
     doc = json.loads(outs[0])
     assert doc["format"] == FORMAT and doc["command"].startswith("swarmzoo-train reassign_cem")
-    pol = make_learned_reassign(seed=3, checkpoint=tmp_path / "s0.json")
-    env = uav_swarm_v1.parallel_env("find_target_9x10")
-    obs, infos = env.reset(seed=3)
-    pol.reset(env.brief, obs, infos)
-    while env.agents:
-        obs, _, _, _, infos = env.step(pol.act(obs, infos))
-    assert env.episode_metrics()["target_found"] and pol.team.gmp.decisions >= 1
+    ep = run_team_episode(
+        make_learned_reassign(checkpoint=tmp_path / "s0.json"), "find_target_9x10", 3
+    )
+    assert ep.metrics["target_found"] and ep.station.gmp.decisions >= 1
     with pytest.raises(ValueError, match="--timesteps does not apply"):
         train("reassign_cem", timesteps=100, hyperparams_path=hp, run_dir=tmp_path / "x")
     with pytest.raises(SystemExit):

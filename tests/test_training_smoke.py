@@ -10,10 +10,10 @@ import pytest
 import yaml
 from swarmzoo.baselines.learned import make_gmp_learned_controller, make_learned_reassign
 from swarmzoo.baselines.learned_actor import TorchActor
-from swarmzoo.envs import uav_swarm_v1
 from swarmzoo.training import cli
 from swarmzoo.training.checkpoints import load_checkpoint
 from swarmzoo.training.runs import HYPERPARAMS_PATH, load_hyperparams, train
+from swarmzoo.training.team_episode import run_team_episode
 
 SMALL = {
     "controller": {
@@ -47,15 +47,10 @@ def small_yaml(tmp_path_factory):
     return path
 
 
-def _episode(policy, scenario: str, seed: int) -> dict:
-    env = uav_swarm_v1.parallel_env(scenario)
-    obs, infos = env.reset(seed=seed)
-    policy.reset(env.brief, obs, infos)
-    steps = 0
-    while env.agents:
-        obs, _, _, _, infos = env.step(policy.act(obs, infos))
-        steps += 1
-    return env.episode_metrics() | {"steps": steps, "max_steps": env.brief.max_steps}
+def _episode(team, scenario: str, seed: int):
+    """One whole episode of ``team``, each party on its own observation (as in evaluation)."""
+    ep = run_team_episode(team, scenario, seed)
+    return ep.metrics | {"steps": ep.steps, "max_steps": ep.run.brief.max_steps}, ep
 
 
 @pytest.mark.slow
@@ -126,12 +121,10 @@ def test_trainer_cli_save_reload_resume_episode(policy, small_yaml, tmp_path):
 
     # one full episode with the freshly trained checkpoint as a baseline policy
     if policy == "controller":
-        pol = make_gmp_learned_controller(seed=3, checkpoint=out)
-        m = _episode(pol, "find_target_9x10", 3)
+        m, _ = _episode(make_gmp_learned_controller(checkpoint=out), "find_target_9x10", 3)
     else:
-        pol = make_learned_reassign(seed=3, checkpoint=out)
-        m = _episode(pol, "find_target_9x10", 3)
-        assert pol.team.gmp.decisions >= 1
+        m, ep = _episode(make_learned_reassign(checkpoint=out), "find_target_9x10", 3)
+        assert ep.station.gmp.decisions >= 1
         assert m["target_found"]  # it hands out points until every one is done
     assert 1 <= m["steps"] <= m["max_steps"] and m["path_length_m"] > 1.0
 

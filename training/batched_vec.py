@@ -1,4 +1,4 @@
-"""An SB3 ``VecEnv`` whose rows are the drones of a batched `uav_swarm_v1.vector_env`.
+"""An SB3 ``VecEnv`` whose rows are the drones of a batched `uav_swarm_v2.vector_env`.
 
 ``num_envs = B * n``: row ``b * n + i`` is drone ``uav_i`` of world ``b``; one shared policy
 acts for all rows and the whole batch steps in one call of the batched core (no Python loop
@@ -12,6 +12,11 @@ over worlds). The row conventions are those of `swarmzoo.training.vec_adapter.Pa
   ignored, reward 0, ``done=True`` every step, no ``episode`` entry;
 * a world resets as soon as its episode ends (success, step limit, no live drone: the vector
   env's same-step autoreset), and every row of it starts a new episode.
+
+**The ground station** is no row: the learner flies drones only. A vector env made with the
+station (``station="party"``) is stepped without ``station_actions``, so its station sends
+nothing; trainers that own their env (`swarmzoo.training.mappo`) make it with
+``station="none"``.
 
 ``active_mask`` (rows whose current observation is real) and ``acted_mask`` (rows that were
 live when the last actions were taken) let a masked algorithm (`swarmzoo.training.masked_ppo`)

@@ -1,6 +1,6 @@
 """Goal-conditioned low-level controller task on the real env (``swarmzoo-train controller``).
 
-`ControllerEnv` is a PettingZoo ``ParallelEnv`` over ``uav_swarm_v1``: a swarm takes off
+`ControllerEnv` is a PettingZoo ``ParallelEnv`` over ``uav_swarm_v2``: a swarm takes off
 (scripted, to the cruise altitude, as the AMP's Takeoff task does), then each drone is given a
 goal and the path planner's waypoints to it (`swarmzoo.planners.paths.PathPlanner`, the AMP's own
 trajectory planner with the same clearance), and must fly them; on arrival it gets a new goal
@@ -39,57 +39,43 @@ loss).
   terminated, the others truncated, so PPO bootstraps them), which keeps dead rows out of the
   vectorised batch. ``"penalty"`` mode is available (contacts penalised, no termination).
 * **Episode**: ``episode_steps`` control steps after the take-off, then truncation.
+* **No ground station, no messages**: the learner flies drones only, so the env is made with
+  ``station="none"`` (its agents are the drones) and without ``comm_dim`` or ``packets``: the
+  observation fields the controller reads are the same as in a mission with a station, where
+  the drones' AMPs run it (`swarmzoo.baselines.learned.LearnedMoveController`).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from swarmzoo.baselines.learned_features import (
-    ARRIVE_DZ_M,
-    ARRIVE_POS_M,
-    ARRIVE_SPEED_MPS,
     WaypointTracker,
     controller_features,
-    controller_layout,
     heading_to_world,
     n_features,
 )
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.envs.config import TAKEOFF_LAYOUTS
 from swarmzoo.envs.events import events_of
 from swarmzoo.envs.seeding import draw_train_seed
 from swarmzoo.planners.paths import PathPlanner
 from swarmzoo.planners.sampling import project_to_free, sample_zone
-from swarmzoo.training.imitation import discounted_returns, fit
 
-
-@dataclass(frozen=True)
-class ControllerRewards:
-    """Reward weights of the controller task (see the module docstring).
-
-    ``mate_proximity`` (per teammate at overlapping altitude, ramping from a 0.6 m gap to
-    contact) is off by default: with it (and ``hold_prob``/``mate_goal_prob`` traffic) the
-    4-drone controller collided no less often on the Table I scenarios and flew ReturnHome
-    slower. The shipped 2-16-drone configuration uses a small one (-0.1, with collision -10).
-    """
-
-    progress: float = 1.0
-    arrival: float = 3.0
-    time: float = -0.005
-    altitude: float = -0.05
-    heading: float = 0.005
-    proximity: float = -0.1
-    mate_proximity: float = 0.0
-    cross_track: float = -0.2
-    collision: float = -5.0
-    crash: float = -5.0
+# The imitation warm start (behaviour cloning, the trainer's `pretrain`) is in controller_bc;
+# its names stay importable from here (runs.py and the tests use them).
+from swarmzoo.training.controller_bc import (  # noqa: F401
+    _near_mate_weights,
+    collect_demonstrations,
+    expert_action,
+    pretrain,
+)
+from swarmzoo.training.controller_rewards import ControllerRewards, controller_reward
 
 
 def _size_range(n_agents: Any) -> tuple[int, int]:
@@ -106,7 +92,7 @@ def _size_range(n_agents: Any) -> tuple[int, int]:
 
 
 class ControllerEnv(ParallelEnv):
-    """Waypoint flight on ``uav_swarm_v1`` for training the learned controller.
+    """Waypoint flight on ``uav_swarm_v2`` for training the learned controller.
 
     Args:
         scenario: env scenario id (layouts are drawn from the reset seed).
@@ -226,7 +212,11 @@ class ControllerEnv(ParallelEnv):
         key = (n, layout)
         if key not in self._envs:
             self._envs[key] = None
-            over: dict[str, Any] = {"n_agents": int(n), "collision_mode": self._collision_mode}
+            over: dict[str, Any] = {
+                "n_agents": int(n),
+                "collision_mode": self._collision_mode,
+                "station": "none",  # the learner flies drones only (module docstring)
+            }
             if layout is not None:
                 over["takeoff_layout"] = layout
             for zone_lo in (8.0, 12.0, 16.0, 20.0, 25.0) if self.scenario == "random" else (0,):
@@ -236,7 +226,7 @@ class ControllerEnv(ParallelEnv):
                         "obstacles_per_100m2": self._density or [1.0, 3.0],
                     }
                 try:
-                    env = uav_swarm_v1.parallel_env(self.scenario, **over)
+                    env = uav_swarm_v2.parallel_env(self.scenario, **over)
                 except ValueError:
                     continue
                 if env.config.physics.mode != "2.5d":
@@ -416,44 +406,7 @@ class ControllerEnv(ParallelEnv):
         return obs, rew, terms, truncs, infos
 
     def _reward(self, agent: str, o: np.ndarray, events: list[str]) -> tuple[float, bool]:
-        L, w, b = self.layout, self.rewards, self.brief
-        tr = self._trackers[agent]
-        pos = L.get(o, "pos").astype(np.float64)
-        tr.update(pos[:2])
-        d = tr.distance_to_goal(pos[:2])
-        r = w.progress * (self._dist[agent] - d) + w.time
-        self._dist[agent] = d
-        dz = abs(b.cruise_altitude_m - pos[2])
-        r += w.altitude * min(dz, 1.0)
-        wp = tr.path[tr.index] - pos[:2]
-        if float(np.hypot(*wp)) > 0.5:
-            yaw = float(L.get(o, "yaw")[0])
-            r += w.heading * math.cos(math.atan2(wp[1], wp[0]) - yaw)
-        r += w.cross_track * min(float(np.hypot(*tr.cross_track(pos[:2]))), 1.0)
-        for m_dx, m_dy, m_dz, valid in L.teammates(o).tolist():
-            if valid > 0.5 and abs(m_dz) < 0.4:
-                gap = math.hypot(m_dx, m_dy) - 2.0 * b.drone_radius_m
-                r += w.mate_proximity * min(max((0.6 - gap) / 0.6, 0.0), 1.0)
-        near = float(np.min(L.get(o, "lidar")))
-        r += w.proximity * float(
-            np.clip((self.proximity_m - near) / (self.proximity_m - b.drone_radius_m), 0.0, 1.0)
-        )
-        if "collision" in events:
-            r += w.collision
-        if "crashed" in events:
-            r += w.crash
-        speed = float(np.hypot(*L.get(o, "vel")[:2]))
-        arrived = (
-            tr.is_final
-            and float(np.hypot(*(tr.goal - pos[:2]))) < ARRIVE_POS_M
-            and speed < ARRIVE_SPEED_MPS
-            and dz < ARRIVE_DZ_M
-        )
-        if agent in self._hold:
-            arrived = False  # holding: no arrival bonus, the timer ends the hold
-        if arrived:
-            r += w.arrival
-        return float(r), arrived
+        return controller_reward(self, agent, o, events)
 
     def close(self) -> None:
         for env in self._envs.values():
@@ -480,202 +433,3 @@ def make_vec_env(env_cfg: dict[str, Any], n_envs: int, seed: int):
     venv = ParallelVecEnv(fns)
     venv.seed(seed)
     return venv
-
-
-# ---------------------------------------------------------------------- imitation warm start
-def expert_action(env: ControllerEnv, agent: str, follower: Any) -> np.ndarray:
-    """The scripted `PathFollower`'s command for ``agent``, in the heading frame."""
-    raw, tr = env._raw[agent], env._trackers[agent]
-    goal = np.array([tr.goal[0], tr.goal[1], env.brief.cruise_altitude_m])
-    w = follower.command(raw, env.layout, goal, None, path=tr.path)
-    yaw = float(env.layout.get(raw, "yaw")[0])
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([c * w[0] + s * w[1], -s * w[0] + c * w[1], w[2], w[3]], np.float32)
-
-
-def collect_demonstrations(
-    env_cfg: dict[str, Any],
-    n_samples: int,
-    seed: int,
-    noise: float = 0.3,
-    gamma: float = 0.99,
-    expert: dict[str, Any] | None = None,
-):
-    """``(features, expert actions, discounted returns)`` from the scripted follower
-    (`PathFollower` with the keyword arguments ``expert``; its defaults are the AMP's).
-
-    The executed action is the expert's plus Gaussian noise (so states off the expert's own
-    trajectories are visited, as in DAgger); the label is always the expert's action.
-    """
-    from swarmzoo.planners.flight_controller import PathFollower
-
-    rng = np.random.default_rng(seed)
-    scen = list(env_cfg.get("scenarios", ["random"]))
-    X, Y, R = [], [], []
-    ep = 0
-    while len(X) < n_samples:
-        env = make_env(env_cfg, scen[ep % len(scen)])
-        obs, _ = env.reset(seed=draw_train_seed(rng))
-        ep += 1
-        fol = {a: PathFollower(env.brief, **(expert or {})) for a in env.agents}
-        seen_tr = {a: env._trackers[a] for a in env.agents}
-        traj: dict[str, list[int]] = {a: [] for a in env.agents}
-        rews: dict[str, list[float]] = {a: [] for a in env.agents}
-        while env.agents:
-            acts = {}
-            for a in env.agents:
-                if env._trackers[a] is not seen_tr[a]:  # new goal or hold: new path
-                    fol[a].reset()
-                    seen_tr[a] = env._trackers[a]
-                y = expert_action(env, a, fol[a])
-                traj[a].append(len(X))
-                X.append(obs[a])
-                Y.append(y)
-                acts[a] = np.clip(y + rng.normal(0.0, noise, 4), -1, 1).astype(np.float32)
-            obs, rew, _, _, _infos = env.step(acts)
-            for a, r in rew.items():
-                rews[a].append(r)
-        episode_returns(R, len(X), traj, rews, gamma)
-    return pack_samples(X, Y, R, n_samples)
-
-
-def episode_returns(
-    R: list[float], n_states: int, traj: dict[str, list[int]], rews: dict[str, list[float]], gamma
-) -> None:
-    """Extend ``R`` to ``n_states`` and write each drone's discounted returns at the indices
-    ``traj[agent]`` of its states (``rews[agent]``: its rewards, in step order)."""
-    R.extend([0.0] * (n_states - len(R)))
-    for a, steps in traj.items():
-        for idx, g in zip(reversed(steps), reversed(discounted_returns(rews[a], gamma))):
-            R[idx] = g
-
-
-def pack_samples(X: list, Y: list, R: list, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The first ``n`` (features, labels, returns) as float32 arrays."""
-    n = int(n)
-    return (
-        np.asarray(X[:n], np.float32),
-        np.asarray(Y[:n], np.float32),
-        np.asarray(R[:n], np.float32),
-    )
-
-
-def _near_mate_weights(
-    X: np.ndarray, layout_rays: int, n_mates: int, near_m: float, weight: float
-) -> np.ndarray:
-    """Sample weights: ``weight`` where a valid teammate is within ``near_m`` (rare, critical
-    states), 1 elsewhere."""
-    teammates = controller_layout(layout_rays, n_mates)["teammates"]
-    mates = X[:, teammates].reshape(len(X), n_mates, 4)
-    d = 4.0 * np.hypot(mates[..., 0], mates[..., 1])
-    near = np.any((mates[..., 3] > 0.5) & (d < near_m), axis=1)
-    return np.where(near, weight, 1.0).astype(np.float32)
-
-
-def _near_obstacle_weights(
-    X: np.ndarray, layout_rays: int, n_mates: int, near_m: float, weight: float, lidar_m: float
-) -> np.ndarray:
-    """Sample weights: ``weight`` where a lidar ray (range ``lidar_m``) is shorter than
-    ``near_m`` (a pole, wall or drone close to the hull: rare, critical states), 1 elsewhere."""
-    lidar = controller_layout(layout_rays, n_mates)["lidar"]
-    near = np.min(X[:, lidar], axis=1) * lidar_m < near_m
-    return np.where(near, weight, 1.0).astype(np.float32)
-
-
-def pretrain(
-    model: Any,
-    env_cfg: dict[str, Any],
-    seed: int,
-    samples: int = 100000,
-    epochs: int = 20,
-    noise: float = 0.3,
-    lr: float = 1e-3,
-    batch_size: int = 1024,
-    log_std: float = -1.5,
-    near_mate_m: float = 1.5,
-    near_mate_weight: float = 1.0,
-    near_obstacle_m: float = 0.55,
-    near_obstacle_weight: float = 1.0,
-    expert: dict[str, Any] | None = None,
-    dagger: dict[str, Any] | None = None,
-    on_round: Any = None,
-) -> dict[str, Any]:
-    """Behaviour-clone the scripted follower into ``model``'s actor (and fit its critic to the
-    demonstrations' returns), then run the ``dagger`` rounds (`swarmzoo.training.dagger`: the
-    policy's own states labelled by the follower, aggregated and refitted), then set the
-    policy's log-std to ``log_std`` for fine-tuning. Samples with a teammate within
-    ``near_mate_m`` weigh ``near_mate_weight`` in the loss, and (times) those with a lidar ray
-    shorter than ``near_obstacle_m`` ``near_obstacle_weight``. ``expert``: keyword arguments of
-    the labelling `PathFollower` (e.g. ``safety_m``: the lidar range under which it brakes
-    away from a hit; ``k_pos``: its gain on the distance left near the goal; default the AMP's
-    own follower). ``on_round(r, data)`` is called after each DAgger round."""
-    import inspect
-
-    import torch as th
-    from swarmzoo.planners.flight_controller import PathFollower
-    from swarmzoo.training.dagger import DAGGER_KEYS, run_dagger
-
-    allowed = sorted(set(inspect.signature(PathFollower.__init__).parameters) - {"self", "brief"})
-    bad = sorted(set(expert or {}) - set(allowed))
-    if bad:
-        raise ValueError(f"controller.bc.expert: unknown keys {bad}; PathFollower takes {allowed}")
-    dagger = dict(dagger or {})
-    unknown = sorted(set(dagger) - set(DAGGER_KEYS))
-    if unknown:
-        raise ValueError(f"controller.bc.dagger: unknown keys {unknown}; allowed {DAGGER_KEYS}")
-    X, Y, R = collect_demonstrations(env_cfg, samples, seed, noise, model.gamma, expert)
-    env0 = make_env(env_cfg, next(iter(env_cfg.get("scenarios", ["random"]))))
-    env0.reset(seed=0)  # for the brief (lidar range); its own generator, nothing else drawn
-    lay, lidar_m = env0.layout, float(env0.brief.lidar_range_m)
-    env0.close()
-
-    def weights(x: np.ndarray) -> np.ndarray:
-        w = _near_mate_weights(x, lay.n_lidar_rays, lay.n_teammates, near_mate_m, near_mate_weight)
-        return w * _near_obstacle_weights(
-            x, lay.n_lidar_rays, lay.n_teammates, near_obstacle_m, near_obstacle_weight, lidar_m
-        )
-
-    W = weights(X)
-    pol = model.policy
-
-    def refit(data: tuple, n_epochs: int, fit_seed: int) -> dict[str, float]:
-        xs, ys = th.as_tensor(data[0]), th.as_tensor(data[1])
-        rs, ws = th.as_tensor(data[2])[:, None], th.as_tensor(data[3])[:, None]
-
-        def batch_loss(idx):
-            feats = pol.extract_features(xs[idx])
-            lat_pi, lat_vf = pol.mlp_extractor(feats)
-            loss_a = th.mean(ws[idx] * (pol.action_net(lat_pi) - ys[idx]) ** 2)
-            # samples without a return (mission DAgger: NaN) are left out of the critic's loss
-            has_r = ~th.isnan(rs[idx])
-            err_v = th.where(has_r, pol.value_net(lat_vf) - th.nan_to_num(rs[idx]), 0.0)
-            loss_v = th.sum(err_v**2) / th.clamp(has_r.sum(), min=1)
-            return loss_a + 0.1 * loss_v, {
-                "action_mse": float(loss_a.detach()) * len(idx),
-                "value_mse": float(loss_v.detach()) * len(idx),
-            }
-
-        pol.set_training_mode(True)
-        return fit(pol, len(xs), batch_loss, n_epochs, lr, batch_size, fit_seed)
-
-    stats: dict[str, Any] = refit((X, Y, R, W), epochs, seed)
-    stats["samples"] = len(X)
-    stats["near_mate_fraction"] = float(np.mean(W > 1.0))
-    if dagger.get("rounds", 0):
-        data, log = run_dagger(
-            pol,
-            env_cfg,
-            (X, Y, R, W),
-            lambda d, e, r: refit(d, e, seed + 1 + r),
-            weights,
-            seed,
-            gamma=model.gamma,
-            expert=expert,
-            on_round=on_round,
-            **dagger,
-        )
-        stats["dagger"] = log
-        stats["aggregate_samples"] = len(data[0])
-    with th.no_grad():
-        pol.log_std.fill_(log_std)
-    return stats

@@ -133,12 +133,8 @@ def collect_on_policy(
     every reset from ``seed``)."""
     from swarmzoo.baselines.learned_features import controller_layout
     from swarmzoo.planners.flight_controller import PathFollower
-    from swarmzoo.training.controller_env import (
-        episode_returns,
-        expert_action,
-        make_env,
-        pack_samples,
-    )
+    from swarmzoo.training.controller_bc import episode_returns, expert_action, pack_samples
+    from swarmzoo.training.controller_env import make_env
 
     rng = np.random.default_rng(seed)
     b_lo, b_hi = int(burst_steps[0]), int(burst_steps[1])
@@ -247,49 +243,45 @@ def collect_missions(
     expert: dict[str, Any] | None = None,
 ):
     """``(features, expert labels)`` of ``n_samples`` MoveToPoint/ReturnHome states visited by
-    the policy ``act`` flying whole missions: ``gmp_learned_controller``'s GMP/AMP (the paper
-    strategy and protocol) with the controller `_RecordingController`. ``missions`` lists the
-    env's scenario and overrides, e.g. ``{scenario: explore_20x30, n_agents: 16}``, cycled per
-    episode; every episode is reset from a training seed drawn from ``seed`` (disjoint from
-    the evaluation seeds) and runs at most ``max_steps`` steps."""
-    from swarmzoo.baselines.scripted import GmpPolicy
-    from swarmzoo.envs import uav_swarm_v1
-    from swarmzoo.envs.seeding import policy_seed
+    the policy ``act`` flying whole missions: ``gmp_learned_controller``'s team (the paper
+    strategy and protocol: the GMP at the ground station, an `AmpDrone` on every drone, talking
+    over the env's channel) with the controller `_RecordingController` on every drone, flown by
+    `swarmzoo.training.team_episode.run_team_episode` (each party on its own observation).
+    ``missions`` lists the env's scenario and overrides, e.g. ``{scenario: explore_20x30,
+    n_agents: 16}``, cycled per episode; every episode is reset from a training seed drawn from
+    ``seed`` (disjoint from the evaluation seeds) and runs at most ``max_steps`` steps."""
+    from swarmzoo.baselines.scripted import gmp_team
     from swarmzoo.planners import strategies
     from swarmzoo.planners.amp import AmpParams
     from swarmzoo.planners.gmp import GmpParams
+    from swarmzoo.training.team_episode import run_team_episode
 
     if not missions:
         raise ValueError("controller.bc.dagger.missions: list at least one mission")
     rng = np.random.default_rng(seed)
     sink: list[tuple[np.ndarray, np.ndarray]] = []
+    team = gmp_team(
+        "gmp_learned_controller",
+        strategies.PaperStrategy,
+        gmp_params=GmpParams(protocol="paper"),
+        amp_params=AmpParams(protocol="paper"),
+        move_controller_factory=lambda brief: _RecordingController(
+            brief, act, sink, rng, noise, expert
+        ),
+    )
     ep = 0
     while len(sink) < n_samples:
         spec = dict(missions[ep % len(missions)])
         ep += 1
-        env = uav_swarm_v1.parallel_env(spec.pop("scenario"), **spec)
-        try:
-            ep_seed = draw_train_seed(rng)
-            obs, infos = env.reset(seed=ep_seed)
-            pol = GmpPolicy(
-                seed=policy_seed(ep_seed),
-                strategy=strategies.PaperStrategy(),
-                name="gmp_learned_controller",
-                gmp_params=GmpParams(protocol="paper"),
-                amp_params=AmpParams(protocol="paper"),
-                move_controller_factory=lambda brief: _RecordingController(
-                    brief, act, sink, rng, noise, expert
-                ),
-            )
-            pol.reset(env.brief, obs, infos)
-            t = 0
-            while env.agents and t < max_steps and len(sink) < n_samples:
-                actions = pol.act(obs, infos)
-                live = set(env.agents)
-                obs, _, _, _, infos = env.step({a: v for a, v in actions.items() if a in live})
-                t += 1
-        finally:
-            env.close()
+        scenario = spec.pop("scenario")
+        run_team_episode(
+            team,
+            scenario,
+            draw_train_seed(rng),
+            overrides=spec,
+            max_steps=int(max_steps),
+            stop=lambda: len(sink) >= n_samples,
+        )
     sink = sink[: int(n_samples)]
     return (
         np.asarray([f for f, _ in sink], np.float32),

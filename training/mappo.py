@@ -3,13 +3,16 @@
 
 One shared actor flies every drone of a mission from its own observation
 (`swarmzoo.baselines.e2e_features`: onboard sensors, the clock and its home point); no GMP, no
-AMP, no channel. A centralised critic sees, at training time only, the global state of the
+AMP, no messages. The learner flies drones only, so the worlds are made with ``station="none"``
+(unless the section's ``overrides`` set ``station``) and without ``comm_dim`` or ``packets``: the
+drones' observations are those of an evaluation episode of ``mappo_e2e``, whose station is
+silent. A centralised critic sees, at training time only, the global state of the
 drone's world (``state()``: every pose and flight state, coverage, target) plus the drone's
 index, as in MAPPO (Yu et al., 2022, the "agent-specific global state" variant). The rewards
 are the env's own (`swarmzoo.envs.rewards`), with the weights of the YAML section.
 
 * `CriticInputVecEnv`: a `BatchedVecEnv` (rows = drones of ``B`` worlds of
-  ``uav_swarm_v1.vector_env``, one batched step) whose row is ``[actor features | state /
+  ``uav_swarm_v2.vector_env``, one batched step) whose row is ``[actor features | state /
   scale | one-hot drone index]``; the terminal observation of a row whose world ended carries
   that episode's final state. It keeps the team metrics of every finished episode (the
   vector env's ``final_metrics``) for the learning curve.
@@ -37,7 +40,7 @@ from gymnasium import spaces
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, FlattenExtractor
 from swarmzoo.baselines.e2e_features import e2e_features, n_e2e_features
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.envs.seeding import TRAIN_SEEDS
 from swarmzoo.training.batched_vec import BatchedVecEnv
 from torch import nn
@@ -210,9 +213,10 @@ def make_vec_env(env_cfg: dict[str, Any], n_envs: int, seed: int) -> CriticInput
             f"unknown keys {unknown}"
         )
     overrides = dict(env_cfg.get("overrides") or {})
+    overrides.setdefault("station", "none")  # drones only (module docstring)
     if env_cfg.get("rewards"):
         overrides["rewards"] = dict(env_cfg["rewards"])
-    venv = uav_swarm_v1.vector_env(env_cfg["scenario"], num_envs=int(n_envs), **overrides)
+    venv = uav_swarm_v2.vector_env(env_cfg["scenario"], num_envs=int(n_envs), **overrides)
     base = TRAIN_SEEDS.start + 1_000 * int(seed)
     if base < TRAIN_SEEDS.start or base + int(n_envs) > TRAIN_SEEDS.stop:
         raise ValueError(f"mappo: seed {seed} with {n_envs} worlds leaves the training seed range")

@@ -55,21 +55,18 @@ CEM_KEYS = (
 
 
 def episode_time(scenario: str, mission: str, params: list[float], seed: int, penalty_s: float):
-    """Mission time of one episode of `LearnedReassignPolicy` with the scorer ``params`` on
-    ``mission`` (the teacher's elsewhere); ``penalty_s`` if it fails."""
-    from swarmzoo.baselines.learned_reassign import LearnedReassignPolicy
+    """Mission time of one episode of the ``learned_reassign`` team (`reassign_team`: the
+    station's `ReassignStation` with the scorer ``params`` on ``mission``, the teacher's
+    elsewhere; the scripted AMPs on the drones), flown by
+    `swarmzoo.training.team_episode.run_team_episode` as the evaluation runner flies it;
+    ``penalty_s`` if it fails."""
+    from swarmzoo.baselines.learned_reassign import reassign_team
     from swarmzoo.baselines.reassign_scorer import ScoredChooser
-    from swarmzoo.eval.runner import run_episode
+    from swarmzoo.training.team_episode import run_team_episode
 
-    chooser = ScoredChooser({mission: params})
-
-    def make(name: str, seed: int = 0) -> LearnedReassignPolicy:
-        return LearnedReassignPolicy(seed=seed, chooser=chooser, name="learned_reassign")
-
-    rec = run_episode(
-        "learned_reassign", scenario, int(seed), policy_factory=make, compute_bound=False
-    )
-    return float(rec.mission_time_s) if rec.success else float(penalty_s)
+    team = reassign_team("learned_reassign", chooser=ScoredChooser({mission: params}))
+    m = run_team_episode(team, scenario, int(seed)).metrics
+    return float(m["time_s"]) if m["success"] else float(penalty_s)
 
 
 def _evaluate(jobs: list[tuple], pool: ProcessPoolExecutor | None) -> list[float]:

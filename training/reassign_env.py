@@ -2,11 +2,16 @@
 
 `ReassignEnv` is a Gymnasium env whose every step is **one decision**: which free mission point
 the drone that just finished its point flies to next, and whether it scans there (see
-`swarmzoo.baselines.learned_reassign`). Between decisions the real ``uav_swarm_v1`` env runs
-with the scripted AMPs, flight controller and channel of `ReassignTeam` executing the choices,
-exactly as the ``learned_reassign`` baseline does at evaluation. One policy decides for every
-drone (parameter sharing: the features are the deciding drone's view), which suits decisions
-that arrive asynchronously, one drone at a time, better than the synchronous `ParallelVecEnv`.
+`swarmzoo.baselines.learned_reassign`). Between decisions the real ``uav_swarm_v2`` env runs
+(with ``packets=True``) with the parties of the ``learned_reassign_ppo`` team executing the
+choices, exactly as at evaluation: the ground station ``gcs`` runs `ReassignStation`, whose
+decisions (``pending`` / ``features`` / ``decide``) this env hands to the learner, and each drone
+runs its `AmpDrone` (the scripted AMP and flight controller); every party sees only its own
+observation and info, and they talk only through the env's channel
+(`swarmzoo.training.team_episode.start_team` resets them). The decision features are what the
+station's GMP knows. One policy decides for every drone (parameter sharing: the features are
+the deciding drone's view), which suits decisions that arrive asynchronously, one drone at a
+time, better than the synchronous `ParallelVecEnv`.
 
 * **Observation**: `decision_features` (fixed size; at most ``N_CANDIDATES`` candidates and
   ``N_MATES`` teammates, zero-padded). **Action**: ``Discrete(N_ACTIONS)`` with
@@ -17,7 +22,9 @@ that arrive asynchronously, one drone at a time, better than the synchronous `Pa
   episode ends at the first detection (return = -time to find), on Explore at the env's success
   (return = -mission time). An episode that can no longer end well (every point done, drones
   home, no detection / coverage short of the goal) ends with the time left to the step limit as
-  its last penalty; the env's step limit truncates.
+  its last penalty; the env's step limit truncates. The time, the detection, the success and
+  "drones home" (the AMPs of the drones still in the episode are finished, stopped or idle) are
+  the trainer's judge-side reading of the env and the drones, never the learner's input.
 * **Scenarios**: ``scenarios`` are cycled over resets (with seeds drawn from the reset seed);
   random targets, obstacle layouts and failure times all come from those seeds.
 """
@@ -29,10 +36,23 @@ from typing import Any, ClassVar
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from swarmzoo.baselines.learned_reassign import N_ACTIONS, N_DECISION_FEATURES, ReassignTeam
-from swarmzoo.envs import uav_swarm_v1
-from swarmzoo.envs.seeding import draw_train_seed, policy_seed
+from swarmzoo.baselines.learned_reassign import (
+    N_ACTIONS,
+    N_DECISION_FEATURES,
+    ReassignStation,
+    reassign_team,
+)
+from swarmzoo.envs.channel import STATION
+from swarmzoo.envs.seeding import draw_train_seed
 from swarmzoo.training.imitation import discounted_returns, fit
+from swarmzoo.training.team_episode import make_team_env, start_team
+
+#: AMP states of a drone with nothing left to do (the "drones home" of the module docstring).
+_IDLE_AMP = ("finished", "stopped", "idle")
+
+
+def _learner_decides(features: np.ndarray, mask: np.ndarray) -> int:
+    raise RuntimeError("ReassignEnv: the learner makes the station's decisions (step(action))")
 
 
 class ReassignEnv(gym.Env):
@@ -63,7 +83,9 @@ class ReassignEnv(gym.Env):
         self.render_mode = render_mode
         self.observation_space = spaces.Box(-1.0, 1.0, (N_DECISION_FEATURES,), np.float32)
         self.action_space = spaces.Discrete(N_ACTIONS)
-        self._envs: dict[str, Any] = {s: uav_swarm_v1.parallel_env(s) for s in self.scenarios}
+        # the station's chooser is the learner: ReassignEnv drives its decisions itself
+        self.team = reassign_team("learned_reassign_ppo", chooser=_learner_decides)
+        self._envs: dict[str, Any] = {s: make_team_env(self.team, s) for s in self.scenarios}
         self._rng: np.random.Generator | None = None
         self._episode = 0
         self._mask = np.ones(N_ACTIONS, dtype=bool)
@@ -77,12 +99,19 @@ class ReassignEnv(gym.Env):
         self._episode += 1
         ep_seed = draw_train_seed(self._rng)
         self.env = self._envs[self.scenario]
-        self._obs, self._infos = self.env.reset(seed=ep_seed)
+        self.run, self._obs, self._infos = start_team(self.team, self.env, ep_seed)
         self.brief = self.env.brief
-        self.team = ReassignTeam(self.brief, seed=policy_seed(ep_seed))
+        station = self.run.parties.get(STATION)
+        if station is None:
+            raise ValueError(
+                f"ReassignEnv: {self.scenario} has no ground station (station='none'); the "
+                "reassignment decisions are the station's"
+            )
+        self.station: ReassignStation = station
+        self._steps = 0
         self._t_last = 0.0
         self._agent: str | None = None
-        self.team.begin_step(self._obs, self._infos)
+        self._begin_step()
         obs, _, terminated, truncated, info = self._advance()
         if terminated or truncated:  # pragma: no cover - no decision at all is not possible
             raise RuntimeError(f"ReassignEnv: {self.scenario} ended before the first decision")
@@ -91,7 +120,7 @@ class ReassignEnv(gym.Env):
     def step(self, action: int):
         if self._agent is None:
             raise RuntimeError("ReassignEnv.step() after the episode ended; call reset()")
-        self.team.decide(self._agent, int(action))
+        self.station.decide(self._agent, int(action))
         return self._advance()
 
     def action_masks(self) -> np.ndarray:
@@ -99,48 +128,60 @@ class ReassignEnv(gym.Env):
         return self._mask.copy()
 
     # ------------------------------------------------------------------ simulation
+    @property
+    def now(self) -> float:
+        """Simulated seconds of the episode so far (the trainer's clock: steps times dt)."""
+        return self._steps * self.brief.dt
+
+    def _begin_step(self) -> None:
+        """The station reads its own observation (its messages) and updates its GMP."""
+        self.station.begin_step(self._obs[STATION], dict(self._infos.get(STATION) or {}))
+
+    def _drones(self) -> list[str]:
+        return [a for a in self.env.agents if a != STATION]
+
     def _advance(self):
         """Run the env until the next decision or the end; reward the simulated time spent."""
-        team, env = self.team, self.env
+        st, env = self.station, self.env
         while True:
-            pending = team.pending()
+            pending = st.pending()
             if pending:
                 self._agent = pending[0]
-                feats, self._mask = team.features(self._agent)
+                feats, self._mask = st.features(self._agent)
                 return feats, self._reward(), False, False, {"scenario": self.scenario}
             end = self._ended()
             if end is not None:
                 return self._finish(*end)
-            acts = team.actions(self._obs)
+            acts = self.run.act({a: self._obs[a] for a in self._drones()}, self._infos)
+            acts[STATION] = st.end_step()
             self._obs, _, _, _, self._infos = env.step(acts)
+            self._steps += 1
             if not env.agents:
                 m = env.episode_metrics()
                 if m["success"]:
                     return self._finish(True, False, m)
-                limit = self.team.now >= self.brief.max_steps * self.brief.dt - 1e-9
+                limit = self.now >= self.brief.max_steps * self.brief.dt - 1e-9
                 return self._finish(not limit, limit, m, penalty=not limit)
-            team.begin_step(self._obs, self._infos)
+            self._begin_step()
 
     def _ended(self):
         """``(terminated, truncated, metrics[, penalty])`` if the episode is over, else None."""
-        g = self.team.gmp
+        g = self.station.gmp
         m = self.env.episode_metrics()
         if self.brief.mission == "find_target" and m["target_found"] and self.end_on_detection:
             return True, False, m
         live = g.live()
         if not live:
             return True, False, m, True
-        stuck = (
-            all(a in g.done for a in live)
-            and not g.free_points()
-            and all(amp.state in ("finished", "stopped", "idle") for amp in self.team.amps.values())
-        )
+        # drones that left the episode (crashed, failed) have stopped: only the others count
+        home = all(self.run.parties[a].amp.state in _IDLE_AMP for a in self._drones())
+        stuck = all(a in g.done for a in live) and not g.free_points() and home
         if stuck and not (self.brief.mission == "explore" and m["success"]):
             return True, False, m, True
         return None
 
     def _reward(self) -> float:
-        now = self.team.now
+        now = self.now
         r = -(now - self._t_last) / self.time_scale_s
         self._t_last = now
         return float(r)
@@ -148,7 +189,7 @@ class ReassignEnv(gym.Env):
     def _finish(self, terminated: bool, truncated: bool, m: dict, penalty: bool = False):
         r = self._reward()
         if penalty:  # the time left to the step limit
-            r -= max(self.brief.max_steps * self.brief.dt - self.team.now, 0.0) / self.time_scale_s
+            r -= max(self.brief.max_steps * self.brief.dt - self.now, 0.0) / self.time_scale_s
         self._agent = None
         self._mask = np.ones(N_ACTIONS, dtype=bool)
         info = {

@@ -55,7 +55,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvStepReturn
+from swarmzoo.envs.channel import STATION
 from swarmzoo.envs.seeding import draw_train_seed
+
+_STATION_HINT = {STATION: " (the ground station: make the env with station='none')"}
 
 
 class ParallelVecEnv(VecEnv):
@@ -65,7 +68,9 @@ class ParallelVecEnv(VecEnv):
         env_fns: one factory per copy, each returning a fresh parallel env.
         max_agents: rows per copy; defaults to the largest ``len(possible_agents)``.
 
-    All agents of all copies must share one observation space and one action space.
+    All agents of all copies must share one observation space and one action space: over
+    ``uav_swarm_v2`` itself, make the env with ``station="none"`` (the ground station ``gcs``
+    is an agent with its own spaces), as `swarmzoo.training.controller_env` does.
     """
 
     def __init__(self, env_fns: Sequence[Callable[[], Any]], max_agents: int | None = None) -> None:
@@ -92,11 +97,13 @@ class ParallelVecEnv(VecEnv):
                     raise ValueError(
                         f"ParallelVecEnv: observation space of {agent!r} in copy {c} differs from "
                         f"the first agent's ({obs_space}); parameter sharing needs one space"
+                        + _STATION_HINT.get(agent, "")
                     )
                 if env.action_space(agent) != act_space:
                     raise ValueError(
                         f"ParallelVecEnv: action space of {agent!r} in copy {c} differs from "
                         f"the first agent's ({act_space}); parameter sharing needs one space"
+                        + _STATION_HINT.get(agent, "")
                     )
         if not isinstance(obs_space, spaces.Box):
             raise TypeError(f"ParallelVecEnv: observation space must be a Box, got {obs_space}")
