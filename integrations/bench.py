@@ -5,6 +5,13 @@ Random actions (uniform in [-1, 1]) on ``collision_mode="penalty"`` worlds, so n
 and every stack steps the same full swarm; episodes end at ``max_steps`` and reset. Training
 cases (SB3 PPO through SuperSuit) include the learner. Single process, whatever the machine
 has; compare figures from one run only.
+
+The ground station ``gcs`` is in every world (the default ``station="party"``). Each stack
+drives it as its integration does: the PettingZoo cases give every agent in ``env.agents`` a
+random action of its own space (the station's is empty unless it talks); SuperSuit/SB3 hide it
+(`swarmzoo.integrations.parties.DronesOnly`: it sends zeros); TorchRL samples the ``"gcs"``
+group's action when the station talks. ``--comm-dim K`` gives every party ``K`` comm floats
+(the station then talks).
 """
 
 from __future__ import annotations
@@ -25,10 +32,15 @@ def _timed(fn: Callable[[], int]) -> float:
     return steps / (time.perf_counter() - t)
 
 
-def pettingzoo_parallel(scenario: str, steps: int, **kw) -> float:
-    from swarmzoo.envs import uav_swarm_v1
+def _random(env, agent: str, rng: np.random.Generator) -> np.ndarray:
+    """A uniform [-1, 1] action of ``agent``'s own action space (the station's may be empty)."""
+    return rng.uniform(-1, 1, env.action_space(agent).shape).astype(np.float32)
 
-    env = uav_swarm_v1.parallel_env(scenario, **kw)
+
+def pettingzoo_parallel(scenario: str, steps: int, **kw) -> float:
+    from swarmzoo.envs import uav_swarm_v2
+
+    env = uav_swarm_v2.parallel_env(scenario, **kw)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
 
@@ -36,16 +48,16 @@ def pettingzoo_parallel(scenario: str, steps: int, **kw) -> float:
         for _ in range(steps):
             if not env.agents:
                 env.reset()
-            env.step({a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents})
+            env.step({a: _random(env, a, rng) for a in env.agents})
         return steps
 
     return _timed(run)
 
 
 def pettingzoo_aec(scenario: str, steps: int, **kw) -> float:
-    from swarmzoo.envs import uav_swarm_v1
+    from swarmzoo.envs import uav_swarm_v2
 
-    env = uav_swarm_v1.env(scenario, **kw)
+    env = uav_swarm_v2.env(scenario, **kw)
     env.reset(seed=0)
     n = len(env.possible_agents)
     rng = np.random.default_rng(0)
@@ -55,7 +67,8 @@ def pettingzoo_aec(scenario: str, steps: int, **kw) -> float:
             if not env.agents:
                 env.reset()
             _, _, term, trunc, _ = env.last()
-            env.step(None if term or trunc else rng.uniform(-1, 1, 4).astype(np.float32))
+            a = env.agent_selection
+            env.step(None if term or trunc else _random(env, a, rng))
         return steps
 
     return _timed(run)
@@ -63,21 +76,22 @@ def pettingzoo_aec(scenario: str, steps: int, **kw) -> float:
 
 def supersuit_vec(scenario: str, steps: int, worlds: int = 4, **kw) -> float:
     import supersuit as ss
-    from swarmzoo.envs import uav_swarm_v1
+    from swarmzoo.envs import uav_swarm_v2
     from swarmzoo.integrations.death_padding import death_padded
 
     venv = ss.concat_vec_envs_v1(
-        ss.pettingzoo_env_to_vec_env_v1(death_padded(uav_swarm_v1.parallel_env(scenario, **kw))),
+        ss.pettingzoo_env_to_vec_env_v1(death_padded(uav_swarm_v2.parallel_env(scenario, **kw))),
         worlds,
         base_class="stable_baselines3",
     )
     venv.reset()
     rng = np.random.default_rng(0)
     per = steps // worlds
+    shape = (venv.num_envs, *venv.action_space.shape)
 
     def run() -> int:
         for _ in range(per):
-            venv.step(rng.uniform(-1, 1, (venv.num_envs, 4)).astype(np.float32))
+            venv.step(rng.uniform(-1, 1, shape).astype(np.float32))
         return per * worlds
 
     return _timed(run)
@@ -86,11 +100,11 @@ def supersuit_vec(scenario: str, steps: int, worlds: int = 4, **kw) -> float:
 def sb3_ppo(scenario: str, steps: int, worlds: int = 4, **kw) -> float:
     import supersuit as ss
     from stable_baselines3 import PPO
-    from swarmzoo.envs import uav_swarm_v1
+    from swarmzoo.envs import uav_swarm_v2
     from swarmzoo.integrations.death_padding import death_padded
 
-    par = uav_swarm_v1.parallel_env(scenario, **kw)
-    n = len(par.possible_agents)
+    par = uav_swarm_v2.parallel_env(scenario, **kw)
+    n = len(par.drones)  # the rows: the station is hidden
     venv = ss.concat_vec_envs_v1(
         ss.pettingzoo_env_to_vec_env_v1(death_padded(par)), worlds, base_class="stable_baselines3"
     )
@@ -130,21 +144,28 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenario", default="find_target_9x10")
     p.add_argument("--steps", type=int, default=2000, help="env steps per case")
     p.add_argument("--max-steps", type=int, default=200, help="episode length")
+    p.add_argument("--comm-dim", type=int, default=0, help="comm floats per party per step")
     p.add_argument("--cases", nargs="*", choices=sorted(CASES), default=list(CASES))
     p.add_argument("--json", type=Path)
     args = p.parse_args(argv)
     if args.steps < 10:
         p.error("--steps must be >= 10")
+    if args.comm_dim < 0:
+        p.error("--comm-dim must be >= 0")
     warnings.filterwarnings("ignore")
     out = {}
     for name in args.cases:
-        out[name] = CASES[name](
-            args.scenario, args.steps, max_steps=args.max_steps, collision_mode="penalty"
-        )
+        kw = {"max_steps": args.max_steps, "collision_mode": "penalty"}
+        if args.comm_dim:
+            kw["comm_dim"] = args.comm_dim
+        out[name] = CASES[name](args.scenario, args.steps, **kw)
         print(f"{name:28s} {out[name]:10,.0f} env-steps/s", flush=True)
     if args.json is not None:
         args.json.write_text(
-            json.dumps({"scenario": args.scenario, "env_steps_per_s": out}, indent=1)
+            json.dumps(
+                {"scenario": args.scenario, "comm_dim": args.comm_dim, "env_steps_per_s": out},
+                indent=1,
+            )
         )
     return 0
 

@@ -7,9 +7,9 @@ members build through a `TaskClass`).
     from swarmzoo.integrations.benchmarl_task import SwarmzooTask
 
     task = SwarmzooTask.FIND_TARGET_9X10.get_task(config={"max_steps": 300})  # env overrides
-    Experiment(task=task, algorithm_config=MappoConfig.get_from_yaml(),
-               model_config=MlpConfig.get_from_yaml(), critic_model_config=MlpConfig.get_from_yaml(),
-               seed=0, config=ExperimentConfig.get_from_yaml()).run()
+    mlp = MlpConfig.get_from_yaml()
+    Experiment(task=task, algorithm_config=MappoConfig.get_from_yaml(), model_config=mlp,
+               critic_model_config=mlp, seed=0, config=ExperimentConfig.get_from_yaml()).run()
 
 Members: one per registered scenario id (upper-case, e.g. ``EXPLORE_20X30``); ``config`` is the
 env's keyword overrides (unknown keys raise the env's ValueError naming the field), plus
@@ -17,10 +17,20 @@ env's keyword overrides (unknown keys raise the env's ValueError naming the fiel
 builds `swarmzoo.integrations.torchrl_native.SwarmzooVecEnv`, BenchMARL's ``n_envs_per_worker``
 worlds in one batched env (as BenchMARL's VMAS tasks); ``batched: false`` builds
 `swarmzoo.integrations.torchrl_env.pettingzoo_env` (TorchRL's ``PettingZooWrapper``), which
-BenchMARL copies into a ``SerialEnv``/``ParallelEnv``. Both: one ``uav`` group, ``mask`` for dead
-drones, the episode ends when every drone is done, global ``state`` for MAPPO's / MASAC's
-centralised critic. Actions are continuous
-only (MAPPO, IPPO, MASAC, MADDPG, ISAC...; not QMIX/VDN/IQL, which need discrete actions).
+BenchMARL copies into a ``SerialEnv``/``ParallelEnv``. Both: a ``uav`` group of the drones,
+``mask`` for dead drones, the episode ends when every drone is done, global ``state`` for
+MAPPO's / MASAC's centralised critic. Actions are continuous only (MAPPO, IPPO, MASAC,
+MADDPG, ISAC...; not QMIX/VDN/IQL, which need discrete actions); a drone's action is its move
+command then its ``comm_dim`` comm floats.
+
+**The ground station** (``gcs``): with ``comm_dim > 0`` (or ``packets``) it has an action to
+learn and is its own group ``gcs`` of one agent beside ``uav`` (``group_map == {"uav": [...],
+"gcs": ["gcs"]}``), so BenchMARL trains a policy (and critic) for it as for any group: it
+observes its clock and the comm vectors delivered to it, broadcasts its own to every drone,
+and earns the team reward term. A mute station (``comm_dim=0``, no packets: the shipped
+scenarios) makes no decision and is left out (``group_map == {"uav": [...]}``). To train the
+drones alone with ``comm_dim > 0``, hide the station with the scenario option
+``config={"comm_dim": 8, "station": "none"}`` (the drones then talk among themselves only).
 Logged extras (`log_info`): success rate, drones lost and coverage of the episodes that ended in
 the batch, under ``collection/info/``.
 """
@@ -38,7 +48,7 @@ require("benchmarl", "benchmarl")
 import torch
 from benchmarl.environments.common import Task
 from benchmarl.environments.pettingzoo.common import PettingZooClass
-from swarmzoo.envs import list_scenarios, uav_swarm_v1
+from swarmzoo.envs import list_scenarios, uav_swarm_v2
 from tensordict import TensorDictBase
 from torchrl.data import Composite
 from torchrl.envs import EnvBase
@@ -64,7 +74,7 @@ class SwarmzooClass(PettingZooClass):
                 "use an algorithm with continuous actions (MAPPO, IPPO, MASAC, ...)"
             )
         scenario, batched, overrides = self._scenario_and_overrides()
-        uav_swarm_v1.parallel_env(scenario, **overrides)  # bad config: ValueError here, not later
+        uav_swarm_v2.parallel_env(scenario, **overrides)  # bad config: ValueError here, not later
         if batched:
             from swarmzoo.integrations.torchrl_native import SwarmzooVecEnv
 

@@ -6,10 +6,10 @@ them neither terminated nor truncated, so the vector env never sees the episode 
 only when every row is done) and steps a finished env.
 
     import supersuit as ss
-    from swarmzoo.envs import uav_swarm_v1
+    from swarmzoo.envs import uav_swarm_v2
     from swarmzoo.integrations.death_padding import death_padded
 
-    env = death_padded(uav_swarm_v1.parallel_env("find_target_9x10"))
+    env = death_padded(uav_swarm_v2.parallel_env("find_target_9x10"))
     venv = ss.pettingzoo_env_to_vec_env_v1(env)
     venv = ss.concat_vec_envs_v1(venv, 4, base_class="stable_baselines3")   # 4 worlds x 2 drones
 
@@ -23,6 +23,14 @@ the world's episode ends every drone reports it: the env's ``terminated``/``trun
 drones alive then, ``terminated=True`` for the dead ones. Every info holds ``active`` (1 live,
 0 padded); the final step's infos also hold the env's ``episode_metrics``. ``state()``, spaces,
 ``render()`` and ``unwrapped`` are forwarded.
+
+**Drones only.** SuperSuit makes every agent a row of one vector env, so every agent needs the
+same spaces (and SB3 trains one policy over the rows): the ground station ``gcs`` cannot be a
+row. It is hidden (`swarmzoo.integrations.parties.DronesOnly`): a mute station (``comm_dim=0``,
+no packets: the shipped scenarios) has nothing to do; one that talks sends the all-zero action
+every step (a zero comm vector, no packet), as a team without a station policy does in
+evaluation. With ``comm_dim=K`` each drone's row acts ``4 + K`` values and sees the comm vectors
+of its teammates and of the station; ``station="none"`` removes the station from the env.
 """
 
 from __future__ import annotations
@@ -32,6 +40,7 @@ from typing import Any
 import numpy as np
 from pettingzoo import ParallelEnv
 from swarmzoo.integrations.forwarding import Forwarding
+from swarmzoo.integrations.parties import drones_only
 
 
 class DeathPadded(Forwarding):
@@ -41,9 +50,9 @@ class DeathPadded(Forwarding):
         if not isinstance(env, ParallelEnv):
             raise TypeError(
                 f"death_padded wraps a PettingZoo ParallelEnv (e.g. "
-                f"uav_swarm_v1.parallel_env(...)), got {type(env).__name__}"
+                f"uav_swarm_v2.parallel_env(...)), got {type(env).__name__}"
             )
-        self.env = env
+        self.env = env = drones_only(env, "death_padded")
         self.possible_agents = list(env.possible_agents)
         self.metadata = env.metadata
         self.render_mode = env.render_mode

@@ -1,12 +1,14 @@
 """`FixedInfoKeys`: a parallel-env wrapper whose infos have the same numeric keys every step.
 
-`swarmzoo.envs.uav_swarm_v1` infos hold this step's events (ints) and, on the step the episode
+`swarmzoo.envs.uav_swarm_v2` infos hold this step's events (ints) and, on the step the episode
 ends, a nested ``episode_metrics`` dict. Tensor-based stacks (TorchRL's ``PettingZooWrapper``,
 BenchMARL) build their info spec from the reset infos and need one flat, numeric set of keys on
 every step. This wrapper flattens ``episode_metrics`` into ``episode_<name>`` keys present on every
 step (0 until the final step; ``episode_time_to_find_s`` stays 0 when the target was never found,
 see ``episode_target_found``) and adds ``episode_end`` (1 on the step the episode ends). Names come
-from the env's own ``episode_metrics()``, so new metrics follow. Everything else is forwarded.
+from the env's own ``episode_metrics()``, so new metrics follow. The keys are fixed per agent:
+the ground station ``gcs`` has no events (its infos are ``{}``), so its infos hold the
+``episode_<name>`` keys and ``episode_end`` only. Everything else is forwarded.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ class FixedInfoKeys(Forwarding):
         if not isinstance(env, ParallelEnv) or not hasattr(env.unwrapped, "episode_metrics"):
             raise TypeError(
                 f"FixedInfoKeys wraps a swarmzoo parallel env "
-                f"(uav_swarm_v1.parallel_env), got {type(env).__name__}"
+                f"(uav_swarm_v2.parallel_env), got {type(env).__name__}"
             )
         self.env = env
         self.possible_agents = list(env.possible_agents)

@@ -6,8 +6,14 @@
     run_episode("rllib_ppo", "find_target_9x10", seed=0)
 
 The file is validated before use (format, layer shapes chaining, finite weights, activation) and
-read with ``allow_pickle=False``. Each drone acts on its own observation only (the mean of the
-Gaussian, clipped to [-1, 1]); no torch or Ray at evaluation time.
+read with ``allow_pickle=False``. The registry entry is a `swarmzoo.baselines.protocol.Team`:
+every drone runs `RllibDrone`, acting on its own observation only (the mean of the Gaussian,
+clipped to [-1, 1]: its move command, then its ``comm`` vector when the export was trained with
+``comm_dim``); no torch or Ray at evaluation time. The team has no station policy (the station
+is silent: it sends the all-zero action), as the station was in training, hidden behind
+`swarmzoo.integrations.parties.DronesOnly`. The team's env options are the export's
+``comm_dim`` / ``packets`` training overrides, so evaluation builds the env the actor knows;
+other training overrides (``station="none"``...) are the scenario's and must be passed again.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from swarmzoo.envs.channel import packet_out_size
 from swarmzoo.integrations.rllib_export import ACTIVATIONS, FORMAT
 
 _MAX_BYTES = 64 * 2**20
@@ -78,48 +85,54 @@ class MlpActor:
         return np.clip(x[..., : self.act_dim], -1.0, 1.0)
 
 
-class RllibPolicy:
-    """The `Policy` protocol over `MlpActor` (decentralised: one shared actor per drone)."""
+class RllibDrone:
+    """One drone flown by the exported actor (a `swarmzoo.baselines.protocol.PartyPolicy`)."""
 
-    def __init__(self, path: str | Path, seed: int = 0) -> None:
-        self.actor = MlpActor(path)
-        self.seed = seed
+    def __init__(self, actor: MlpActor) -> None:
+        self.actor = actor
 
-    def reset(
-        self, brief: Any, observations: dict[str, np.ndarray], infos: dict[str, dict[str, Any]]
-    ) -> None:
+    def reset(self, brief: Any, observation: np.ndarray, info: dict[str, Any]) -> None:
         dim = brief.obs_layout.size
         if dim != self.actor.obs_dim:
             raise ValueError(
                 f"rllib policy: trained on observations of size "
-                f"{self.actor.obs_dim}, this env has {dim}"
+                f"{self.actor.obs_dim}, this env has {dim} (train and evaluate with the same "
+                f"overrides: {self.actor.header.get('overrides', {})})"
             )
-        act = 3 if brief.mode == "2d" else 4
+        ch = brief.comms
+        act = (3 if brief.mode == "2d" else 4) + ch.comm_dim + packet_out_size(ch)
         if act != self.actor.act_dim:
             raise ValueError(
                 f"rllib policy: trained with {self.actor.act_dim} action "
                 f"components, this env takes {act}"
             )
 
-    def act(
-        self, observations: dict[str, np.ndarray], infos: dict[str, dict[str, Any]]
-    ) -> dict[str, np.ndarray]:
-        if not observations:
-            return {}
-        names = list(observations)
-        out = self.actor(np.stack([observations[a] for a in names])).astype(np.float32)
-        return dict(zip(names, out))
+    def act(self, observation: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+        return self.actor(observation).astype(np.float32)
 
 
-def make_rllib_policy(seed: int = 0, path: str | Path | None = None) -> RllibPolicy:
-    """Registry factory: ``path`` is an exported ``.npz``."""
+def rllib_team(name: str, path: str | Path):
+    """The `Team` of the export at ``path`` (validated now), registered as ``name``."""
+    from swarmzoo.baselines.protocol import TEAM_ENV_OPTIONS, Team
+
+    actor = MlpActor(path)
+    overrides = actor.header.get("overrides", {})
+    options = {k: overrides[k] for k in TEAM_ENV_OPTIONS if k in overrides}
+    return Team(name, lambda agent, seed: RllibDrone(actor), None, options)
+
+
+def make_rllib_policy(path: str | Path | None = None, name: str = "rllib_policy", **kwargs: Any):
+    """Registry factory: ``path`` is an exported ``.npz``; returns its `rllib_team`."""
     if path is None:
         raise ValueError("make_rllib_policy: path (an exported .npz) is required")
-    return RllibPolicy(path, seed=seed)
+    if kwargs:
+        raise ValueError(f"make_rllib_policy: unknown arguments {sorted(kwargs)}")
+    return rllib_team(name, path)
 
 
 def register_rllib_policy(name: str, path: str | Path) -> str:
-    """Add ``name`` -> this export to `swarmzoo.baselines.registry.POLICIES` (this process)."""
+    """Add ``name`` -> this export's team to `swarmzoo.baselines.registry.POLICIES` (this
+    process)."""
     from swarmzoo.baselines.registry import POLICIES
 
     if not isinstance(name, str) or not name.isidentifier():
@@ -127,8 +140,8 @@ def register_rllib_policy(name: str, path: str | Path) -> str:
     MlpActor(path)  # validate now
     p = str(Path(path).resolve())
 
-    def factory(seed: int = 0, **kwargs: Any) -> RllibPolicy:
-        return make_rllib_policy(seed=seed, path=kwargs.pop("path", p))
+    def factory(**kwargs: Any):
+        return make_rllib_policy(path=kwargs.pop("path", p), name=name, **kwargs)
 
     factory.__name__ = f"rllib_policy_{name}"
     POLICIES[name] = factory

@@ -12,7 +12,9 @@ joins that one, ``"local"`` starts a light local Ray (no dashboard, ``num_cpus``
 learner runs in the driver by default (``num_learners=0``); more learners need
 ``.learners(num_learners=K)`` on the config from `build_config`. Env seeds come from the
 training seed range (`swarmzoo.envs.seeding.TRAIN_SEEDS`): RLlib seeds runner ``i`` with
-``seed + i``.
+``seed + i``. The agents are the drones only (the ground station is hidden and sends zeros;
+see `swarmzoo.integrations.rllib_env`); with ``comm_dim=K`` the shared policy's action is the
+move command and the ``K`` comm floats, and the export's team asks for ``comm_dim=K``.
 """
 
 from __future__ import annotations
@@ -83,9 +85,9 @@ class RllibRun:
             raise ValueError(
                 f"seed: must be an int in [0, {len(TRAIN_SEEDS) - 1000}), got {self.seed!r}"
             )
-        from swarmzoo.envs import uav_swarm_v1
+        from swarmzoo.envs import uav_swarm_v2
 
-        uav_swarm_v1.parallel_env(self.scenario, **self.overrides)  # the env's own ValueErrors
+        uav_swarm_v2.parallel_env(self.scenario, **self.overrides)  # the env's own ValueErrors
 
     @property
     def env_config(self) -> dict[str, Any]:

@@ -43,8 +43,9 @@ def scalars(folder: Path, name: str) -> list[float]:
         return [float(row[1]) for row in csv.reader(f)]
 
 
-def experiment(algorithm, folder: Path, batched: bool = True) -> Experiment:
-    task = SwarmzooTask.FIND_TARGET_9X10.get_task(config={"max_steps": 100, "batched": batched})
+def experiment(algorithm, folder: Path, batched: bool = True, **config) -> Experiment:
+    config = {"max_steps": 100, "batched": batched, **config}
+    task = SwarmzooTask.FIND_TARGET_9X10.get_task(config=config)
     return Experiment(
         task=task,
         algorithm_config=algorithm.get_from_yaml(),
@@ -72,6 +73,45 @@ def test_mappo_runs_end_to_end_with_the_global_state(tmp_path, batched):
     assert len(evals) == 2 and all(0 < x <= 100 for x in evals)
     assert all(math.isfinite(x) for x in scalars(tmp_path, "train_uav_loss_critic"))
     assert scalars(tmp_path, "collection_info_success_rate")  # swarmzoo's own log_info
+
+
+@pytest.mark.parametrize("batched", [True, False], ids=["native", "pettingzoo_wrapper"])
+def test_mappo_trains_the_talking_station_as_its_own_group(tmp_path, batched):
+    exp = experiment(MappoConfig, tmp_path, batched, comm_dim=8)
+    assert exp.group_map == {"uav": ["uav_0", "uav_1"], "gcs": ["gcs"]}
+    # A drone sees 45 onboard values plus one comm slot (8 + sender, age, valid) per other
+    # party (uav_1 or uav_0, and gcs); the station its clock plus a slot per drone.
+    obs, act = exp.observation_spec, exp.action_spec
+    assert obs["uav", "observation"].shape == (2, 45 + 2 * 11)
+    assert obs["gcs", "observation"].shape == (1, 1 + 2 * 11)
+    assert act["uav", "action"].shape == (2, 4 + 8) and act["gcs", "action"].shape == (1, 8)
+    assert exp.state_spec["state"].shape[-1] == 29
+    exp.run()
+    assert exp.n_iters_performed == 2 and exp.total_frames == 400
+    for group in ("uav", "gcs"):
+        losses = scalars(tmp_path, f"train_{group}_loss_objective")
+        assert len(losses) == 2 and all(math.isfinite(x) for x in losses)
+        returns = scalars(tmp_path, f"collection_{group}_reward_episode_reward_mean")
+        assert returns and all(math.isfinite(r) for r in returns)
+    # The station ends its episodes with the drones (100-step limit: 4 ends in 400 frames).
+    assert scalars(tmp_path, "collection_gcs_info_episode_end")
+
+
+def test_station_none_hides_the_station_and_mute_stations_are_left_out(tmp_path):
+    exp = experiment(IppoConfig, tmp_path, comm_dim=8, station="none")
+    assert exp.group_map == {"uav": ["uav_0", "uav_1"]}
+    assert exp.observation_spec["uav", "observation"].shape == (2, 45 + 11)  # only the mate
+    assert exp.action_spec["uav", "action"].shape == (2, 12)
+    exp.config.max_n_iters, exp.config.evaluation = 1, False
+    exp.run()
+    assert exp.total_frames == 200
+    # The default scenario's station is mute (comm_dim=0): no gcs group, as before v2.
+    for batched in (True, False):
+        env = SwarmzooTask.FIND_TARGET_9X10.get_task(config={"batched": batched}).get_env_fun(
+            1, True, 0, "cpu"
+        )()
+        assert env.group_map == {"uav": ["uav_0", "uav_1"]}
+        assert "gcs" not in env.full_action_spec
 
 
 @pytest.mark.parametrize("algorithm", [IppoConfig, MasacConfig])

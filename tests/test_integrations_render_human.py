@@ -11,19 +11,21 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 import numpy as np
 import pytest
 from pettingzoo.test import render_test
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.envs.render_window import RenderWindow
 
 
 def test_human_mode_draws_the_rgb_frame_into_a_window():
-    env = uav_swarm_v1.parallel_env("find_target_9x10", render_mode="human")
-    ref = uav_swarm_v1.parallel_env("find_target_9x10", render_mode="rgb_array")
+    env = uav_swarm_v2.parallel_env("find_target_9x10", render_mode="human")
+    ref = uav_swarm_v2.parallel_env("find_target_9x10", render_mode="rgb_array")
     env.reset(seed=1)
     ref.reset(seed=1)
     win = env._window  # human mode draws at reset and at every step, as PettingZoo's envs do
     assert win.is_open and win.frames_shown == 1
     for k in range(3):
-        acts = {a: np.array([0.5, 0.2, 1.0, 0.0], np.float32) for a in env.agents}
+        # The drones fly; the (mute) station's empty action is left out.
+        acts = {a: np.array([0.5, 0.2, 1.0, 0.0], np.float32) for a in env.live_drones}
+        assert env.agents == [*env.live_drones, "gcs"]
         env.step(acts)
         ref.step(acts)
         assert win.frames_shown == 2 + k
@@ -34,15 +36,15 @@ def test_human_mode_draws_the_rgb_frame_into_a_window():
 
 
 def test_pettingzoo_render_test_passes():
-    assert "human" in uav_swarm_v1.parallel_env("find_target_9x10").metadata["render_modes"]
+    assert "human" in uav_swarm_v2.parallel_env("find_target_9x10").metadata["render_modes"]
     render_test(
-        lambda render_mode=None: uav_swarm_v1.env("find_target_9x10", render_mode=render_mode)
+        lambda render_mode=None: uav_swarm_v2.env("find_target_9x10", render_mode=render_mode)
     )
 
 
 def test_bad_render_mode_and_frames_are_refused():
     with pytest.raises(ValueError, match="render_mode"):
-        uav_swarm_v1.parallel_env("find_target_9x10", render_mode="window")
+        uav_swarm_v2.parallel_env("find_target_9x10", render_mode="window")
     win = RenderWindow(fps=1000)
     with pytest.raises(ValueError, match="uint8"):
         win.show(np.zeros((4, 4), np.uint8))
