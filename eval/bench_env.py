@@ -1,14 +1,18 @@
-"""Env-speed benchmark: env-steps/s and agent-steps/s of `uav_swarm_v1`, single process.
+"""Env-speed benchmark: env-steps/s and agent-steps/s of `uav_swarm_v2`, single process.
 
 Cases: the three Table I scenarios and a series of swarm sizes (default 6, 16, 64, 256 drones;
 6 is ``explore_20x30``, 64 and 256 the ``explore_swarm_*`` presets, other sizes an Explore zone
 scaled to the same density: 100 m^2 per drone, 2 obstacles per 100 m^2). Every case runs seeded
 uniform random actions (a pre-drawn pool of 64 joint actions, so action sampling is not timed)
-with all sensors on (lidar, camera detection, coverage, teammates) in ``collision_mode="penalty"``
-so the swarm keeps its size during the measurement. Besides the wall-clock rate it reports the
-process CPU-time rate (robust when other jobs share the machine), the rate of the bare pymunk
-step of the same world (all substeps of one env step), and a per-step CPU breakdown (µs) from
-an instrumented extra run: each sensor, ``world.step`` (pymunk plus the velocity tracker,
+for every party, as a user steps the env: each drone and the ground station ``gcs`` get an
+action of their own action space's size (the station's is empty without ``comm_dim``; packet
+outboxes, with ``packets``, stay empty: `action_pool`), with all sensors on (lidar, camera
+detection, coverage, teammates) in ``collision_mode="penalty"`` so the swarm keeps its size
+during the measurement. ``agent-steps`` count the live drones of
+each step (the station flies nothing and is not counted). Besides the wall-clock rate it reports
+the process CPU-time rate (robust when other jobs share the machine), the rate of the bare
+pymunk step of the same world (all substeps of one env step), and a per-step CPU breakdown (µs)
+from an instrumented extra run: each sensor, ``world.step`` (pymunk plus the velocity tracker,
 altitude/yaw kinematics and collision bookkeeping) and the rest of ``env.step`` (action
 parsing, observation assembly, rewards, infos).
 
@@ -24,7 +28,8 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from swarmzoo.envs import uav_swarm_v1
+from swarmzoo.envs import uav_swarm_v2
+from swarmzoo.envs.channel import STATION
 
 TARGET_EXPLORE_STEPS_PER_S = 5000.0
 TARGET_SCALING_RATIO = 1.0 / 3.0
@@ -44,6 +49,28 @@ def swarm_case(n: int) -> tuple[str, dict[str, Any]]:
         "n_obstacles": round(0.02 * area),
         "n_mission_points": max(1, round(area / 16.0)),
     }
+
+
+def party_action(layout: Any, rng: np.random.Generator, shape: tuple[int, ...] = ()) -> np.ndarray:
+    """Uniform random float32 actions in [-1, 1] of one party's `ActionLayout` (``shape`` +
+    ``(layout.size,)``), its ``packets`` outbox empty (length 0 = no packet: random bytes there
+    would be malformed packets)."""
+    a = rng.uniform(-1.0, 1.0, (*shape, layout.size)).astype(np.float32)
+    if "packets" in layout.slices:
+        a[..., layout.slices["packets"]] = 0.0
+    return a
+
+
+def action_pool(env: Any, size: int, rng: np.random.Generator) -> list[dict[str, np.ndarray]]:
+    """``size`` joint actions of a parallel env: one for every party, drones and the station,
+    each of its own action space's size (the station's is empty without ``comm_dim``)."""
+    sp = env.spaces
+    lays = {
+        a: sp.station_act_layout if a == STATION else sp.act_layout for a in env.possible_agents
+    }
+    for a, lay in lays.items():
+        assert lay.size == env.action_space(a).shape[0], a
+    return [{a: party_action(lay, rng) for a, lay in lays.items()} for _ in range(size)]
 
 
 def _timed(fn: Callable[[], Any], reps: int) -> float:
@@ -111,17 +138,12 @@ def bench_case(
     scenario: str, overrides: dict[str, Any], seconds: float, seed: int = 0
 ) -> dict[str, Any]:
     """Measure one case (see the module docstring)."""
-    env = uav_swarm_v1.parallel_env(
+    env = uav_swarm_v2.parallel_env(
         scenario, collision_mode="penalty", max_steps=10**7, **overrides
     )
     env.reset(seed=seed)
     n = env.n
-    dim = env.action_space("uav_0").shape[0]
-    rng = np.random.default_rng(seed)
-    pool = [
-        {a: rng.uniform(-1.0, 1.0, dim).astype(np.float32) for a in env.possible_agents}
-        for _ in range(64)
-    ]
+    pool = action_pool(env, 64, np.random.default_rng(seed))
     for k in range(50):  # warm-up: drones take off and spread
         env.step(pool[k % 64])
     steps = agent_steps = 0
@@ -129,7 +151,7 @@ def bench_case(
     deadline = t_wall + seconds
     while True:
         for k in range(32):
-            agent_steps += len(env.agents)
+            agent_steps += len(env.live_drones)
             env.step(pool[(steps + k) % 64])
             if not env.agents:
                 env.reset()

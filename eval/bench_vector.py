@@ -2,21 +2,28 @@
 
 Cases (one process; numpy and, for the peers, torch on one thread each):
 
-- ``explore_20x30`` (6 drones, every sensor) through `uav_swarm_v1.vector_env` for
+- ``explore_20x30`` (6 drones, every sensor) through `uav_swarm_v2.vector_env` for
   ``B`` in ``sizes`` (default 1, 64, 256, 1024), and through the PettingZoo ``parallel_env`` (the
   ``B = 1`` dict API a PettingZoo user steps);
+- the same at ``B`` = max(sizes) and through ``parallel_env`` with the channel on:
+  ``comm_dim=8`` (each drone's action carries 8 comm floats that the channel broadcasts to its
+  teammates and the station; each observation gets the delivered vectors);
 - ``explore_swarm_256`` at ``B = 16``;
 - with ``peers``: MPE2 ``simple_spread_v3`` (N = 6, the PettingZoo parallel API) and VMAS
-  ``navigation`` (N = 6, its default lidar of 12 rays, CPU, continuous actions) at 1 and 1,024
-  envs, when those packages are installed (the ``peers`` extra).
+  ``navigation`` (N = 6, its default lidar of 12 rays, CPU, continuous actions) at 1 and
+  max(sizes) envs, when those packages are installed (the ``peers`` extra).
 
+Every party acts on every step, as a user drives the env: each drone and the ground station
+``gcs`` get an action of their own action space's size (the station's is empty without
+``comm_dim``; in ``vector_env`` it goes in ``station_actions``; packet outboxes stay empty).
 Settings shared with `swarmzoo.eval.bench_env`: uniform random actions from a fixed pool,
 ``collision_mode="penalty"`` and no step limit, so drones fly the whole run (no resets inside
 the timing; a crash would take a drone out of the work). Each case is timed for ``seconds``
 per round; the rounds run every case in turn (interleaved) and the figure is the median over
 rounds, so a slow spell of a shared machine hits every case alike. ``env-steps/s`` counts one
-step of one world; ``agent-steps/s`` the live agents of those steps. Memory: the resident-set
-growth of building and resetting ``B`` = max(sizes) worlds, divided by ``B``.
+step of one world; ``agent-steps/s`` the live drones of those steps (the station flies nothing
+and is not counted; every peer agent is). Memory: the resident-set growth of building and
+resetting ``B`` = max(sizes) worlds (no channel), divided by ``B``.
 """
 
 from __future__ import annotations
@@ -28,9 +35,16 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from swarmzoo.eval.bench_env import action_pool, party_action
 
 SCENARIO = "explore_20x30"
 _KW = {"collision_mode": "penalty", "max_steps": 10**7}
+COMM_DIM = 8
+PZ = "swarmzoo parallel_env (PettingZoo)"
+PZ_COMM = f"swarmzoo parallel_env comm_dim={COMM_DIM} (PettingZoo)"
+MPE = "MPE2 simple_spread N=6"
+TARGET_PZ_VS_MPE = 4.0
+TARGET_COMM_VS_VMAS = 1.2
 
 
 def _rss_bytes() -> int:
@@ -53,18 +67,24 @@ def _timed(step: Callable[[], int], seconds: float) -> tuple[float, float]:
     return n / wall, agents / wall
 
 
-def _vector_case(scenario: str, B: int, seed: int = 0) -> tuple[Callable[[], int], int]:
-    from swarmzoo.envs import uav_swarm_v1
+def _vector_case(
+    scenario: str, B: int, seed: int = 0, **overrides: Any
+) -> tuple[Callable[[], int], int]:
+    from swarmzoo.envs import uav_swarm_v2
 
-    venv = uav_swarm_v1.vector_env(scenario, num_envs=B, **_KW)
+    venv = uav_swarm_v2.vector_env(scenario, num_envs=B, **_KW, **overrides)
     venv.reset(seed=seed)
     rng = np.random.default_rng(seed)
-    pool = rng.uniform(-1.0, 1.0, (16, B, venv.n_agents, venv.act_dim))
+    pool = party_action(venv.act_layout, rng, (16, B, venv.n_agents))
+    st_pool: list[Any] = [None] * 16
+    if venv.has_station:  # the station acts too (an empty action without comm_dim)
+        st_pool = list(party_action(venv.spaces.station_act_layout, rng, (16, B)))
     k = [0]
 
     def step() -> int:
-        live = int(np.count_nonzero(venv._core.live))
-        venv.step(pool[k[0] % 16])
+        live = int(np.count_nonzero(venv.active))
+        j = k[0] % 16
+        venv.step(pool[j], station_actions=st_pool[j])
         k[0] += 1
         return live
 
@@ -73,12 +93,13 @@ def _vector_case(scenario: str, B: int, seed: int = 0) -> tuple[Callable[[], int
     return step, B
 
 
-def _dict_stepper(env, pool: list[dict[str, np.ndarray]]) -> Callable[[], int]:
-    """A step function for a PettingZoo parallel env over an action pool (resets when done)."""
+def _dict_stepper(env, pool: list[dict[str, np.ndarray]], count=None) -> Callable[[], int]:
+    """A step function for a PettingZoo parallel env over an action pool (resets when done);
+    it returns ``count(env)`` (default: ``len(env.agents)``), the agents it stepped."""
     k = [0]
 
     def step() -> int:
-        live = len(env.agents)
+        live = len(env.agents) if count is None else count(env)
         env.step(pool[k[0] % len(pool)])
         k[0] += 1
         if not env.agents:
@@ -88,20 +109,13 @@ def _dict_stepper(env, pool: list[dict[str, np.ndarray]]) -> Callable[[], int]:
     return step
 
 
-def _parallel_case(scenario: str, seed: int = 0) -> tuple[Callable[[], int], int]:
-    from swarmzoo.envs import uav_swarm_v1
+def _parallel_case(scenario: str, seed: int = 0, **overrides: Any) -> tuple[Callable[[], int], int]:
+    from swarmzoo.envs import uav_swarm_v2
 
-    env = uav_swarm_v1.parallel_env(scenario, **_KW)
+    env = uav_swarm_v2.parallel_env(scenario, **_KW, **overrides)
     env.reset(seed=seed)
-    dim = env.action_space("uav_0").shape[0]
-    rng = np.random.default_rng(seed)
-    step = _dict_stepper(
-        env,
-        [
-            {a: rng.uniform(-1.0, 1.0, dim).astype(np.float32) for a in env.possible_agents}
-            for _ in range(64)
-        ],
-    )
+    pool = action_pool(env, 64, np.random.default_rng(seed))
+    step = _dict_stepper(env, pool, count=lambda e: len(e.live_drones))
     for _ in range(50):
         step()
     return step, 1
@@ -177,16 +191,22 @@ def run_vector_bench(
     for B in sorted(sizes):
         if B != big:
             cases[f"swarmzoo vector B={B}"] = _vector_case(SCENARIO, B)
-    cases["swarmzoo parallel_env (PettingZoo)"] = _parallel_case(SCENARIO)
+    comm_name = f"swarmzoo vector B={big} comm_dim={COMM_DIM}"
+    cases[comm_name] = _vector_case(SCENARIO, big, comm_dim=COMM_DIM)
+    cases[PZ] = _parallel_case(SCENARIO)
+    cases[PZ_COMM] = _parallel_case(SCENARIO, comm_dim=COMM_DIM)
     if swarm:
         cases["swarmzoo vector explore_swarm_256 B=16"] = _vector_case("explore_swarm_256", 16)
     missing = []
+    vmas_big = f"VMAS navigation N=6 envs={big}"
     if peers:
         for name, make in (
-            ("MPE2 simple_spread N=6", _mpe_case),
+            (MPE, _mpe_case),
             ("VMAS navigation N=6 envs=1", lambda: _vmas_case(1)),
-            ("VMAS navigation N=6 envs=1024", lambda: _vmas_case(1024)),
+            (vmas_big, lambda: _vmas_case(big)),
         ):
+            if name in cases:
+                continue
             c = make()
             if c is None:
                 missing.append(name)
@@ -215,21 +235,33 @@ def run_vector_bench(
         "cpu": _cpu_name(),
         "missing_peers": missing,
     }
-    ref = meta.get(f"swarmzoo vector B={big}", {}).get("env_steps_per_s")
+    ref = meta[f"swarmzoo vector B={big}"]["env_steps_per_s"]
     ratios = {}
-    for peer in (
-        "VMAS navigation N=6 envs=1024",
-        "VMAS navigation N=6 envs=1",
-        "MPE2 simple_spread N=6",
-    ):
-        if peer in meta and ref:
+    for peer in (vmas_big, "VMAS navigation N=6 envs=1", MPE):
+        if peer in meta:
             ratios[f"vector B={big} / {peer}"] = ref / meta[peer]["env_steps_per_s"]
-    pz = meta.get("swarmzoo parallel_env (PettingZoo)", {}).get("env_steps_per_s")
-    if pz and "MPE2 simple_spread N=6" in meta:
-        ratios["parallel_env / MPE2 simple_spread N=6"] = (
-            pz / meta["MPE2 simple_spread N=6"]["env_steps_per_s"]
+    if vmas_big in meta:
+        ratios[f"vector B={big} comm_dim={COMM_DIM} / {vmas_big} (agent-steps)"] = (
+            meta[comm_name]["agent_steps_per_s"] / meta[vmas_big]["agent_steps_per_s"]
         )
+    pz_key = f"parallel_env / {MPE}"
+    if MPE in meta:
+        for key, pz in ((pz_key, PZ), (f"parallel_env comm_dim={COMM_DIM} / {MPE}", PZ_COMM)):
+            ratios[key] = meta[pz]["env_steps_per_s"] / meta[MPE]["env_steps_per_s"]
     out["ratios"] = ratios
+    out["side_by_side"] = {
+        "num_envs": big,
+        "cases": [f"swarmzoo vector B={big}", comm_name, vmas_big],
+        "vs": vmas_big if vmas_big in meta else None,
+    }
+    r_pz = ratios.get(pz_key)
+    r_comm = ratios.get(f"vector B={big} comm_dim={COMM_DIM} / {vmas_big} (agent-steps)")
+    out["targets"] = {
+        "parallel_env_vs_mpe2": TARGET_PZ_VS_MPE,
+        "parallel_env_vs_mpe2_ok": None if r_pz is None else r_pz >= TARGET_PZ_VS_MPE,
+        "vector_comm_vs_vmas": TARGET_COMM_VS_VMAS,
+        "vector_comm_vs_vmas_ok": None if r_comm is None else r_comm >= TARGET_COMM_VS_VMAS,
+    }
     return out
 
 
@@ -260,6 +292,22 @@ def format_vector_bench(r: dict[str, Any]) -> str:
             f"| {name} | {m['num_envs']} | {m['env_steps_per_s']:,.0f} | "
             f"{m['agent_steps_per_s']:,.0f} |"
         )
+    side = r.get("side_by_side")
+    if side and side["vs"]:
+        vs = r["cases"][side["vs"]]["agent_steps_per_s"]
+        lines += [
+            "",
+            f"Side by side at {side['num_envs']:,} envs (6 agents per env):",
+            "",
+            "| case | env-steps/s | agent-steps/s | agent-steps vs VMAS |",
+            "|---|---:|---:|---:|",
+        ]
+        for name in side["cases"]:
+            m = r["cases"][name]
+            lines.append(
+                f"| {name} | {m['env_steps_per_s']:,.0f} | {m['agent_steps_per_s']:,.0f} | "
+                f"{m['agent_steps_per_s'] / vs:.2f}x |"
+            )
     lines.append("")
     lines.append(
         f"Memory: {r['memory_bytes_per_world'] / 1024:,.0f} KiB per world "
@@ -268,6 +316,14 @@ def format_vector_bench(r: dict[str, Any]) -> str:
     )
     for k, v in r["ratios"].items():
         lines.append(f"Ratio {k}: {v:.2f}x")
+    tg = r.get("targets", {})
+    for key, what in (
+        ("parallel_env_vs_mpe2", "parallel_env / MPE2 env-steps/s"),
+        ("vector_comm_vs_vmas", f"vector comm_dim={COMM_DIM} / VMAS agent-steps/s"),
+    ):
+        if tg.get(f"{key}_ok") is not None:
+            ok = "ok" if tg[f"{key}_ok"] else "MISSED"
+            lines.append(f"Target {what} >= {tg[key]:g}x: {ok}")
     if r["missing_peers"]:
         lines.append(
             f"Not measured (package missing; install the 'peers' extra): "
@@ -289,7 +345,7 @@ def run_train_bench(
     """
     import torch
     from stable_baselines3 import PPO
-    from swarmzoo.envs import uav_swarm_v1
+    from swarmzoo.envs import uav_swarm_v2
     from swarmzoo.training.batched_vec import BatchedVecEnv
     from swarmzoo.training.masked_ppo import MaskedPPO
     from swarmzoo.training.vec_adapter import ParallelVecEnv
@@ -313,11 +369,11 @@ def run_train_bench(
     }
     makers = {
         "BatchedVecEnv + MaskedPPO": lambda: (
-            BatchedVecEnv(uav_swarm_v1.vector_env(scenario, num_envs=n_worlds, **kw)),
+            BatchedVecEnv(uav_swarm_v2.vector_env(scenario, num_envs=n_worlds, **kw)),
             MaskedPPO,
         ),
         "ParallelVecEnv + PPO": lambda: (
-            ParallelVecEnv([lambda: uav_swarm_v1.parallel_env(scenario, **kw)] * n_worlds),
+            ParallelVecEnv([lambda: uav_swarm_v2.parallel_env(scenario, **kw)] * n_worlds),
             PPO,
         ),
     }

@@ -5,7 +5,7 @@
                   [key=value ...]
 
 ``--scenario`` is a registered id or the path of a scenario YAML file; trailing ``key=value``
-arguments override scenario/env fields as ``uav_swarm_v1.parallel_env(**overrides)`` does
+arguments override scenario/env fields as ``uav_swarm_v2.parallel_env(**overrides)`` does
 (values are read as YAML scalars or lists: ``n_agents=8 collision_mode=penalty
 zone=[25,25]``). A bad file, key or value is a usage error naming it, before any episode runs.
 

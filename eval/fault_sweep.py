@@ -5,7 +5,7 @@
 
 On ``explore_20x30`` each policy runs the same seeds at every fault level:
 
-* ``loss0`` / ``loss30`` / ``loss60`` / ``loss90``: the GMP <-> AMP channel drops 0 / 30 / 60 /
+* ``loss0`` / ``loss30`` / ``loss60`` / ``loss90``: the env's channel drops 0 / 30 / 60 /
   90 % of the messages (override ``comms_loss_prob``; no drone fails);
 * ``fail1`` / ``fail2`` / ``fail3``: drones 0, 2 and 4 (the first 1, 2 or 3 of them) fail, each at
   a time drawn from the episode seed in ``[5 s, 15 s]`` (override ``faults``, the format of

@@ -9,8 +9,8 @@ CPU time per policy and scenario) and ``leaderboard_timings.json``. ``--render-o
 every file from the ``leaderboard.json`` and ``leaderboard_timings.json`` already in ``--out``,
 without running an episode.
 
-Protocol (DESIGN.md, "Evaluation protocol"): policies come from the registry only; seeds are the
-held-out **test** range starting at `TEST_SEED_START` (development uses `DEV_SEEDS`); every row
+Protocol (docs/design.md, "Evaluation protocol"): policies come from the registry only; seeds are
+the held-out **test** range starting at `TEST_SEED_START` (development uses `DEV_SEEDS`); every row
 states its seed count (the large swarm runs fewer seeds, `SUITE`); success and the
 collision-episode rate have Wilson intervals, times a bootstrap interval of the IQM over
 successful episodes. A policy that fails to construct or crashes on a scenario gets a row saying

@@ -1,4 +1,4 @@
-"""The per-episode record every evaluation produces (DESIGN.md, "Evaluation protocol").
+"""The per-episode record every evaluation produces (docs/design.md, "Evaluation protocol").
 
 One `EpisodeRecord` per (policy, scenario, seed). ``mission_time_s`` is the simulated time until
 the env declared success (the makespan), NaN when the episode did not succeed; the JSON form
@@ -97,7 +97,7 @@ FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in fields(EpisodeRecord))
 def aggregate(
     records: list[EpisodeRecord], *, n_resamples: int = 2000, seed: int = 0
 ) -> dict[str, Any]:
-    """Aggregates of a list of records (JSON-safe; DESIGN.md "Evaluation protocol").
+    """Aggregates of a list of records (JSON-safe; docs/design.md, "Evaluation protocol").
 
     Success: Wilson interval. Mission time, time to find and gap: mean and IQM with bootstrap
     intervals over the *successful* episodes (time to find over episodes that found the target).

@@ -1,7 +1,7 @@
 """Aggregate statistics for the leaderboard: mean and IQM with bootstrap intervals, Wilson rates.
 
-DESIGN.md ("Evaluation protocol") asks for the mean and the interquartile mean (IQM, the mean of
-the middle 50% of the values, robust to a few outlier episodes) with 95% bootstrap confidence
+docs/design.md ("Evaluation protocol") asks for the mean and the interquartile mean (IQM, the mean
+of the middle 50% of the values, robust to a few outlier episodes) with 95% bootstrap confidence
 intervals, and a success rate with a Wilson score interval (which, unlike the normal
 approximation, stays inside [0, 1] and behaves at 0/n and n/n).
 

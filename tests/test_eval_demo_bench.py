@@ -6,8 +6,9 @@ from __future__ import annotations
 import functools
 import json
 
+import numpy as np
 import pytest
-from swarmzoo.eval import bench, demo
+from swarmzoo.eval import bench, bench_env, bench_vector, demo
 
 PNG = b"\x89PNG\r\n\x1a\n"
 SMALL = "find_target_9x10"  # the smallest Table I scenario: 2 drones, ~20 s missions
@@ -90,8 +91,72 @@ def test_bench_vector_quick_writes_batched_rates(tmp_path):
     for case in cases.values():
         _rates_positive(case)
     assert cases["swarmzoo vector B=16"]["num_envs"] == 16
+    # The channel on (comm_dim=8, the station acting every step), in the same run.
+    comm = cases["swarmzoo vector B=16 comm_dim=8"]
+    assert comm["num_envs"] == 16 and comm["agent_steps_per_s"] == pytest.approx(
+        6 * comm["env_steps_per_s"]
+    )
+    assert {
+        "swarmzoo parallel_env (PettingZoo)",
+        "swarmzoo parallel_env comm_dim=8 (PettingZoo)",
+    } <= set(cases)
+    # agent-steps count the 6 drones, not the station
+    pz = cases["swarmzoo parallel_env (PettingZoo)"]
+    assert pz["agent_steps_per_s"] == pytest.approx(6 * pz["env_steps_per_s"])
     # RSS growth: 0 when earlier tests already grew the heap the worlds reuse
     assert res["vector"]["memory_bytes_per_world"] >= 0 and res["vector"]["memory_worlds"] == 16
+    assert res["vector"]["targets"]["vector_comm_vs_vmas_ok"] is None  # no peers measured
+
+
+def test_bench_case_drives_every_party_with_its_own_action_size():
+    from swarmzoo.envs import uav_swarm_v2
+
+    for kw, sizes in (({}, (4, 0)), ({"comm_dim": 2}, (6, 2))):
+        env = uav_swarm_v2.parallel_env("find_target_9x10", **kw)
+        pool = bench_env.action_pool(env, 2, np.random.default_rng(0))
+        assert {a: v.shape for a, v in pool[1].items()} == {
+            "uav_0": (sizes[0],),
+            "uav_1": (sizes[0],),
+            "gcs": (sizes[1],),
+        }
+    # comm_dim=2: drones act with 6 values, the station with 2; packets: larger outboxes.
+    for kw in ({"comm_dim": 2}, {"comm_dim": 2, "packets": True, "comms_slots": 1}):
+        c = bench_env.bench_case("find_target_9x10", kw, seconds=0.05)
+        assert c["n_agents"] == 2 and c["steps"] > 0
+        assert c["agent_steps_per_s"] == pytest.approx(2 * c["env_steps_per_s"])
+    step, B = bench_vector._vector_case("find_target_9x10", 2, comm_dim=3)
+    assert B == 2 and step() == 4
+
+
+def test_format_vector_bench_reports_the_channel_side_by_side_with_vmas():
+    def case(env_sps, B=1024, per=6):
+        return {"num_envs": B, "env_steps_per_s": env_sps, "agent_steps_per_s": per * env_sps}
+
+    names = ["swarmzoo vector B=1024", "swarmzoo vector B=1024 comm_dim=8"]
+    vmas = "VMAS navigation N=6 envs=1024"
+    r = {
+        "cpu": "test cpu",
+        "rounds": 1,
+        "seconds_per_round": 0.1,
+        "cases": {names[0]: case(20000.0), names[1]: case(15000.0), vmas: case(10000.0)},
+        "memory_bytes_per_world": 1024.0,
+        "memory_worlds": 1024,
+        "missing_peers": [],
+        "ratios": {"vector B=1024 comm_dim=8 / VMAS (agent-steps)": 1.5},
+        "side_by_side": {"num_envs": 1024, "cases": [*names, vmas], "vs": vmas},
+        "targets": {
+            "parallel_env_vs_mpe2": 4.0,
+            "parallel_env_vs_mpe2_ok": None,
+            "vector_comm_vs_vmas": 1.2,
+            "vector_comm_vs_vmas_ok": True,
+        },
+    }
+    text = bench_vector.format_vector_bench(r)
+    assert "Side by side at 1,024 envs" in text
+    assert "| swarmzoo vector B=1024 comm_dim=8 | 15,000 | 90,000 | 1.50x |" in text
+    assert f"| {vmas} | 10,000 | 60,000 | 1.00x |" in text
+    assert "Target vector comm_dim=8 / VMAS agent-steps/s >= 1.2x: ok" in text
+    assert "MPE2 env-steps/s" not in text  # not measured: no verdict
 
 
 def test_bench_rejects_peers_without_vector(capsys):

@@ -1,6 +1,6 @@
 """No stale results: a cheap committed leaderboard row recomputed from the current code.
 
-DESIGN.md ("Evaluation protocol"): a test recomputes a cheap committed row, so results that the
+docs/design.md ("Evaluation protocol"): a test recomputes a cheap committed row, so results that the
 current code no longer produces cannot stay in ``eval/results/leaderboard.json``. The row is
 rebuilt with the leaderboard's own `build_row` from the same held-out seeds and compared exactly
 (every deterministic field: seeds, aggregates, per-episode results; timings are not in the row).
