@@ -73,7 +73,14 @@ class MappoE2EDrone:
         return drone_action(self._brief, self._actor.act(feats)[0])
 
 
-def make_mappo_e2e(checkpoints: dict[str, str | Path] | None = None) -> Team:
-    """``mappo_e2e``: every drone runs `MappoE2EDrone`; the station is silent."""
+def make_mappo_e2e(
+    checkpoints: dict[str, str | Path] | None = None, checkpoint: str | Path | None = None
+) -> Team:
+    """``mappo_e2e``: every drone runs `MappoE2EDrone`; the station is silent. ``checkpoint``:
+    one actor for both mission kinds; ``checkpoints``: one per kind."""
+    if checkpoint is not None:
+        if checkpoints:
+            raise ValueError("mappo_e2e: give checkpoint or checkpoints, not both")
+        checkpoints = dict.fromkeys(CHECKPOINTS, checkpoint)
     paths = _paths(checkpoints)
     return Team("mappo_e2e", lambda agent, seed: MappoE2EDrone(agent, paths))

@@ -93,3 +93,30 @@ def make_team(name: str, **kwargs: Any) -> Team:
             f"unknown policy {name!r}{hint}; valid names: {', '.join(list_policies())}"
         )
     return POLICIES[name](**kwargs)
+
+
+def team_factory(checkpoint: str | None = None):
+    """``name -> Team`` for the evaluation runner: `make_team`, with ``checkpoint=`` for the
+    learned policies (a picklable callable, so worker processes can build it)."""
+    import functools
+
+    if checkpoint is None:
+        return make_team
+    return functools.partial(_make_with_checkpoint, checkpoint=str(checkpoint))
+
+
+#: Registered policies that take ``checkpoint=`` (their learned part's file).
+CHECKPOINT_POLICIES = (
+    "gmp_learned_controller",
+    "learned_reassign",
+    "learned_reassign_ppo",
+    "mappo_e2e",
+)
+
+
+def _make_with_checkpoint(name: str, checkpoint: str) -> Team:
+    if name not in CHECKPOINT_POLICIES:
+        raise ValueError(
+            f"{name}: takes no checkpoint; the learned policies are {list(CHECKPOINT_POLICIES)}"
+        )
+    return make_team(name, checkpoint=checkpoint)

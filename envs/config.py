@@ -26,6 +26,7 @@ from swarmzoo.envs.validation import check as _check
 from swarmzoo.envs.validation import check_camera as _check_camera
 from swarmzoo.envs.validation import check_int as _check_int
 from swarmzoo.envs.validation import check_real as _check_real
+from swarmzoo.envs.validation import did_you_mean
 from swarmzoo.envs.validation import finite as _finite
 from swarmzoo.envs.validation import one_of as _one_of
 from swarmzoo.envs.validation import plain_numbers as _plain_numbers
@@ -582,7 +583,8 @@ class ScenarioConfig:
         _check(
             not unknown,
             "scenario",
-            f"unknown keys {_short(unknown, 300)}; allowed keys: {list(allowed)}",
+            f"unknown keys {_short(unknown, 300)}{did_you_mean(unknown, allowed)}; allowed keys: "
+            f"{list(allowed)}",
         )
         no_default = dataclasses.MISSING
         required = [
@@ -642,7 +644,8 @@ class ScenarioConfig:
         _check(
             not unknown,
             "overrides",
-            f"unknown keys {_short(unknown, 300)}; allowed keys: {list(self.allowed_keys())}",
+            f"unknown keys {_short(unknown, 300)}{did_you_mean(unknown, d)}; allowed keys: "
+            f"{list(self.allowed_keys())}",
         )
         d.update(overrides)
         return ScenarioConfig.from_dict(d)

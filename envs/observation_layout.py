@@ -47,6 +47,14 @@ import numpy as np
 FLIGHT_STATES = ("landed", "flying", "crashed", "failed")
 
 
+def _unknown(what: str, name: str, names: tuple[str, ...]) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(str(name), names, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return f"unknown {what} {name!r}{hint}; fields are {names}"
+
+
 def _channel_fields(lay) -> list[tuple[str, int]]:
     out = []
     if lay.comm_dim:
@@ -79,7 +87,7 @@ class _Fields:
         try:
             return vec[..., self.slices[name]]
         except KeyError:
-            raise KeyError(f"unknown field {name!r}; fields are {self.names}") from None
+            raise KeyError(_unknown("field", name, self.names)) from None
 
     def comm_slots_of(self, vec: np.ndarray) -> np.ndarray:
         """``(C, D + 3)`` rows of the ``comm`` field: payload, sender, age, valid."""
@@ -127,7 +135,7 @@ class ObsLayout(_Fields):
         try:
             return obs[..., self.slices[name]]
         except KeyError:
-            raise KeyError(f"unknown observation field {name!r}; fields are {self.names}") from None
+            raise KeyError(_unknown("observation field", name, self.names)) from None
 
     def flight_state(self, obs: np.ndarray) -> str:
         """Name of the flight state encoded in a single observation."""

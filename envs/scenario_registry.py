@@ -24,7 +24,7 @@ from typing import Any
 
 import yaml
 from swarmzoo.envs.config import ScenarioConfig
-from swarmzoo.envs.validation import clip, short
+from swarmzoo.envs.validation import clip, did_you_mean, short
 
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -165,7 +165,12 @@ def read_scenario_file(path: str | os.PathLike) -> ScenarioConfig:
         _check_events(text)
         data = yaml.load(text, Loader=_StrictLoader)  # a SafeLoader
     except yaml.YAMLError as e:
-        raise ValueError(f"scenario file {p}: not valid YAML: {clip(str(e), 400)}") from None
+        mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
+        where = f", line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e).split("\n")[0]
+        raise ValueError(
+            f"scenario file {p}{where}: not valid YAML: {clip(str(problem), 300)}"
+        ) from None
     except (RecursionError, MemoryError, OverflowError, ValueError, TypeError) as e:
         # Backstop: the loader's own limits should make these unreachable.
         raise ValueError(
@@ -202,11 +207,16 @@ def load_scenario(
     elif isinstance(id_or_path, (str, os.PathLike)) and str(id_or_path).endswith((".yaml", ".yml")):
         p = Path(id_or_path)
         if not _exists(p):
-            raise ValueError(f"scenario: file {short(str(id_or_path))} does not exist")
+            try:
+                resolved = f" (looked for {short(str(p.resolve()), 200)})"
+            except (OSError, ValueError):  # a name the OS refuses (a NUL byte)
+                resolved = ""
+            raise ValueError(f"scenario: file {short(str(id_or_path))} does not exist{resolved}")
         cfg = read_scenario_file(p)
     else:
         raise ValueError(
-            f"scenario: unknown id {short(id_or_path)}; registered ids: "
+            f"scenario: unknown id {short(id_or_path)}"
+            f"{did_you_mean(str(id_or_path), list_scenarios())}; registered ids: "
             f"{list_scenarios()} (or give a path to a .yaml file)"
         )
     return cfg.with_overrides(**overrides)

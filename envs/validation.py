@@ -56,6 +56,19 @@ def short(v: Any, limit: int = MAX_VALUE_CHARS) -> str:
     return text
 
 
+def did_you_mean(names: Any, allowed: Any) -> str:
+    """`` (did you mean 'x'?)`` for the first of ``names`` with a close match in ``allowed``
+    (difflib), else ``""``."""
+    import difflib
+
+    pool = [str(a) for a in allowed]
+    for name in names if isinstance(names, (list, tuple)) else [names]:
+        close = difflib.get_close_matches(str(name), pool, n=1)
+        if close:
+            return f" (did you mean {close[0]!r}?)"
+    return ""
+
+
 def clip(text: str, limit: int = MAX_VALUE_CHARS) -> str:
     """Plain ``text`` cut to ``limit`` characters (for messages of wrapped exceptions)."""
     text = str(text)

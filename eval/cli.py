@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from swarmzoo.baselines.registry import list_policies
+from swarmzoo.baselines.registry import CHECKPOINT_POLICIES, list_policies, team_factory
 from swarmzoo.envs import list_scenarios
 from swarmzoo.eval.formatting import fmt_iv, json_safe
 from swarmzoo.eval.metrics import EpisodeRecord, aggregate
@@ -138,6 +138,13 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="auto|ADDR|local",
         help="run episodes on a Ray cluster ('auto', an address, or 'local')",
     )
+    p.add_argument(
+        "--checkpoint",
+        type=Path,
+        default=None,
+        help="evaluate this checkpoint of a learned policy (gmp_learned_controller, "
+        "learned_reassign, learned_reassign_ppo, mappo_e2e) instead of the shipped one",
+    )
     p.add_argument("--max-steps", type=int, default=None, help="cut episodes at this many steps")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
@@ -193,18 +200,34 @@ def validate_output(parser: argparse.ArgumentParser, flag: str, path: Path | Non
 
 def validate_names(parser: argparse.ArgumentParser, policy: str, scenario: str) -> None:
     """Usage error (exit 2) naming the valid policies/scenarios when a name is unknown."""
+    from swarmzoo.envs.validation import did_you_mean
+
     policies = available_policies()
     if policy not in policies:
         parser.error(
-            f"unknown policy {policy!r}; valid policies: "
+            f"unknown policy {policy!r}{did_you_mean(policy, policies)}; valid policies: "
             f"{', '.join(policies) or '(registry not available)'}"
         )
     scenarios = available_scenarios()
     if scenario not in scenarios and not Path(scenario).is_file():
         parser.error(
-            f"unknown scenario {scenario!r}: neither a registered id nor a file; valid "
+            f"unknown scenario {scenario!r}{did_you_mean(scenario, scenarios)}: neither a "
+            "registered id nor a file; valid "
             f"scenarios: {', '.join(scenarios) or '(env not available)'}"
         )
+
+
+def validate_checkpoint(parser: argparse.ArgumentParser, policy: str, path: Path) -> None:
+    """Usage error (exit 2) for ``--checkpoint`` on a policy without one, or a bad file."""
+    if policy not in CHECKPOINT_POLICIES:
+        parser.error(
+            f"--checkpoint: {policy} has no learned part; the policies that take one are "
+            f"{', '.join(CHECKPOINT_POLICIES)}"
+        )
+    try:
+        team_factory(path)(policy)  # loads and checks the file before any episode runs
+    except (ValueError, OSError) as exc:
+        parser.error(f"--checkpoint {path}: {exc}")
 
 
 def validate_scenario(
@@ -227,6 +250,7 @@ def record_first(
     plot: Path | None,
     max_steps: int | None,
     overrides: dict[str, Any] | None = None,
+    checkpoint: Path | None = None,
 ) -> EpisodeRecord:
     """Run ``seed`` in this process with the rerun recorder and/or plot trace attached."""
     observers: list[Any] = []
@@ -241,7 +265,13 @@ def record_first(
 
         observers.append(RerunRecorder(rerun))
     rec = run_episode(
-        policy, scenario, seed, record=observers, max_steps=max_steps, overrides=overrides
+        policy,
+        scenario,
+        seed,
+        record=observers,
+        max_steps=max_steps,
+        overrides=overrides,
+        policy_factory=team_factory(checkpoint),
     )
     if trace is not None and plot is not None:
         from swarmzoo.eval import plots
@@ -260,7 +290,14 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     first: EpisodeRecord | None = None
     if args.rerun is not None or args.plot is not None:
         first = record_first(
-            args.policy, args.scenario, seeds[0], args.rerun, args.plot, args.max_steps, ov
+            args.policy,
+            args.scenario,
+            seeds[0],
+            args.rerun,
+            args.plot,
+            args.max_steps,
+            ov,
+            args.checkpoint,
         )
     rest = seeds[1:] if first is not None else seeds
     records = [first] if first is not None else []
@@ -274,6 +311,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
             progress=not args.no_progress,
             max_steps=args.max_steps,
             overrides=ov,
+            policy_factory=team_factory(args.checkpoint),
         )
     records.sort(key=lambda r: r.seed)
     return {
@@ -281,6 +319,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
         "scenario": args.scenario,
         "overrides": {k: (list(v) if isinstance(v, tuple) else v) for k, v in ov.items()},
         "seeds": {"start": args.seed_start, "count": args.seeds},
+        "checkpoint": None if args.checkpoint is None else str(args.checkpoint),
         "aggregates": aggregate(records),
         "records": [r.to_dict() for r in records],
     }
@@ -308,6 +347,8 @@ def main(argv: list[str] | None = None) -> int:
     validate_scenario(parser, args.scenario, args.override_dict)
     for flag, path in (("--json", args.json), ("--rerun", args.rerun), ("--plot", args.plot)):
         validate_output(parser, flag, path)
+    if args.checkpoint is not None:
+        validate_checkpoint(parser, args.policy, args.checkpoint)
     try:
         doc = evaluate(args)
     except (RuntimeError, ImportError) as exc:  # e.g. no Ray cluster, a missing extra

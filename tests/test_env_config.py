@@ -252,3 +252,26 @@ def test_out_of_range_actions_are_clipped():
     assert np.allclose(np.hypot(v[:, 0], v[:, 1]), 1.0, atol=1e-5)
     assert np.allclose(lay.get(clipped, "yaw_rate"), -math.pi / 2)
     assert not np.allclose(runs[0], clipped)
+
+
+def test_errors_suggest_the_name_meant_and_locate_the_yaml_problem(tmp_path):
+    with pytest.raises(ValueError, match=r"did you mean 'explore_20x30'\?"):
+        load_scenario("explore_20x3")
+    with pytest.raises(
+        ValueError, match=r"unknown keys \['n_agent'\] \(did you mean 'n_agents'\?\)"
+    ):
+        load_scenario("find_target_9x10", n_agent=3)
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("id: x\nmission: explore\nzone: [10, 10\nn_agents: 2\n")
+    with pytest.raises(ValueError, match=r"bad\.yaml, line 4, column 9: not valid YAML: did not"):
+        load_scenario(str(bad))
+    missing = tmp_path / "sub" / "none.yaml"
+    with pytest.raises(ValueError, match=r"does not exist \(looked for .*sub/none\.yaml'\)"):
+        load_scenario(str(missing))
+
+
+def test_an_unknown_observation_field_suggests_the_field_meant():
+    env = uav_swarm_v2.parallel_env("find_target_9x10")
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(KeyError, match=r"did you mean 'lidar'\?"):
+        env.obs_layout.get(obs["uav_0"], "lidr")

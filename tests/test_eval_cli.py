@@ -26,6 +26,15 @@ def test_unknown_scenario_is_a_usage_error_listing_valid_names(capsys):
     assert "unknown scenario 'moon_base'" in err and "explore_20x30" in err
 
 
+def test_a_misspelt_name_gets_the_name_meant(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["--policy", "gmp_papr", "--scenario", "find_target_9x10"])
+    assert "unknown policy 'gmp_papr' (did you mean 'gmp_paper'?)" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["--policy", "random", "--scenario", "find_target_9x1"])
+    assert "(did you mean 'find_target_9x10'?)" in capsys.readouterr().err
+
+
 def test_json_records_and_aggregates(tmp_path, capsys):
     out = tmp_path / "res.json"
     rc = cli.main(
@@ -49,7 +58,16 @@ def test_json_records_and_aggregates(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "success" in text and "mission time IQM" in text and "gap to bound" in text
     doc = json.loads(out.read_text())
-    assert set(doc) == {"policy", "scenario", "overrides", "seeds", "aggregates", "records"}
+    assert set(doc) == {
+        "policy",
+        "scenario",
+        "overrides",
+        "seeds",
+        "checkpoint",
+        "aggregates",
+        "records",
+    }
+    assert doc["checkpoint"] is None
     assert doc["policy"] == "gmp_paper" and doc["scenario"] == "find_target_9x10"
     recs = [EpisodeRecord.from_dict(r) for r in doc["records"]]
     assert [r.seed for r in recs] == [5, 6]
@@ -109,3 +127,32 @@ def test_writable_output_probe_leaves_no_file(tmp_path):
     target = tmp_path / "sub" / "out.json"
     cli.validate_output(parser, "--json", target)
     assert target.parent.is_dir() and not target.exists()
+
+
+@pytest.mark.parametrize(
+    "policy, file",
+    [
+        ("gmp_learned_controller", "controller.zip"),
+        ("learned_reassign", "reassign_scorer.json"),
+        ("learned_reassign_ppo", "reassign.zip"),
+        ("mappo_e2e", "mappo_find_target.zip"),
+    ],
+)
+def test_checkpoint_option_evaluates_a_given_file(tmp_path, capsys, policy, file):
+    import shutil
+
+    from swarmzoo.baselines.learned import CHECKPOINT_DIR
+
+    own = tmp_path / file  # "your own" checkpoint: a copy somewhere else
+    shutil.copy(CHECKPOINT_DIR / file, own)
+    out = tmp_path / "res.json"
+    argv = ["--policy", policy, "--scenario", "find_target_9x10", "--seeds", "1"]
+    argv += ["--max-steps", "30", "--workers", "1", "--no-progress", "--json", str(out)]
+    assert cli.main([*argv, "--checkpoint", str(own)]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["checkpoint"] == str(own) and doc["records"][0]["steps"] == 30
+    bad = tmp_path / ("bad" + own.suffix)
+    bad.write_text("not a checkpoint")
+    with pytest.raises(SystemExit) as exc:
+        cli.main([*argv, "--checkpoint", str(bad)])
+    assert exc.value.code == 2 and "--checkpoint" in capsys.readouterr().err

@@ -1,9 +1,10 @@
-"""``swarmzoo-train POLICY [--timesteps N] [--run-dir DIR] [--resume PATH] [--seed S]
+"""``swarmzoo-train POLICY [--smoke] [--timesteps N] [--run-dir DIR] [--resume PATH] [--seed S]
 [--out CHECKPOINT] [--hyperparams YAML]`` (POLICY: controller, reassign, reassign_cem,
 mappo_explore, mappo_find_target).
 
 Trains one learned policy with the hyperparameters of ``training/hyperparams.yaml`` (see
-`swarmzoo.training.runs`) and prints where the run directory and checkpoint went.
+`swarmzoo.training.runs`) and prints where the run directory and checkpoint went. ``--smoke``
+runs the trainer's smoke configuration (`swarmzoo.training.smoke`: well under a minute).
 """
 
 from __future__ import annotations
@@ -35,6 +36,11 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="imitation warm-start samples (the YAML's bc.samples; 0 skips the warm start)",
     )
+    p.add_argument(
+        "--smoke",
+        action="store_true",
+        help="a small run of the same machinery (well under a minute), to check the set-up",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -52,8 +58,16 @@ def main(argv: list[str] | None = None) -> int:
             build_parser().error(error)
     command = "swarmzoo-train " + shlex.join(argv)
     overrides = None
+    if args.smoke:
+        from swarmzoo.training.smoke import SMOKE
+
+        overrides = SMOKE[args.policy]["overrides"]
+        if args.timesteps is None:
+            args.timesteps = SMOKE[args.policy]["timesteps"]
+        print(f"swarmzoo-train {args.policy}: smoke configuration {overrides}", flush=True)
     if args.bc_samples is not None:
-        overrides = {"bc": None} if args.bc_samples == 0 else {"bc": {"samples": args.bc_samples}}
+        bc = {"bc": None} if args.bc_samples == 0 else {"bc": {"samples": args.bc_samples}}
+        overrides = {**(overrides or {}), **bc}
     result = train(
         args.policy,
         args.timesteps,

@@ -281,7 +281,8 @@ def cem_option_error(policy: str, timesteps: Any, resume: Any, bc_samples: Any) 
 
 def _train_cem(policy, hp, timesteps, run_dir, resume, seed, out, overrides, command):
     """The cross-entropy search (`swarmzoo.training.reassign_cem.train`)."""
-    error = cem_option_error(policy, timesteps, resume, overrides)
+    bc = True if "bc" in (overrides or {}) else None  # a warm start does not apply
+    error = cem_option_error(policy, timesteps, resume, bc)
     if error:
         raise ValueError(error)
     rdir = make_run_dir(policy, seed, run_dir)
