@@ -84,10 +84,11 @@ class _Fields:
         return tuple(self.slices)
 
     def get(self, vec: np.ndarray, name: str) -> np.ndarray:
+        """The field ``name`` of a vector (works on ``(..., size)`` batches)."""
         try:
             return vec[..., self.slices[name]]
         except KeyError:
-            raise KeyError(_unknown("field", name, self.names)) from None
+            raise KeyError(_unknown("observation field", name, self.names)) from None
 
     def comm_slots_of(self, vec: np.ndarray) -> np.ndarray:
         """``(C, D + 3)`` rows of the ``comm`` field: payload, sender, age, valid."""
@@ -125,17 +126,6 @@ class ObsLayout(_Fields):
             *_channel_fields(self),
         ]
         _set_slices(self, sizes)
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(self.slices)
-
-    def get(self, obs: np.ndarray, name: str) -> np.ndarray:
-        """The field ``name`` of an observation (works on ``(..., size)`` batches)."""
-        try:
-            return obs[..., self.slices[name]]
-        except KeyError:
-            raise KeyError(_unknown("observation field", name, self.names)) from None
 
     def flight_state(self, obs: np.ndarray) -> str:
         """Name of the flight state encoded in a single observation."""
