@@ -8,7 +8,7 @@
 * ``learned_reassign`` (a learned correction of the teacher's score) and
   ``learned_reassign_ppo`` (a MaskablePPO chooser): see `swarmzoo.baselines.learned_reassign`.
 
-They run the shipped checkpoints (``training/checkpoints/``): the networks in plain torch on
+They run the shipped checkpoints (``baselines/checkpoints/``): the networks in plain torch on
 CPU with deterministic actions (`swarmzoo.baselines.learned_actor.TorchActor`), the scorer from
 its JSON file; pass ``checkpoint=PATH`` to use another one.
 """
@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from swarmzoo.baselines.learned_actor import TorchActor, check_checkpoint_file
+from swarmzoo.baselines.learned_actor import TorchActor
 from swarmzoo.baselines.learned_features import (
     WaypointTracker,
     controller_features,
@@ -29,6 +29,7 @@ from swarmzoo.baselines.learned_features import (
     n_features,
 )
 from swarmzoo.baselines.protocol import Team
+from swarmzoo.baselines.sb3_checkpoint import check_checkpoint_file
 from swarmzoo.baselines.scripted import gmp_team
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
@@ -36,8 +37,8 @@ from swarmzoo.planners import strategies
 from swarmzoo.planners.amp import AmpParams
 from swarmzoo.planners.gmp import GmpParams
 
-#: The shipped checkpoints, package data of ``swarmzoo.training`` (found wherever it is installed).
-CHECKPOINT_DIR = importlib.resources.files("swarmzoo.training") / "checkpoints"
+#: The shipped checkpoints: package data of ``swarmzoo.baselines``, found wherever it is installed.
+CHECKPOINT_DIR = importlib.resources.files("swarmzoo.baselines") / "checkpoints"
 CONTROLLER_CHECKPOINT = CHECKPOINT_DIR / "controller.zip"
 REASSIGN_CHECKPOINT = CHECKPOINT_DIR / "reassign_scorer.json"
 REASSIGN_PPO_CHECKPOINT = CHECKPOINT_DIR / "reassign.zip"

@@ -233,3 +233,13 @@ def heading_to_world(action: np.ndarray, yaw: float) -> np.ndarray:
     if n > 1.0:
         vx, vy = vx / n, vy / n
     return np.array([vx, vy, a[2], a[3]], dtype=np.float32)
+
+
+def world_to_heading(command: np.ndarray, c: float, s: float) -> np.ndarray:
+    """The env's world-frame command ``[vx, vy, vz, yaw_rate]`` -> the heading frame ``[v_fwd,
+    v_left, vz, yaw_rate]`` (float32, unclipped: the rotation `heading_to_world` undoes), for a
+    drone whose yaw has cosine ``c`` and sine ``s``: what the controller learns to output. The
+    arithmetic is that of ``c``, ``s`` and the command (Python floats with a float32 command
+    rotate in float32, numpy float64 ones in float64)."""
+    x, y = _rot(command[0], command[1], c, s)
+    return np.array([x, y, command[2], command[3]], np.float32)

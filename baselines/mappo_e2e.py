@@ -22,11 +22,12 @@ from typing import Any
 
 import numpy as np
 from swarmzoo.baselines.e2e_features import e2e_features, n_e2e_features
-from swarmzoo.baselines.learned_actor import TorchActor, check_checkpoint_file
+from swarmzoo.baselines.learned_actor import TorchActor
 from swarmzoo.baselines.protocol import Team, action_dim, drone_action
+from swarmzoo.baselines.sb3_checkpoint import check_checkpoint_file
 from swarmzoo.envs.brief import MissionBrief
 
-_DIR = importlib.resources.files("swarmzoo.training") / "checkpoints"
+_DIR = importlib.resources.files("swarmzoo.baselines") / "checkpoints"
 #: The shipped actors, by mission kind.
 CHECKPOINTS = {
     "explore": _DIR / "mappo_explore.zip",

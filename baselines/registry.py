@@ -53,7 +53,7 @@ def register_export(name: str, path: str) -> str:
     policy ``name`` in this process and, through `EXPORTS_ENV`, in processes started from it."""
     import os
 
-    from swarmzoo.integrations.rllib_policy import register_rllib_policy
+    from swarmzoo.baselines.exported_actor import register_rllib_policy
 
     register_rllib_policy(name, path)
     entries = [e for e in os.environ.get(EXPORTS_ENV, "").split(";") if e]
@@ -69,7 +69,7 @@ def _register_env_exports() -> None:
         if "=" in entry:
             name, path = entry.split("=", 1)
             POLICIES[name] = functools.partial(
-                _lazy("swarmzoo.integrations.rllib_policy", "make_rllib_policy"), path=path
+                _lazy("swarmzoo.baselines.exported_actor", "make_rllib_policy"), path=path
             )
 
 

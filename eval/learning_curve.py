@@ -1,7 +1,7 @@
 """``python -m swarmzoo.eval.learning_curve``: the MAPPO learning curves against ``gmp_paper``.
 
 Reads the learning curves shipped beside the ``mappo_e2e`` checkpoints
-(``training/checkpoints/mappo_<mission>_progress.csv``: the ``mission/...`` columns that
+(``baselines/checkpoints/mappo_<mission>_progress.csv``: the ``mission/...`` columns that
 `swarmzoo.training.mappo.make_callbacks` logs per rollout) and the committed leaderboard's
 ``gmp_paper`` rows, and draws, per mission, the training episodes' success rate and mean episode
 time against agent steps, with ``gmp_paper``'s mission-time IQM on the same scenario as the
@@ -25,7 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
 ROOT = Path(__file__).resolve().parents[1]
-_CK = ROOT / "training" / "checkpoints"
+_CK = ROOT / "baselines" / "checkpoints"
 #: The scenario each curve was trained on -> the curve shipped beside its checkpoint.
 CURVES = {
     "explore_20x30": _CK / "mappo_explore_progress.csv",

@@ -9,7 +9,7 @@
   ``supersuit``).
 - `swarmzoo.integrations.benchmarl_task.SwarmzooTask`: a BenchMARL task (extra ``benchmarl``).
 - `swarmzoo.integrations.rllib_train` / ``swarmzoo-rllib``: multi-agent PPO on RLlib's new API
-  stack, exported to a registry policy (`swarmzoo.integrations.rllib_policy`; extra ``rllib``).
+  stack, exported to a registry policy (`swarmzoo.baselines.exported_actor`; extra ``rllib``).
 - `swarmzoo.integrations.numeric_infos.FixedInfoKeys`: the same numeric info keys every step
   (what tensor-based stacks need), used by the TorchRL and BenchMARL adapters.
 - `swarmzoo.integrations.parties.DronesOnly`: the drones without the ground station ``gcs``

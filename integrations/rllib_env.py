@@ -9,7 +9,7 @@ is ``{"scenario": id_or_yaml, **overrides}`` (the env's keyword arguments).
 
 **Drones only.** The agents are the drones, all mapped to one shared policy
 (`swarmzoo.integrations.rllib_train`) whose actor is exported as a team of per-drone policies
-(`swarmzoo.integrations.rllib_policy`). The ground station ``gcs`` is not an RLlib agent (its
+(`swarmzoo.baselines.exported_actor`). The ground station ``gcs`` is not an RLlib agent (its
 spaces differ from the drones'): it is hidden (`swarmzoo.integrations.parties.DronesOnly`); a
 mute one (``comm_dim=0``, no packets: the shipped scenarios) has nothing to do, one that talks
 sends the all-zero action every step, exactly what the exported team's station does in

@@ -1,5 +1,5 @@
 """Export an RLlib PPO RLModule's actor to a plain ``.npz`` (weights and a JSON header only;
-nothing pickled) that `swarmzoo.integrations.rllib_policy` loads without Ray or torch.
+nothing pickled) that `swarmzoo.baselines.exported_actor` loads without Ray or torch.
 
 The actor of RLlib's default PPO module is an MLP (``encoder.actor_encoder.net.mlp``: Linear
 layers with the configured activation between them) followed by the ``pi`` head (Linear layers,
@@ -15,9 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-FORMAT = "swarmzoo-rllib-mlp-v1"
-ACTIVATIONS = ("tanh", "relu")
+from swarmzoo.baselines.exported_actor import FORMAT
 
 
 def _linear_chain(module: Any) -> tuple[list[tuple[np.ndarray, np.ndarray]], str]:

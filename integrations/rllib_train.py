@@ -3,7 +3,7 @@ shared by every drone, on a local Ray or any Ray cluster by address.
 
     from swarmzoo.integrations.rllib_train import RllibRun, train
     run = train(RllibRun(scenario="find_target_9x10", iterations=5, env_runners=2), ray="local")
-    run.export("rllib_ppo.npz")        # a registry policy (swarmzoo.integrations.rllib_policy)
+    run.export("rllib_ppo.npz")        # a registry policy (swarmzoo.baselines.exported_actor)
 
 Scaling out: ``env_runners`` sampling actors spread over the Ray cluster (each steps its own env
 copies); ``ray="auto"`` joins a running cluster (``ray start --head`` on one node, ``ray start
@@ -170,7 +170,7 @@ class RllibResult:
         return self.algo.get_module(POLICY_ID)
 
     def export(self, path: str | Path) -> Path:
-        """Write the shared policy for the registry (`swarmzoo.integrations.rllib_policy`)."""
+        """Write the shared policy for the registry (`swarmzoo.baselines.exported_actor`)."""
         from swarmzoo.integrations.rllib_export import export_module
 
         return export_module(

@@ -15,12 +15,9 @@ import torch
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from swarmzoo.baselines.learned import REASSIGN_PPO_CHECKPOINT
-from swarmzoo.baselines.learned_actor import (
-    MAX_TOTAL_BYTES,
-    TorchActor,
-    read_checkpoint,
-)
+from swarmzoo.baselines.learned_actor import TorchActor
 from swarmzoo.baselines.learned_reassign import N_ACTIONS, N_DECISION_FEATURES
+from swarmzoo.baselines.sb3_checkpoint import MAX_TOTAL_BYTES, read_checkpoint
 
 GOOD = REASSIGN_PPO_CHECKPOINT
 DIMS = (N_DECISION_FEATURES, "discrete", N_ACTIONS)

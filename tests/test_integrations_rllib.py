@@ -9,11 +9,11 @@ import os
 import numpy as np
 import pytest
 import torch
+from swarmzoo.baselines.exported_actor import MlpActor, register_rllib_policy
 from swarmzoo.baselines.registry import POLICIES, list_policies
 from swarmzoo.eval.runner import run_episode
 from swarmzoo.integrations.rllib_cli import main as rllib_main
 from swarmzoo.integrations.rllib_env import make_env
-from swarmzoo.integrations.rllib_policy import MlpActor, register_rllib_policy
 from swarmzoo.integrations.rllib_train import RllibRun, train
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning", "ignore::DeprecationWarning")

@@ -16,5 +16,5 @@
   (``hyperparams.yaml``), TensorBoard/CSV logs, checkpoints, resume.
 * `swarmzoo.training.checkpoints`: save, validate and load checkpoints without unpickling.
 
-The shipped checkpoints live in ``training/checkpoints/`` with a JSON of the exact command.
+The shipped checkpoints live in ``baselines/checkpoints/`` with a JSON of the exact command.
 """

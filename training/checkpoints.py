@@ -13,7 +13,7 @@ values for the training-loop state (last observation, episode buffers, rollout b
 schedules, which SB3 rebuilds). A checkpoint carrying any other pickled entry is refused.
 
 Validation before loading, each failure a ``ValueError`` naming the file and the problem: the
-whole archive is checked by `swarmzoo.baselines.learned_actor.read_checkpoint` (size limits and
+whole archive is checked by `swarmzoo.baselines.sb3_checkpoint.read_checkpoint` (size limits and
 declared uncompressed sizes before inflating, known entries, CRCs, ``data`` a JSON object, every
 ``.pth`` a plain tensor archive read with ``weights_only=True``, ``policy.pth`` a mapping of names
 to finite float32 tensors); the observation and action spaces match the expected ones (compared
@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from swarmzoo.baselines.learned_actor import CheckpointContents, read_checkpoint
+from swarmzoo.baselines.sb3_checkpoint import CheckpointContents, read_checkpoint
 
 ALGOS = ("ppo", "masked_ppo", "maskable_ppo", "mappo")
 

@@ -14,7 +14,7 @@ import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from swarmzoo.baselines.learned_features import controller_layout
+from swarmzoo.baselines.learned_features import controller_layout, world_to_heading
 from swarmzoo.envs.seeding import draw_train_seed
 from swarmzoo.training.imitation import discounted_returns, fit
 
@@ -28,8 +28,7 @@ def expert_action(env: ControllerEnv, agent: str, follower: Any) -> np.ndarray:
     goal = np.array([tr.goal[0], tr.goal[1], env.brief.cruise_altitude_m])
     w = follower.command(raw, env.layout, goal, None, path=tr.path)
     yaw = float(env.layout.get(raw, "yaw")[0])
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([c * w[0] + s * w[1], -s * w[0] + c * w[1], w[2], w[3]], np.float32)
+    return world_to_heading(w, math.cos(yaw), math.sin(yaw))
 
 
 def collect_demonstrations(

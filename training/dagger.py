@@ -216,7 +216,7 @@ class _RecordingController(LearnedMoveController):
         self.expert.reset()
 
     def command(self, obs, layout, target_xyz, yaw_target=None, path=None, speed_scale=1.0):
-        from swarmzoo.baselines.learned_features import heading_to_world
+        from swarmzoo.baselines.learned_features import heading_to_world, world_to_heading
 
         target = np.asarray(target_xyz, dtype=np.float64)
         f = self.features(obs, layout, target, path)
@@ -224,9 +224,7 @@ class _RecordingController(LearnedMoveController):
             path = np.array([layout.get(obs, "pos")[:2], target[:2]], dtype=np.float64)
         yaw = float(layout.get(obs, "yaw")[0])
         w = self.expert.command(obs, layout, target, None, path=path)
-        c, s = np.cos(yaw), np.sin(yaw)
-        y = np.array([c * w[0] + s * w[1], -s * w[0] + c * w[1], w[2], w[3]], np.float32)
-        self.sink.append((f, y))
+        self.sink.append((f, world_to_heading(w, np.cos(yaw), np.sin(yaw))))
         a = self.act(f[None])[0]
         if self.noise > 0:
             a = np.clip(a + self.rng.normal(0.0, self.noise, 4), -1, 1).astype(np.float32)
