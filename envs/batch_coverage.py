@@ -116,12 +116,3 @@ class BatchCoverage:
             self._offsets, self._ray, self._dist, self.ray_dx, self.ray_dy,
             self.done, self.seen, self.n_seen,
         )  # fmt: skip
-
-
-def max_zone_of(cfg) -> tuple[float, float]:
-    """The largest zone a scenario can draw (its zone, or the ``random`` range's upper end)."""
-    W, H = cfg.zone
-    if cfg.random is not None:
-        hi = float(cfg.random.zone_m[1])
-        W, H = max(W, hi), max(H, hi)
-    return (float(W), float(H))

@@ -26,7 +26,7 @@ drones are already vectorised (KD-tree pairs). So does a batch of one world (the
 from __future__ import annotations
 
 import numpy as np
-from swarmzoo.envs.batch_coverage import BatchCoverage, max_zone_of
+from swarmzoo.envs.batch_coverage import BatchCoverage
 from swarmzoo.envs.config import ScenarioConfig
 from swarmzoo.envs.sensor_kernels import lidar_batch, nearest_teammates_batch
 from swarmzoo.envs.sensors import DRONE_TREE_MIN_N, SensorSuite
@@ -56,7 +56,7 @@ class BatchSensors:
         self.detection_range = float(suite.detection_range)
         self.cell_size = suite.cell_size
         self.coverage_grids = BatchCoverage(
-            B, ph.camera.hfov_rad, self.detection_range, ph.coverage_cell, max_zone_of(cfg)
+            B, ph.camera.hfov_rad, self.detection_range, ph.coverage_cell, cfg.largest_zone
         )
         self._all_dense = False
         self._frac = np.zeros(B)

@@ -75,10 +75,10 @@ class ChannelPort:
             return out
         alive = self._alive(live[sel])
         st = None
+        at = self.sp.station_layout.slices if self.station else {}
         if self.station:
             st = np.zeros((B, self.sp.station_layout.size), dtype=np.float32)
-            st[:, 0] = steps[sel] * self.dt
-        j = 1
+            st[:, at["elapsed"]] = (steps[sel] * self.dt)[:, None]
         if ch.comm_dim:
             worlds = np.arange(self.B) if ix is None else np.asarray(ix)
             if ix is None:
@@ -86,9 +86,7 @@ class ChannelPort:
             slots = self.channel.comm_slots(steps, slice(None), worlds)
             out.append(slots[:, :n].reshape(B, n, -1))
             if st is not None:
-                k = slots.shape[2] * slots.shape[3]
-                st[:, j : j + k] = slots[:, n].reshape(B, -1)
-                j += k
+                st[:, at["comm"]] = slots[:, n].reshape(B, -1)
         if ch.packets:
             worlds = range(self.B) if ix is None else np.asarray(ix).tolist()
             pk = np.stack(
@@ -99,7 +97,7 @@ class ChannelPort:
             )
             out.append(pk[:, :n, : ch.slots].reshape(B, n, -1))
             if st is not None:
-                st[:, j:] = pk[:, n, : ch.station_slots].reshape(B, -1)
+                st[:, at["packets"]] = pk[:, n, : ch.station_slots].reshape(B, -1)
         if st is not None:
             np.minimum(st, self.sp.station_high, out=st)
             np.maximum(st, self.sp.station_low, out=st)

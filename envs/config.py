@@ -1,14 +1,16 @@
-"""Validated, frozen configuration of a scenario and of the simulated platform.
+"""Validated, frozen configuration of a scenario.
 
 Two dataclasses split what a scenario *is* (`ScenarioConfig`: mission, zone, swarm, obstacles,
-target, step limit, comms, faults) from how the platform *flies and senses* (`EnvConfig`: time
-step, hull radius, speed/acceleration/yaw-rate limits, lidar, coverage grid, collision handling,
-reward weights, 2.5D or 2D). `ScenarioConfig.physics` holds the `EnvConfig`.
+target, step limit, comms, faults) from how the platform *flies and senses* (`EnvConfig`, in
+`swarmzoo.envs.platform_config`: time step, hull radius, speed/acceleration/yaw-rate limits,
+lidar, coverage grid, collision handling, reward weights, 2.5D or 2D). `ScenarioConfig.physics`
+holds the `EnvConfig`. `EnvConfig` and `RewardWeights` are importable from here too.
 
 Everything is validated at construction: an impossible value raises `ValueError` naming the field
-and what is allowed. `ScenarioConfig.from_dict` / `with_overrides` accept flat keys of either
-dataclass (their names are disjoint), so ``load_scenario("explore_20x30", max_speed=2.0,
-n_agents=4)`` works; an unknown key raises `ValueError` listing the allowed keys.
+and what is allowed (budgets: `swarmzoo.envs.config_limits`; checks spanning several fields:
+`swarmzoo.envs.scenario_checks`). `ScenarioConfig.from_dict` / `with_overrides` accept flat keys
+of either dataclass (their names are disjoint), so ``load_scenario("explore_20x30",
+max_speed=2.0, n_agents=4)`` works; an unknown key raises `ValueError` listing the allowed keys.
 """
 
 from __future__ import annotations
@@ -19,177 +21,33 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from swarmzoo.envs.brief import MISSIONS, MODES, CameraModel
+from swarmzoo.envs import scenario_checks
+from swarmzoo.envs.brief import MISSIONS, CameraModel
+from swarmzoo.envs.config_limits import (
+    MAX_AGENTS,
+    MAX_FAULTS,
+    MAX_GRID_CELLS,
+    MAX_MISSION_POINTS,
+    MAX_OBSTACLES,
+    MAX_STEPS,
+    MAX_TIME_S,
+    MAX_TOTAL_RAYS,
+    MAX_ZONE_M,
+    MIN_ZONE_M,
+)
+from swarmzoo.envs.platform_config import EnvConfig, RewardWeights
 from swarmzoo.envs.validation import as_tuple as _seq
 from swarmzoo.envs.validation import build as _build
 from swarmzoo.envs.validation import check as _check
-from swarmzoo.envs.validation import check_camera as _check_camera
 from swarmzoo.envs.validation import check_int as _check_int
 from swarmzoo.envs.validation import check_real as _check_real
-from swarmzoo.envs.validation import did_you_mean
+from swarmzoo.envs.validation import did_you_mean, finite_and
 from swarmzoo.envs.validation import finite as _finite
 from swarmzoo.envs.validation import one_of as _one_of
 from swarmzoo.envs.validation import plain_numbers as _plain_numbers
 from swarmzoo.envs.validation import short as _short
 
-COLLISION_MODES = ("crash", "penalty")
-TAKEOFF_LAYOUTS = ("edge", "clustered")
-MIN_ZONE_M = 3.0
-
-# ---- explicit limits (documented in the module docstring) ------------------------------------
-#: Most cells of any grid the env builds: the 0.1 m reachability grid of the layout
-#: (`swarmzoo.envs.layout.GRID_RES_M`) and the padded coverage grid. 16 M cells keep each grid
-#: under ~100 MB and a flood fill well under a second; it caps the zone area at 160,000 m^2.
-MAX_GRID_CELLS = 16_000_000
-MAX_ZONE_M = 4000.0
-#: Coverage stencil budget: ceil(camera detection range / coverage_cell) <= this (32: ~300 MB
-#: and ~0.5 s to build the stencils once; the default 3.05 m / 0.25 m is 13).
-MAX_STENCIL_RATIO = 32
-MAX_COVERAGE_CELL_M = 5.0
-MAX_LIDAR_RAYS = 1024
-#: Ray budget: n_agents * lidar_rays.
-MAX_TOTAL_RAYS = 65536
-MAX_LIDAR_RANGE_M = 200.0
-MAX_AGENTS = 4096
-MAX_TEAMMATES = 64
-MAX_OBSTACLES = 4096
-MAX_MISSION_POINTS = 100_000
-MAX_STEPS = 10**9
-MAX_FAULTS = 1024
-MAX_TIME_S = 1e9
-MIN_DT = 1e-4
-MAX_REWARD = 1e6
-#: Obstacle packing limit: obstacles drawn by the layout generator, as discs of the minimum
-#: centre spacing s, may fill at most this fraction of the area their centres can reach
-#: (``(W - 2 wall + s) x (H - 2 wall + s)``, see `swarmzoo.envs.layout.obstacle_spacing`).
-#: Random sequential packing jams near 0.55; below 0.35 the rejection sampler succeeds within its
-#: budget. Table I's densest scenario (find_target_9x10) is at 0.18.
-MAX_PACKING = 0.35
-
-
-def finite_and(v: Any, cond: Any) -> bool:
-    """``v`` is a finite real number and ``cond(v)`` holds."""
-    return _finite(v) and bool(cond(v))
-
-
-@dataclass(frozen=True)
-class RewardWeights:
-    """Reward weights (see `swarmzoo.envs.rewards` for the exact terms).
-
-    Team terms (every live agent receives them): ``coverage`` x newly seen fraction of the free
-    area, ``detection`` on the first target detection, ``success`` when the mission succeeds.
-    Individual terms: ``landed_home`` the first time an agent lands where the mission wants it
-    after the goal is met (home after the target was found; anywhere after the coverage goal),
-    ``collision`` per collision event, ``crash`` when the agent crashes, ``time`` per step alive.
-    """
-
-    coverage: float = 10.0
-    detection: float = 10.0
-    success: float = 10.0
-    landed_home: float = 1.0
-    collision: float = -1.0
-    crash: float = -5.0
-    time: float = -0.01
-
-    def __post_init__(self) -> None:
-        _plain_numbers(self)
-        for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            _check(
-                _finite(v) and abs(v) <= MAX_REWARD,
-                f"rewards.{f.name}",
-                f"must be a finite number in [-{MAX_REWARD:g}, {MAX_REWARD:g}], got {_short(v)}",
-            )
-
-
-@dataclass(frozen=True)
-class EnvConfig:
-    """Platform and simulation parameters (defaults: Parrot AR.Drone 2.0, indoor).
-
-    Attributes:
-        dt: control period (s); one env step. 0.1 s keeps a 1 m/s drone moving 0.1 m per step,
-            well under the 0.4 m obstacle diameter, so no tunnelling with one physics step.
-        drone_radius: hull radius (m); the indoor hull is about 0.52 x 0.45 m -> 0.3 m circle.
-        max_speed: horizontal speed at action magnitude 1 (m/s); the command vector's norm is
-            clipped to it.
-        max_vz: vertical speed at |action| = 1 (m/s).
-        max_yaw_rate: yaw rate at |action| = 1 (rad/s); pi/2 -> a 360 deg scan takes 4 s.
-        max_accel: horizontal acceleration limit of the velocity tracker (m/s^2).
-        max_altitude: ceiling (m).
-        land_speed: a drone touching z = 0 lands only when its horizontal speed is below this.
-        lidar_rays, lidar_range: planar lidar, ray i at yaw + 2 pi i / rays.
-        n_teammates: nearest teammates reported in the observation.
-        coverage_cell: side of a coverage-grid cell (m).
-        collision_mode: ``"crash"`` (default: a drone touching an obstacle, a wall or another
-            drone crashes and is terminated, as a real quadrotor would) or ``"penalty"`` (the
-            contact is counted and penalised, physics keeps the drone out, it keeps flying).
-        drone_overlap_dz: two drones only touch when their altitudes differ by less than this.
-        substeps: pymunk steps per env step. Contacts are detected once shapes overlap, so a
-            drone at full speed first sinks ``max_speed * dt / substeps`` into what it hits;
-            4 keeps that at 2.5 cm.
-        mode: ``"2.5d"`` (take-off, landing, altitude) or ``"2d"`` (fixed cruise altitude).
-        camera: camera model (field of view, marker-based detection range).
-        rewards: reward weights.
-    """
-
-    dt: float = 0.1
-    drone_radius: float = 0.3
-    max_speed: float = 1.0
-    max_vz: float = 0.7
-    max_yaw_rate: float = math.pi / 2
-    max_accel: float = 2.0
-    max_altitude: float = 3.0
-    land_speed: float = 0.2
-    lidar_rays: int = 16
-    lidar_range: float = 4.0
-    n_teammates: int = 3
-    coverage_cell: float = 0.25
-    collision_mode: str = "crash"
-    drone_overlap_dz: float = 0.4
-    substeps: int = 4
-    mode: str = "2.5d"
-    camera: CameraModel = field(default_factory=CameraModel)
-    rewards: RewardWeights = field(default_factory=RewardWeights)
-
-    def __post_init__(self) -> None:
-        _plain_numbers(self)
-        for name, hi in (
-            ("drone_radius", 5.0),
-            ("max_speed", 100.0),
-            ("max_vz", 100.0),
-            ("max_yaw_rate", 100.0),
-            ("max_accel", 1000.0),
-            ("max_altitude", 1000.0),
-            ("land_speed", 100.0),
-            ("lidar_range", MAX_LIDAR_RANGE_M),
-            ("coverage_cell", MAX_COVERAGE_CELL_M),
-            ("drone_overlap_dz", 1000.0),
-        ):
-            _check_real(getattr(self, name), name, 0.0, hi)
-        _check_real(self.dt, "dt", MIN_DT, 0.5, lo_open=False)
-        _check(
-            self.max_speed * self.dt < self.drone_radius,
-            "max_speed",
-            f"max_speed * dt must stay below drone_radius (no tunnelling), got "
-            f"{self.max_speed} * {self.dt}",
-        )
-        _check_int(self.lidar_rays, "lidar_rays", 1, MAX_LIDAR_RAYS)
-        _check_int(self.n_teammates, "n_teammates", 0, MAX_TEAMMATES)
-        _check_int(self.substeps, "substeps", 1, 64)
-        _one_of(self.collision_mode, "collision_mode", COLLISION_MODES)
-        _one_of(self.mode, "mode", MODES)
-        _check(isinstance(self.camera, CameraModel), "camera", "must be a CameraModel")
-        _check_camera(self.camera)
-        q = self.camera.detection_range_m / self.coverage_cell
-        ratio = math.ceil(q) if math.isfinite(q) else math.inf  # a tiny cell overflows to inf
-        _check(
-            ratio <= MAX_STENCIL_RATIO,
-            "coverage_cell",
-            f"camera detection range {self.camera.detection_range_m:.3g} m / coverage_cell "
-            f"{self.coverage_cell:.3g} m = {ratio} cells; the coverage stencil budget allows at "
-            f"most {MAX_STENCIL_RATIO} (raise coverage_cell or shorten the camera range)",
-        )
-        _check(isinstance(self.rewards, RewardWeights), "rewards", "must be a RewardWeights")
+__all__ = ["EnvConfig", "FaultSpec", "RandomRanges", "RewardWeights", "ScenarioConfig"]
 
 
 @dataclass(frozen=True)
@@ -407,9 +265,9 @@ class ScenarioConfig:
             f"n_agents * lidar_rays = {self.n_agents} * {ph.lidar_rays} = {rays}; the ray "
             f"budget is {MAX_TOTAL_RAYS}",
         )
-        self._normalise_obstacles()
-        self._normalise_takeoff()
-        self._normalise_target()
+        scenario_checks.normalise_obstacles(self)
+        scenario_checks.normalise_takeoff(self)
+        scenario_checks.normalise_target(self)
         fl = self.faults if self.faults is not None else ()
         _check(isinstance(fl, (list, tuple)), "faults", f"must be a list, got {_short(fl)}")
         _check(len(fl) <= MAX_FAULTS, "faults", f"at most {MAX_FAULTS} faults, got {len(fl)}")
@@ -424,147 +282,18 @@ class ScenarioConfig:
         if self.random is not None and not isinstance(self.random, RandomRanges):
             _check(isinstance(self.random, Mapping), "random", "must be a mapping or null")
             object.__setattr__(self, "random", _build(RandomRanges, self.random, "random."))
-        self._check_coverage_cells()
-        self._check_packing()
+        scenario_checks.check_coverage_cells(self)
+        scenario_checks.check_packing(self)
         # Geometric feasibility (takeoff points fit, explicit obstacles clear of them).
         from swarmzoo.envs.layout import validate_static_geometry
 
         validate_static_geometry(self)
 
-    def _check_coverage_cells(self) -> None:
-        """The padded coverage grid (`swarmzoo.envs.coverage.CoverageGrid`) fits the cell budget
-        for every zone this scenario can draw."""
-        ph = self.physics
-        W, H = self.zone
-        if self.random is not None:
-            W = H = max(W, H, self.random.zone_m[1])
-        cell = ph.coverage_cell
-        pad = math.ceil(ph.camera.detection_range_m / cell) + 3
-        cells = (math.ceil(W / cell) + 2 * pad) * (math.ceil(H / cell) + 2 * pad)
-        _check(
-            cells <= MAX_GRID_CELLS,
-            "coverage_cell",
-            f"a {W:g} x {H:g} m zone in cells of {cell:g} m needs {cells} coverage cells; the "
-            f"cell budget is {MAX_GRID_CELLS} (raise coverage_cell or shrink the zone)",
-        )
-
-    def _check_packing(self) -> None:
-        """Obstacle packing limit (`MAX_PACKING`) of drawn layouts: count or density."""
-        if self.obstacles is not None:
-            return
-        from swarmzoo.envs.layout import obstacle_spacing
-
-        s, wall = obstacle_spacing(self.obstacle_radius, self.physics.drone_radius)
-        disc = math.pi * s * s / 4.0
-        if self.random is not None:
-            dhi = self.random.obstacles_per_100m2[1]
-            lo, hi = self.random.zone_m
-            worst = 0.0  # the packing fraction is highest in the smallest / largest zone
-            for side in (lo, hi):
-                reach = max(side - 2 * wall + s, 1e-9) ** 2
-                n = round(dhi * side * side / 100.0)
-                worst = max(worst, n * disc / reach if n else 0.0)
-            _check(
-                worst <= MAX_PACKING,
-                "random.obstacles_per_100m2",
-                f"hi = {dhi:g} per 100 m^2 packs obstacles to {worst:.2f} of the area (spacing "
-                f"{s:.2f} m); the packing limit is {MAX_PACKING}",
-            )
-            _check(
-                round(dhi * hi * hi / 100.0) <= MAX_OBSTACLES,
-                "random.obstacles_per_100m2",
-                f"hi = {dhi:g} per 100 m^2 gives more than {MAX_OBSTACLES} obstacles in a "
-                f"{hi:g} m zone",
-            )
-            return
-        if self.n_obstacles == 0:
-            return
-        W, H = self.zone
-        reach = max(W - 2 * wall + s, 0.0) * max(H - 2 * wall + s, 0.0)
-        frac = self.n_obstacles * disc / reach if reach > 0 else math.inf
-        _check(
-            frac <= MAX_PACKING,
-            "n_obstacles",
-            f"{self.n_obstacles} obstacles (centre spacing {s:.2f} m, {wall:.2f} m from the "
-            f"walls) would fill {min(frac, 99.0):.2f} of a {W:g} x {H:g} m zone; the packing "
-            f"limit is {MAX_PACKING} (at most {int(MAX_PACKING * reach / disc)} here)",
-        )
-
-    def _normalise_obstacles(self) -> None:
-        if self.obstacles is None:
-            return
-        rows = []
-        rows_in = _seq(
-            self.obstacles, "obstacles", "must be a list of [x, y, r] rows", MAX_OBSTACLES
-        )
-        for i, row in enumerate(rows_in):
-            r = _seq(row, "obstacles", f"row {i} must be [x, y, r]", 3)
-            _check(
-                len(r) == 3 and all(_finite(v) for v in r),
-                "obstacles",
-                f"row {i} must be [x, y, r], got {_short(row)}",
-            )
-            _check(r[2] > 0, "obstacles", f"row {i}: negative or zero radius {r[2]}")
-            rows.append((float(r[0]), float(r[1]), float(r[2])))
-        object.__setattr__(self, "obstacles", tuple(rows))
-
-    def _normalise_takeoff(self) -> None:
-        t = self.takeoff_layout
-        if isinstance(t, str):
-            _check(
-                t in TAKEOFF_LAYOUTS,
-                "takeoff_layout",
-                f"{_short(t)} is not one of {TAKEOFF_LAYOUTS} or a list of [x, y]",
-            )
-            return
-        pts = []
-        what = f"must be one of {TAKEOFF_LAYOUTS} or a list of [x, y]"
-        seq = _seq(t, "takeoff_layout", what)
-        _check(
-            len(seq) == self.n_agents,
-            "takeoff_layout",
-            f"{len(seq)} points given for n_agents={self.n_agents}",
-        )
-        for i, p in enumerate(seq):
-            q = _seq(p, "takeoff_layout", f"point {i} must be [x, y]", 2)
-            _check(
-                len(q) == 2 and all(_finite(v) for v in q),
-                "takeoff_layout",
-                f"point {i} must be [x, y], got {_short(p)}",
-            )
-            pts.append((float(q[0]), float(q[1])))
-        _check(
-            len(pts) == self.n_agents,
-            "takeoff_layout",
-            f"{len(pts)} points given for n_agents={self.n_agents}",
-        )
-        object.__setattr__(self, "takeoff_layout", tuple(pts))
-
-    def _normalise_target(self) -> None:
-        t = self.target
-        if t is None:
-            _check(
-                self.mission != "find_target",
-                "target",
-                "find_target needs a target [x, y, z] or 'random'",
-            )
-            return
-        if isinstance(t, str):
-            _check(t == "random", "target", f"{_short(t)}: allowed are [x, y, z], 'random' or null")
-            return
-        q = _seq(t, "target", "must be [x, y, z], 'random' or null", 3)
-        _check(
-            len(q) == 3 and all(_finite(v) for v in q),
-            "target",
-            f"must be [x, y, z], 'random' or null, got {_short(t)}",
-        )
-        W, H = self.zone
-        _check(
-            0 < q[0] < W and 0 < q[1] < H and 0 <= q[2] <= self.physics.max_altitude,
-            "target",
-            f"{q} lies outside the zone [0,{W}]x[0,{H}]x[0,max_altitude]",
-        )
-        object.__setattr__(self, "target", (float(q[0]), float(q[1]), float(q[2])))
+    @property
+    def largest_zone(self) -> tuple[float, float]:
+        """``(W, H)`` (m) that every zone this scenario draws fits in (the rule:
+        `swarmzoo.envs.scenario_checks.largest_zone`)."""
+        return scenario_checks.largest_zone(self)
 
     # ---- construction from plain dicts (YAML, overrides) ------------------------------------
 

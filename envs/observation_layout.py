@@ -3,32 +3,10 @@
 Planners and learned controllers index observations by name through `ObsLayout`, never by a
 magic number. All quantities are SI and in the world frame (x right, y up, z altitude).
 
-Fields, in order (``K`` = number of lidar rays, ``M`` = number of teammates reported):
-
-=================  =====  ===========================================================
-name               size   meaning
-=================  =====  ===========================================================
-``pos``            3      x, y, z of the drone (m)
-``yaw``            1      heading (rad, wrapped to [-pi, pi)); 0 = +x, counter-clockwise
-``vel``            3      vx, vy, vz (m/s), world frame
-``yaw_rate``       1      rad/s
-``flight_state``   4      one-hot: landed, flying, crashed, failed
-``lidar``          K      range of each ray (m), ray i at yaw + 2*pi*i/K; max range = no hit
-``teammates``      4*M    per nearest teammate: dx, dy, dz (m, relative), valid (0/1);
-                          sorted by distance, zero-padded when fewer teammates are alive
-                          within the proximity sensor's range (the lidar range)
-``target``         4      visible (0/1), dx, dy, dz (m, relative) of the target when the
-                          camera sees it this step, zeros otherwise
-``elapsed``        1      time since the mission started (s): the drone's own clock
-``comm``           C*(D+3) with ``comm_dim`` D > 0: one slot per other party (C = parties
-                          - 1, in party index order): the newest D-float vector delivered
-                          from it, its sender index, age (s) and valid (0/1)
-``packets``        S*(4+P) with ``packets``: S slots of delivered byte packets, oldest first:
-                          valid (0/1), sender index, age (s), length, then P bytes (0-255)
-=================  =====  ===========================================================
-
-The ground station's observation (`StationLayout`) is ``elapsed``, ``comm`` and ``packets``
-only: what its clock says and what it received.
+Each layout's fields, their order, sizes and bounds are the rows of the field table
+(`swarmzoo.envs.field_table`; rendered in docs/observations.md). The ground station's
+observation (`StationLayout`) is ``elapsed``, ``comm`` and ``packets`` only: what its clock says
+and what it received.
 
 Every field is an *onboard* quantity (docs/design.md, "Contracts"): what the drone's own state
 estimator, lidar, proximity sensor, camera and clock give it, and what its radio received
@@ -43,8 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from swarmzoo.envs.field_table import ACTION, DRONE_OBS, FLIGHT_STATES, STATION_OBS, sizes
 
-FLIGHT_STATES = ("landed", "flying", "crashed", "failed")
+__all__ = ["FLIGHT_STATES", "ActionLayout", "ObsLayout", "StationLayout"]
 
 
 def _unknown(what: str, name: str, names: tuple[str, ...]) -> str:
@@ -55,19 +34,10 @@ def _unknown(what: str, name: str, names: tuple[str, ...]) -> str:
     return f"unknown {what} {name!r}{hint}; fields are {names}"
 
 
-def _channel_fields(lay) -> list[tuple[str, int]]:
-    out = []
-    if lay.comm_dim:
-        out.append(("comm", lay.comm_slots * (lay.comm_dim + 3)))
-    if lay.packet_slots:
-        out.append(("packets", lay.packet_slots * (4 + lay.packet_bytes)))
-    return out
-
-
-def _set_slices(lay, sizes: list[tuple[str, int]]) -> None:
+def _set_slices(lay, rows: list[tuple[str, int]]) -> None:
     slices: dict[str, slice] = {}
     start = 0
-    for name, n in sizes:
+    for name, n in rows:
         slices[name] = slice(start, start + n)
         start += n
     object.__setattr__(lay, "slices", slices)
@@ -113,19 +83,7 @@ class ObsLayout(_Fields):
             raise ValueError(f"ObsLayout.n_lidar_rays must be >= 1, got {self.n_lidar_rays}")
         if self.n_teammates < 0:
             raise ValueError(f"ObsLayout.n_teammates must be >= 0, got {self.n_teammates}")
-        sizes = [
-            ("pos", 3),
-            ("yaw", 1),
-            ("vel", 3),
-            ("yaw_rate", 1),
-            ("flight_state", len(FLIGHT_STATES)),
-            ("lidar", self.n_lidar_rays),
-            ("teammates", 4 * self.n_teammates),
-            ("target", 4),
-            ("elapsed", 1),
-            *_channel_fields(self),
-        ]
-        _set_slices(self, sizes)
+        _set_slices(self, sizes(DRONE_OBS, self))
 
     def flight_state(self, obs: np.ndarray) -> str:
         """Name of the flight state encoded in a single observation."""
@@ -148,7 +106,7 @@ class StationLayout(_Fields):
     size: int = field(init=False)
 
     def __post_init__(self) -> None:
-        _set_slices(self, [("elapsed", 1), *_channel_fields(self)])
+        _set_slices(self, sizes(STATION_OBS, self))
 
 
 @dataclass(frozen=True)
@@ -166,9 +124,4 @@ class ActionLayout(_Fields):
     size: int = field(init=False)
 
     def __post_init__(self) -> None:
-        sizes = [("move", self.move_dim)] if self.move_dim else []
-        if self.comm_dim:
-            sizes.append(("comm", self.comm_dim))
-        if self.packet_slots:
-            sizes.append(("packets", self.packet_slots * (2 + self.packet_bytes)))
-        _set_slices(self, sizes)
+        _set_slices(self, sizes(ACTION, self))

@@ -1,8 +1,10 @@
 """Registered scenarios: YAML files in ``envs/scenarios/``, read with a strict ``yaml.SafeLoader``.
 
 ``list_scenarios()`` returns the ids; ``load_scenario(id_or_path, **overrides)`` returns a
-validated `ScenarioConfig`. A scenario file is a flat mapping of `ScenarioConfig` and `EnvConfig`
-keys (see `swarmzoo.envs.config`); unknown keys and impossible values raise ValueError.
+validated `ScenarioConfig`; ``parse_overrides(["n_agents=8", ...])`` reads a command line's
+``key=value`` overrides into the keyword overrides it takes. A scenario file is a flat mapping of
+`ScenarioConfig` and `EnvConfig` keys (see `swarmzoo.envs.config`); unknown keys and impossible
+values raise ValueError.
 
 What a scenario file may be (anything else is a ValueError naming the file):
 
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import os
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -220,3 +223,36 @@ def load_scenario(
             f"{list_scenarios()} (or give a path to a .yaml file)"
         )
     return cfg.with_overrides(**overrides)
+
+
+#: Longest value of one ``key=value`` override (characters).
+MAX_OVERRIDE_CHARS = 10_000
+
+
+def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
+    """``["n_agents=8", "zone=[25,25]"]`` -> ``{"n_agents": 8, "zone": (25, 25)}``: the
+    ``key=value`` scenario overrides of a command line, for `load_scenario` (values read as YAML;
+    lists become tuples, a list of lists a tuple of tuples).
+
+    A malformed item (no ``=``, a key that is no field name, a value longer than
+    `MAX_OVERRIDE_CHARS` or that is no YAML) raises ValueError naming it; unknown keys are
+    refused later by `load_scenario`, with a did-you-mean. Command lines turn the ValueError into
+    their usage error.
+    """
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key.isidentifier():
+            raise ValueError(f"override {item!r}: expected key=value with a field name as key")
+        if len(raw) > MAX_OVERRIDE_CHARS:
+            raise ValueError(f"override {key}: value longer than {MAX_OVERRIDE_CHARS:,} characters")
+        try:
+            val = yaml.safe_load(raw) if raw else ""
+        except yaml.YAMLError as exc:
+            raise ValueError(
+                f"override {key}={raw!r}: not a YAML value ({exc.__class__.__name__})"
+            ) from None
+        if isinstance(val, list):
+            val = tuple(tuple(v) if isinstance(v, list) else v for v in val)
+        out[key] = val
+    return out

@@ -1,13 +1,14 @@
 """The parties' observation, action and state spaces of a scenario, and action checking.
 
-One home for the bounds of every field (`ObsLayout`, `StationLayout`, `ActionLayout`, the state
-layout): the PettingZoo env, the vector env and the core all read a `PartySpaces`.
+The layouts (`ObsLayout`, `StationLayout`, `ActionLayout`, `StateLayout`) and the bounds of every
+field come from the rows of the field table (`swarmzoo.envs.field_table`), evaluated on the
+scenario's `Extents` (`extents`): the PettingZoo env, the vector env and the core all read the
+resulting `PartySpaces`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,31 +16,45 @@ import numpy as np
 from gymnasium import spaces
 from swarmzoo.envs.channel import STATION, ChannelModel, n_parties
 from swarmzoo.envs.channel_config import channel_model
+from swarmzoo.envs.field_table import (
+    ACTION,
+    DRONE_OBS,
+    STATE,
+    STATE_DRONE_FIELDS,
+    STATION_OBS,
+    Extents,
+    Field,
+    sizes,
+    state_per_drone,
+)
 from swarmzoo.envs.observation_layout import ActionLayout, ObsLayout, StationLayout
 from swarmzoo.envs.validation import short
 
 #: Global-state entries per drone: pos(3), yaw(1), vel(3), flight_state one-hot(4).
-STATE_PER_DRONE = 11
+STATE_PER_DRONE = state_per_drone()
 
 
 class StateLayout(dict):
     """Named slices of the global state vector (a dict) with the vector's ``size``.
 
-    ``drones`` is ``n_agents`` rows of pos(3), yaw(1), vel(3), flight_state(4), flattened; then
-    ``elapsed_frac``, ``coverage``, ``target_found``, ``target_present``, ``target_xyz`` (3).
+    ``drones`` is ``n_agents`` rows of the drone fields `STATE_DRONE_FIELDS` (pos(3), yaw(1),
+    vel(3), flight_state(4)), flattened; then the fields of `STATE` (``elapsed_frac``,
+    ``coverage``, ``target_found``, ``target_present``, ``target_xyz`` (3)).
     """
 
     def __init__(self, n_agents: int) -> None:
-        d = n_agents * STATE_PER_DRONE
-        super().__init__(
-            drones=slice(0, d),
-            elapsed_frac=slice(d, d + 1),
-            coverage=slice(d + 1, d + 2),
-            target_found=slice(d + 2, d + 3),
-            target_present=slice(d + 3, d + 4),
-            target_xyz=slice(d + 4, d + 7),
-        )
-        self.size = d + 7
+        start = n_agents * STATE_PER_DRONE
+        slices = {"drones": slice(0, start)}
+        for name, k in sizes(STATE, None):
+            slices[name] = slice(start, start + k)
+            start += k
+        super().__init__(slices)
+        self.size = start
+
+    @property
+    def slices(self) -> dict[str, slice]:
+        """The named slices (this dict), as the other layouts name theirs."""
+        return self
 
 
 def state_layout(n_agents: int) -> StateLayout:
@@ -90,78 +105,69 @@ class PartySpaces:
         return spaces.Box(self.state_low, self.state_high, dtype=np.float32)
 
 
-def _filler(layout: Any, size: int):
-    lo = np.zeros(size, dtype=np.float32)
-    hi = np.zeros(size, dtype=np.float32)
+def extents(cfg: Any) -> Extents:
+    """The `Extents` the field bounds of a validated `ScenarioConfig` are evaluated on."""
+    ph, ch = cfg.physics, channel_model(cfg)
+    W, H = cfg.largest_zone
+    return Extents(
+        W=W,
+        H=H,
+        z_max=ph.max_altitude,
+        v_max=2.0 * ph.max_speed,
+        vz_max=2 * ph.max_vz,
+        yaw_rate_max=ph.max_yaw_rate,
+        lidar_range=ph.lidar_range,
+        horizon=cfg.max_steps * ph.dt,
+        parties=n_parties(cfg.n_agents, ch),
+        comm_dim=ch.comm_dim,
+        packet_bytes=ch.packet_bytes,
+    )
 
-    def put(name: str, low: list[float], high: list[float]) -> None:
-        s = layout.slices[name]
+
+def field_bounds(table: tuple[Field, ...], layout: Any, e: Extents) -> tuple[np.ndarray, ...]:
+    """``(low, high)`` float32 vectors of ``layout``: each field of ``table`` it holds gets its
+    row's bounds, one slot's pattern repeated to fill the field."""
+    lo = np.zeros(layout.size, dtype=np.float32)
+    hi = np.zeros(layout.size, dtype=np.float32)
+    for f in table:
+        s = layout.slices.get(f.name)
+        if s is None:
+            continue
+        low, high = f.bounds(e)
         k = s.stop - s.start
         lo[s] = np.resize(np.asarray(low, dtype=np.float32), k)
         hi[s] = np.resize(np.asarray(high, dtype=np.float32), k)
-
-    return lo, hi, put
-
-
-def _channel_bounds(put, ch: ChannelModel, P: int, horizon: float) -> None:
-    if ch.comm_dim:
-        k = ch.comm_dim
-        put("comm", [-1.0] * k + [0, 0, 0], [1.0] * k + [P - 1, horizon, 1])
-    if ch.packets:
-        b = ch.packet_bytes
-        put("packets", [0, 0, 0, 0] + [0] * b, [1, P - 1, horizon, b] + [255] * b)
+    return lo, hi
 
 
 def build_spaces(cfg: Any) -> PartySpaces:
     """The `PartySpaces` of a validated `ScenarioConfig`."""
     ph, ch = cfg.physics, channel_model(cfg)
     n = cfg.n_agents
-    P = n_parties(n, ch)
-    horizon = cfg.max_steps * ph.dt
+    e = extents(cfg)
+    P = e.parties
     pk_slots = ch.slots if ch.packets else 0
     L = ObsLayout(ph.lidar_rays, ph.n_teammates, P - 1, ch.comm_dim, pk_slots, ch.packet_bytes)
-    W, H = cfg.zone
-    if cfg.random is not None:
-        W = H = max(W, H, cfg.random.zone_m[1])
-    zmax, vmax = ph.max_altitude, 2.0 * ph.max_speed
-    lo, hi, put = _filler(L, L.size)
-    put("pos", [0, 0, 0], [W, H, zmax])
-    put("yaw", [-math.pi], [math.pi])
-    put("vel", [-vmax, -vmax, -2 * ph.max_vz], [vmax, vmax, 2 * ph.max_vz])
-    put("yaw_rate", [-ph.max_yaw_rate], [ph.max_yaw_rate])
-    put("flight_state", [0], [1])
-    put("lidar", [0], [ph.lidar_range])
-    put("teammates", [-W, -H, -zmax, 0], [W, H, zmax, 1])
-    put("target", [0, -W, -H, -zmax], [1, W, H, zmax])
-    put("elapsed", [0], [horizon])
-    _channel_bounds(put, ch, P, horizon)
+    lo, hi = field_bounds(DRONE_OBS, L, e)
     move = 3 if ph.mode == "2d" else 4
     A = ActionLayout(move, ch.comm_dim, pk_slots, ch.packet_bytes)
-    alo, ahi, aput = _filler(A, A.size)
-    aput("move", [-1.0], [1.0])
-    _action_channel_bounds(aput, ch, P)
+    alo, ahi = field_bounds(ACTION, A, e)
     st_lay = st_lo = st_hi = st_act = sa_lo = sa_hi = None
     if ch.station:
         st_slots = ch.station_slots if ch.packets else 0
         st_lay = StationLayout(n, ch.comm_dim, st_slots, ch.packet_bytes)
-        st_lo, st_hi, sput = _filler(st_lay, st_lay.size)
-        sput("elapsed", [0], [horizon])
-        _channel_bounds(sput, ch, P, horizon)
+        st_lo, st_hi = field_bounds(STATION_OBS, st_lay, e)
         st_act = ActionLayout(0, ch.comm_dim, st_slots, ch.packet_bytes)
-        sa_lo, sa_hi, saput = _filler(st_act, st_act.size)
-        _action_channel_bounds(saput, ch, P)
+        sa_lo, sa_hi = field_bounds(ACTION, st_act, e)
     S = state_layout(n)
-    s_lo = np.zeros(S.size, dtype=np.float32)
-    s_hi = np.ones(S.size, dtype=np.float32)
-    per = [L.slices[k] for k in ("pos", "yaw", "vel", "flight_state")]
+    s_lo, s_hi = field_bounds(STATE, S, e)
+    per = [L.slices[k] for k in STATE_DRONE_FIELDS]
     for i in range(n):
         j = i * STATE_PER_DRONE
         for sl in per:
             k = sl.stop - sl.start
             s_lo[j : j + k], s_hi[j : j + k] = lo[sl], hi[sl]
             j += k
-    t = S["target_xyz"]
-    s_lo[t], s_hi[t] = lo[L.slices["pos"]], hi[L.slices["pos"]]
     # The marker's facing is a property of the (hidden) target, not of the camera: the brief's
     # camera model leaves it out; the env's own sensors keep it.
     camera = dataclasses.replace(ph.camera, marker_facing_deg=None)
@@ -169,14 +175,6 @@ def build_spaces(cfg: Any) -> PartySpaces:
         ch, n, P, L, st_lay, A, st_act, lo, hi, st_lo, st_hi, alo, ahi, sa_lo, sa_hi,
         S, s_lo, s_hi, camera,
     )  # fmt: skip
-
-
-def _action_channel_bounds(put, ch: ChannelModel, P: int) -> None:
-    if ch.comm_dim:
-        put("comm", [-1.0], [1.0])
-    if ch.packets:
-        b = ch.packet_bytes
-        put("packets", [0, 0] + [0] * b, [P, b] + [255] * b)
 
 
 def parse_outbox(

@@ -29,6 +29,7 @@ from swarmzoo.envs.brief import MissionBrief, default_mission_points
 from swarmzoo.envs.channel_port import ChannelPort
 from swarmzoo.envs.config import ScenarioConfig
 from swarmzoo.envs.events import EVENT_NAMES
+from swarmzoo.envs.field_table import CHANNEL_FIELDS, STATE_DRONE_FIELDS
 from swarmzoo.envs.observation_layout import FLIGHT_STATES
 from swarmzoo.envs.spaces import STATE_PER_DRONE, PartySpaces
 
@@ -73,6 +74,8 @@ class SwarmCore:
         self.spaces = sp
         self._low, self._high = sp.obs_low, sp.obs_high
         self._brief_camera, self._obs_layout = sp.brief_camera, sp.obs_layout
+        self._obs_fields = sp.obs_layout.names
+        self._chan_fields = tuple(k for k in self._obs_fields if k in CHANNEL_FIELDS)
         self.ch = sp.channel
         self.port = ChannelPort(sp, B, ph.dt, cfg.max_steps * ph.dt)
         self.channel = self.port.channel
@@ -363,22 +366,21 @@ class SwarmCore:
         el = np.empty((B, n, 1))
         el[...] = (self.steps[sel] * self._dt)[:, None, None]
         chan = self.port.observe(self.steps, self.live, ix, B)
+        parts = {
+            "pos": (pos3,),
+            "yaw": (yaw[..., None],),
+            "vel": (w.vel[sel], w.vz[sel][..., None]),
+            "yaw_rate": (w.yaw_rate[sel][..., None],),
+            "flight_state": (_ONE_HOT[state],),
+            "lidar": (lidar,),
+            "teammates": (mates.reshape(B, n, -1),),
+            "target": (tgt,),
+            "elapsed": (el,),
+            **{k: (c,) for k, c in zip(self._chan_fields, chan)},
+        }
+        # In the field table's order (`ObsLayout`, from `swarmzoo.envs.field_table`).
         o = np.concatenate(
-            (
-                pos3,
-                yaw[..., None],
-                w.vel[sel],
-                w.vz[sel][..., None],
-                w.yaw_rate[sel][..., None],
-                _ONE_HOT[state],
-                lidar,
-                mates.reshape(B, n, -1),
-                tgt,
-                el,
-                *chan,
-            ),
-            axis=2,
-            dtype=np.float32,
+            [p for k in self._obs_fields for p in parts[k]], axis=2, dtype=np.float32
         )
         np.minimum(o, self._high, out=o)
         np.maximum(o, self._low, out=o)
@@ -419,10 +421,13 @@ class SwarmCore:
     ) -> np.ndarray:
         """``(B, state_dim)`` float32 global states (see `swarmzoo.envs.uav_swarm.state_layout`)."""
         w, B, n = self.world, self.B, self.n
-        per = np.concatenate(
-            (w.pos, w.z[..., None], w.yaw[..., None], w.vel, w.vz[..., None], _ONE_HOT[w.state]),
-            axis=2,
-        )
+        parts = {
+            "pos": (w.pos, w.z[..., None]),
+            "yaw": (w.yaw[..., None],),
+            "vel": (w.vel, w.vz[..., None]),
+            "flight_state": (_ONE_HOT[w.state],),
+        }
+        per = np.concatenate([p for k in STATE_DRONE_FIELDS for p in parts[k]], axis=2)
         out = np.zeros((B, size), dtype=np.float64)
         out[:, : n * STATE_PER_DRONE] = per.reshape(B, -1)
         out[:, layout["elapsed_frac"]] = (self.steps / self._max_steps)[:, None]

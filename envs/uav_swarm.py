@@ -77,45 +77,45 @@ class UavSwarmEnv(ParallelEnv):
     z = 0 with horizontal speed <= ``land_speed`` (0.2 m/s).
 
     **Observation space**: ``Box(float32)`` per agent of *onboard* quantities only, layout
-    `ObsLayout` (``env.obs_layout``, also ``brief.obs_layout``): pos(3), yaw(1), vel(3),
-    yaw_rate(1), flight_state one-hot(4: landed, flying, crashed, failed), lidar(16 ranges, m,
-    against obstacles, walls and flying drones), teammates(4 x 3: dx, dy, dz, valid of the
-    nearest alive (landed or flying) drones within ``lidar_range``: a proximity sensor; farther
-    ones are not reported), target(4: visible, dx, dy, dz:
-    what the camera sees this step), elapsed(1: s since the start, the drone's clock). SI
-    units, world frame. Team knowledge (coverage, who found the target) is not observed: it
-    travels only through the env's channel, into the ``comm`` and ``packets`` fields. Bounds: pos in ``[0, W] x [0, H] x [0,
-    max_altitude]`` (the largest drawable zone for ``random``), yaw in [-pi, pi], vel within
-    2 x ``max_speed`` / ``max_vz``, lidar in ``[0, lidar_range]``, relative offsets within the
-    zone's extent, flags in [0, 1], elapsed in ``[0, max_steps * dt]``; values are clipped to
-    them.
+    `ObsLayout` (``env.obs_layout``, also ``brief.obs_layout``); SI units, world frame; values
+    are clipped to the bounds below. Team knowledge (coverage, who found the target) is not
+    observed: it travels only through the env's channel, into the ``comm`` and ``packets``
+    fields. Teammates farther than ``lidar_range`` are not reported (a proximity sensor).
 
-    Observation fields, in order (`ObsLayout`; ``K`` = ``lidar_rays``, 16 by default; ``M`` =
-    ``n_teammates``, 3 by default, giving 45 values; ``W x H`` the zone, ``z_max`` =
-    ``max_altitude`` (3 m), ``T = max_steps * dt``):
+    Observation fields, in order (the rows of the field table `swarmzoo.envs.field_table`, which
+    the env reads; docs/observations.md lists the state and action fields too). ``K`` =
+    ``lidar_rays``, 16 by default; ``M`` = ``n_teammates``, 3 by default, giving 45 values;
+    ``W x H`` the largest zone the scenario draws (``env.config.largest_zone``: the zone; with
+    ``random`` a square, its side the largest of the zone's sides and the range's upper end),
+    ``z_max`` = ``max_altitude`` (3 m),
+    ``T = max_steps * dt``; ``C`` other parties, ``D`` = ``comm_dim``, ``S`` = ``comms_slots``,
+    ``P`` = ``comms_packet_bytes``:
 
-    ================  ======  =====  =============================================================
-    field             size    units  range
-    ================  ======  =====  =============================================================
-    ``pos``           3       m      x in [0, W], y in [0, H], z in [0, z_max]
-    ``yaw``           1       rad    [-pi, pi]; 0 = +x, counter-clockwise
-    ``vel``           3       m/s    vx, vy in +-2 ``max_speed`` (+-2); vz in +-2 ``max_vz`` (+-1.4)
-    ``yaw_rate``      1       rad/s  +- ``max_yaw_rate`` (+-pi/2)
-    ``flight_state``  4       --     one-hot {0, 1}: landed, flying, crashed, failed
-    ``lidar``         K       m      [0, ``lidar_range``] (4 m); ``lidar_range`` = no hit
-    ``teammates``     4 x M   m, --  per nearest teammate dx in +-W, dy in +-H, dz in +-z_max,
-                                     valid {0, 1}; zero rows when fewer are within range
-    ``target``        4       --, m  visible {0, 1}, dx in +-W, dy in +-H, dz in +-z_max
-                                     (zeros when the camera does not see it this step)
-    ``elapsed``       1       s      [0, T]
-    ``comm``          C x     --     with ``comm_dim`` D > 0: one slot per other party (C =
-                      (D + 3)        parties - 1, in party index order): payload in [-1, 1]^D
-                                     (the newest delivered from it), sender index, age in [0, T]
-                                     s, valid {0, 1}; zeros until a first message arrives
-    ``packets``       S x     --     with ``packets``: S = ``comms_slots`` delivered packets,
-                      (4 + P)        oldest first: valid {0, 1}, sender index, age (s), length
-                                     in [0, P], then P = ``comms_packet_bytes`` bytes in [0, 255]
-    ================  ======  =====  =============================================================
+    ================  ===========  =====  ========================================================
+    field             size         units  range
+    ================  ===========  =====  ========================================================
+    ``pos``           3            m      x in [0, W], y in [0, H], z in [0, z_max]
+    ``yaw``           1            rad    [-pi, pi]; 0 = +x, counter-clockwise
+    ``vel``           3            m/s    vx, vy in +-2 ``max_speed`` (+-2); vz in +-2 ``max_vz``
+                                          (+-1.4)
+    ``yaw_rate``      1            rad/s  +- ``max_yaw_rate`` (+-pi/2)
+    ``flight_state``  4            --     one-hot {0, 1}: landed, flying, crashed, failed
+    ``lidar``         K            m      [0, ``lidar_range``] (4 m); ``lidar_range`` = no hit
+    ``teammates``     4 x M        m, --  per nearest teammate dx in +-W, dy in +-H, dz in
+                                          +-z_max, valid {0, 1}; zero rows when fewer are within
+                                          range
+    ``target``        4            --, m  visible {0, 1}, dx in +-W, dy in +-H, dz in +-z_max
+                                          (zeros when the camera does not see it this step)
+    ``elapsed``       1            s      [0, T]
+    ``comm``          C x (D + 3)  --     with ``comm_dim`` D > 0: one slot per other party (C =
+                                          parties - 1, in party index order): payload in [-1, 1]^D
+                                          (the newest delivered from it), sender index, age in
+                                          [0, T] s, valid {0, 1}; zeros until a first message
+                                          arrives
+    ``packets``       S x (4 + P)  --     with ``packets``: S delivered packets, oldest first:
+                                          valid {0, 1}, sender index, age (s), length in [0, P],
+                                          then P = ``comms_packet_bytes`` bytes in [0, 255]
+    ================  ===========  =====  ========================================================
 
     The station's observation (`StationLayout`, ``env.station_layout``, also
     ``brief.station_layout``) is ``elapsed``, ``comm`` (one slot per drone) and ``packets``.
@@ -124,8 +124,9 @@ class UavSwarmEnv(ParallelEnv):
     critic, never for a policy acting in evaluation): per drone (all ``possible_agents``, in
     order; not the station) pos(3), yaw(1), vel(3), flight_state one-hot(4); then elapsed fraction
     ``t / (max_steps dt)``, team coverage fraction, target found (0/1), target present (0/1),
-    target x, y, z (zeros without a target). Layout: `state_layout`. Drones start landed on
-    their takeoff points facing +y (yaw pi/2); in 2D mode flying at ``cruise_altitude``.
+    target x, y, z (zeros without a target). Layout: `state_layout` (its fields:
+    docs/observations.md). Drones start landed on their takeoff points facing +y (yaw pi/2);
+    in 2D mode flying at ``cruise_altitude``.
 
     **Rewards** (`swarmzoo.envs.rewards`, weights ``rewards=RewardWeights(...)``): team term
     ``10 x new coverage fraction + 10 on first detection + 10 on success``; individual

@@ -24,7 +24,7 @@ MAX_VALUE_CHARS = 200
 MAX_MESSAGE_CHARS = 1000
 
 # Camera limits: a detection range beyond this (m) is not a camera of this benchmark, and it
-# sizes the coverage stencils (see swarmzoo.envs.config.MAX_STENCIL_RATIO).
+# sizes the coverage stencils (see swarmzoo.envs.config_limits.MAX_STENCIL_RATIO).
 MAX_CAMERA_PX = 16384
 MAX_MARKER_SIZE_M = 2.0
 MAX_DETECTION_RANGE_M = 50.0
@@ -91,6 +91,11 @@ def finite(x: Any) -> bool:
         return math.isfinite(x)
     except (OverflowError, TypeError, ValueError):
         return False
+
+
+def finite_and(v: Any, cond: Any) -> bool:
+    """``v`` is a finite real number and ``cond(v)`` holds."""
+    return finite(v) and bool(cond(v))
 
 
 def is_int(x: Any) -> bool:

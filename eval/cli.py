@@ -27,6 +27,7 @@ from typing import Any
 
 from swarmzoo.baselines.registry import CHECKPOINT_POLICIES, list_policies, team_factory
 from swarmzoo.envs import list_scenarios
+from swarmzoo.envs.scenario_registry import parse_overrides as scenario_overrides
 from swarmzoo.eval.formatting import fmt_iv, json_safe
 from swarmzoo.eval.metrics import EpisodeRecord, aggregate
 from swarmzoo.eval.runner import run_episode, run_many
@@ -157,24 +158,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def parse_overrides(parser: argparse.ArgumentParser, items: list[str]) -> dict[str, Any]:
-    """``["n_agents=8", ...]`` -> ``{"n_agents": 8}`` (values read as YAML); usage error if bad."""
-    import yaml
-
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, raw = item.partition("=")
-        if not sep or not key.isidentifier():
-            parser.error(f"override {item!r}: expected key=value with a field name as key")
-        if len(raw) > 10_000:
-            parser.error(f"override {key}: value longer than 10,000 characters")
-        try:
-            val = yaml.safe_load(raw) if raw else ""
-        except yaml.YAMLError as exc:
-            parser.error(f"override {key}={raw!r}: not a YAML value ({exc.__class__.__name__})")
-        if isinstance(val, list):
-            val = tuple(tuple(v) if isinstance(v, list) else v for v in val)
-        out[key] = val
-    return out
+    """``["n_agents=8", ...]`` -> ``{"n_agents": 8}`` (read by the scenario registry's
+    `parse_overrides`); a malformed item is a usage error naming it."""
+    try:
+        return scenario_overrides(items)
+    except ValueError as exc:
+        parser.error(str(exc))
 
 
 def validate_output(parser: argparse.ArgumentParser, flag: str, path: Path | None) -> None:

@@ -40,14 +40,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from swarmzoo.eval.cli import parse_overrides
+    from swarmzoo.envs.scenario_registry import parse_overrides
     from swarmzoo.integrations.rllib_train import RllibRun, train
 
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.out.suffix != ".npz":
         parser.error(f"--out must end in .npz, got {str(args.out)!r}")
-    overrides = parse_overrides(parser, args.overrides)
+    try:
+        overrides = parse_overrides(args.overrides)
+    except ValueError as e:
+        parser.error(str(e))
     try:
         run = RllibRun(
             scenario=args.scenario,

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from swarmzoo.envs import ScenarioConfig, list_scenarios, load_scenario, uav_swarm_v2
 from swarmzoo.envs.config import EnvConfig, FaultSpec, RewardWeights
-from swarmzoo.envs.scenario_registry import read_scenario_file
+from swarmzoo.envs.scenario_registry import parse_overrides, read_scenario_file
 
 
 def _base(**kw):
@@ -275,3 +275,32 @@ def test_an_unknown_observation_field_suggests_the_field_meant():
     obs, _ = env.reset(seed=0)
     with pytest.raises(KeyError, match=r"did you mean 'lidar'\?"):
         env.obs_layout.get(obs["uav_0"], "lidr")
+
+
+def test_key_value_overrides_are_read_as_yaml_values():
+    got = parse_overrides(["n_agents=8", "collision_mode=penalty", "zone=[25,25]", "id="])
+    assert got == {"n_agents": 8, "collision_mode": "penalty", "zone": (25, 25), "id": ""}
+    rows = parse_overrides(["obstacles=[[1, 2, 0.2], [3, 4, 0.2]]"])["obstacles"]
+    assert rows == ((1, 2, 0.2), (3, 4, 0.2))
+    assert load_scenario("explore_20x30", **parse_overrides(["n_agents=3"])).n_agents == 3
+
+
+@pytest.mark.parametrize(
+    "item, message",
+    [
+        ("n_agents", r"override 'n_agents': expected key=value with a field name as key"),
+        ("2x=1", r"override '2x=1': expected key=value"),
+        ("zone=" + "9" * 10_001, r"override zone: value longer than 10,000 characters"),
+        ("zone=[1, 2", r"override zone='\[1, 2': not a YAML value \(\w+Error\)"),
+    ],
+)
+def test_a_malformed_override_names_the_item(item, message):
+    with pytest.raises(ValueError, match=message):
+        parse_overrides(["n_agents=2", item])
+
+
+def test_largest_zone_is_the_zone_or_the_random_square():
+    assert load_scenario("explore_20x30").largest_zone == (20.0, 30.0)
+    assert load_scenario("random").largest_zone == (30.0, 30.0)
+    small = load_scenario("random", random={"zone_m": [8.0, 20.0]}, zone=(12.0, 25.0))
+    assert small.largest_zone == (25.0, 25.0)

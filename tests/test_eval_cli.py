@@ -122,6 +122,21 @@ def test_bad_arguments_are_usage_errors_before_any_episode(tmp_path, capsys, ext
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]  # nothing written
 
 
+@pytest.mark.parametrize(
+    "item, message",
+    [
+        ("n_agents", "override 'n_agents': expected key=value with a field name as key"),
+        ("zone=[1, 2", "override zone='[1, 2': not a YAML value"),
+    ],
+)
+def test_a_malformed_override_is_a_usage_error(capsys, item, message):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--policy", "random", "--scenario", "find_target_9x10", item])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
 def test_writable_output_probe_leaves_no_file(tmp_path):
     parser = cli.build_parser()
     target = tmp_path / "sub" / "out.json"

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from swarmzoo.envs import config as C
+from swarmzoo.envs import config_limits as limits
 from swarmzoo.envs import uav_swarm_v2
 from swarmzoo.envs.scenario_registry import load_scenario
 
@@ -114,9 +115,9 @@ def test_hostile_override_is_a_named_error(overrides, field):
 
 
 def test_limits_are_explicit_and_existing_scenarios_fit():
-    assert C.MAX_GRID_CELLS == 16_000_000 and C.MAX_STENCIL_RATIO == 32
-    assert C.MAX_LIDAR_RAYS == 1024 and C.MAX_TOTAL_RAYS == 65536
-    assert C.MAX_OBSTACLES == 4096 and C.MAX_PACKING == 0.35
+    assert limits.MAX_GRID_CELLS == 16_000_000 and limits.MAX_STENCIL_RATIO == 32
+    assert limits.MAX_LIDAR_RAYS == 1024 and limits.MAX_TOTAL_RAYS == 65536
+    assert limits.MAX_OBSTACLES == 4096 and limits.MAX_PACKING == 0.35
     from swarmzoo.envs import list_scenarios
 
     for sid in list_scenarios():

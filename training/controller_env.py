@@ -61,7 +61,7 @@ from swarmzoo.baselines.learned_features import (
     n_features,
 )
 from swarmzoo.envs import uav_swarm_v2
-from swarmzoo.envs.config import TAKEOFF_LAYOUTS
+from swarmzoo.envs.config_limits import TAKEOFF_LAYOUTS
 from swarmzoo.envs.events import events_of
 from swarmzoo.envs.seeding import draw_train_seed
 from swarmzoo.planners.paths import PathPlanner
