@@ -1,12 +1,14 @@
 """``swarmzoo-bench``: the env throughput bench and, with ``--planners``, the GMP planner bench.
 
     swarmzoo-bench [--planners] [--quick] [--json PATH]
-    swarmzoo-bench --vector [--peers] [--train] [--quick] [--json PATH]
+    swarmzoo-bench --vector [--peers] [--quick] [--json PATH]
 
 The benches live in `swarmzoo.eval.bench_env` (``run_env_bench`` / ``format_env_bench``) and
 `swarmzoo.eval.bench_planners` (``run_planner_bench`` / ``format_planner_bench``) and
 `swarmzoo.eval.bench_vector` (the batched core; ``--peers`` adds MPE2 and VMAS); they are
 imported only when run, so a missing one is reported clearly instead of breaking the command.
+The SB3 training throughput bench is a command of its own, ``swarmzoo-train-bench``
+(`swarmzoo.training.throughput_bench`), since evaluation does not import training.
 """
 
 from __future__ import annotations
@@ -32,8 +34,15 @@ def _load(module: str, *names: str) -> tuple[Callable[..., Any], ...]:
     return tuple(getattr(mod, n) for n in names)
 
 
+#: What ``--train`` says: the training bench is a command of its own.
+TRAIN_MOVED = (
+    "--train: the SB3 training throughput bench is its own command: swarmzoo-train-bench "
+    "[--quick] [--json PATH]"
+)
+
+
 def run(
-    planners: bool, quick: bool, vector: bool = False, peers: bool = False, train: bool = False
+    planners: bool, quick: bool, vector: bool = False, peers: bool = False
 ) -> tuple[dict[str, Any], list[str]]:
     """Run the selected benches; returns (results, text blocks)."""
     results: dict[str, Any] = {}
@@ -47,13 +56,6 @@ def run(
         )
         results["vector"] = run_v(peers=peers, **v_kw)
         texts.append(fmt_v(results["vector"]))
-        if train:
-            run_t, fmt_t = _load(
-                "swarmzoo.eval.bench_vector", "run_train_bench", "format_train_bench"
-            )
-            t_kw: dict[str, Any] = {"n_worlds": 4, "timesteps": 1024} if quick else {}
-            results["train"] = run_t(**t_kw)
-            texts.append(fmt_t(results["train"]))
         return results, texts
     run_env, fmt_env = _load("swarmzoo.eval.bench_env", "run_env_bench", "format_env_bench")
     env_kw: dict[str, Any] = {"seconds_per_case": 0.5, "sizes": (6, 64)} if quick else {}
@@ -88,14 +90,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--train",
         action="store_true",
-        help="with --vector: also SB3 PPO throughput, batched adapter vs ParallelVecEnv",
+        help="moved: the SB3 PPO throughput bench is `swarmzoo-train-bench`",
     )
     p.add_argument("--json", type=Path, default=None, help="write the results to this file")
     args = p.parse_args(argv)
+    if args.train:
+        p.error(TRAIN_MOVED)
+    if args.peers and not args.vector:
+        p.error("--peers needs --vector")
     try:
-        if (args.peers or args.train) and not args.vector:
-            p.error("--peers and --train need --vector")
-        results, texts = run(args.planners, args.quick, args.vector, args.peers, args.train)
+        results, texts = run(args.planners, args.quick, args.vector, args.peers)
     except RuntimeError as exc:
         print(f"swarmzoo-bench: {exc}", file=sys.stderr)
         return 1

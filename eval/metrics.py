@@ -10,12 +10,29 @@ out of `EpisodeRecord.identity` which compares runs for bit-identical results.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
 
+#: The timing fields of a record: they move with the machine and its load, so `identity`, the
+#: leaderboard's reproducible files and every bit-for-bit comparison leave them out.
 TIMING_FIELDS = ("plan_cpu_ms", "wall_s")
+#: The fields naming what ran (the rest describe how the episode went).
+KEY_FIELDS = ("policy", "scenario")
+#: Times over the successful episodes, aggregated as mean and IQM (`aggregate`).
+SUCCESS_TIME_FIELDS = ("mission_time_s", "time_to_find_s")
+#: Per-episode quantities aggregated as a mean over all episodes (`aggregate`).
+MEAN_FIELDS = (
+    "coverage",
+    "path_length_m",
+    "collisions",
+    "lower_bound_s",
+    "steps",
+    "drones_lost",
+    "drones_crashed",
+    "drones_failed",
+)
 
 
 @dataclass(frozen=True)
@@ -67,14 +84,7 @@ class EpisodeRecord:
         kwargs: dict[str, Any] = {}
         for f in fields(cls):
             if f.name not in d:
-                if f.name in (
-                    "lower_bound_s",
-                    "sim_time_s",
-                    "wall_s",
-                    "drones_lost",
-                    "drones_crashed",
-                    "drones_failed",
-                ):
+                if f.name in OPTIONAL_FIELDS:
                     continue
                 raise ValueError(f"EpisodeRecord.from_dict: missing field {f.name!r}")
             v = d[f.name]
@@ -91,7 +101,18 @@ class EpisodeRecord:
         return tuple(sorted(d.items()))
 
 
+#: Every field of `EpisodeRecord`, in order: the home of the field names. The lists above name
+#: some of these fields (a test checks they do); the lists below derive from this one.
 FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in fields(EpisodeRecord))
+#: Fields with a default, which record files written before they existed may lack.
+OPTIONAL_FIELDS: tuple[str, ...] = tuple(
+    f.name for f in fields(EpisodeRecord) if f.default is not MISSING
+)
+#: What an episode produced, without its key and its timings (the leaderboard's per-episode
+#: columns).
+EPISODE_FIELDS: tuple[str, ...] = tuple(
+    f for f in FIELD_NAMES if f not in (*KEY_FIELDS, *TIMING_FIELDS)
+)
 
 
 def aggregate(
@@ -125,7 +146,7 @@ def aggregate(
         "seeds": sorted({r.seed for r in records}),
         "success": clean(succ.to_dict()),
     }
-    for name in ("mission_time_s", "time_to_find_s"):
+    for name in SUCCESS_TIME_FIELDS:
         s = stats.summarize(col(name), **kw)
         out[name] = {k: clean(v) for k, v in s.items()}
     s = stats.summarize([r.gap for r in records], **kw)
@@ -136,16 +157,7 @@ def aggregate(
     out["crash_episodes"] = clean(
         stats.success_rate([r.drones_crashed > 0 for r in records]).to_dict()
     )
-    for name in (
-        "coverage",
-        "path_length_m",
-        "collisions",
-        "lower_bound_s",
-        "steps",
-        "drones_lost",
-        "drones_crashed",
-        "drones_failed",
-    ):
+    for name in MEAN_FIELDS:
         out[name] = clean(stats.mean_ci(col(name), **kw).to_dict())
     cpu = np.asarray(col("plan_cpu_ms"))
     out["plan_cpu_ms"] = float(cpu.mean())

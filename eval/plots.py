@@ -6,7 +6,8 @@
   `EpisodeTrace` (an observer for `swarmzoo.eval.runner.run_episode`) that keeps the policy's
   ``debug_state()`` and the env's privileged ``snapshot()`` at the end of the episode.
 * `plot_coverage`: team coverage against simulated time for one or more traces.
-* `plot_leaderboard`: one panel per scenario, a bar per policy with its confidence interval.
+* `plot_leaderboard`: one panel per scenario, a bar per policy: its success rate with its Wilson
+  interval, labelled with successes / episodes and the mission-time IQM.
 """
 
 from __future__ import annotations
@@ -243,79 +244,80 @@ def plot_coverage(
     return _save(fig, path)
 
 
-def plot_leaderboard(
-    rows: Sequence[dict[str, Any]],
-    path: str | Path,
-    metric: str = "mission_time_s",
-    stat: str = "iqm",
-) -> Path:
-    """Bar chart: one panel per scenario, one bar per policy with its interval.
+def _success_bar(row: dict[str, Any] | None) -> tuple[float, float, float, str]:
+    """(rate, lo, hi, label) of one leaderboard row: ``"k/n · IQM s"``, ``"0/n fail"``,
+    ``"error"`` or ``"not run"`` (the last two draw no bar)."""
+    if row is None:
+        return 0.0, 0.0, 0.0, "not run"
+    if not row.get("aggregates"):
+        return 0.0, 0.0, 0.0, "error"
+    s = row["aggregates"]["success"]
+    n = int(s.get("n") or 0)
+    if not n or s.get("estimate") is None:
+        return 0.0, 0.0, 0.0, "no episode"
+    rate = float(s["estimate"])
+    k = round(rate * n)
+    lo = float(s["lo"]) if s.get("lo") is not None else rate
+    hi = float(s["hi"]) if s.get("hi") is not None else rate
+    if k == 0:
+        return 0.0, lo, hi, f"0/{n} fail"
+    t = ((row["aggregates"].get("mission_time_s") or {}).get("iqm") or {}).get("estimate")
+    return rate, lo, hi, f"{k}/{n}" + ("" if t is None else f" · {t:.1f} s")
+
+
+def plot_leaderboard(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
+    """Success rates: one panel per scenario, one bar per policy with its Wilson interval.
 
     ``rows``: leaderboard rows with ``policy``, ``scenario`` and ``aggregates`` (as written by
-    `swarmzoo.eval.leaderboard`); ``metric``: ``"success"`` or a key with mean/IQM intervals.
-    Rows without a value (errors, no successes) get no bar but keep their place.
+    `swarmzoo.eval.leaderboard_runs.build_row`). The bar is the success fraction (0 to 1), so a
+    row that succeeds in 20% of its episodes is a fifth of a full one; each bar is labelled with
+    its successes / episodes and, where some succeeded, the mission-time IQM of the successes. A
+    row with no success is drawn as 0 and labelled "0/n fail"; a row that raised or did not run
+    has no bar and says so.
     """
     if not rows:
         raise ValueError("plot_leaderboard: no rows")
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     policies = list(dict.fromkeys(r["policy"] for r in rows))
+    table = {(r["scenario"], r["policy"]): r for r in rows}
     colors = dict(zip(policies, drone_colors(len(policies))))
     ncol = min(3, len(scenarios))
     nrow = math.ceil(len(scenarios) / ncol)
     fig, axes = plt.subplots(
-        nrow, ncol, figsize=(4.2 * ncol, 0.35 * len(policies) * nrow + 1.5 * nrow), squeeze=False
+        nrow, ncol, figsize=(4.6 * ncol, 0.3 * len(policies) * nrow + 1.3 * nrow), squeeze=False
     )
     for ax in axes.ravel()[len(scenarios) :]:
         ax.axis("off")
     for ax, sc in zip(axes.ravel(), scenarios):
-        ys, vals, lo, hi, cs = [], [], [], [], []
-        for k, pol in enumerate(policies):
-            row = next((r for r in rows if r["scenario"] == sc and r["policy"] == pol), None)
-            iv = _interval(row, metric, stat)
-            ys.append(k)
-            cs.append(colors[pol])
-            if iv is None:
-                vals.append(0.0)
-                lo.append(0.0)
-                hi.append(0.0)
-            else:
-                vals.append(iv["estimate"])
-                lo.append(iv["estimate"] - iv["lo"])
-                hi.append(iv["hi"] - iv["estimate"])
-        ax.barh(ys, vals, xerr=[lo, hi], color=cs, capsize=3, ecolor="black")
-        for k, pol in enumerate(policies):
-            row = next((r for r in rows if r["scenario"] == sc and r["policy"] == pol), None)
-            if _interval(row, metric, stat) is None:
-                why = "error" if row is not None and row.get("error") else "no value"
-                ax.text(0.0, k, f" {why}", va="center", fontsize=7, color="dimgray")
+        bars = [_success_bar(table.get((sc, pol))) for pol in policies]
+        ys = np.arange(len(policies))
+        vals = np.array([b[0] for b in bars])
+        err = np.array([[b[0] - b[1] for b in bars], [b[2] - b[0] for b in bars]])
+        ax.barh(ys, vals, color=[colors[p] for p in policies])
+        has_iv = [i for i, b in enumerate(bars) if b[3] not in ("error", "not run", "no episode")]
+        ax.errorbar(
+            vals[has_iv], ys[has_iv], xerr=err[:, has_iv], fmt="none", ecolor="black", capsize=2
+        )
+        for y, (rate, _lo, hi, label) in zip(ys, bars):
+            ax.text(
+                max(rate, hi) + 0.02,
+                y,
+                label,
+                va="center",
+                fontsize=6.5,
+                color="firebrick" if rate == 0.0 else "black",
+            )
         ax.set_yticks(ys)
         ax.set_yticklabels(policies, fontsize=7)
         ax.invert_yaxis()
+        ax.set_xlim(0.0, 1.5)
+        ax.set_xticks([0.0, 0.25, 0.5, 0.75, 1.0])
+        ax.set_xticklabels(["0", "25%", "50%", "75%", "100%"], fontsize=7)
+        ax.axvline(1.0, color="gray", lw=0.8, ls=":")
         ax.set_title(sc, fontsize=9)
         ax.grid(axis="x", alpha=0.3)
-        ax.set_xlabel(_metric_label(metric, stat), fontsize=8)
+        ax.set_xlabel(
+            "success rate (95% Wilson CI); label: successes · mission-time IQM", fontsize=7
+        )
     fig.tight_layout()
     return _save(fig, path)
-
-
-def _interval(row: dict[str, Any] | None, metric: str, stat: str) -> dict[str, float] | None:
-    if row is None or not row.get("aggregates"):
-        return None
-    agg = row["aggregates"].get(metric)
-    if agg is None:
-        return None
-    iv = agg if "estimate" in agg else agg.get(stat)
-    if not iv or iv.get("estimate") is None or iv.get("lo") is None:
-        return None
-    return {k: float(iv[k]) for k in ("estimate", "lo", "hi")}
-
-
-def _metric_label(metric: str, stat: str) -> str:
-    names = {
-        "mission_time_s": "mission time (s)",
-        "success": "success rate",
-        "time_to_find_s": "time to find (s)",
-        "gap": "gap to lower bound",
-    }
-    base = names.get(metric, metric)
-    return base if metric == "success" else f"{base}, {stat.upper()} with 95% CI"

@@ -162,4 +162,13 @@ def test_format_vector_bench_reports_the_channel_side_by_side_with_vmas():
 def test_bench_rejects_peers_without_vector(capsys):
     with pytest.raises(SystemExit):
         bench.main(["--peers"])
-    assert "--peers and --train need --vector" in capsys.readouterr().err
+    assert "--peers needs --vector" in capsys.readouterr().err
+
+
+def test_bench_train_points_at_the_training_bench(capsys):
+    for argv in (["--train"], ["--vector", "--train"]):
+        with pytest.raises(SystemExit) as exc:
+            bench.main(argv)
+        assert exc.value.code == 2
+        assert "swarmzoo-train-bench" in capsys.readouterr().err
+    assert not hasattr(bench_vector, "run_train_bench")  # eval does not import training

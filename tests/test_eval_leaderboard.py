@@ -1,11 +1,17 @@
-"""A tiny leaderboard: md + json written, rows per policy, bit-identical regeneration."""
+"""A tiny leaderboard: md + json written, rows per policy, bit-identical regeneration; the
+Markdown's summary matrix, one table per scenario with its paired comparisons, the chart link."""
 
 import json
 import math
 
 import pytest
+from swarmzoo.envs.seeding import DEV_SEEDS, TEST_SEEDS
 from swarmzoo.eval import leaderboard as lbm
-from swarmzoo.eval.metrics import EpisodeRecord
+from swarmzoo.eval import leaderboard_compare as cmp
+from swarmzoo.eval import leaderboard_render as render
+from swarmzoo.eval import leaderboard_runs as runs
+from swarmzoo.eval import stats
+from swarmzoo.eval.metrics import EPISODE_FIELDS, EpisodeRecord
 
 ARGS = [
     "--seeds",
@@ -40,7 +46,7 @@ def test_tiny_leaderboard_is_bit_identical(two_runs):
 def test_tiny_leaderboard_content(two_runs):
     a, _ = two_runs
     doc = json.loads((a / "leaderboard.json").read_text())
-    assert doc["test_seed_start"] == lbm.TEST_SEED_START == 1_000_000
+    assert doc["test_seed_start"] == runs.TEST_SEED_START == TEST_SEEDS.start == 1_000_000
     rows = {r["policy"]: r for r in doc["rows"]}
     assert set(rows) == {"random", "gmp_paper"}
     for r in rows.values():
@@ -49,19 +55,29 @@ def test_tiny_leaderboard_content(two_runs):
         assert r["aggregates"]["seeds"] == [1_000_000, 1_000_001]
         assert "plan_cpu_ms" not in r["aggregates"]  # timings live in the timings file
     md = (a / "leaderboard.md").read_text()
-    assert "## find_target_9x10" in md and "| gmp_paper |" in md and "| random |" in md
+    section = md.split("## find_target_9x10\n")[1]
+    assert "| gmp_paper |" in section and "| random |" in section
     # gmp_paper outranks random (sorted by success, then time).
-    assert md.index("| gmp_paper |") < md.index("| random |")
-    assert "Fastest by mission-time IQM: gmp_paper (the baseline)." in md
+    assert section.index("| gmp_paper |") < section.index("| random |")
+    # The summary matrix: gmp_paper bold (the best), random shown as a failure.
+    summary = md.split("## ")[0]
+    assert "| gmp_paper | **2/2 · " in summary and "| random | 0/2 fail |" in summary
     assert "overlap" not in md  # claims rest on paired differences, not interval overlap
     for r in rows.values():  # per-episode results, for --render-only's paired comparisons
         eps = r["episodes"]
-        assert set(eps) == set(lbm.EPISODE_FIELDS)
+        assert set(eps) == set(EPISODE_FIELDS)
         assert eps["seed"] == [1_000_000, 1_000_001]
         assert "plan_cpu_ms" not in eps and "wall_s" not in eps
         assert all(len(v) == 2 for v in eps.values())
     assert rows["gmp_paper"]["episodes"]["success"] == [True, True]
-    assert doc["comparisons"] == {"find_target_9x10": []}  # only the baseline and random
+    # random against the baseline, on the 2 seeds: no seed both succeeded, too few to call.
+    (comp,) = doc["comparisons"]["find_target_9x10"]
+    assert (comp["policy"], comp["baseline"], comp["roles"]) == (
+        "random",
+        "gmp_paper",
+        ["vs_baseline"],
+    )
+    assert comp["mission_time_s"]["n"] == 0 and not comp["success"]["significant"]
     timings = json.loads((a / "leaderboard_timings.json").read_text())
     assert all(t["plan_cpu_ms"] > 0 for t in timings["rows"])
 
@@ -73,16 +89,18 @@ def test_crashing_policy_gets_an_error_row(monkeypatch, tmp_path):
         raise RuntimeError("cannot build")
 
     monkeypatch.setitem(registry.POLICIES, "broken_policy", broken)
-    suite = (lbm.SuiteEntry("find_target_9x10", "t"),)
-    rows, timings = lbm.run_leaderboard(
+    suite = (runs.SuiteEntry("find_target_9x10", "t"),)
+    rows, timings = runs.run_leaderboard(
         ["broken_policy", "random"], suite, 1, workers=1, progress=False, max_steps=20
     )
     assert rows[0]["aggregates"] is None and "cannot build" in rows[0]["error"]
     assert rows[1]["aggregates"]["n_episodes"] == 1
-    paths = lbm.write_leaderboard(
+    paths = render.write_leaderboard(
         tmp_path, rows, timings, suite, 1, ["broken_policy", "random"], chart=False
     )
-    assert "error: 1/1 episodes raised" in paths["md"].read_text()
+    md = paths["md"].read_text()
+    assert "| broken_policy | error: 1/1 episodes raised" in md
+    assert "| broken_policy | error |" in md.split("## ")[0]  # the summary matrix says so
 
 
 SEEDS = list(range(1_000_000, 1_000_020))
@@ -113,9 +131,9 @@ def _rec(policy, seed, t, *, collisions=0, crashed=0, failed=0, scenario="find_t
 
 
 def _fake_row(policy, times, **kw):
-    entry = lbm.SuiteEntry(kw.pop("scenario", "find_target_9x10"), "t")
+    entry = runs.SuiteEntry(kw.pop("scenario", "find_target_9x10"), "t")
     recs = [_rec(policy, sd, t, scenario=entry.scenario, **kw) for sd, t in zip(SEEDS, times)]
-    row, _ = lbm.build_row(policy, entry, SEEDS, recs)
+    row, _ = runs.build_row(policy, entry, SEEDS, recs)
     return row
 
 
@@ -141,22 +159,18 @@ def _fake_rows():
 
 def test_paired_comparisons_from_fake_records():
     rows = _fake_rows()
-    comps = {(c["policy"], c["baseline"]): c for c in lbm.scenario_comparisons(rows)}
-    assert set(comps) == {
-        ("lawnmower", "gmp_paper"),
-        ("gmp_minmax", "gmp_paper"),
+    comps = {(c["policy"], c["baseline"]): c for c in cmp.scenario_comparisons(rows)}
+    others = [r["policy"] for r in rows if r["policy"] != "gmp_paper"]
+    assert set(comps) == {(p, "gmp_paper") for p in others} | {
         ("learned_reassign", "learned_reassign_teacher"),
-        ("learned_reassign", "gmp_paper"),
         ("learned_reassign", "auction_minmax_flyby"),
-        ("gmp_learned_controller", "gmp_paper"),
     }
     mm = comps[("gmp_minmax", "gmp_paper")]
-    assert mm["roles"] == ["best_minmax"] and mm["seeds"] == 20
+    assert mm["roles"] == ["vs_baseline"] and mm["seeds"] == 20
     t = mm["mission_time_s"]
     assert t["estimate"] == pytest.approx(-3.0) and t["lo"] == pytest.approx(-3.0)
     assert t["hi"] == pytest.approx(-3.0) and t["n"] == 20 and t["significant"]
     lm = comps[("lawnmower", "gmp_paper")]
-    assert lm["roles"] == ["fastest"]
     assert lm["mission_time_s"]["n"] == 18 and not lm["mission_time_s"]["significant"]
     assert lm["mission_time_s"]["lo"] < 0 < lm["mission_time_s"]["hi"]
     assert lm["success"]["estimate"] == pytest.approx(-0.1) and lm["success"]["n"] == 20
@@ -169,45 +183,57 @@ def test_paired_comparisons_from_fake_records():
     assert rival["mission_time_s"]["estimate"] == pytest.approx(-2.0)
     assert rival["mission_time_s"]["significant"]
     glc = comps[("gmp_learned_controller", "gmp_paper")]
-    assert glc["roles"] == ["learned_vs_teacher", "learned_vs_baseline"]  # teacher == baseline
+    assert glc["roles"] == ["vs_baseline", "learned_vs_teacher"]  # teacher == baseline
     assert glc["mission_time_s"]["estimate"] == pytest.approx(1.0)
     assert glc["mission_time_s"]["significant"]
 
-    lines = lbm.compare(rows)
-    assert len(lines) == 6 and all("overlap" not in ln for ln in lines)
-    fastest = next(ln for ln in lines if ln.startswith("Fastest by mission-time IQM:"))
-    assert "lawnmower vs gmp_paper, paired per seed" in fastest
-    assert "over the 18 seeds both succeeded on, not significant" in fastest
-    assert "faster" not in fastest and "shorter" not in fastest
-    assert "success rate -10% [" in fastest
-    best_mm = next(ln for ln in lines if ln.startswith("Best min-max planner"))
-    assert "mission time gmp_minmax - gmp_paper -3.0 s [-3.0, -3.0] over the 20 seeds" in best_mm
-    assert "so gmp_minmax is faster" in best_mm
-    assert "(the same outcome on every seed)" in best_mm
-    glc_line = next(ln for ln in lines if "gmp_learned_controller vs" in ln)
-    assert glc_line.startswith(
-        "Learned policy vs its scripted teacher; learned policy vs "
-        "gmp_paper: gmp_learned_controller vs gmp_paper"
-    )
-    assert "so gmp_learned_controller is slower" in glc_line
+    # One table for the scenario: every row with its comparison against gmp_paper.
+    entry = runs.SuiteEntry("find_target_9x10", "t")
+    lines = render.render_scenario(entry, rows, list(comps.values()))
+    table = [ln for ln in lines if ln.startswith("| ")]
+    assert len(table) == 1 + len(rows)  # header + one line per row
+    assert all("overlap" not in ln for ln in lines)
+
+    def cells(pol):
+        line = next(ln for ln in table if ln.startswith(f"| {pol} |"))
+        return dict(zip(render.COLUMNS, (c.strip() for c in line.strip("|").split("|"))))
+
+    dt, ds, verdict = render.COLUMNS[-4:-1]
+    lawn = cells("lawnmower")  # the lowest IQM, yet not significantly faster
+    assert lawn["success [95% CI]"].startswith("18/20: 90% [")
+    assert lawn[dt].endswith("(18)") and lawn[ds].startswith("-10% [")
+    assert "faster" not in lawn[verdict] and "time n.s." in lawn[verdict]
+    best_mm = cells("gmp_minmax")
+    assert best_mm[dt] == "-3.0 [-3.0, -3.0] (20)"
+    assert best_mm[verdict] == "**faster**; same outcome on every seed"
+    assert cells("gmp_paper")[verdict] == "reference"
+    glc_cells = cells("gmp_learned_controller")
+    assert glc_cells[verdict].startswith("**slower**")
+    assert glc_cells["vs teacher / rival (paired)"] == "gmp_paper is its teacher: the Δ columns"
+    learned = cells("learned_reassign")["vs teacher / rival (paired)"].split("<br>")
+    assert learned[0].startswith("vs learned_reassign_teacher (teacher): Δ time +0.0 [")
+    assert "time n.s." in learned[0] or "same time on every seed" in learned[0]
+    assert learned[1].startswith("vs auction_minmax_flyby (rival): Δ time -2.0 [")
+    assert learned[1].endswith("**faster**; same outcome on every seed")
 
 
 def test_comparison_edge_cases():
     base = _fake_row("gmp_paper", BASE_T)
     # No seed on which both succeeded.
-    none = lbm.paired_comparison(_fake_row("gmp_minmax", [None] * 20), base, ["best_minmax"])
+    none = cmp.paired_comparison(_fake_row("gmp_minmax", [None] * 20), base, ["vs_baseline"])
     assert none["mission_time_s"]["n"] == 0
-    assert "no seed on which both succeeded" in lbm.comparison_line(none)
-    assert "so gmp_minmax succeeds less often" in lbm.comparison_line(none)
+    assert cmp.time_cell(none) == "n/a (0)"
+    assert cmp.verdict(none) == "no seed both succeeded; **succeeds less often**"
+    assert cmp.success_cell(none) == "-100% [-100%, -100%] (20)"
     # Too few paired seeds: a constant shift on 3 seeds is not called.
-    few = lbm.paired_comparison(
+    few = cmp.paired_comparison(
         _fake_row("gmp_minmax", [t - 3 if i < 3 else None for i, t in enumerate(BASE_T)]),
         base,
-        ["best_minmax"],
+        ["vs_baseline"],
     )
     assert few["mission_time_s"]["n"] == 3 and not few["mission_time_s"]["significant"]
-    assert "too few paired seeds to call" in lbm.comparison_line(few)
-    # A missing or erroring row is skipped; the baseline missing skips fastest/min-max.
+    assert cmp.time_verdict(few) == "time: too few paired seeds (< 5)"
+    # A missing or erroring row is skipped; the baseline missing skips the baseline pairs.
     err = {
         "policy": "gmp_minmax",
         "scenario": "find_target_9x10",
@@ -215,17 +241,28 @@ def test_comparison_edge_cases():
         "error": "x",
         "seeds": {"start": SEEDS[0], "count": 20},
     }
-    assert lbm.scenario_comparisons([base, err]) == []
-    assert lbm.scenario_comparisons([_fake_row("gmp_minmax", BASE_T)]) == []
+    assert cmp.scenario_comparisons([base, err]) == []
+    assert cmp.scenario_comparisons([_fake_row("gmp_minmax", BASE_T)]) == []
     # Rows from an older leaderboard.json (no per-episode results) cannot be compared.
     old = {k: v for k, v in _fake_row("gmp_minmax", BASE_T).items() if k != "episodes"}
     with pytest.raises(ValueError, match="per-episode"):
-        lbm.scenario_comparisons([base, old])
+        cmp.scenario_comparisons([base, old])
+
+
+def test_best_is_the_highest_success_then_the_lower_iqm():
+    rows = _fake_rows()
+    # lawnmower has the lowest IQM but fails on two seeds: gmp_minmax (20/20, 3 s faster) is best.
+    assert cmp.best_policies(rows) == {"gmp_minmax"}
+    # Ties on both are all best; no success at all: no best.
+    twins = [_fake_row("gmp_paper", BASE_T), _fake_row("gmp_minmax", BASE_T)]
+    assert cmp.best_policies(twins) == {"gmp_paper", "gmp_minmax"}
+    assert cmp.best_policies([_fake_row("random", [None] * 20)]) == set()
 
 
 def test_collision_and_drones_lost_columns(tmp_path):
     rows = _fake_rows()
     rows.append(_fake_row("random", BASE_T[:19] + [None], collisions=0, failed=1))
+    rows.append(_fake_row("mappo_e2e", [None] * 20))  # never succeeds
     suite = tuple(e for e in lbm.SUITE if e.scenario == "find_target_9x10")
     timings = [
         {
@@ -237,14 +274,16 @@ def test_collision_and_drones_lost_columns(tmp_path):
         for r in rows
     ]
     pols = [r["policy"] for r in rows]
-    paths = lbm.write_leaderboard(tmp_path, rows, timings, suite, 20, pols, chart=False)
+    paths = render.write_leaderboard(tmp_path, rows, timings, suite, 20, pols, chart=False)
     md = paths["md"].read_text()
-    header = next(ln for ln in md.splitlines() if ln.startswith("| policy |"))
+    header = next(ln for ln in md.splitlines() if ln.startswith("| policy | success"))
     cols = [c.strip() for c in header.strip("|").split("|")]
-    assert cols == list(lbm.COLUMNS)
+    assert cols == list(render.COLUMNS)
+
+    section = md.split("## find_target_9x10\n")[1].splitlines()
 
     def cells(pol):
-        line = next(ln for ln in md.splitlines() if ln.startswith(f"| {pol} |"))
+        line = next(ln for ln in section if ln.startswith(f"| {pol} |"))
         return dict(zip(cols, (c.strip() for c in line.strip("|").split("|"))))
 
     glc = cells("gmp_learned_controller")
@@ -253,7 +292,10 @@ def test_collision_and_drones_lost_columns(tmp_path):
     rnd = cells("random")
     assert rnd["collision episodes [95% CI]"] == "0% [0%, 16%]"
     assert rnd["drones lost (crashed, +fault)"] == "0.00 (+1.00 fault)"
-    assert cells("learned_reassign_teacher")["seeds"] == "20"
+    assert cells("learned_reassign_teacher")["success [95% CI]"] == "20/20: 100% [84%, 100%]"
+    assert cells("random")["success [95% CI]"].startswith("19/20: 95% [")
+    assert cells("mappo_e2e")["success [95% CI]"] == "0/20 fail: 0% [0%, 16%]"  # a failure
+    assert cells("mappo_e2e")["mission time IQM (s) [CI]"] == "n/a"
     for words in (
         "paired per seed",
         "Wilson",
@@ -264,7 +306,7 @@ def test_collision_and_drones_lost_columns(tmp_path):
         assert words in md.split("## ")[0], words
     doc = json.loads(paths["json"].read_text())
     assert [c["policy"] for c in doc["comparisons"]["find_target_9x10"]] == [
-        c["policy"] for c in lbm.scenario_comparisons(rows)
+        c["policy"] for c in cmp.scenario_comparisons(rows)
     ]
     # --render-only recomputes the comparisons from the stored episodes: identical files.
     first = {n: (tmp_path / n).read_bytes() for n in ("leaderboard.md", "leaderboard.json")}
@@ -273,10 +315,53 @@ def test_collision_and_drones_lost_columns(tmp_path):
         assert (tmp_path / n).read_bytes() == b, n
 
 
+def test_markdown_opens_with_the_summary_and_links_the_chart():
+    first = _fake_rows()  # on find_target_9x10
+    # On explore_20x30 every row flies gmp_paper's times (all tied) but gmp_minmax never succeeds.
+    second = [
+        _fake_row(r["policy"], [None] * 20 if r["policy"] == "gmp_minmax" else BASE_T)
+        for r in first
+    ]
+    for r in second:
+        r["scenario"] = "explore_20x30"
+    suite = tuple(e for e in lbm.SUITE if e.scenario in ("find_target_9x10", "explore_20x30"))
+    pols = [r["policy"] for r in first] + ["random"]  # random did not run
+    md = render.render_markdown(first + second, suite, 20, pols)
+    head, *sections = md.split("\n## ")
+    lines = head.splitlines()
+    assert lines[0] == "# swarmzoo leaderboard"
+    # The summary matrix comes first, then the rule under it, then the chart.
+    top = lines.index("| policy | `find_target_9x10` | `explore_20x30` |")
+    chart = lines.index("![Success rate of every policy on every scenario](leaderboard.png)")
+    assert top <= 5 and top < chart <= top + len(pols) + 6
+    assert "highest success rate, ties broken by the lower mission-time IQM" in head
+    matrix = {
+        ln.split(" | ")[0][2:]: [c.strip() for c in ln.strip("| ").split(" | ")[1:]]
+        for ln in lines[top + 2 : top + 2 + len(pols)]
+    }
+    assert set(matrix) == set(pols)
+    iqm = stats.iqm([t - 3.0 for t in BASE_T])
+    assert matrix["gmp_minmax"][0] == f"**20/20 · {iqm:.1f} s**"  # the best on find_target_9x10
+    assert matrix["gmp_minmax"][1] == "0/20 fail"  # a 0% row is a failure, not a time
+    assert matrix["lawnmower"][0].startswith("18/20 · ")  # the lowest IQM, but not the best
+    assert not matrix["lawnmower"][0].startswith("**")
+    assert matrix["random"] == ["not run", "not run"]
+    bold = {p for p, c in matrix.items() if c[1].startswith("**")}  # ties: all the tied rows
+    assert bold == {r["policy"] for r in second if r["policy"] != "gmp_minmax"}
+    # One section and one table per scenario, in suite order.
+    assert [sec.split("\n", 1)[0] for sec in sections] == [e.scenario for e in suite]
+    for sec in sections:
+        headers = [ln for ln in sec.splitlines() if ln.startswith("| policy |")]
+        assert headers == ["| " + " | ".join(render.COLUMNS) + " |"]
+        assert len([ln for ln in sec.splitlines() if ln.startswith("| ")]) == 1 + len(first)
+
+
 def test_render_only_refuses_rows_without_episodes(tmp_path, capsys):
-    suite = (lbm.SuiteEntry("find_target_9x10", "t"),)
+    suite = (runs.SuiteEntry("find_target_9x10", "t"),)
     rows = [_fake_row("gmp_paper", BASE_T), _fake_row("gmp_minmax", BASE_T)]
-    lbm.write_leaderboard(tmp_path, rows, [], suite, 20, ["gmp_paper", "gmp_minmax"], chart=False)
+    render.write_leaderboard(
+        tmp_path, rows, [], suite, 20, ["gmp_paper", "gmp_minmax"], chart=False
+    )
     doc = json.loads((tmp_path / "leaderboard.json").read_text())
     for r in doc["rows"]:
         del r["episodes"]
@@ -309,6 +394,6 @@ def test_render_only_reproduces_the_files(two_runs, tmp_path):
 
 def test_seeds_for_caps_the_large_swarm():
     big = next(e for e in lbm.SUITE if e.scenario == "explore_swarm_64")
-    assert len(lbm.seeds_for(big, 20)) == big.max_seeds < 20
-    assert all(s >= lbm.TEST_SEED_START for s in lbm.seeds_for(big, 20))
-    assert max(lbm.DEV_SEEDS) < lbm.TEST_SEED_START
+    assert len(runs.seeds_for(big, 20)) == big.max_seeds < 20
+    assert all(s in TEST_SEEDS for s in runs.seeds_for(big, 20))
+    assert max(DEV_SEEDS) < runs.TEST_SEED_START

@@ -14,6 +14,8 @@ from pathlib import Path
 import pytest
 from swarmzoo.eval import leaderboard as lbm
 from swarmzoo.eval.formatting import json_safe
+from swarmzoo.eval.leaderboard_render import dumps_json
+from swarmzoo.eval.leaderboard_runs import build_row, seeds_for
 from swarmzoo.eval.runner import run_many
 
 COMMITTED = Path(__file__).resolve().parents[1] / "eval" / "results" / "leaderboard.json"
@@ -37,7 +39,7 @@ def test_committed_row_uses_the_current_test_seeds(committed):
     doc, row = committed
     entry = next(e for e in lbm.SUITE if e.scenario == SCENARIO)
     seeds = list(range(row["seeds"]["start"], row["seeds"]["start"] + row["seeds"]["count"]))
-    assert seeds == lbm.seeds_for(entry, doc["seeds_per_row"]), REGENERATE
+    assert seeds == seeds_for(entry, doc["seeds_per_row"]), REGENERATE
     assert POLICY in doc["policies"]
 
 
@@ -47,9 +49,9 @@ def test_committed_row_is_what_the_current_code_produces(committed):
     entry = next(e for e in lbm.SUITE if e.scenario == SCENARIO)
     seeds = list(range(row["seeds"]["start"], row["seeds"]["start"] + row["seeds"]["count"]))
     records = run_many(POLICY, SCENARIO, seeds, workers=1, progress=False)
-    fresh, _ = lbm.build_row(POLICY, entry, seeds, records)
+    fresh, _ = build_row(POLICY, entry, seeds, records)
     # Through JSON as the leaderboard writes it (NaN -> null, tuples -> lists).
-    fresh = json.loads(lbm.dumps_json(json_safe(fresh)))
+    fresh = json.loads(dumps_json(json_safe(fresh)))
     assert "error" not in fresh, fresh.get("error")
     assert "episodes" in row, f"the committed row has no per-episode results; {REGENERATE}"
     # Field by field first, for a readable failure.

@@ -17,16 +17,38 @@ def copy_of_results(tmp_path):
     return tmp_path
 
 
-def test_update_reruns_one_row_and_reproduces_the_committed_files(copy_of_results):
+def _render_committed(out):
+    """``--render-only`` of the committed results into ``out``."""
+    for name in ("leaderboard.json", "leaderboard_timings.json"):
+        shutil.copy(RESULTS / name, out / name)
+    assert lbm.main(["--render-only", "--out", str(out), "--no-chart"]) == 0
+    return out
+
+
+def test_update_reruns_one_row_and_reproduces_the_committed_files(copy_of_results, tmp_path):
     out = copy_of_results
     before = json.loads((out / "leaderboard.json").read_text())
     argv = ["--update", "--policies", "random", "--scenarios", "find_target_9x10"]
     argv += ["--seeds", str(before["seeds_per_row"]), "--out", str(out)]
     assert lbm.main([*argv, "--workers", "1", "--no-chart", "--no-progress"]) == 0
     after = json.loads((out / "leaderboard.json").read_text())
-    # the same code gives the same row, so every file is what was committed
-    assert after == before
-    assert (out / "leaderboard.md").read_text() == (RESULTS / "leaderboard.md").read_text()
+    # the same code gives the same row, so every file is what the committed results render to
+    assert after["rows"] == before["rows"]
+    ref = tmp_path / "ref"  # out is tmp_path itself
+    ref.mkdir()
+    _render_committed(ref)
+    for name in ("leaderboard.json", "leaderboard.md"):
+        assert (out / name).read_text() == (ref / name).read_text(), name
+
+
+def test_committed_files_are_what_the_committed_results_render_to(tmp_path):
+    """After a change to the rendering, re-render: ``swarmzoo-leaderboard --render-only``."""
+    ref = _render_committed(tmp_path)
+    for name in ("leaderboard.json", "leaderboard.md"):
+        assert (ref / name).read_text() == (RESULTS / name).read_text(), (
+            f"eval/results/{name} is not what the current code renders from leaderboard.json: "
+            "re-render it with `swarmzoo-leaderboard --render-only --out eval/results`"
+        )
 
 
 def test_merge_replaces_and_adds_rows_in_suite_and_registry_order():

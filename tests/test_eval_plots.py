@@ -52,21 +52,33 @@ def test_voronoi_cells_tile_the_zone():
     assert area == pytest.approx(600.0, rel=1e-6)
 
 
-def test_leaderboard_chart(tmp_path):
-    def row(pol, sc, est):
-        iv = {"estimate": est, "lo": est - 1.0, "hi": est + 2.0, "n": 5}
+def test_leaderboard_chart_shows_success_rates(tmp_path):
+    from swarmzoo.eval import stats
+
+    def row(pol, sc, k, n=20, iqm=30.0):
+        succ = stats.wilson_interval(k, n).to_dict()
+        t = {"estimate": iqm if k else None, "lo": None, "hi": None, "n": k}
         return {
             "policy": pol,
             "scenario": sc,
-            "aggregates": {"mission_time_s": {"iqm": iv, "mean": iv}},
+            "aggregates": {"success": succ, "mission_time_s": {"iqm": t, "mean": t}},
         }
 
     rows = [
-        row("a", "s1", 10.0),
-        row("b", "s1", 20.0),
-        row("a", "s2", 30.0),
+        row("a", "s1", 20, iqm=10.0),
+        row("b", "s1", 4, iqm=20.0),  # 20%: a fifth of a full bar, labelled as such
+        row("a", "s2", 0),  # a failure: drawn as 0, labelled
         {"policy": "b", "scenario": "s2", "aggregates": None, "error": "boom"},
+        row("c", "s1", 20),  # c did not run on s2
     ]
+    full_lo = rows[0]["aggregates"]["success"]["lo"]
+    assert plots._success_bar(rows[0]) == (1.0, full_lo, 1.0, "20/20 · 10.0 s")
+    rate, lo, hi, label = plots._success_bar(rows[1])
+    assert rate == 0.2 and lo < 0.2 < hi < 1.0 and label == "4/20 · 20.0 s"
+    rate, lo, hi, label = plots._success_bar(rows[2])
+    assert (rate, lo, label) == (0.0, 0.0, "0/20 fail") and hi > 0
+    assert plots._success_bar(rows[3])[3] == "error"
+    assert plots._success_bar(None)[3] == "not run"
     _is_real_png(plots.plot_leaderboard(rows, tmp_path / "lb.png"))
     with pytest.raises(ValueError, match="no rows"):
         plots.plot_leaderboard([], tmp_path / "x.png")

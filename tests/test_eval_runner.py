@@ -121,6 +121,29 @@ def test_max_steps_cuts_an_episode_short_and_it_fails():
         runner.run_episode("fake", "line", 3, max_steps=0, **FAKE)
 
 
+def test_metric_field_lists_name_record_fields():
+    from swarmzoo.eval import metrics
+
+    fields = set(metrics.FIELD_NAMES)
+    for names in (
+        metrics.TIMING_FIELDS,
+        metrics.KEY_FIELDS,
+        metrics.SUCCESS_TIME_FIELDS,
+        metrics.MEAN_FIELDS,
+        metrics.OPTIONAL_FIELDS,
+        metrics.EPISODE_FIELDS,
+    ):
+        assert set(names) <= fields, names
+    # the per-episode columns: everything but the key and the timings
+    assert set(metrics.EPISODE_FIELDS) == fields - {"policy", "scenario", "plan_cpu_ms", "wall_s"}
+    # a record written before the optional fields existed still loads
+    rec = runner.run_episode("fake", "line", 3, **FAKE)
+    old = {k: v for k, v in rec.to_dict().items() if k not in metrics.OPTIONAL_FIELDS}
+    assert metrics.EpisodeRecord.from_dict(old).seed == 3
+    agg = metrics.aggregate([rec])
+    assert set(metrics.SUCCESS_TIME_FIELDS) | set(metrics.MEAN_FIELDS) <= set(agg)
+
+
 def test_serial_equals_process_pool_and_is_sorted():
     seeds = [5, 1, 3]
     serial = runner.run_many("fake", "line", seeds, workers=1, progress=False, **FAKE)

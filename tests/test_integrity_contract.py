@@ -216,7 +216,7 @@ def test_training_seeds_never_touch_the_test_seeds():
     drawn = [draw_train_seed(rng) for _ in range(10_000)]
     assert min(drawn) >= TRAIN_SEEDS.start and max(drawn) < TRAIN_SEEDS.stop
     assert TRAIN_SEEDS.stop <= TEST_SEEDS.start
-    from swarmzoo.eval.leaderboard import TEST_SEED_START
+    from swarmzoo.eval.leaderboard_runs import TEST_SEED_START
 
     assert TEST_SEED_START in TEST_SEEDS
 
