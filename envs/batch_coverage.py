@@ -13,7 +13,7 @@ world's obstacles, mark what they reach) world after world, so the marked cells 
 from __future__ import annotations
 
 import numpy as np
-from swarmzoo.envs.coverage import CoverageGrid, _flat_offsets, grid_shape
+from swarmzoo.envs.coverage import CoverageGrid, flat_offsets, grid_shape
 from swarmzoo.envs.sensor_kernels import coverage_batch
 
 
@@ -32,15 +32,14 @@ class BatchCoverage:
         self.B = int(n_worlds)
         self.cell_size, self.q, self.n_yaw = ref.cell_size, ref.q, ref.n_yaw
         self.n_rays = ref.n_rays  # camera rays across the field of view
-        self.pad = ref._pad
+        self.pad = ref.pad
         self.max_shape = ref.shape
         ny, nx = ref.shape
         self.stride = nx + 2 * self.pad
         self.rows = ny + 2 * self.pad
         self.S = self.rows * self.stride
-        key = (ref.hfov, ref.view_range, ref.cell_size, ref.n_rays, ref.n_yaw, ref.q)
-        self._offsets = _flat_offsets(key, self.stride)
-        self._ray, self._dist = ref._ray, ref._dist
+        self._offsets = flat_offsets(ref.stencil_key, self.stride)
+        self._ray, self._dist = ref.stencil_ray, ref.stencil_dist
         self.ray_dx, self.ray_dy = ref.ray_dx, ref.ray_dy
         self.seen = np.zeros(self.B * self.S, dtype=bool)
         self.done = np.ones(self.B * self.S, dtype=bool)
@@ -51,7 +50,7 @@ class BatchCoverage:
         self.shapes: list[tuple[int, int]] = [ref.shape] * self.B
         self._free: list[np.ndarray | None] = [None] * self.B
         self.sub_max = np.zeros((self.B, 2), dtype=np.intp)
-        self._snap = ref._snap_consts  # its stride and origin are this batch's
+        self._snap = ref.snap_consts  # its stride and origin are this batch's
 
     def block(self, a: np.ndarray, b: int) -> np.ndarray:
         """World ``b``'s padded ``(rows, stride)`` block of flat array ``a`` (a view)."""

@@ -1,10 +1,12 @@
 """The sensors of ``B`` worlds, computed for every drone of every world in one set of calls.
 
 Each world keeps a `swarmzoo.envs.sensors.SensorSuite` (its obstacle index, target camera and,
-for large worlds, its own coverage grid). Worlds in the *dense* regime of `SensorSuite` (at most
-`DRONE_TREE_MIN_N` drones and `BRUTE_FORCE_MAX_CIRCLES` obstacles: every Table I scenario) are
-computed together here, by the compiled kernels the one-world suite runs
-(`swarmzoo.envs.sensor_kernels`), looping over the worlds inside one call:
+for large worlds, its own coverage grid). Which path computes a world's sensors is the rule of
+`swarmzoo.envs.sensors.sensor_path`, the one the suite follows too. Worlds on its `BATCH` path
+(at most `DRONE_TREE_MIN_N` drones and `BRUTE_FORCE_MAX_CIRCLES` obstacles, in a batch of
+several worlds: every Table I scenario of the vector env) are computed together here, by the
+compiled kernels the one-world suite runs (`swarmzoo.envs.sensor_kernels`), looping over the
+worlds inside one call:
 
 - **lidar**: every ray of every drone against its own world's obstacles (a row of a ``(B, M)``
   array, padded with circles of ``r**2 = -inf`` that are never hit) and other flying drones,
@@ -16,9 +18,11 @@ computed together here, by the compiled kernels the one-world suite runs
   range (few) run `SensorSuite.target_visible` on their own.
 
 The ray directions (``cos`` / ``sin``) are computed by numpy for all worlds at once, as the suite
-computes them for one, so a world reads the same sensors whatever the batch around it. Worlds
-outside the dense regime (large swarms) call their `SensorSuite` one world at a time: their
-drones are already vectorised (KD-tree pairs). So does a batch of one world (the PettingZoo env).
+computes them for one, so a world reads the same sensors whatever the batch around it. The other
+worlds call their `SensorSuite` one world at a time, which computes them on the path
+`sensor_path` gives one world: `TREE` (large swarms or many obstacles: the drones are already
+vectorised, KD-tree pairs) or `DENSE` (a batch of one world, the PettingZoo env: the suite's own
+compiled kernels, the same numbers in fewer calls).
 `tests/test_env_vector.py` checks the batch against one-world envs bit for bit, and
 `tests/test_env_sensor_kernels.py` the kernels against the numpy formulas.
 """
@@ -29,11 +33,16 @@ import numpy as np
 from swarmzoo.envs.batch_coverage import BatchCoverage
 from swarmzoo.envs.config import ScenarioConfig
 from swarmzoo.envs.sensor_kernels import lidar_batch, nearest_teammates_batch
-from swarmzoo.envs.sensors import DRONE_TREE_MIN_N, SensorSuite
+from swarmzoo.envs.sensors import BATCH, SensorSuite, sensor_path
 
 
 class BatchSensors:
-    """Lidar, teammates, coverage and target camera of ``B`` worlds of ``n`` drones."""
+    """Lidar, teammates, coverage and target camera of ``B`` worlds of ``n`` drones.
+
+    A batch of one world (the PettingZoo env) that `sensor_path` does not batch (it never
+    batches a lone world) hands every call straight to that world's suite, whose answer needs
+    no gathering.
+    """
 
     def __init__(self, n_worlds: int, n: int, cfg: ScenarioConfig) -> None:
         ph = cfg.physics
@@ -46,7 +55,9 @@ class BatchSensors:
         self._ray_phase = np.stack((off, off - np.pi / 2.0))[:, None, None, :]  # (2, 1, 1, R)
         self.suites: list[SensorSuite | None] = [None] * B
         self._keys: list[tuple | None] = [None] * B
-        self.dense = np.zeros(B, dtype=bool)
+        self._worlds = np.arange(B)
+        self.batched = np.zeros(B, dtype=bool)  # world b's lidar and coverage: the batch kernels
+        self._mates_batched = sensor_path(n, None, B) == BATCH  # every world's teammates
         self.half = np.ones((B, 2))
         self._m = 0
         self._ox = np.zeros((B, 0))
@@ -58,7 +69,8 @@ class BatchSensors:
         self.coverage_grids = BatchCoverage(
             B, ph.camera.hfov_rad, self.detection_range, ph.coverage_cell, cfg.largest_zone
         )
-        self._all_dense = False
+        self._all_batched = self._any_batched = False
+        self._lone: SensorSuite | None = None  # the suite of a one-world batch's world
         self._frac = np.zeros(B)
 
     def _suite(self, zone: tuple[float, float], obstacles: np.ndarray) -> SensorSuite:
@@ -82,10 +94,9 @@ class BatchSensors:
         if key != self._keys[b]:
             s = self.suites[b] = self._suite(zone, obstacles)
             self._keys[b] = key
-            c = s._circles
-            # A single world runs its suite's own kernels (the same numbers, fewer calls).
-            self.dense[b] = s._dense(self.n) and self.B > 1
-            self.half[b] = s._half_size
+            c = s.circles
+            self.batched[b] = sensor_path(self.n, c, self.B) == BATCH
+            self.half[b] = s.half_size
             if c.n > self._m:
                 grow = c.n - self._m
                 self._ox = np.pad(self._ox, ((0, 0), (0, grow)))
@@ -99,29 +110,38 @@ class BatchSensors:
         else:
             self.coverage_grids.reset_world(b)
         self.suites[b].reset()
-        self._all_dense = bool(self.dense.all())
+        self._all_batched = bool(self.batched.all())
+        self._any_batched = bool(self.batched.any())
+        self._lone = self.suites[0] if self.B == 1 and not self._any_batched else None
         self._refresh_fraction(np.array([b]))
 
     def coverage_fraction(self) -> np.ndarray:
         """``(B,)`` seen free cells / free cells (do not write; updated by `update_coverage`)."""
         return self._frac
 
-    def _refresh_fraction(self, worlds: np.ndarray | None = None) -> None:
+    def _refresh_fraction(self, worlds: np.ndarray) -> None:
+        """Re-read the coverage fractions of worlds ``worlds``: from the batch grids' counts
+        for the batched worlds, from their own suites for the others."""
         g = self.coverage_grids
-        if worlds is None:
-            np.divide(g.n_seen, g.n_free_safe, out=self._frac)
-        else:
+        if self._any_batched:
             self._frac[worlds] = g.n_seen[worlds] / g.n_free_safe[worlds]
-        if g.any_empty:
-            self._frac[g.n_free == 0] = 1.0
-        if not self._all_dense:
-            for b in np.flatnonzero(~self.dense).tolist():
-                if self.suites[b] is not None:
-                    self._frac[b] = self.suites[b].coverage_fraction
+            if g.any_empty:
+                self._frac[g.n_free == 0] = 1.0
+        if not self._all_batched:
+            for _, b in self._own_rows(worlds):
+                self._frac[b] = self.suites[b].coverage_fraction
+
+    def _own_rows(self, worlds: np.ndarray) -> list[tuple[int, int]]:
+        """``(row, world)`` of the worlds of ``worlds`` whose lidar and coverage their own suite
+        computes (rows: positions in ``worlds``)."""
+        if not self._any_batched:
+            return list(enumerate(worlds.tolist()))
+        rows = np.flatnonzero(~self.batched[worlds])
+        return list(zip(rows.tolist(), worlds[rows].tolist()))
 
     def coverage(self, b: int) -> np.ndarray:
         """World ``b``'s ``(ny, nx)`` seen cells."""
-        if self.dense[b]:
+        if self.batched[b]:
             return self.coverage_grids.coverage(b)
         return self.suites[b].coverage
 
@@ -132,22 +152,21 @@ class BatchSensors:
     ) -> np.ndarray:
         """``(b, n, n_rays)`` ranges against obstacles, walls and the other flying drones, for
         worlds ``ix`` (all when None; the arrays hold those worlds' rows)."""
-        sel = slice(None) if ix is None else ix
-        if self._all_dense:
-            return self._lidar_dense(pos, yaw, flying, sel)
-        if self.B == 1:
-            return self.suites[0].lidar(pos[0], yaw[0], flying[0])[None]
-        dense = self.dense[sel]
-        worlds = np.arange(self.B) if ix is None else np.asarray(ix)
+        if self._all_batched:
+            return self._lidar_batch(pos, yaw, flying, slice(None) if ix is None else ix)
+        if self._lone is not None:
+            return self._lone.lidar(pos[0], yaw[0], flying[0])[None]
+        worlds = self._worlds if ix is None else np.asarray(ix)
         out = np.empty((len(pos), self.n, self.n_rays))
-        k = np.flatnonzero(dense)
-        if k.size:
-            out[k] = self._lidar_dense(pos[k], yaw[k], flying[k], worlds[k])
-        for j in np.flatnonzero(~dense).tolist():
-            out[j] = self.suites[worlds[j]].lidar(pos[j], yaw[j], flying[j])
+        if self._any_batched:
+            k = np.flatnonzero(self.batched[worlds])
+            if k.size:
+                out[k] = self._lidar_batch(pos[k], yaw[k], flying[k], worlds[k])
+        for j, b in self._own_rows(worlds):
+            out[j] = self.suites[b].lidar(pos[j], yaw[j], flying[j])
         return out
 
-    def _lidar_dense(
+    def _lidar_batch(
         self, pos: np.ndarray, yaw: np.ndarray, flying: np.ndarray, idx: slice | np.ndarray
     ) -> np.ndarray:
         """Worlds ``idx``' lidar (`swarmzoo.envs.sensor_kernels.lidar_batch`: a one-world
@@ -170,10 +189,10 @@ class BatchSensors:
         drones of the same world (sorted by 3D distance; missing rows all zero), for worlds
         ``ix`` (all when None)."""
         B, n, m = len(pos3), self.n, self.n_teammates
-        if self.B == 1:
-            return self.suites[0].nearest_teammates(pos3[0], alive[0])[None]
-        if n <= DRONE_TREE_MIN_N:
+        if self._mates_batched:
             return nearest_teammates_batch(pos3, alive, m)
+        if self._lone is not None:
+            return self._lone.nearest_teammates(pos3[0], alive[0])[None]
         out = np.zeros((B, n, m, 4))
         worlds = range(self.B) if ix is None else np.asarray(ix).tolist()
         for j, b in enumerate(worlds):
@@ -187,20 +206,20 @@ class BatchSensors:
     ) -> None:
         """Mark the free cells the flying drones' cameras see, in worlds ``ix`` (all when
         None; the arrays hold those worlds' rows)."""
-        if self.B == 1:
-            self.suites[0].update_coverage(pos[0], yaw[0], flying[0])
-            self._frac[0] = self.suites[0].coverage_fraction
+        if self._lone is not None:
+            self._lone.update_coverage(pos[0], yaw[0], flying[0])
+            self._frac[0] = self._lone.coverage_fraction
             return
-        worlds = np.arange(self.B) if ix is None else np.asarray(ix)
-        dense = self.dense[worlds]
-        local = np.flatnonzero(dense & np.logical_or.reduce(flying, axis=1))
-        self.coverage_grids.update(
-            local, worlds[local], pos, yaw, flying, (self._ox, self._oy, self._or2)
-        )
-        if not self._all_dense:
-            for j in np.flatnonzero(~dense).tolist():
+        worlds = self._worlds if ix is None else np.asarray(ix)
+        if self._any_batched:
+            local = np.flatnonzero(self.batched[worlds] & np.logical_or.reduce(flying, axis=1))
+            self.coverage_grids.update(
+                local, worlds[local], pos, yaw, flying, (self._ox, self._oy, self._or2)
+            )
+        if not self._all_batched:
+            for j, b in self._own_rows(worlds):
                 if flying[j].any():
-                    self.suites[worlds[j]].update_coverage(pos[j], yaw[j], flying[j])
+                    self.suites[b].update_coverage(pos[j], yaw[j], flying[j])
         self._refresh_fraction(worlds)
 
     # ---- target camera ----------------------------------------------------------------------
@@ -216,11 +235,12 @@ class BatchSensors:
     ) -> np.ndarray:
         """``(b, n)`` bool: the flying drone's camera detects its world's target (exact camera;
         see `SensorSuite.target_visible`), for worlds ``ix`` (all when None)."""
-        if self.B == 1:
+        if self._lone is not None:
             if not has_target[0]:
                 return np.zeros(flying.shape, dtype=bool)
-            return self.suites[0].target_visible(pos3[0], yaw[0], targets[0], flying[0])[None]
-        worlds = np.arange(self.B) if ix is None else np.asarray(ix)
+            return self._lone.target_visible(pos3[0], yaw[0], targets[0], flying[0])[None]
+        # The range test of every drone at once: only worlds with a drone in range ask the camera.
+        worlds = self._worlds if ix is None else np.asarray(ix)
         out = np.zeros(flying.shape, dtype=bool)
         rel = targets[:, None, :] - pos3
         d2 = np.add.reduce(rel * rel, axis=2)

@@ -29,7 +29,8 @@ world at once. Per world and step only the C calls remain: write the velocities 
 body write straight from a row of the ``(B, bodies, 2)`` array), ``substeps`` x ``cpSpaceStep``
 and one batched read into a row of the ``(B, bodies, 4)`` array, called through pymunk's cffi
 ``lib`` (what ``Space.step`` calls after its Python bookkeeping for adding and removing
-objects during a step, which this module never does). Callbacks only run on contact.
+objects during a step, which this module never does). Callbacks only run on contact. A world's
+space and the C views onto its bodies are built by `swarmzoo.envs.world_space`.
 """
 
 from __future__ import annotations
@@ -39,22 +40,25 @@ from typing import NamedTuple
 
 import numpy as np
 import pymunk
-import pymunk.batch as pb
-from pymunk._chipmunk import ffi, lib
+from pymunk._chipmunk import lib
 from swarmzoo.envs.config import EnvConfig
+from swarmzoo.envs.world_space import (
+    ACTIVE_FILTER,
+    CT_DRONE,
+    CT_OBSTACLE,
+    CT_WALL,
+    GET_FN,
+    INACTIVE_FILTER,
+    READ_SLACK,
+    SET_FN,
+    Slot,
+    body_order,
+    build_space,
+)
 
 LANDED, FLYING, CRASHED, FAILED = 0, 1, 2, 3
 STATE_NAMES = ("landed", "flying", "crashed", "failed")
-
-CT_DRONE, CT_OBSTACLE, CT_WALL = 1, 2, 3
-_ACTIVE_FILTER = pymunk.ShapeFilter(categories=0b1, mask=pymunk.ShapeFilter.ALL_MASKS())
-_INACTIVE_FILTER = pymunk.ShapeFilter(categories=0, mask=0)
-_POS_VEL = pb.BodyFields.POSITION | pb.BodyFields.VELOCITY
-_VEL = pb.BodyFields.VELOCITY
 _TWO_PI = 2.0 * math.pi
-_SET_FN = ffi.addressof(lib, "pmSpaceBodySetIteratorFuncBatched")
-_GET_FN = ffi.addressof(lib, "pmSpaceBodyGetIteratorFuncBatched")
-_SLACK = 4  # spare floats per read buffer: pymunk's push grows an array 2 floats before full
 
 
 class WorldEvents(NamedTuple):
@@ -65,39 +69,6 @@ class WorldEvents(NamedTuple):
     landed: np.ndarray | None  # bool: touched down nearly still
     collisions: np.ndarray | None  # int: contacts counted this step
     crashed: np.ndarray | None  # bool: crashed by a contact (collision_mode "crash")
-
-
-class _Slot:
-    """One world's pymunk space and the cffi views that read and write its bodies."""
-
-    def __init__(
-        self,
-        space: pymunk.Space,
-        shapes: list[pymunk.Circle],
-        vset_row: np.ndarray,
-        vget_row: np.ndarray,
-        int_arr: object,
-    ) -> None:
-        self.space = space
-        self.cspace = space._space
-        self.shapes = shapes
-        self.keep = (vset_row, vget_row)  # the numpy rows the C arrays point into
-        self.set_arr = ffi.new("pmFloatArray *")
-        self.set_arr.arr = ffi.from_buffer("cpFloat[]", vset_row)
-        self.set_arr.max = self.set_arr.num = len(vset_row)
-        self.get_arr = ffi.new("pmFloatArray *")
-        self.get_arr.arr = ffi.from_buffer("cpFloat[]", vget_row)
-        self.get_arr.max = len(vget_row)
-        self.get_arr.num = 0
-        self.set_data = ffi.new("pmBatchedData *")
-        self.set_data.fields = _VEL.value
-        self.set_data.floatArray = self.set_arr
-        self.set_data.intArray = int_arr
-        self.get_data = ffi.new("pmBatchedData *")
-        self.get_data.fields = _POS_VEL.value
-        self.get_data.floatArray = self.get_arr
-        self.get_data.intArray = int_arr
-        self.ignored: set[tuple[int, int]] = set()  # drone pairs overlapping in xy, apart in z
 
 
 class BatchWorld:
@@ -126,7 +97,7 @@ class BatchWorld:
             [cfg.max_speed, cfg.max_speed, 0.0 if self.mode_2d else cfg.max_vz, cfg.max_yaw_rate]
         )
         self._dv_lim = cfg.max_accel * cfg.dt
-        self._slots: list[_Slot | None] = [None] * B
+        self._slots: list[Slot | None] = [None] * B
         self._nb: int | None = None  # bodies per space (drones, plus pymunk's static body)
         self._rows: slice | np.ndarray = slice(0, n)
         self._vset: np.ndarray | None = None
@@ -149,47 +120,12 @@ class BatchWorld:
     ) -> None:
         """(Re)build world ``b``: a fresh space with walls, obstacles and the drones landed on
         their takeoff points (flying at the cruise altitude in 2D mode)."""
-        cfg, n = self.cfg, self.n
-        space = pymunk.Space()
-        space.gravity = (0.0, 0.0)
-        space.damping = 1.0
-        space.collision_slop = 0.005  # metres (pymunk's default 0.1 assumes pixel units)
-        space.collision_bias = 1e-6  # push overlapping shapes apart within a few substeps
-        W, H = float(zone[0]), float(zone[1])
-        sb = space.static_body
-        wall_r = 0.05  # walls: thin segments on the boundary (inner face on the zone edge)
-        corners = [
-            (-wall_r, -wall_r),
-            (W + wall_r, -wall_r),
-            (W + wall_r, H + wall_r),
-            (-wall_r, H + wall_r),
-        ]
-        for a, c in zip(corners, corners[1:] + corners[:1]):
-            seg = pymunk.Segment(sb, a, c, wall_r)
-            seg.collision_type = CT_WALL
-            seg.elasticity, seg.friction = 0.0, 0.0
-            space.add(seg)
-        for x, y, r in np.asarray(obstacles, dtype=np.float64).reshape(-1, 3):
-            circ = pymunk.Circle(sb, float(r), (float(x), float(y)))
-            circ.collision_type = CT_OBSTACLE
-            circ.elasticity, circ.friction = 0.0, 0.0
-            space.add(circ)
-        takeoff = np.asarray(takeoff, dtype=np.float64).reshape(n, 2)
-        bodies, shapes = [], []
-        for i, (x, y) in enumerate(takeoff):
-            body = pymunk.Body(1.0, math.inf)
-            body.position = (float(x), float(y))
-            shape = pymunk.Circle(body, cfg.drone_radius)
-            shape.collision_type = CT_DRONE
-            shape.elasticity, shape.friction = 0.0, 0.0
-            shape.drone_index = i
-            space.add(body, shape)
-            bodies.append(body)
-            shapes.append(shape)
+        takeoff = np.asarray(takeoff, dtype=np.float64).reshape(self.n, 2)
+        space, bodies, shapes = build_space(zone, obstacles, takeoff, self.cfg.drone_radius)
         self._layout_buffers(b, space, bodies)
-        slot = _Slot(space, shapes, self._vset[b].reshape(-1), self._vget[b], self._int_arr)
+        slot = Slot(space, shapes, self._vset[b].reshape(-1), self._vget[b], self._int_arr)
         self._slots[b] = slot
-        self._c_slots[b] = (slot.cspace, slot.set_arr, slot.set_data, slot.get_arr, slot.get_data)
+        self._c_slots[b] = slot.c_handles
         space.on_collision(CT_DRONE, CT_OBSTACLE, begin=self._on_static_hit, data=b)
         space.on_collision(CT_DRONE, CT_WALL, begin=self._on_static_hit, data=b)
         space.on_collision(
@@ -211,7 +147,7 @@ class BatchWorld:
             self.state[b] = LANDED
             self.z[b] = 0.0
             for s in shapes:
-                s.filter = _INACTIVE_FILTER
+                s.filter = INACTIVE_FILTER
         self.flying[b] = self.state[b] == FLYING
         self._fly_f[b, :, 0] = self.flying[b]
         self.n_landed[b] = int(np.count_nonzero(self.state[b] == LANDED))
@@ -219,11 +155,7 @@ class BatchWorld:
 
     def _layout_buffers(self, b: int, space: pymunk.Space, bodies: list[pymunk.Body]) -> None:
         """Order of the batch API's bodies -> drone rows (the same in every world)."""
-        buf = pb.Buffer()
-        pb.get_space_bodies(space, pb.BodyFields.BODY_ID, buf)
-        ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
-        id_to_drone = {body.id: i for i, body in enumerate(bodies)}
-        order = np.array([id_to_drone.get(int(k), -1) for k in ids])
+        order = body_order(space, bodies)
         drone_rows = np.flatnonzero(order >= 0)
         rows = drone_rows[np.argsort(order[drone_rows])]
         # pymunk lists bodies in insertion order: then a slice avoids a gather per step.
@@ -231,7 +163,7 @@ class BatchWorld:
         if self._nb is None:
             self._nb, self._rows = len(order), rows
             self._vset = np.zeros((self.B, self._nb, 2))
-            self._vget = np.zeros((self.B, 4 * self._nb + _SLACK))
+            self._vget = np.zeros((self.B, 4 * self._nb + READ_SLACK))
         elif len(order) != self._nb or not _same_rows(rows, self._rows):
             raise RuntimeError(
                 "BatchWorld: pymunk listed the bodies of two worlds in different "
@@ -284,7 +216,7 @@ class BatchWorld:
         self.flying[b, i] = True
         self._fly_f[b, i] = 1.0
         self.n_landed[b] -= 1
-        self._slots[b].shapes[i].filter = _ACTIVE_FILTER
+        self._slots[b].shapes[i].filter = ACTIVE_FILTER
 
     def _deactivate(self, b: int, i: int, state: int) -> None:
         if self.state[b, i] == LANDED:
@@ -297,7 +229,7 @@ class BatchWorld:
         self.vel[b, i] = 0.0
         self.vz[b, i] = 0.0
         self.yaw_rate[b, i] = 0.0
-        self._slots[b].shapes[i].filter = _INACTIVE_FILTER
+        self._slots[b].shapes[i].filter = INACTIVE_FILTER
         if state in (CRASHED, FAILED):
             self.z[b, i] = 0.0
 
@@ -421,30 +353,33 @@ class BatchWorld:
         if n_sub == 4:  # the default: unrolled (this loop is the per-world cost of a step)
             for cs, sa, sd, ga, gd in self._c_slots:
                 sa.num = 0
-                each(cs, _SET_FN, sd)
+                each(cs, SET_FN, sd)
                 step_c(cs, sub_dt)
                 step_c(cs, sub_dt)
                 step_c(cs, sub_dt)
                 step_c(cs, sub_dt)
                 ga.num = 0
-                each(cs, _GET_FN, gd)
+                each(cs, GET_FN, gd)
             return
         subs = range(n_sub)
         for cs, sa, sd, ga, gd in self._c_slots:
             sa.num = 0
-            each(cs, _SET_FN, sd)
+            each(cs, SET_FN, sd)
             for _ in subs:
                 step_c(cs, sub_dt)
             ga.num = 0
-            each(cs, _GET_FN, gd)
+            each(cs, GET_FN, gd)
 
-    def bare_step(self) -> None:
-        """Only the pymunk substeps of one env step, every world (the bench's bare physics)."""
-        step_c, sub_dt = lib.cpSpaceStep, self._sub_dt
-        for slot in self._slots:
+    def bare_step(self, b: int | None = None) -> None:
+        """Only the pymunk substeps of one env step, of world ``b`` (every built world when
+        None): the bench's bare physics."""
+        for slot in self._slots if b is None else (self._slots[b],):
             if slot is not None:
-                for _ in range(self._n_sub):
-                    step_c(slot.cspace, sub_dt)
+                slot.bare_step(self._n_sub, self._sub_dt)
+
+    def space(self, b: int) -> pymunk.Space:
+        """World ``b``'s pymunk space (read it only)."""
+        return self._slots[b].space
 
 
 def _same_rows(a: slice | np.ndarray, b: slice | np.ndarray) -> bool:
@@ -472,7 +407,7 @@ class WorldView:
     path_length = property(lambda self: self._w.path_length[self._b])
     total_collisions = property(lambda self: int(self._w.total_collisions[self._b]))
     n_landed = property(lambda self: int(self._w.n_landed[self._b]))
-    space = property(lambda self: self._w._slots[self._b].space)
+    space = property(lambda self: self._w.space(self._b))
 
     @property
     def active(self) -> np.ndarray:
@@ -480,6 +415,4 @@ class WorldView:
         return self.state == FLYING
 
     def bare_step(self) -> None:
-        slot = self._w._slots[self._b]
-        for _ in range(self._w._n_sub):
-            lib.cpSpaceStep(slot.cspace, self._w._sub_dt)
+        self._w.bare_step(self._b)

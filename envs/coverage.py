@@ -95,7 +95,7 @@ def sector_stencils(
 
 
 @functools.lru_cache(maxsize=8)
-def _flat_offsets(stencil_key: tuple, stride: int) -> np.ndarray:
+def flat_offsets(stencil_key: tuple, stride: int) -> np.ndarray:
     """Stencil cell offsets as flat indices into a padded grid with ``stride`` columns."""
     sdy, sdx, _, _ = sector_stencils(*stencil_key)
     off = sdy * stride + sdx
@@ -160,13 +160,16 @@ class CoverageGrid:
         self.ray_start = -hfov / 2.0
         self.ray_step = hfov / (self.n_rays - 1)
         self.n_yaw, self.q = int(n_yaw), int(q)
+        # The `sector_stencils` arguments; per stencil cell and pose variant, the camera ray
+        # nearest to it and its distance (m).
         key = (self.hfov, self.view_range, self.cell_size, self.n_rays, self.n_yaw, self.q)
-        _, _, self._ray, self._dist = sector_stencils(*key)
+        self.stencil_key = key
+        _, _, self.stencil_ray, self.stencil_dist = sector_stencils(*key)
         # Padded grid: a border of `pad` cells that is always "done" stands in for the walls.
-        self._pad = math.ceil(view_range / cell_size) + 3
-        self._stride = nx + 2 * self._pad
-        self._offsets = _flat_offsets(key, self._stride)
-        p = self._pad
+        self.pad = math.ceil(view_range / cell_size) + 3
+        self._stride = nx + 2 * self.pad
+        self._offsets = flat_offsets(key, self._stride)
+        p = self.pad
         self._seen = np.zeros((ny + 2 * p, nx + 2 * p), dtype=bool)
         self._done_init = np.ones_like(self._seen)
         self._done_init[p:-p, p:-p] = ~self.free_mask
@@ -184,7 +187,8 @@ class CoverageGrid:
         self._sub_max = np.array([nx * self.q - 1, ny * self.q - 1])
         self._sub_weights = np.array([1, self.q], dtype=np.intp)
         self._cell_weights = np.array([1, self._stride], dtype=np.intp)
-        self._snap_consts = np.array(
+        # `snap`'s constants as the compiled kernels take them (`sensor_kernels.coverage_dense`).
+        self.snap_consts = np.array(
             [
                 self.q / self.cell_size,
                 self.q,
@@ -193,7 +197,7 @@ class CoverageGrid:
                 self.n_yaw / (2.0 * np.pi),
                 self.n_yaw,
                 self._stride,
-                self._pad * (self._stride + 1),
+                self.pad * (self._stride + 1),
                 self.cell_size / self.q,
             ]
         )
@@ -201,7 +205,7 @@ class CoverageGrid:
     @property
     def coverage(self) -> np.ndarray:
         """``(ny, nx)`` bool view of the seen cells (always a subset of ``free_mask``)."""
-        p = self._pad
+        p = self.pad
         return self._seen[p:-p, p:-p]
 
     @property
@@ -229,7 +233,7 @@ class CoverageGrid:
             self._sub_max,
             self._sub_weights,
             self._cell_weights,
-            self._pad * (self._stride + 1),
+            self.pad * (self._stride + 1),
         )
 
     def update(self, pos: np.ndarray, yaw: np.ndarray, occlusion: Occlusion | None = None) -> int:
@@ -286,10 +290,10 @@ class CoverageGrid:
             circles.x,
             circles.y,
             circles.r2,
-            self._snap_consts,
+            self.snap_consts,
             self._offsets,
-            self._ray,
-            self._dist,
+            self.stencil_ray,
+            self.stencil_dist,
             self.ray_dx,
             self.ray_dy,
             self._done_flat,
@@ -300,6 +304,6 @@ class CoverageGrid:
 
     def _visible(self, variant: np.ndarray, free_len: np.ndarray) -> np.ndarray:
         """``(r, P)`` bool: stencil cell closer than the free length of its camera ray."""
-        ray = self._ray[variant]
+        ray = self.stencil_ray[variant]
         ray += (np.arange(len(variant)) * self.n_rays)[:, None]
-        return self._dist[variant] <= free_len.reshape(-1)[ray]
+        return self.stencil_dist[variant] <= free_len.reshape(-1)[ray]

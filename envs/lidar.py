@@ -1,17 +1,19 @@
 """Vectorised 2D ray casting against circles and the zone walls.
 
 These kernels serve the lidar (a fan of rays all round each drone) and the camera (a fan across
-its field of view, whose free length bounds what the coverage map marks as seen). Two kernels
-compute the same thing, for two regimes:
+its field of view, whose free length bounds what the coverage map marks as seen), on the
+KD-tree path of `swarmzoo.envs.sensors.sensor_path` (many drones or many circles):
 
-- `dense_ray_hits`: every ray of every drone against every candidate circle, by broadcasting.
-  This is the reference formula of the dense regime (few drones, few circles); the env runs it
-  compiled, term for term (`swarmzoo.envs.sensor_kernels`, tested against this function bit for
-  bit), because numpy's per-call overhead dominates arrays this small.
 - `fan_pair_hits`: from a sparse list of (drone, circle) pairs (from KD-tree queries), only the
   rays that actually hit each circle (those inside its tangent cone) are expanded and solved, then
   scattered into the ranges with ``np.minimum.at``. Cost grows with the number of nearby pairs,
   not with drones x circles x rays, which keeps large swarms in large zones cheap.
+- `wall_distances`: every ray against the zone's boundary.
+
+The dense path (few drones, few circles: every ray of every drone against every circle) runs
+compiled (`swarmzoo.envs.sensor_kernels`), because numpy's per-call overhead dominates arrays
+that small; `tests/test_env_sensor_kernels.py` holds its numpy formula and checks the kernels
+against it bit for bit. `CircleIndex` holds the static circles for both paths.
 """
 
 from __future__ import annotations
@@ -20,40 +22,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 from swarmzoo.envs.geometry import wrap_angle
 
-# Up to this many circles, the "dense" path tests every circle; above it, a KD-tree selects them.
+# Up to this many circles, the dense path tests every circle; above it, a KD-tree selects them.
 BRUTE_FORCE_MAX_CIRCLES = 48
-
-
-def dense_ray_hits(
-    wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, dx: np.ndarray, dy: np.ndarray
-) -> np.ndarray:
-    """Distance along each ray to the nearest circle it hits (``inf`` when none).
-
-    Args:
-        wx, wy: ``(k, n)`` centre of candidate circle ``j`` relative to drone ``n``'s ray origin.
-        cc: ``(k, n)`` ``wx**2 + wy**2 - r**2``; ``+inf`` marks a padding slot (never hit).
-        dx, dy: ``(n, R)`` unit ray directions.
-
-    Returns:
-        ``(n, R)``; every ray of a drone that starts inside a circle reads 0.
-
-    Along the ray ``p + t d`` the circle is hit where ``t**2 - 2 b t + cc = 0``, ``b = w.d``, so
-    ``t = b - sqrt(b**2 - cc)``: no real root is a miss, ``b < 0`` is a circle behind the origin.
-    """
-    if wx.shape[0] == 0:
-        return np.full(dx.shape, np.inf)
-    b = wx[:, :, None] * dx
-    b += wy[:, :, None] * dy
-    disc = b * b
-    disc -= cc[:, :, None]
-    with np.errstate(invalid="ignore"):
-        np.sqrt(disc, out=disc)  # NaN where the ray misses; fmin below skips NaN
-    front = b >= 0.0
-    b -= disc
-    out = np.fmin.reduce(b, axis=0, where=front, initial=np.inf)
-    if np.minimum.reduce(cc, axis=None) < 0.0:  # some drone starts inside a circle (rare)
-        out[np.logical_or.reduce(cc < 0.0, axis=0)] = 0.0
-    return out
 
 
 def fan_pair_hits(

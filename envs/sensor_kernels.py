@@ -1,9 +1,10 @@
 """Compiled (numba) kernels of the one-world dense sensors: lidar, camera coverage, teammates.
 
-A world with few drones and few obstacles (every Table I scenario) is the *dense* regime of
-`swarmzoo.envs.sensors.SensorSuite`: every ray against every circle. In numpy that is a few dozen
-small array operations per step, and their per-call overhead, not the arithmetic, is the cost of
-the PettingZoo env's step. These kernels do the same arithmetic in one compiled loop each.
+A world with few drones and few obstacles (every Table I scenario) is on the dense paths of
+`swarmzoo.envs.sensors.sensor_path` (`DENSE`, one world; `BATCH`, the worlds of a batch): every
+ray against every circle. In numpy that is a few dozen small array operations per step, and
+their per-call overhead, not the arithmetic, is the cost of the PettingZoo env's step. These
+kernels do the same arithmetic in one compiled loop each.
 
 **Same numbers.** Each kernel performs the floating-point operations of the numpy formula it
 replaces, term for term and in the same order (``b = wx*dx + wy*dy``, ``t = b - sqrt(b*b - cc)``,
@@ -174,9 +175,8 @@ def coverage_dense(
     dist_tab``: the stencils' flat cell offsets, camera ray and distance per variant;
     ``ray_dx, ray_dy``: ``(n_yaw, J)`` camera rays per heading bin; ``done, seen``: the padded
     grid's flat flags, updated in place. The camera's free length along each ray is the nearest
-    circle hit in front (`_ray_min`, as `swarmzoo.envs.lidar.dense_ray_hits`), 0 on every ray
-    from inside a circle; a cell is seen when it is not done and its centre is no farther than
-    its ray's free length. Drones are marked one after the other: the set of cells marked is the
+    circle hit in front (`_ray_min`, as for the lidar), 0 on every ray from inside a circle; a
+    cell is seen when it is not done and its centre is no farther than its ray's free length. Drones are marked one after the other: the set of cells marked is the
     same as marking them all at once."""
     free = np.empty(ray_dx.shape[1])
     fresh = np.empty(offsets.shape[1], dtype=np.bool_)

@@ -3,8 +3,10 @@
 `SensorSuite` is built once per world (zone and obstacles are static) and queried every step with
 the drones' poses. Every query is vectorised over drones; neighbour lookups use a static obstacle
 `cKDTree` (built once, used when there are many obstacles) and a per-step drone `cKDTree` only
-when the swarm is large (below the threshold, all-pairs broadcasting is faster), so the cost per
-drone stays flat as swarms and zones grow.
+when the swarm is large (below the threshold, all-pairs compiled loops are faster), so the cost
+per drone stays flat as swarms and zones grow. Which of these paths computes a sensor is
+`sensor_path`'s rule, the one rule the suite and the batched sensors of many worlds
+(`swarmzoo.envs.batch_sensors.BatchSensors`) both follow.
 
 Geometry conventions: world frame x right, y up; yaw 0 = +x, counter-clockwise; lidar ray ``i`` at
 ``yaw + 2*pi*i/n_rays``; obstacles are vertical cylinders given as circles ``(x, y, r)``.
@@ -20,12 +22,46 @@ from swarmzoo.envs.coverage import CoverageGrid
 from swarmzoo.envs.lidar import CircleIndex, fan_pair_hits, wall_distances
 from swarmzoo.envs.sensor_kernels import lidar_dense, nearest_teammates_dense
 
-__all__ = ["DRONE_TREE_MIN_N", "SensorSuite", "detection_range"]
+__all__ = [
+    "BATCH",
+    "DENSE",
+    "DRONE_TREE_MIN_N",
+    "TREE",
+    "SensorSuite",
+    "detection_range",
+    "sensor_path",
+]
 
 # With more drones than this (or more obstacles than `lidar.BRUTE_FORCE_MAX_CIRCLES`), neighbour
-# queries go through KD-trees and sparse (drone, circle) pairs; below, all-pairs broadcasting is
-# faster (measured: numpy call overhead dominates for small arrays).
+# queries go through KD-trees and sparse (drone, circle) pairs; below, all-pairs compiled loops
+# are faster (measured: numpy call overhead dominates for small arrays).
 DRONE_TREE_MIN_N = 32
+
+#: The paths that compute a sensor (`sensor_path`); all three give the same numbers.
+BATCH, DENSE, TREE = "batch", "dense", "tree"
+
+
+def sensor_path(n_drones: int, circles: CircleIndex | None = None, n_worlds: int = 1) -> str:
+    """How a sensor of a world of ``n_drones`` drones is computed, in a batch of ``n_worlds``.
+
+    ``circles``: the world's obstacles, for the sensors whose rays they stop (lidar, camera
+    coverage); None for the teammates sensor (drones only). Returns
+
+    - `TREE` with more than `DRONE_TREE_MIN_N` drones, or more obstacles than
+      `swarmzoo.envs.lidar.CircleIndex.brute_force` allows: KD-tree (drone, circle) and drone
+      pairs, in numpy (`SensorSuite`), whose cost grows with the pairs near each other, not with
+      drones x circles x rays;
+    - else `BATCH` in a batch of several worlds: the compiled kernels that loop over every such
+      world of the batch in one call (`swarmzoo.envs.batch_sensors.BatchSensors`);
+    - else `DENSE`: the one-world compiled kernels (`SensorSuite`), every ray against every
+      circle and all drone pairs.
+
+    The compiled kernels of `BATCH` and `DENSE` run the same loop per world, so a world reads
+    the same sensors whatever the batch around it (`tests/test_env_vector.py`).
+    """
+    if n_drones > DRONE_TREE_MIN_N or (circles is not None and not circles.brute_force):
+        return TREE
+    return BATCH if n_worlds > 1 else DENSE
 
 
 class SensorSuite:
@@ -88,9 +124,9 @@ class SensorSuite:
         self.n_teammates = int(n_teammates)
         offsets = 2.0 * np.pi * np.arange(self.n_rays) / self.n_rays
         self._ray_phase = np.stack((offsets, offsets - np.pi / 2.0))[:, None, :]  # (2, 1, R)
-        self._half_size = np.array([w / 2.0, h / 2.0])
-        self._circles = CircleIndex(obstacles)
-        self._camera = TargetCamera(camera, self._circles)
+        self.half_size = np.array([w / 2.0, h / 2.0])  # (W / 2, H / 2): the walls' formula
+        self.circles = CircleIndex(obstacles)
+        self._camera = TargetCamera(camera, self.circles)
         # The camera's recognition range (derived from the marker size in CameraModel, see
         # camera.detection_range) is also how far the coverage map counts ground as seen.
         self.detection_range = self._camera.range
@@ -106,10 +142,6 @@ class SensorSuite:
         self._rows: dict[int, np.ndarray] = {}
 
     # --- shared helpers -------------------------------------------------------------------
-    def _dense(self, n: int) -> bool:
-        """All-pairs broadcasting (True) or KD-tree pairs (False) for ``n`` drones."""
-        return n <= DRONE_TREE_MIN_N and self._circles.brute_force
-
     def _drone_tree(self, pos: np.ndarray) -> cKDTree:
         """2D KD-tree of all drones, reused while the positions do not change (one per step)."""
         if self._tree is None or self._tree_key is None or not np.array_equal(self._tree_key, pos):
@@ -122,11 +154,11 @@ class SensorSuite:
         """(drone, obstacle) pairs within ``reach`` (+ radius), one tree query per step for all uses."""
         tree = self._drone_tree(pos)
         if self._pairs is None:
-            self._pairs = self._circles.pairs(tree, self._pair_reach)
+            self._pairs = self.circles.pairs(tree, self._pair_reach)
         i, j, d = self._pairs
         if reach >= self._pair_reach:
             return i, j
-        keep = d <= reach + self._circles.max_r + 1e-9
+        keep = d <= reach + self.circles.max_r + 1e-9
         return i[keep], j[keep]
 
     # --- coverage -------------------------------------------------------------------------
@@ -150,12 +182,12 @@ class SensorSuite:
         yaw = np.asarray(yaw, dtype=np.float64)
         active = np.asarray(active, dtype=bool)
         grid = self._grid
-        if self._dense(len(pos)):  # every camera ray against every obstacle, compiled
-            return grid.update_dense(pos, yaw, active, self._circles)
+        if sensor_path(len(pos), self.circles) == DENSE:  # every ray against every obstacle
+            return grid.update_dense(pos, yaw, active, self.circles)
         all_pos = pos
         if not np.logical_and.reduce(active):
             pos, yaw = pos[active], yaw[active]
-        if len(pos) == 0 or self._circles.n == 0:
+        if len(pos) == 0 or self.circles.n == 0:
             return grid.update(pos, yaw, None)
         # Pairs from the true positions, with a margin for the snap to the stencil origin.
         pi, pj = self._obstacle_pairs(all_pos, self.detection_range + grid.cell_size)
@@ -166,7 +198,7 @@ class SensorSuite:
         def occlusion(origins: np.ndarray, yb: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
             if len(pi) == 0:
                 return None
-            c = self._circles
+            c = self.circles
             wx = c.x[pj] - origins[pi, 0]
             wy = c.y[pj] - origins[pi, 1]
             free_len = fan_pair_hits(
@@ -197,21 +229,21 @@ class SensorSuite:
             return np.zeros((0, self.n_rays))
         # cos of (angle, angle - pi/2) = (dx, dy) in one call
         d = np.cos(yaw[None, :, None] + self._ray_phase)
-        if self._dense(n):  # one compiled loop (same arithmetic as the numpy formulas)
-            c = self._circles
+        if sensor_path(n, self.circles) == DENSE:  # one compiled loop
+            c = self.circles
             rd2 = self.drone_radius * self.drone_radius
             return lidar_dense(
-                pos, active, c.x, c.y, c.r2, rd2, d[0], d[1], self._half_size, self.lidar_range
+                pos, active, c.x, c.y, c.r2, rd2, d[0], d[1], self.half_size, self.lidar_range
             )
         else:
             ranges = self._lidar_pairs(pos, yaw, active)
-        np.minimum(ranges, wall_distances(pos, d, self._half_size), out=ranges)
+        np.minimum(ranges, wall_distances(pos, d, self.half_size), out=ranges)
         np.minimum(ranges, self.lidar_range, out=ranges)
         return ranges
 
     def _lidar_pairs(self, pos: np.ndarray, yaw: np.ndarray, active: np.ndarray) -> np.ndarray:
         """Rays against the obstacles and active drones found near each drone by KD-trees."""
-        c = self._circles
+        c = self.circles
         tree = self._drone_tree(pos)
         oi, oj = self._obstacle_pairs(pos, self.lidar_range)
         dp = tree.query_pairs(self.lidar_range + self.drone_radius + 1e-9, output_type="ndarray")
@@ -287,7 +319,7 @@ class SensorSuite:
         pos3 = np.asarray(pos3, dtype=np.float64)
         active = np.asarray(active, dtype=bool)
         n, m = len(pos3), self.n_teammates
-        if n <= DRONE_TREE_MIN_N:  # all pairs, compiled
+        if sensor_path(n) == DENSE:  # all pairs, compiled
             return nearest_teammates_dense(pos3, active, m)
         out = np.zeros((n, m, 4))
         if m == 0:

@@ -1,8 +1,10 @@
 """The batched core of `uav_swarm_v2`: ``B`` worlds' episodes stepped together.
 
 One `SwarmCore` holds ``B`` worlds of the same scenario. Physics (`swarmzoo.envs.batch_world`),
-sensors (`swarmzoo.envs.batch_sensors`), observations, rewards, events, the success rule and the
-episode bookkeeping are arrays over ``(B, n)`` drones, computed once per step for every world.
+sensors (`swarmzoo.envs.batch_sensors`), injected faults (`swarmzoo.envs.faults`), observations,
+rewards, events, the success rule and the episode bookkeeping (the flown paths:
+`swarmzoo.envs.trajectories`) are arrays over ``(B, n)`` drones, computed once per step for
+every world.
 The PettingZoo env (`swarmzoo.envs.uav_swarm.UavSwarmEnv`) is the ``B = 1`` view of this core,
 and the vector env (`swarmzoo.envs.vector_env`) the ``B``-world one; there is no second
 simulator. World ``b`` draws everything from its own generator (seeded by `reset_world`), so it
@@ -29,9 +31,11 @@ from swarmzoo.envs.brief import MissionBrief, default_mission_points
 from swarmzoo.envs.channel_port import ChannelPort
 from swarmzoo.envs.config import ScenarioConfig
 from swarmzoo.envs.events import EVENT_NAMES
+from swarmzoo.envs.faults import FaultSchedule
 from swarmzoo.envs.field_table import CHANNEL_FIELDS, STATE_DRONE_FIELDS
 from swarmzoo.envs.observation_layout import FLIGHT_STATES
 from swarmzoo.envs.spaces import STATE_PER_DRONE, PartySpaces
+from swarmzoo.envs.trajectories import Trajectories
 
 _ONE_HOT = np.eye(len(FLIGHT_STATES))
 
@@ -82,12 +86,10 @@ class SwarmCore:
         self._dt, self._max_steps, self._weights = ph.dt, cfg.max_steps, ph.rewards
         self._mode_2d = ph.mode == "2d"
         self._mate_range2 = float(ph.lidar_range) ** 2
-        self._record = record_trajectories
         self.rngs: list[np.random.Generator | None] = [None] * B
         self.layouts: list[layout_mod.Layout | None] = [None] * B
         self.sensor_rngs: list[np.random.Generator | None] = [None] * B
-        self.faults: list[list[tuple[float, int]]] = [[] for _ in range(B)]
-        self._next_fault = np.full(B, np.inf)
+        self.faults = FaultSchedule(cfg.faults, B, n)
         self.takeoff = np.zeros((B, n, 2))
         self.targets = np.zeros((B, 3))
         self.has_target = np.zeros(B, dtype=bool)
@@ -98,12 +100,9 @@ class SwarmCore:
         self.seen_target = np.zeros((B, n), dtype=bool)
         self.goal_landed = np.zeros((B, n), dtype=bool)
         self.live = np.zeros((B, n), dtype=bool)
-        self.end_step = np.full((B, n), -1)
-        self.traj: list[np.ndarray] = [np.empty((0, n, 2), dtype=np.float32)] * B
-        self.traj_len = np.zeros(B, dtype=np.int64)
+        self.traj = Trajectories(B, n, record_trajectories)
         self.mission_points = np.zeros(B, dtype=np.int64)
         self._vis: np.ndarray | None = None
-        self._has_faults = bool(cfg.faults)
         self._random_camera = False
         self._no_out = np.zeros((B, n), dtype=bool)
         self._no_out.setflags(write=False)
@@ -128,8 +127,7 @@ class SwarmCore:
         self.takeoff[b] = lay.takeoff
         self.has_target[b] = lay.target is not None
         self.targets[b] = 0.0 if lay.target is None else lay.target
-        self.faults[b] = self._draw_faults(rng)
-        self._next_fault[b] = self.faults[b][0][0] if self.faults[b] else np.inf
+        self.faults.reset_world(b, rng)
         # A camera with a detection ramp or position noise draws from its own stream, spawned
         # here (after everything else, so the default, exact camera leaves the stream as it was).
         suite = self.sensors.suites[b]
@@ -152,19 +150,7 @@ class SwarmCore:
         self.seen_target[b] = False
         self.goal_landed[b] = False
         self.live[b] = True
-        self.end_step[b] = -1
-        if self._record:
-            self.traj[b] = np.empty((256, self.n, 2), dtype=np.float32)
-            self.traj[b][0] = self.world.pos[b]
-        self.traj_len[b] = 1
-
-    def _draw_faults(self, rng: np.random.Generator) -> list[tuple[float, int]]:
-        out = []
-        for f in self.cfg.faults:
-            t = f.time_s if f.time_s is not None else float(rng.uniform(*f.window_s))
-            i = f.agent if f.agent is not None else int(rng.integers(self.n))
-            out.append((t, i))
-        return sorted(out)
+        self.traj.reset_world(b, self.world.pos[b])
 
     def brief(self, b: int, agents: tuple[str, ...]) -> MissionBrief:
         """World ``b``'s mission brief (public knowledge: no target, no seed, no scenario id)."""
@@ -221,7 +207,7 @@ class SwarmCore:
         ev = self.world.step(cmd)
         self.steps += 1
         t = self.steps * self._dt
-        failed = self._inject_faults(t) if self._has_faults else None
+        failed = self.faults.inject(self.world, t) if self.faults.any else None
         cov_before = self.sensors.coverage_fraction().copy()
         obs = self.observe()
         new_cov = self.sensors.coverage_fraction() - cov_before
@@ -231,7 +217,7 @@ class SwarmCore:
         rew = mission.step_rewards(
             self._weights, team, ev.collisions, ev.crashed, goal_landed, (self.B, self.n)
         )
-        self._record_traj()
+        self.traj.append(self.world.pos)
         events = _events_table(ev, failed, newly_seen, (self.B, self.n))
         truncated = self.steps >= self._max_steps
         ended = success | truncated  # every world had a live drone at the start of the step
@@ -244,22 +230,6 @@ class SwarmCore:
             if np.count_nonzero(ended):
                 self._retire(out, ended)
         return StepResult(obs, rew, live, out, success, truncated, ended, events, team)
-
-    def _inject_faults(self, t: np.ndarray) -> np.ndarray | None:
-        """Fail the drones whose fault time has come; ``(B, n)`` newly failed, or None."""
-        failed = None
-        due = self._next_fault <= t + 1e-9
-        if np.count_nonzero(due):
-            for b in np.flatnonzero(due).tolist():
-                q = self.faults[b]
-                while q and q[0][0] <= t[b] + 1e-9:
-                    _, i = q.pop(0)
-                    if self.world.fail(b, i):
-                        if failed is None:
-                            failed = np.zeros((self.B, self.n), dtype=bool)
-                        failed[b, i] = True
-                self._next_fault[b] = q[0][0] if q else np.inf
-        return failed
 
     def _sightings(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """Target sightings of this step's camera: ``(first detection per world (B,), drones
@@ -295,7 +265,7 @@ class SwarmCore:
         gone = out | (ended[:, None] & self.live)
         if np.count_nonzero(gone):
             b, i = np.nonzero(gone)
-            self.end_step[b, i] = self.traj_len[b]
+            self.traj.leave(b, i)
             self.live &= ~gone
 
     def _landed_goal(self, landed: np.ndarray | None, goal: np.ndarray) -> np.ndarray | None:
@@ -310,18 +280,6 @@ class SwarmCore:
         new = landed & ~self.goal_landed & self.live & goal[:, None]
         self.goal_landed |= new
         return new
-
-    def _record_traj(self) -> None:
-        if not self._record:
-            self.traj_len += 1
-            return
-        pos = self.world.pos
-        for b in range(self.B):
-            tr, k = self.traj[b], self.traj_len[b]
-            if k == len(tr):
-                tr = self.traj[b] = np.concatenate([tr, np.empty_like(tr)])
-            tr[k] = pos[b]
-        self.traj_len += 1
 
     # ---- observations -----------------------------------------------------------------------
 
@@ -440,18 +398,13 @@ class SwarmCore:
     def snapshot(self, b: int, agents: list[str]) -> dict[str, Any]:
         """World ``b``'s privileged state (metrics and rendering only, never for policies)."""
         w, s, lay, ph = self.world, self.sensors, self.layouts[b], self.cfg.physics
-        k = int(self.traj_len[b])
-        end = np.where(self.end_step[b] < 0, k, self.end_step[b])
-        traj = self.traj[b]
         return {
             "zone_size": lay.zone,
             "obstacles": lay.obstacles.copy(),
             "positions": np.column_stack((w.pos[b], w.z[b])),
             "yaws": w.yaw[b].copy(),
             "flight_states": [STATE_NAMES[i] for i in w.state[b].tolist()],
-            "trajectories": [
-                traj[: min(end[i], len(traj)), i].astype(np.float64) for i in range(self.n)
-            ],
+            "trajectories": self.traj.paths(b),
             "coverage": s.coverage(b).copy(),
             "free_mask": s.suites[b].free_mask.copy(),
             "cell_size": s.cell_size,

@@ -1,5 +1,5 @@
 """The compiled dense sensor kernels (`swarmzoo.envs.sensor_kernels`) give, bit for bit, the
-numbers of the numpy formulas they replace: lidar (`dense_ray_hits` + `wall_distances`),
+numbers of the numpy formulas they replace: lidar (`dense_ray_hits` below + `wall_distances`),
 camera coverage (`CoverageGrid.update` with dense occlusion) and nearest teammates (a stable
 argsort). Random worlds, with the edge cases: drones inside obstacles, outside the zone, on
 axis-aligned headings (near-zero ray components), inactive drones, no obstacles, ties."""
@@ -10,9 +10,39 @@ import numpy as np
 import pytest
 from swarmzoo.envs.brief import CameraModel
 from swarmzoo.envs.coverage import CoverageGrid
-from swarmzoo.envs.lidar import CircleIndex, dense_ray_hits, wall_distances
+from swarmzoo.envs.lidar import CircleIndex, wall_distances
 from swarmzoo.envs.sensor_kernels import coverage_dense, lidar_dense, nearest_teammates_dense
 from swarmzoo.envs.sensors import SensorSuite
+
+
+def dense_ray_hits(
+    wx: np.ndarray, wy: np.ndarray, cc: np.ndarray, dx: np.ndarray, dy: np.ndarray
+) -> np.ndarray:
+    """The numpy formula of the dense path: distance along each ray to the nearest circle it
+    hits (``inf`` when none), every ray of every drone against every candidate circle.
+
+    ``wx, wy``: ``(k, n)`` centre of candidate circle ``j`` relative to drone ``n``'s ray origin;
+    ``cc``: ``(k, n)`` ``wx**2 + wy**2 - r**2`` (``+inf`` marks a padding slot, never hit);
+    ``dx, dy``: ``(n, R)`` unit ray directions. Returns ``(n, R)``; every ray of a drone that
+    starts inside a circle reads 0.
+
+    Along the ray ``p + t d`` the circle is hit where ``t**2 - 2 b t + cc = 0``, ``b = w.d``, so
+    ``t = b - sqrt(b**2 - cc)``: no real root is a miss, ``b < 0`` is a circle behind the origin.
+    """
+    if wx.shape[0] == 0:
+        return np.full(dx.shape, np.inf)
+    b = wx[:, :, None] * dx
+    b += wy[:, :, None] * dy
+    disc = b * b
+    disc -= cc[:, :, None]
+    with np.errstate(invalid="ignore"):
+        np.sqrt(disc, out=disc)  # NaN where the ray misses; fmin below skips NaN
+    front = b >= 0.0
+    b -= disc
+    out = np.fmin.reduce(b, axis=0, where=front, initial=np.inf)
+    if np.minimum.reduce(cc, axis=None) < 0.0:  # some drone starts inside a circle (rare)
+        out[np.logical_or.reduce(cc < 0.0, axis=0)] = 0.0
+    return out
 
 
 def _world(rng: np.random.Generator, n_obstacles: int) -> tuple[float, float, np.ndarray]:
@@ -142,7 +172,7 @@ def test_coverage_kernel_is_what_the_suite_runs():
     assert coverage_dense is not None
     s = SensorSuite((9.0, 10.0), np.array([[4.5, 5.0, 0.5]]), CameraModel(), 16, 3.0, 0.25)
     new = s.update_coverage(np.array([[1.0, 5.0]]), np.zeros(1), np.array([True]))
-    assert new > 0 and s.coverage_fraction == pytest.approx(new / s._grid.n_free)
+    assert new > 0 and s.coverage_fraction == pytest.approx(new / np.count_nonzero(s.free_mask))
     # The cells behind the obstacle (seen from the west) stay unseen.
     g = s.coverage
     row = int(5.0 / s.cell_size)
