@@ -4,7 +4,7 @@ The brief is the only description of the world that planners and policies receiv
 (docs/design.md, "Contracts"). It carries the mission zone, the takeoff points, the *known* obstacle
 map (the paper's obstacles carry visual markers and are mapped), the flight envelope and the
 camera model. It never carries the target's position, the scenario's id or name, or the seed
-(v0 carried ``scenario_id``, from which a registered scenario's fixed target followed).
+(a registered scenario's fixed target follows from its id).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ MODES = ("2.5d", "2d")
 class CameraModel:
     """Forward-looking camera of the Parrot AR.Drone 2.0 and what it takes to read a marker.
 
-    Every option defaults to today's model (so default results do not change):
+    Every option defaults to the Table I model (an ideal reader of a marker in range):
 
     * **Image width** ``width_px`` (and ``height_px``). The front camera has a 92° diagonal field
       of view, about 84° horizontal by 54° vertical; the sensor is 1280 x 720 (default), but
@@ -34,15 +34,15 @@ class CameraModel:
       1.52 m at 640): see that property. It bounds detection and the coverage map alike.
     * **Facing and viewing angle**: ``marker_facing_deg`` is the world-frame yaw of the marker's
       normal (0 = +x, counter-clockwise; the marker stands upright, so its normal is level),
-      None = a marker seen from any direction (today). ``max_view_angle_deg`` is the largest
+      None = a marker seen from any direction (the default). ``max_view_angle_deg`` is the largest
       angle between that normal and the line from the marker to the camera at which the marker
-      is still read, None = no limit (today). Why a limit: a planar marker seen at angle θ off
+      is still read, None = no limit (the default). Why a limit: a planar marker seen at angle θ off
       its normal is foreshortened by cos θ and its bit cells are skewed by perspective; ArUco's
       corner refinement and bit sampling fail well before grazing view, and 60° (cos θ = 0.5:
       half the marker's width) is a common practical limit. The foreshortening of the span
       itself is not modelled (inside the limit the range is the frontal one).
     * **Detection probability with range**: with ``sure_marker_px`` set (None = always detected
-      inside the range, today), a marker spanning ``n = f * s / d`` pixels is read with
+      inside the range, the default), a marker spanning ``n = f * s / d`` pixels is read with
       probability ``p = clip((n - min_marker_px) / (sure_marker_px - min_marker_px), 0, 1)``,
       drawn per frame (per step) from the env's seeded generator. Why: ArUco must resolve each
       of the marker's bit cells (a 4 x 4 dictionary plus border is 6 cells across, so 35 px is

@@ -25,7 +25,7 @@ delivered, `swarmzoo.envs.observation_layout.StationLayout`), ``("gcs", "action"
 team term), ``mask`` (True until the episode ends: it never dies) and ``info`` (the
 ``episode_<name>`` keys). A mute station (the default scenarios: ``comm_dim=0``, no packets)
 makes no decision and is hidden (`swarmzoo.integrations.parties.DronesOnly`): the groups are
-``"uav"`` alone, as before v2. ``station="none"`` removes the station from the env itself. A
+``"uav"`` alone. ``station="none"`` removes the station from the env itself. A
 drone's action is its move command then its ``comm`` vector (``comm_dim`` floats in [-1, 1]:
 ``(4 + comm_dim,)``). Actions are continuous, so ``categorical_actions`` does not apply.
 """

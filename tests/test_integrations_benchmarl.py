@@ -105,7 +105,7 @@ def test_station_none_hides_the_station_and_mute_stations_are_left_out(tmp_path)
     exp.config.max_n_iters, exp.config.evaluation = 1, False
     exp.run()
     assert exp.total_frames == 200
-    # The default scenario's station is mute (comm_dim=0): no gcs group, as before v2.
+    # The default scenario's station is mute (comm_dim=0): no gcs group.
     for batched in (True, False):
         env = SwarmzooTask.FIND_TARGET_9X10.get_task(config={"batched": batched}).get_env_fun(
             1, True, 0, "cpu"

@@ -325,7 +325,7 @@ def test_harsh_camera_scenario_file_sets_the_options():
     assert cam.max_view_angle_deg == 60.0 and cam.marker_facing_deg == 0.0
     assert cam.detection_range_m == pytest.approx(1.523, abs=1e-3)
     base = load_scenario("find_target_20x20")
-    assert base.physics.camera == CameraModel()  # the Table I file keeps today's camera
+    assert base.physics.camera == CameraModel()  # the Table I file keeps the default camera
     assert (cfg.zone, cfg.n_agents, cfg.target) == (base.zone, base.n_agents, base.target)
     with pytest.raises(ValueError, match="max_view_angle_deg"):
         load_scenario("find_target_20x20", camera={"max_view_angle_deg": 0.0})
