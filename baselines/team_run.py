@@ -87,19 +87,27 @@ class TeamRun:
     def debug_state(self) -> dict[str, Any]:
         """The station's debug state, with every party's events merged in time order and each
         drone's AMP state (plots and recordings)."""
-        out: dict[str, Any] = {}
-        events: list = []
-        amp_states = {}
+        states = {}
         for p, pol in self.parties.items():
             fn = getattr(pol, "debug_state", None)
-            d = fn() if fn is not None else {}
-            events += d.get("events", [])
-            if p == STATION:
-                out.update({k: v for k, v in d.items() if k != "events"})
-            elif "amp_state" in d:
-                amp_states[p] = "stopped" if p in self.left else d["amp_state"]
-        if out or events:
-            out["events"] = sorted(events, key=lambda e: e[0])
-        if amp_states:
-            out["amp_states"] = amp_states
-        return out
+            states[p] = fn() if fn is not None else {}
+        return merge_debug_states(states, self.left)
+
+
+def merge_debug_states(states: dict[str, dict[str, Any]], left: set[str]) -> dict[str, Any]:
+    """One team's debug state from each party's (``states``; ``left``: the parties that left):
+    the station's fields, every party's events in time order, each drone's AMP state."""
+    out: dict[str, Any] = {}
+    events: list = []
+    amp_states = {}
+    for p, d in states.items():
+        events += d.get("events", [])
+        if p == STATION:
+            out.update({k: v for k, v in d.items() if k != "events"})
+        elif "amp_state" in d:
+            amp_states[p] = "stopped" if p in left else d["amp_state"]
+    if out or events:
+        out["events"] = sorted(events, key=lambda e: e[0])
+    if amp_states:
+        out["amp_states"] = amp_states
+    return out

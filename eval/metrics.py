@@ -57,6 +57,10 @@ class EpisodeRecord:
     drones_lost: int = 0
     drones_crashed: int = 0
     drones_failed: int = 0
+    #: Why the episode was cut short by a party ("" = it was not): `swarmzoo.eval.runner`.
+    fault: str = ""
+    #: Why the judge refused the episode's success ("" = it did not).
+    violation: str = ""
 
     @property
     def gap(self) -> float:
@@ -159,6 +163,8 @@ def aggregate(
     )
     for name in MEAN_FIELDS:
         out[name] = clean(stats.mean_ci(col(name), **kw).to_dict())
+    out["fault_episodes"] = sum(bool(r.fault) for r in records)
+    out["violations"] = sum(bool(r.violation) for r in records)
     cpu = np.asarray(col("plan_cpu_ms"))
     out["plan_cpu_ms"] = float(cpu.mean())
     return out

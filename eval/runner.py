@@ -17,9 +17,17 @@ own observation and its own infos (numeric events only), every step. Never the e
 ``state()``, the metrics, the episode seed or another party's data: everything between parties
 travels through the env's channel.
 
-Trust model: the parties run in the runner's process and are trusted code (the registry's
-policies are reviewed). What the runner hands them holds no judge state, but in-process Python
-can still reach the env by frame or ``gc`` inspection.
+Isolation (``isolation=``): ``"process"`` runs every party's policy in its own OS process
+(`swarmzoo.eval.party_process`), which receives its data by value and cannot reach the env,
+the seeds or the metrics; a party that raises, dies, runs out of its memory or time budget, or
+sends a malformed action ends its episode as a failure with the reason in ``fault``.
+``"inline"`` runs them in this process (debugging, tests, training): the data handed over is
+the same, but in-process Python can reach the env by frame or ``gc`` inspection, and a
+policy's exception is raised. Either way the judge checks itself: a success faster than the
+episode's lower bound is recorded as a ``violation`` and counts as a failure.
+
+Seeds (``secret=``): a `swarmzoo.eval.secret_seeds.SecretSeeds` derives each party's seed from
+the episode seed with the run's secret salt; without it, the public `party_seeds`.
 """
 
 from __future__ import annotations
@@ -35,8 +43,14 @@ from typing import Any, Protocol
 
 import numpy as np
 from swarmzoo.eval.metrics import EpisodeRecord
+from swarmzoo.eval.party_process import Limits, PartyFault, ProcessTeamRun
+from swarmzoo.eval.secret_seeds import SecretSeeds
 
 EnvFactory = Callable[..., Any]
+#: How parties run (`run_episode`'s ``isolation``).
+ISOLATIONS = ("process", "inline")
+#: A success this much faster than the lower bound is a violation (the bound's own rounding).
+BOUND_TOLERANCE_S = 1e-6
 PolicyFactory = Callable[..., Any]
 
 
@@ -92,6 +106,9 @@ def run_episode(
     policy_factory: PolicyFactory | None = None,
     compute_bound: bool = True,
     overrides: dict[str, Any] | None = None,
+    isolation: str = "inline",
+    limits: Limits | None = None,
+    secret: SecretSeeds | None = None,
 ) -> EpisodeRecord:
     """Play one episode and return its `EpisodeRecord`.
 
@@ -107,7 +124,13 @@ def run_episode(
             made (tests).
         compute_bound: also compute the makespan lower bound (``lower_bound_s``).
         overrides: scenario/env keys passed to the env factory (``n_agents=8``, ...).
+        isolation: ``"process"`` (each party in its own process) or ``"inline"`` (module
+            docstring); ``policy_factory`` must then be a picklable module-level callable.
+        limits: the parties' time and memory budgets (isolated runs; default `Limits()`).
+        secret: the run's secret seeds (party seeds derived from them), or None (public).
     """
+    if isolation not in ISOLATIONS:
+        raise ValueError(f"isolation: {isolation!r} is not one of {list(ISOLATIONS)}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
         raise TypeError(f"seed must be an int, got {type(seed).__name__}")
     if max_steps is not None and (not isinstance(max_steps, (int, np.integer)) or max_steps < 1):
@@ -122,29 +145,51 @@ def run_episode(
     wall0 = time.perf_counter()
     from swarmzoo.baselines.team_run import TeamRun, env_overrides, party_seeds
 
-    team = (policy_factory or default_policy_factory)(policy_name)
+    factory = policy_factory or default_policy_factory
+    team = factory(policy_name)
     env = (env_factory or default_env_factory)(scenario, **env_overrides(team, overrides))
+    policy: Any = None
     try:
         obs, infos = env.reset(seed=int(seed))
         base = env.unwrapped
         brief = base.brief
-        policy = TeamRun(team, party_seeds(int(seed), list(obs), brief.n_agents))
+        parties = list(obs)
+        own = (
+            secret.party_seeds(int(seed), parties)
+            if secret is not None
+            else party_seeds(int(seed), parties, brief.n_agents)
+        )
+        if isolation == "process":
+            policy = ProcessTeamRun(policy_name, own, factory=policy_factory, limits=limits)
+        else:
+            policy = TeamRun(team, own)
         bound = _bound_for(env, brief) if compute_bound else math.nan
-        policy.reset(brief, obs, infos)
-        for ob in observers:
-            ob.on_reset(env, policy)
         limit = int(max_steps) if max_steps is not None else None
-        steps = 0
-        while env.agents and (limit is None or steps < limit):
-            actions = policy.act({a: obs[a] for a in env.agents}, infos)
-            obs, _rew, _term, _trunc, infos = env.step(actions)
-            steps += 1
+        steps, fault = 0, ""
+        try:
+            policy.reset(brief, obs, infos)
             for ob in observers:
-                ob.on_step(env, policy, infos)
+                ob.on_reset(env, policy)
+            while env.agents and (limit is None or steps < limit):
+                actions = policy.act({a: obs[a] for a in env.agents}, infos)
+                if isolation == "process":
+                    check_actions(env, actions)
+                obs, _rew, _term, _trunc, infos = env.step(actions)
+                steps += 1
+                for ob in observers:
+                    ob.on_step(env, policy, infos)
+        except PartyFault as f:
+            fault = str(f)
         cpu = policy.cpu_total_s
         m = env.unwrapped.episode_metrics()
-        success = bool(m["success"])
+        success = bool(m["success"]) and not fault
         sim_time = _float(m["time_s"])
+        violation = ""
+        if success and math.isfinite(bound) and sim_time < bound - BOUND_TOLERANCE_S:
+            violation = (
+                f"success at {sim_time:.2f} s, below the episode's lower bound of {bound:.2f} s"
+            )
+            success = False
         rec = EpisodeRecord(
             policy=str(policy_name),
             scenario=str(scenario),
@@ -164,14 +209,35 @@ def run_episode(
             drones_lost=int(m.get("drones_lost", 0)),
             drones_crashed=int(m.get("drones_crashed", 0)),
             drones_failed=int(m.get("drones_failed", 0)),
+            fault=fault,
+            violation=violation,
         )
         for ob in observers:
             ob.on_end(env, policy, rec)
         return rec
     finally:
+        if isinstance(policy, ProcessTeamRun):
+            policy.close()
         close = getattr(env, "close", None)
         if close is not None:
             close()
+
+
+def check_actions(env: Any, actions: dict[str, Any]) -> None:
+    """Each live party's action must be a finite array of its action space's shape (else a
+    `PartyFault` naming the party): the judge never hands the env a malformed action."""
+    for p in env.agents:
+        if p not in actions:
+            raise PartyFault(p, "sent no action")
+        try:
+            a = np.asarray(actions[p], dtype=np.float64)
+        except (TypeError, ValueError):
+            raise PartyFault(p, f"sent an action that is not numeric ({type(actions[p]).__name__})")
+        want = env.action_space(p).shape
+        if a.shape != want:
+            raise PartyFault(p, f"sent an action of shape {a.shape}, expected {want}")
+        if not np.all(np.isfinite(a)):
+            raise PartyFault(p, "sent an action that is not finite (NaN or inf)")
 
 
 @dataclass(frozen=True)
@@ -186,6 +252,9 @@ class EpisodeSpec:
     policy_factory: PolicyFactory | None = None
     compute_bound: bool = True
     overrides: tuple[tuple[str, Any], ...] = ()
+    isolation: str = "inline"
+    limits: Limits | None = None
+    secret: SecretSeeds | None = None
 
 
 @dataclass(frozen=True)
@@ -208,6 +277,9 @@ def _run_spec(spec: EpisodeSpec) -> EpisodeRecord:
         policy_factory=spec.policy_factory,
         compute_bound=spec.compute_bound,
         overrides=dict(spec.overrides),
+        isolation=spec.isolation,
+        limits=spec.limits,
+        secret=spec.secret,
     )
 
 
@@ -313,6 +385,9 @@ def run_many(
     compute_bound: bool = True,
     mp_context: str = "spawn",
     overrides: dict[str, Any] | None = None,
+    isolation: str = "inline",
+    limits: Limits | None = None,
+    secret: SecretSeeds | None = None,
 ) -> list[EpisodeRecord]:
     """Run one episode per seed and return the records sorted by seed.
 
@@ -323,6 +398,7 @@ def run_many(
         progress: show a tqdm bar.
         mp_context: start method of the worker processes (``"spawn"`` or ``"fork"``...).
         overrides: scenario/env keys for every episode's env (``n_agents=8``, ...).
+        isolation, limits, secret: as `run_episode`'s.
     """
     seed_list = sorted({int(s) for s in seeds})
     if not seed_list:
@@ -330,7 +406,19 @@ def run_many(
     _resolve_workers(workers, 1)  # validate before starting anything
     ov = tuple(sorted((overrides or {}).items()))
     specs = [
-        EpisodeSpec(policy, scenario, s, max_steps, env_factory, policy_factory, compute_bound, ov)
+        EpisodeSpec(
+            policy,
+            scenario,
+            s,
+            max_steps,
+            env_factory,
+            policy_factory,
+            compute_bound,
+            ov,
+            isolation,
+            limits,
+            secret,
+        )
         for s in seed_list
     ]
     out = run_batch(

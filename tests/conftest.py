@@ -14,6 +14,9 @@ Fixtures (test modules never import each other, nor this file: they ask for thes
   ``(episode_metrics, run, env)``; ``team=`` plays a `Team` object instead of a name.
 * ``amp_harness`` — an `AgentMissionPlanner` driven by a point-mass stand-in for the env
   (`AmpHarness`): ``setup(mission)`` and ``run(amp, drone, t0, seconds)``.
+
+The tests folder is put on ``sys.path`` so that ``hostile_teams`` (the attackers of the isolation
+tests) is importable by name in the isolated runner's worker processes.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from __future__ import annotations
 import functools
 import math
 import os
+import sys
 
 import numpy as np
 import pytest
@@ -29,6 +33,7 @@ from hypothesis import settings
 settings.register_profile("ci", derandomize=True, database=None)
 settings.register_profile("explore", derandomize=False, database=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 
 def _make_brief(mission="explore", takeoff=((1.0, 0.5), (8.0, 0.5)), **kw):
