@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 from swarmzoo.envs.brief import CameraModel, MissionBrief
 from swarmzoo.envs.observation_layout import ObsLayout
-from swarmzoo.planners.gmp_plan import GmpParams, plan_mission
+from swarmzoo.planners.gmp_params import GmpParams
+from swarmzoo.planners.gmp_plan import plan_mission
 from swarmzoo.planners.strategies import PaperStrategy
 
 TARGETS_S = {"small": 0.020, "large": 5.0}

@@ -35,8 +35,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.planners import messages as m
+from swarmzoo.planners.gmp_params import GmpParams
 from swarmzoo.planners.gmp_plan import (
-    GmpParams,
     Plan,
     arrange_mission_points,
     cluster_mission_zone,

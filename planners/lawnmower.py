@@ -16,7 +16,8 @@ import time
 import numpy as np
 from swarmzoo.envs.brief import MissionBrief
 from swarmzoo.envs.geometry import as_points
-from swarmzoo.planners.gmp_plan import GmpParams, Plan, generate_mission, generate_tasks
+from swarmzoo.planners.gmp_params import GmpParams
+from swarmzoo.planners.gmp_plan import Plan, generate_mission, generate_tasks
 from swarmzoo.planners.sampling import project_to_free
 
 

@@ -21,7 +21,8 @@ from swarmzoo.planners import messages as m
 from swarmzoo.planners.amp import AgentMissionPlanner, AmpParams
 from swarmzoo.planners.codec import KIND_NAMES
 from swarmzoo.planners.gmp import GlobalMissionPlanner
-from swarmzoo.planners.gmp_plan import GmpParams, plan_mission, sample_mission_zone
+from swarmzoo.planners.gmp_params import GmpParams
+from swarmzoo.planners.gmp_plan import plan_mission, sample_mission_zone
 from swarmzoo.planners.paths import PathPlanner
 from swarmzoo.planners.radio import Loopback
 from swarmzoo.planners.strategies import PaperStrategy

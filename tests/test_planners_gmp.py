@@ -4,8 +4,8 @@ channel, and lost-agent re-planning."""
 import numpy as np
 import pytest
 from swarmzoo.planners.gmp import GlobalMissionPlanner
+from swarmzoo.planners.gmp_params import GmpParams
 from swarmzoo.planners.gmp_plan import (
-    GmpParams,
     arrange_mission_points,
     cluster_mission_zone,
     distribute_mission_points,

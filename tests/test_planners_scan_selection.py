@@ -8,7 +8,8 @@ import pytest
 from swarmzoo.baselines.registry import make_team
 from swarmzoo.baselines.scripted import gmp_team
 from swarmzoo.envs import uav_swarm_v2
-from swarmzoo.planners.gmp_plan import GmpParams, generate_tasks, plan_mission
+from swarmzoo.planners.gmp_params import GmpParams
+from swarmzoo.planners.gmp_plan import generate_tasks, plan_mission
 from swarmzoo.planners.paths import PathPlanner
 from swarmzoo.planners.scan_selection import (
     CoveragePredictor,

@@ -15,6 +15,8 @@
 * `swarmzoo.training.runs`, `swarmzoo.training.cli`: run directories, hyperparameters
   (``hyperparams.yaml``), TensorBoard/CSV logs, checkpoints, resume.
 * `swarmzoo.training.checkpoints`: save, validate and load checkpoints without unpickling.
+* `swarmzoo.training.throughput_bench`: SB3 training throughput through both adapters
+  (``swarmzoo-train-bench``).
 
 The shipped checkpoints live in ``baselines/checkpoints/`` with a JSON of the exact command.
 """
