@@ -41,6 +41,16 @@ POLICIES["learned_reassign_teacher"] = _lazy(
     "swarmzoo.baselines.learned_reassign", "make_learned_reassign_teacher"
 )
 
+#: Reference teams: made by name like the policies, but no policy of the registry's list
+#: (`list_policies`), since they run only where what they need is published and rank nowhere.
+#: ``oracle_published_target`` flies to a scenario's published target (``target=(x, y, z)``,
+#: `swarmzoo.baselines.published_target_oracle`); the leaderboard shows it beside the lower bound.
+REFERENCE_POLICIES: dict[str, TeamFactory] = {
+    "oracle_published_target": _lazy(
+        "swarmzoo.baselines.published_target_oracle", "make_oracle_published_target"
+    ),
+}
+
 
 #: Environment variable naming exported policies to register in every process that imports the
 #: registry (worker processes too): ``NAME=PATH`` entries separated by ``;`` (see
@@ -77,22 +87,22 @@ _register_env_exports()
 
 
 def list_policies() -> list[str]:
-    """Registered policy names, sorted."""
+    """Registered policy names, sorted (the reference teams, `REFERENCE_POLICIES`, are not)."""
     return sorted(POLICIES)
 
 
 def make_team(name: str, **kwargs: Any) -> Team:
-    """The `Team` registered as ``name``; unknown names raise `ValueError` listing the valid
-    ones (with the closest match first)."""
-    if not isinstance(name, str) or name not in POLICIES:
-        import difflib
+    """The `Team` registered as ``name`` (a policy or a reference team); unknown names raise
+    `ValueError` listing the valid ones (with the closest match first)."""
+    for table in (POLICIES, REFERENCE_POLICIES):
+        if isinstance(name, str) and name in table:
+            return table[name](**kwargs)
+    import difflib
 
-        close = difflib.get_close_matches(str(name), list_policies(), n=1)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ValueError(
-            f"unknown policy {name!r}{hint}; valid names: {', '.join(list_policies())}"
-        )
-    return POLICIES[name](**kwargs)
+    valid = [*list_policies(), *sorted(REFERENCE_POLICIES)]
+    close = difflib.get_close_matches(str(name), valid, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    raise ValueError(f"unknown policy {name!r}{hint}; valid names: {', '.join(valid)}")
 
 
 def team_factory(checkpoint: str | None = None):

@@ -1,6 +1,8 @@
 """``swarmzoo-eval``: run a registered policy on a scenario over a range of seeds.
 
     swarmzoo-eval --policy gmp_paper --scenario explore_20x30 --seeds 20 [--seed-start 0]
+                  [--seed-base N --seed-salt HEX] [--isolation process|inline]
+                  [--step-budget S] [--memory-limit MiB]
                   [--json out.json] [--rerun ep.rrd] [--plot ep.png] [--workers N] [--ray auto]
                   [key=value ...]
 
@@ -15,6 +17,15 @@ bound) and optionally writes a JSON file with one record per episode plus the ag
 first seed can also be recorded to a rerun ``.rrd`` file and drawn as a Fig. 4-style map (plus
 ``<plot>_coverage.png``). Unknown policy or scenario names are a usage error (exit code 2) that
 lists the valid names.
+
+Each party's policy runs in its own process by default (``--isolation process``,
+`swarmzoo.eval.party_process`, with ``--step-budget`` and ``--memory-limit`` as its budgets); a
+party that breaks them, raises or sends a malformed action fails its episode, and the reason is
+printed per episode. ``--isolation inline`` runs them in this process (debugging; a policy's
+exception is then raised). Seeds: the documented public ones from ``--seed-start`` (for
+development, `swarmzoo.envs.seeding.DEV_SEEDS`), or with ``--seed-base`` and ``--seed-salt``
+the secret seeds of `swarmzoo.eval.secret_seeds` (a leaderboard's, to replay its episodes). A
+success faster than its lower bound is a violation: printed, and the exit code is 3.
 """
 
 from __future__ import annotations
@@ -25,15 +36,27 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from swarmzoo.baselines.registry import CHECKPOINT_POLICIES, list_policies, team_factory
+from swarmzoo.baselines.registry import (
+    CHECKPOINT_POLICIES,
+    REFERENCE_POLICIES,
+    list_policies,
+    team_factory,
+)
 from swarmzoo.envs import list_scenarios
 from swarmzoo.envs.scenario_registry import parse_overrides as scenario_overrides
+from swarmzoo.envs.seeding import DEV_SEEDS, TEST_SEEDS
 from swarmzoo.eval.formatting import fmt_iv, json_safe
 from swarmzoo.eval.metrics import EpisodeRecord, aggregate
+from swarmzoo.eval.run_options import (
+    EXIT_VIOLATION,
+    add_isolation_options,
+    add_seed_options,
+    episode_notes,
+    limits_from_args,
+    policy_factory_for,
+    secret_from_args,
+)
 from swarmzoo.eval.runner import run_episode, run_many
-
-#: Development seeds (free to use); the leaderboard's held-out test seeds start at 1_000_000.
-DEV_SEED_START = 0
 
 
 def add_export_option(p: argparse.ArgumentParser) -> None:
@@ -62,7 +85,7 @@ def register_exports(parser: argparse.ArgumentParser, specs: list[str]) -> None:
 
 
 def available_policies() -> list[str]:
-    """Registered policy names."""
+    """Registered policy names (without the reference teams)."""
     return list(list_policies())
 
 
@@ -119,9 +142,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--seed-start",
         type=int,
-        default=DEV_SEED_START,
-        help="first seed (default 0; development seeds are 0..9999)",
+        default=DEV_SEEDS.start,
+        help=f"first public seed (default {DEV_SEEDS.start}; development seeds are "
+        f"{DEV_SEEDS.start}..{DEV_SEEDS.stop - 1}, the held-out test seeds "
+        f"{TEST_SEEDS.start}..{TEST_SEEDS.stop - 1})",
     )
+    add_seed_options(p, "(default: the public seeds from --seed-start)")
+    add_isolation_options(p)
     p.add_argument("--json", type=Path, help="write records and aggregates to this JSON file")
     p.add_argument("--rerun", type=Path, help="record the first seed to this .rrd file")
     p.add_argument(
@@ -191,7 +218,7 @@ def validate_names(parser: argparse.ArgumentParser, policy: str, scenario: str) 
     """Usage error (exit 2) naming the valid policies/scenarios when a name is unknown."""
     from swarmzoo.envs.validation import did_you_mean
 
-    policies = available_policies()
+    policies = available_policies() + list(REFERENCE_POLICIES)
     if policy not in policies:
         parser.error(
             f"unknown policy {policy!r}{did_you_mean(policy, policies)}; valid policies: "
@@ -240,8 +267,10 @@ def record_first(
     max_steps: int | None,
     overrides: dict[str, Any] | None = None,
     checkpoint: Path | None = None,
+    run: dict[str, Any] | None = None,
 ) -> EpisodeRecord:
-    """Run ``seed`` in this process with the rerun recorder and/or plot trace attached."""
+    """Run ``seed`` with the rerun recorder and/or plot trace attached (``run``: the runner's
+    ``isolation``, ``limits``, ``secret``; each party still in its own process when isolated)."""
     observers: list[Any] = []
     trace = None
     if plot is not None:
@@ -260,7 +289,8 @@ def record_first(
         record=observers,
         max_steps=max_steps,
         overrides=overrides,
-        policy_factory=team_factory(checkpoint),
+        policy_factory=policy_factory_for(policy, scenario, checkpoint),
+        **(run or {}),
     )
     if trace is not None and plot is not None:
         from swarmzoo.eval import plots
@@ -274,7 +304,18 @@ def record_first(
 
 def evaluate(args: argparse.Namespace) -> dict[str, Any]:
     """Run the episodes of parsed ``args`` and return the JSON document."""
-    seeds = list(range(args.seed_start, args.seed_start + args.seeds))
+    secret = getattr(args, "secret", None)
+    if secret is not None:
+        seeds = secret.episode_seeds(args.scenario, args.seeds)
+        seed_doc = {"count": args.seeds, **secret.published()}
+    else:
+        seeds = list(range(args.seed_start, args.seed_start + args.seeds))
+        seed_doc = {"start": args.seed_start, "count": args.seeds}
+    run = {
+        "isolation": getattr(args, "isolation", "inline"),
+        "limits": getattr(args, "limits", None),
+        "secret": secret,
+    }
     ov = dict(getattr(args, "override_dict", None) or {})
     first: EpisodeRecord | None = None
     if args.rerun is not None or args.plot is not None:
@@ -287,6 +328,7 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
             args.max_steps,
             ov,
             args.checkpoint,
+            run,
         )
     rest = seeds[1:] if first is not None else seeds
     records = [first] if first is not None else []
@@ -300,14 +342,16 @@ def evaluate(args: argparse.Namespace) -> dict[str, Any]:
             progress=not args.no_progress,
             max_steps=args.max_steps,
             overrides=ov,
-            policy_factory=team_factory(args.checkpoint),
+            policy_factory=policy_factory_for(args.policy, args.scenario, args.checkpoint),
+            **run,
         )
     records.sort(key=lambda r: r.seed)
     return {
         "policy": args.policy,
         "scenario": args.scenario,
         "overrides": {k: (list(v) if isinstance(v, tuple) else v) for k, v in ov.items()},
-        "seeds": {"start": args.seed_start, "count": args.seeds},
+        "seeds": seed_doc,
+        "isolation": run["isolation"],
         "checkpoint": None if args.checkpoint is None else str(args.checkpoint),
         "aggregates": aggregate(records),
         "records": [r.to_dict() for r in records],
@@ -324,6 +368,7 @@ def check_run_args(parser: argparse.ArgumentParser, args: argparse.Namespace) ->
         parser.error(f"--workers must be >= 1, got {args.workers}")
     if args.max_steps is not None and args.max_steps < 1:
         parser.error(f"--max-steps must be >= 1, got {args.max_steps}")
+    args.secret = secret_from_args(parser, args)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -334,6 +379,11 @@ def main(argv: list[str] | None = None) -> int:
     validate_names(parser, args.policy, args.scenario)
     args.override_dict = parse_overrides(parser, args.overrides)
     validate_scenario(parser, args.scenario, args.override_dict)
+    args.limits = limits_from_args(parser, args)
+    try:
+        policy_factory_for(args.policy, args.scenario, None)  # a reference team needs a target
+    except ValueError as exc:
+        parser.error(str(exc))
     for flag, path in (("--json", args.json), ("--rerun", args.rerun), ("--plot", args.plot)):
         validate_output(parser, flag, path)
     if args.checkpoint is not None:
@@ -343,19 +393,33 @@ def main(argv: list[str] | None = None) -> int:
     except (RuntimeError, ImportError) as exc:  # e.g. no Ray cluster, a missing extra
         print(f"swarmzoo-eval: error: {exc}", file=sys.stderr)
         return 1
+    which = (
+        f"seeds {args.seed_start}..{args.seed_start + args.seeds - 1}"
+        if args.secret is None
+        else f"{args.seeds} secret seeds of base {args.secret.base}"
+    )
     print(
         format_summary(
-            doc["aggregates"],
-            f"{args.policy} on {args.scenario}, seeds {args.seed_start}.."
-            f"{args.seed_start + args.seeds - 1} (95% intervals)",
+            doc["aggregates"], f"{args.policy} on {args.scenario}, {which} (95% intervals)"
         )
     )
+    records = [EpisodeRecord.from_dict(r) for r in doc["records"]]
+    for line in episode_notes(records):
+        print(line)
     if args.json is not None:
         args.json.write_text(json.dumps(json_safe(doc), indent=1, allow_nan=False) + "\n")
         print(f"wrote {args.json}")
     for p in (args.rerun, args.plot):
         if p is not None:
             print(f"wrote {p}")
+    refused = [r.seed for r in records if r.violation]
+    if refused:
+        print(
+            f"swarmzoo-eval: {args.policy} on {args.scenario}: violations on seeds "
+            f"{', '.join(map(str, refused))} (listed above): the judge refused their success",
+            file=sys.stderr,
+        )
+        return EXIT_VIOLATION
     return 0
 
 

@@ -29,9 +29,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from swarmzoo.envs.seeding import DEV_SEEDS
 from swarmzoo.eval.cli import check_run_args
 from swarmzoo.eval.formatting import fmt_iv, json_safe
-from swarmzoo.eval.metrics import aggregate
+from swarmzoo.eval.metrics import MEAN_FIELDS, SUCCESS_TIME_FIELDS, aggregate
 from swarmzoo.eval.runner import run_many
 
 SCENARIO = "explore_20x30"
@@ -54,13 +55,29 @@ LEVELS: dict[str, tuple[str, dict[str, Any]]] = {
     },
 }
 
+#: A cell's metrics after its success rate, by their `swarmzoo.eval.metrics` names, with their
+#: number formats: the mission time's IQM over the successes, then means over all episodes.
+TIME_METRIC = (SUCCESS_TIME_FIELDS[0], "{:.1f}")
+MEAN_METRICS = tuple(
+    (f, fmt) for f, fmt in (("coverage", "{:.1%}"), ("drones_lost", "{:.2f}")) if f in MEAN_FIELDS
+)
+
+
+def metric_label(field: str, stat: str = "") -> str:
+    """A column label from a metric's name: ``mission_time_s`` -> ``mission time IQM (s)``."""
+    name, unit = field, ""
+    for suffix in ("_s", "_m"):
+        if field.endswith(suffix):
+            name, unit = field[: -len(suffix)], f" ({suffix[1:]})"
+    return name.replace("_", " ") + (f" {stat}" if stat else "") + unit
+
+
 COLUMNS = (
     "policy",
     "level",
     "success [95% CI]",
-    "mission time IQM (s)",
-    "coverage",
-    "drones lost",
+    metric_label(TIME_METRIC[0], "IQM"),
+    *(metric_label(f) for f, _ in MEAN_METRICS),
     "records",
 )
 
@@ -109,7 +126,8 @@ def table_rows(cells: list[dict[str, Any]]) -> list[tuple[str, ...]]:
         rec = f"{n_rec}/{c['n_seeds']}"
         if agg is None:
             err = c.get("error", "no records").replace("|", "/")
-            rows.append((c["policy"], c["label"], f"error: {err[:80]}", "n/a", "n/a", "n/a", rec))
+            n_a = ("n/a",) * (1 + len(MEAN_METRICS))
+            rows.append((c["policy"], c["label"], f"error: {err[:80]}", *n_a, rec))
             continue
         succ = agg["success"]
         n_succ = round(succ["estimate"] * succ["n"]) if succ["n"] else 0
@@ -118,9 +136,8 @@ def table_rows(cells: list[dict[str, Any]]) -> list[tuple[str, ...]]:
                 c["policy"],
                 c["label"],
                 f"{fmt_iv(succ, '{:.0%}')} ({n_succ}/{succ['n']})",
-                fmt_iv(agg["mission_time_s"]["iqm"]),
-                fmt_iv(agg["coverage"], "{:.1%}"),
-                fmt_iv(agg["drones_lost"], "{:.2f}"),
+                fmt_iv(agg[TIME_METRIC[0]]["iqm"], TIME_METRIC[1]),
+                *(fmt_iv(agg[f], fmt) for f, fmt in MEAN_METRICS),
                 rec,
             )
         )
@@ -166,7 +183,12 @@ def build_parser() -> argparse.ArgumentParser:
         description=f"Message-loss and drone-failure sweep on {SCENARIO}.",
     )
     p.add_argument("--seeds", type=int, default=20, help="seeds per cell (default 20)")
-    p.add_argument("--seed-start", type=int, default=0, help="first seed (default 0)")
+    p.add_argument(
+        "--seed-start",
+        type=int,
+        default=DEV_SEEDS.start,
+        help=f"first seed (default {DEV_SEEDS.start}, the development seeds' first)",
+    )
     p.add_argument(
         "--workers",
         type=int,

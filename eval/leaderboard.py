@@ -1,7 +1,8 @@
-"""``swarmzoo-leaderboard``: every registered policy on the benchmark suite, held-out test seeds.
+"""``swarmzoo-leaderboard``: every registered policy on the benchmark suite, on secret seeds.
 
     swarmzoo-leaderboard [--seeds N] [--out DIR] [--workers N] [--ray ADDR]
                          [--policies a b ...] [--scenarios x y ...] [--update] [--render-only]
+                         [--seed-base N --seed-salt HEX]
 
 Writes ``leaderboard.md``, ``leaderboard.json`` and ``leaderboard.png`` (success rates) to
 ``--out`` (default ``eval/results/``), plus the machine-dependent timings: ``leaderboard_cpu.md``
@@ -9,9 +10,21 @@ Writes ``leaderboard.md``, ``leaderboard.json`` and ``leaderboard.png`` (success
 re-renders every file from the ``leaderboard.json`` and ``leaderboard_timings.json`` already in
 ``--out``, without running an episode; ``--update`` reruns some rows and keeps the others.
 
-Protocol (docs/design.md, "Evaluation protocol"): policies come from the registry only; seeds are
-the held-out **test** range (`swarmzoo.envs.seeding.TEST_SEEDS`; development uses ``DEV_SEEDS``);
-every row states its seed count (the large swarm runs fewer seeds, `SUITE`); success and the
+Protocol (docs/design.md, "Evaluation protocol"): policies come from the registry only, and every
+party's policy runs in its own process (``isolation="process"``, `swarmzoo.eval.party_process`;
+there is no in-process leaderboard: that is ``swarmzoo-eval --isolation inline``, for development).
+Seeds are secret: a run draws a base and a salt from the OS's entropy
+(`swarmzoo.eval.secret_seeds.SecretSeeds.draw`) unless ``--seed-base`` and ``--seed-salt`` give
+them, and every scenario's episode seeds (the same for every policy) and every party's seed derive
+from them; the files publish both after the run, with the command that replays it. ``--update``
+reuses the base and salt of the leaderboard it updates (one written before secret seeds, on the
+public held-out test range `swarmzoo.envs.seeding.TEST_SEEDS`, keeps those). An episode a party
+cuts short (`swarmzoo.eval.metrics.EpisodeRecord.fault`) is a failure, listed under its
+scenario's table; a row with a violation (a success the judge refused) is shown, never ranked,
+and the command then exits with code 3 (`EXIT_VIOLATION`) after writing the files. Scenarios
+whose file fixes the paper's target are marked as paper reproductions and get no bold; there the
+reference team ``oracle_published_target`` runs beside the lower bound, never ranked.
+Every row states its seed count (the large swarm runs fewer seeds, `SUITE`); success and the
 collision-episode rate have Wilson intervals, times a bootstrap interval of the IQM over
 successful episodes. A policy that fails to construct or crashes on a scenario gets a row saying
 so. Every policy runs on the same seeds, so every claim that one policy is faster or succeeds
@@ -40,14 +53,18 @@ import time
 from pathlib import Path
 from typing import Any
 
+from swarmzoo.baselines.registry import REFERENCE_POLICIES
 from swarmzoo.eval.cli import (
     add_export_option,
     available_policies,
     available_scenarios,
     register_exports,
 )
+from swarmzoo.eval.leaderboard_compare import violation_rows
 from swarmzoo.eval.leaderboard_render import write_leaderboard
-from swarmzoo.eval.leaderboard_runs import SuiteEntry, run_leaderboard
+from swarmzoo.eval.leaderboard_runs import ISOLATION, SuiteEntry, run_leaderboard, runs_on
+from swarmzoo.eval.run_options import EXIT_VIOLATION, add_seed_options, secret_from_args
+from swarmzoo.eval.secret_seeds import SecretSeeds
 
 DEFAULT_SEEDS = 20
 DEFAULT_OUT = Path("eval/results")
@@ -69,7 +86,8 @@ SUITE: tuple[SuiteEntry, ...] = (
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="swarmzoo-leaderboard",
-        description="Every registered policy on the benchmark suite over the held-out test seeds.",
+        description="Every registered policy on the benchmark suite, each party in its own "
+        "process, on secret seeds published after the run.",
     )
     p.add_argument(
         "--seeds",
@@ -105,7 +123,28 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--no-chart", action="store_true", help="skip leaderboard.png")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_seed_options(
+        p,
+        "(default: drawn from the OS's entropy; --update reuses the leaderboard's own; the files "
+        "publish both after the run)",
+    )
+    p.add_argument("--isolation", default=ISOLATION, help=argparse.SUPPRESS)
     return p
+
+
+def published_seeds(doc: dict[str, Any]) -> dict[str, Any] | None:
+    """The secret seeds a leaderboard document publishes (`SecretSeeds.published`), or None
+    for one on the public test seeds; ValueError when they are not valid seeds."""
+    if "seed_base" not in doc:
+        return None
+    SecretSeeds(doc["seed_base"], doc["seed_salt"])  # checks them
+    return {k: doc[f"seed_{k}"] for k in ("base", "salt", "derivation")}
+
+
+def document_seeds(doc: dict[str, Any]) -> SecretSeeds | None:
+    """The `SecretSeeds` a leaderboard document ran on (None: the public test seeds)."""
+    seeds = published_seeds(doc)
+    return None if seeds is None else SecretSeeds(seeds["base"], seeds["salt"])
 
 
 def _committed(out: Path, n_seeds: int) -> tuple[dict[str, Any], list[dict[str, Any]]]:
@@ -114,6 +153,7 @@ def _committed(out: Path, n_seeds: int) -> tuple[dict[str, Any], list[dict[str, 
         doc = json.loads((out / "leaderboard.json").read_text(encoding="utf-8"))
         timings = json.loads((out / "leaderboard_timings.json").read_text())["rows"]
         rows, per_row = doc["rows"], doc["seeds_per_row"]
+        published_seeds(doc)
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise ValueError(f"--update: cannot read the leaderboard in {out}: {exc!r}") from None
     if per_row != n_seeds:
@@ -170,13 +210,45 @@ def _render_only(out: Path, no_chart: bool) -> int:
             doc["seeds_per_row"],
             doc["policies"],
             chart=not no_chart,
+            seeds=published_seeds(doc),
         )
     except (OSError, ValueError, KeyError, TypeError) as exc:
         print(f"swarmzoo-leaderboard: error: cannot re-render from {out}: {exc!r}", file=sys.stderr)
         return 1
     for p in paths.values():
         print(f"wrote {p}")
-    return 0
+    return _violations(doc["rows"])
+
+
+def _violations(rows: list[dict[str, Any]]) -> int:
+    """`EXIT_VIOLATION`, naming the rows on stderr, when some row holds a violation; else 0."""
+    bad = violation_rows(rows)
+    if not bad:
+        return 0
+    print(
+        "swarmzoo-leaderboard: violations (rows shown, not ranked): " + "; ".join(bad),
+        file=sys.stderr,
+    )
+    return EXIT_VIOLATION
+
+
+def _update_seeds(
+    parser: argparse.ArgumentParser, out: Path, doc: dict[str, Any], given: SecretSeeds | None
+) -> SecretSeeds | None:
+    """The seeds ``--update`` runs on: those of the leaderboard it updates."""
+    have = document_seeds(doc)
+    if have is None and given is not None:
+        parser.error(
+            f"--update: the leaderboard in {out} ran on the public test seeds (written before "
+            "secret seeds), and --update keeps them: drop --seed-base/--seed-salt, or regenerate "
+            "it whole"
+        )
+    if have is not None and given is not None and given != have:
+        parser.error(
+            f"--update: the leaderboard in {out} ran on --seed-base {have.base} --seed-salt "
+            f"{have.salt}, and --update reuses them: drop --seed-base/--seed-salt"
+        )
+    return have
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -184,10 +256,17 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.seeds < 1:
         parser.error(f"--seeds must be >= 1, got {args.seeds}")
+    if args.isolation != ISOLATION:
+        parser.error(
+            f"--isolation {args.isolation}: the leaderboard runs every party in its own process, "
+            "always; an in-process run is for swarmzoo-eval --isolation inline (development)"
+        )
+    given = secret_from_args(parser, args)
     register_exports(parser, args.rllib_policy)
     registered = available_policies()
     if not registered:
         parser.error("the policy registry (swarmzoo.baselines.registry) is not available")
+    registered += list(REFERENCE_POLICIES)
     policies = registered if args.policies is None else list(args.policies)
     unknown = [p for p in policies if p not in registered]
     if unknown:
@@ -202,7 +281,17 @@ def main(argv: list[str] | None = None) -> int:
     missing = [e.scenario for e in suite if e.scenario not in available_scenarios()]
     if missing:
         parser.error(f"scenarios {missing} are not registered in swarmzoo.envs")
+    if not any(runs_on(p, e.scenario) for p in policies for e in suite):
+        parser.error(
+            f"{', '.join(policies)}: runs only on scenarios whose target is published, and none "
+            "of the chosen scenarios publishes one"
+        )
     if args.render_only:
+        if given is not None:
+            parser.error(
+                "--render-only renders the seeds its leaderboard.json records: drop "
+                "--seed-base/--seed-salt"
+            )
         return _render_only(args.out, args.no_chart)
     base = None
     if args.update:
@@ -210,12 +299,16 @@ def main(argv: list[str] | None = None) -> int:
             base = _committed(args.out, args.seeds)
         except ValueError as exc:
             parser.error(str(exc))
+        secret = _update_seeds(parser, args.out, base[0], given)
+    else:
+        secret = given or SecretSeeds.draw()
     t0 = time.perf_counter()
     try:
         rows, timings = run_leaderboard(
             policies,
             suite,
             args.seeds,
+            secret=secret,
             workers=args.workers,
             ray=args.ray,
             progress=not args.no_progress,
@@ -227,13 +320,14 @@ def main(argv: list[str] | None = None) -> int:
     n_run = len(rows)
     if base is not None:
         rows, timings, suite, policies = merge_rows(base, rows, timings, registered)
+    seeds = None if secret is None else secret.published()
     paths = write_leaderboard(
-        args.out, rows, timings, suite, args.seeds, policies, chart=not args.no_chart
+        args.out, rows, timings, suite, args.seeds, policies, chart=not args.no_chart, seeds=seeds
     )
     for p in paths.values():
         print(f"wrote {p}")
     print(f"{n_run} rows in {time.perf_counter() - t0:.0f} s")
-    return 0
+    return _violations(rows)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -10,7 +10,11 @@ every row is compared with `BASELINE`, each learned policy also with its scripte
 its rival (`LEARNED_TEACHERS`, `LEARNED_RIVALS`).
 
 The ranking (`sort_key`, `best_policies`) orders rows by success, then by mission-time IQM; it is
-a reading order, not a claim that one row beats another.
+a reading order, not a claim that one row beats another. Only rows that `ranks` are ranked and
+compared: a reference row (`REFERENCE_LABELS`: the oracle that flies to a published target) is
+shown for scale, and a row with a violation (an episode whose success the judge refused,
+`swarmzoo.eval.metrics.EpisodeRecord.violation`) is shown as such, never ranked, bold or given a
+verdict.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import math
 from typing import Any
 
 from swarmzoo.eval import stats
-from swarmzoo.eval.leaderboard_runs import SuiteEntry
+from swarmzoo.eval.leaderboard_runs import ORACLE, SuiteEntry
 
 #: The reference policy: every other row is compared with it, seed by seed.
 BASELINE = "gmp_paper"
@@ -46,6 +50,52 @@ ROLE_LABELS = {
 }
 
 
+#: Reference rows: shown beside the lower bound for scale, never ranked nor compared.
+REFERENCE_LABELS = {ORACLE: "oracle: flies to the published target"}
+
+
+def is_reference(row: dict[str, Any]) -> bool:
+    """Whether ``row`` is a reference row (`REFERENCE_LABELS`)."""
+    return row["policy"] in REFERENCE_LABELS
+
+
+def episode_notes(row: dict[str, Any], field: str) -> list[tuple[int, str]]:
+    """``(seed, reason)`` of the episodes of ``row`` whose ``field`` (``"fault"`` or
+    ``"violation"``) is set, in seed order; none for rows written before the field existed."""
+    eps = row.get("episodes") or {}
+    return [(int(sd), str(v)) for sd, v in zip(eps.get("seed", []), eps.get(field, [])) if v]
+
+
+def has_violation(row: dict[str, Any]) -> bool:
+    """Whether some episode of ``row`` is a violation."""
+    return bool(episode_notes(row, "violation"))
+
+
+def ranks(row: dict[str, Any]) -> bool:
+    """Whether ``row`` is ranked and compared: it ran, is no reference and has no violation."""
+    return row.get("aggregates") is not None and not is_reference(row) and not has_violation(row)
+
+
+def violation_rows(rows: list[dict[str, Any]]) -> list[str]:
+    """One line per row with a violation: policy, scenario, how many episodes, the first."""
+    out = []
+    for r in rows:
+        notes = episode_notes(r, "violation")
+        if notes:
+            seed, why = notes[0]
+            out.append(
+                f"{r['policy']} on {r['scenario']}: {len(notes)} episode(s); seed {seed}: {why}"
+            )
+    return out
+
+
+def fault_notes(rows: list[dict[str, Any]]) -> list[str]:
+    """``"`policy` seed S: reason"`` for every faulted episode of ``rows`` (rows in order)."""
+    return [
+        f"`{r['policy']}` seed {sd}: {why}" for r in rows for sd, why in episode_notes(r, "fault")
+    ]
+
+
 def estimate(row: dict[str, Any], *path: str) -> float:
     """``row["aggregates"][path...]`` as a float (NaN when absent or None)."""
     x: Any = row.get("aggregates")
@@ -62,16 +112,18 @@ def _iqm(row: dict[str, Any]) -> float:
 
 
 def sort_key(row: dict[str, Any]) -> tuple:
-    """Errors last; then higher success, then lower mission time IQM, then name."""
+    """Ranked rows first (higher success, then lower mission time IQM, then name); then rows
+    with a violation, then errors, then reference rows."""
     if row.get("aggregates") is None:
-        return (1, 0.0, math.inf, row["policy"])
-    return (0, -estimate(row, "success", "estimate"), _iqm(row), row["policy"])
+        return (2, 0.0, math.inf, row["policy"])
+    group = 3 if is_reference(row) else 1 if has_violation(row) else 0
+    return (group, -estimate(row, "success", "estimate"), _iqm(row), row["policy"])
 
 
 def best_policies(rows: list[dict[str, Any]]) -> set[str]:
     """The best rows of one scenario: the highest success, ties broken by the lower
-    mission-time IQM; every row still tied is best. None when no row succeeded."""
-    ok = [r for r in rows if r.get("aggregates") is not None]
+    mission-time IQM; every row still tied is best. None when no ranked row succeeded."""
+    ok = [r for r in rows if ranks(r)]
     ok = [r for r in ok if estimate(r, "success", "estimate") > 0]
     if not ok:
         return set()
@@ -126,10 +178,11 @@ def scenario_comparisons(
 
     Every row against ``baseline`` (role ``vs_baseline``), in the order of ``rows``; then each
     learned policy (`LEARNED_TEACHERS`) against its scripted teacher and (`LEARNED_RIVALS`)
-    against the strongest scripted planner for its job. Rows that are missing or raised are
-    skipped; a pair asked for by several roles is compared once, with all its roles.
+    against the strongest scripted planner for its job. Rows that are missing, raised, are
+    references or hold a violation (`ranks`) are skipped; a pair asked for by several roles is
+    compared once, with all its roles.
     """
-    ok = {r["policy"]: r for r in rows if r.get("aggregates") is not None}
+    ok = {r["policy"]: r for r in rows if ranks(r)}
     wanted: list[tuple[str, str, str]] = [(p, baseline, "vs_baseline") for p in ok]
     wanted += [(p, t, "learned_vs_teacher") for p, t in LEARNED_TEACHERS.items()]
     wanted += [(p, r, "learned_vs_rival") for p, r in LEARNED_RIVALS.items()]

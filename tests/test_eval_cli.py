@@ -1,4 +1,5 @@
-"""swarmzoo-eval: name validation, summary, JSON consistent with the records."""
+"""swarmzoo-eval: name validation, summary, JSON consistent with the records; isolation, budgets,
+secret seeds, faults and violations."""
 
 import json
 import math
@@ -6,6 +7,11 @@ import math
 import pytest
 from swarmzoo.eval import cli
 from swarmzoo.eval.metrics import EpisodeRecord
+from swarmzoo.eval.party_process import DEFAULT_MEMORY_BYTES, DEFAULT_STEP_S
+from swarmzoo.eval.secret_seeds import SecretSeeds
+
+TINY = ["--scenario", "find_target_9x10", "--seeds", "1", "--max-steps", "20", "--workers", "1"]
+TINY += ["--no-progress"]
 
 
 def test_unknown_policy_is_a_usage_error_listing_valid_names(capsys):
@@ -63,10 +69,13 @@ def test_json_records_and_aggregates(tmp_path, capsys):
         "scenario",
         "overrides",
         "seeds",
+        "isolation",
         "checkpoint",
         "aggregates",
         "records",
     }
+    assert doc["isolation"] == "process"  # the default: each party in its own process
+    assert doc["seeds"] == {"start": 5, "count": 2}
     assert doc["checkpoint"] is None
     assert doc["policy"] == "gmp_paper" and doc["scenario"] == "find_target_9x10"
     recs = [EpisodeRecord.from_dict(r) for r in doc["records"]]
@@ -108,6 +117,12 @@ def test_json_records_and_aggregates(tmp_path, capsys):
         (["--json", "{tmp}"], "is a directory"),
         (["--json", "{tmp}/a_file/out.json"], "cannot create the folder"),
         (["--plot", "{tmp}/a_file/map.png"], "--plot"),
+        (["--seed-base", "4"], "--seed-base needs --seed-salt too"),
+        (["--seed-salt", "ab" * 16], "--seed-salt needs --seed-base too"),
+        (["--seed-base", "4", "--seed-salt", "xyz"], "hex"),
+        (["--isolation", "thread"], "invalid choice"),
+        (["--step-budget", "0", "--json", "{tmp}/out/x.json"], "--step-budget must be > 0 s"),
+        (["--memory-limit", "100", "--json", "{tmp}/out/x.json"], "--memory-limit must be >= 256"),
     ],
 )
 def test_bad_arguments_are_usage_errors_before_any_episode(tmp_path, capsys, extra, message):
@@ -171,3 +186,69 @@ def test_checkpoint_option_evaluates_a_given_file(tmp_path, capsys, policy, file
     with pytest.raises(SystemExit) as exc:
         cli.main([*argv, "--checkpoint", str(bad)])
     assert exc.value.code == 2 and "--checkpoint" in capsys.readouterr().err
+
+
+def test_help_documents_the_isolation_defaults():
+    text = " ".join(cli.build_parser().format_help().split())
+    assert (
+        f"default {DEFAULT_STEP_S:g})" in text
+        and f"default {DEFAULT_MEMORY_BYTES >> 20} MiB" in text
+    )
+    assert "--isolation {process,inline}" in text and "--seed-salt HEX" in text
+
+
+def test_secret_seeds_and_inline_isolation(tmp_path, capsys):
+    secret = SecretSeeds(base=21, salt="7e" * 16)
+    out = tmp_path / "res.json"
+    argv = ["--policy", "random", *TINY, "--json", str(out), "--isolation", "inline"]
+    assert cli.main([*argv, "--seed-base", "21", "--seed-salt", secret.salt]) == 0
+    assert "1 secret seeds of base 21" in capsys.readouterr().out
+    doc = json.loads(out.read_text())
+    assert doc["isolation"] == "inline"
+    assert doc["seeds"] == {"count": 1, **secret.published()}
+    assert [r["seed"] for r in doc["records"]] == secret.episode_seeds("find_target_9x10", 1)
+
+
+def _faked(policy, seeds, fault="", violation=""):
+    return [
+        EpisodeRecord(
+            policy=policy,
+            scenario="find_target_9x10",
+            seed=s,
+            success=False,
+            mission_time_s=math.nan,
+            time_to_find_s=math.nan,
+            coverage=0.1,
+            path_length_m=1.0,
+            collisions=0,
+            plan_cpu_ms=1.0,
+            steps=3,
+            n_agents=2,
+            fault=fault if i == 0 else "",
+            violation=violation if i == 1 else "",
+        )
+        for i, s in enumerate(sorted(seeds))
+    ]
+
+
+def test_a_fault_is_printed_per_episode_and_a_violation_exits_3(monkeypatch, capsys):
+    fault = "uav_0: sent an action that is not finite (NaN or inf)"
+    monkeypatch.setattr(cli, "run_many", lambda p, sc, seeds, **kw: _faked(p, seeds, fault))
+    argv = ["--policy", "random", *TINY[:2], "--seeds", "2", "--no-progress"]
+    assert cli.main(argv) == 0
+    assert f"fault, seed 0: {fault}" in capsys.readouterr().out
+    why = "success at 1.00 s, below the episode's lower bound of 5.00 s"
+    monkeypatch.setattr(cli, "run_many", lambda p, sc, seeds, **kw: _faked(p, seeds, "", why))
+    assert cli.main(argv) == cli.EXIT_VIOLATION == 3
+    captured = capsys.readouterr()
+    assert f"violation, seed 1: {why}" in captured.out
+    assert "violations on seeds 1" in captured.err
+
+
+def test_the_oracle_runs_where_the_target_is_published(capsys):
+    argv = ["--policy", "oracle_published_target", "--seeds", "1", "--no-progress"]
+    assert cli.main([*argv, "--scenario", "find_target_9x10", "--workers", "1"]) == 0
+    assert "(1/1)" in capsys.readouterr().out  # it succeeded
+    with pytest.raises(SystemExit) as exc:
+        cli.main([*argv, "--scenario", "find_target_20x20_random_target"])
+    assert exc.value.code == 2 and "publishes no target" in capsys.readouterr().err

@@ -8,6 +8,22 @@ import pytest
 from swarmzoo.eval import fault_sweep as fs
 
 
+def test_columns_name_the_metrics_of_the_records():
+    from swarmzoo.eval.metrics import FIELD_NAMES
+
+    assert fs.COLUMNS == (
+        "policy",
+        "level",
+        "success [95% CI]",
+        "mission time IQM (s)",
+        "coverage",
+        "drones lost",
+        "records",
+    )
+    assert {f for f, _ in (fs.TIME_METRIC, *fs.MEAN_METRICS)} <= set(FIELD_NAMES)
+    assert fs.build_parser().get_default("seed_start") == 0
+
+
 def test_levels_and_overrides():
     assert list(fs.LEVELS) == ["loss0", "loss30", "loss60", "loss90", "fail1", "fail2", "fail3"]
     assert fs.LEVELS["loss60"][1] == {"comms_loss_prob": 0.6}

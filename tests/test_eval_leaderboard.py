@@ -12,7 +12,9 @@ from swarmzoo.eval import leaderboard_render as render
 from swarmzoo.eval import leaderboard_runs as runs
 from swarmzoo.eval import stats
 from swarmzoo.eval.metrics import EPISODE_FIELDS, EpisodeRecord
+from swarmzoo.eval.secret_seeds import SecretSeeds
 
+SECRET = SecretSeeds(base=7, salt="5a" * 16)
 ARGS = [
     "--seeds",
     "2",
@@ -25,6 +27,10 @@ ARGS = [
     "1",
     "--no-progress",
     "--no-chart",
+    "--seed-base",
+    str(SECRET.base),
+    "--seed-salt",
+    SECRET.salt,
 ]
 
 
@@ -46,27 +52,36 @@ def test_tiny_leaderboard_is_bit_identical(two_runs):
 def test_tiny_leaderboard_content(two_runs):
     a, _ = two_runs
     doc = json.loads((a / "leaderboard.json").read_text())
-    assert doc["test_seed_start"] == runs.TEST_SEED_START == TEST_SEEDS.start == 1_000_000
+    assert "test_seed_start" not in doc
+    assert (doc["seed_base"], doc["seed_salt"]) == (SECRET.base, SECRET.salt)
+    assert doc["seed_derivation"] == SECRET.published()["derivation"]
+    seeds = sorted(SECRET.episode_seeds("find_target_9x10", 2))
     rows = {r["policy"]: r for r in doc["rows"]}
     assert set(rows) == {"random", "gmp_paper"}
     for r in rows.values():
         assert r["scenario"] == "find_target_9x10"
-        assert r["seeds"] == {"start": 1_000_000, "count": 2}
-        assert r["aggregates"]["seeds"] == [1_000_000, 1_000_001]
+        assert r["seeds"] == {"count": 2}
+        assert r["aggregates"]["seeds"] == seeds
         assert "plan_cpu_ms" not in r["aggregates"]  # timings live in the timings file
     md = (a / "leaderboard.md").read_text()
+    head = md.split("\n\n")[1]
+    assert "secret during the run and are published after it" in head
+    assert f"base {SECRET.base}, salt `{SECRET.salt}`" in head
+    assert f"`swarmzoo-leaderboard --seed-base {SECRET.base} --seed-salt {SECRET.salt}`" in head
     section = md.split("## find_target_9x10\n")[1]
     assert "| gmp_paper |" in section and "| random |" in section
     # gmp_paper outranks random (sorted by success, then time).
     assert section.index("| gmp_paper |") < section.index("| random |")
-    # The summary matrix: gmp_paper bold (the best), random shown as a failure.
+    # The summary matrix: a paper reproduction, so gmp_paper is not bold; random a failure.
     summary = md.split("## ")[0]
-    assert "| gmp_paper | **2/2 · " in summary and "| random | 0/2 fail |" in summary
+    assert "`find_target_9x10`<br>paper reproduction (target published)" in summary
+    assert "| gmp_paper | 2/2 · " in summary and "| random | 0/2 fail |" in summary
     assert "overlap" not in md  # claims rest on paired differences, not interval overlap
     for r in rows.values():  # per-episode results, for --render-only's paired comparisons
         eps = r["episodes"]
         assert set(eps) == set(EPISODE_FIELDS)
-        assert eps["seed"] == [1_000_000, 1_000_001]
+        assert eps["seed"] == seeds
+        assert eps["fault"] == ["", ""] and eps["violation"] == ["", ""]
         assert "plan_cpu_ms" not in eps and "wall_s" not in eps
         assert all(len(v) == 2 for v in eps.values())
     assert rows["gmp_paper"]["episodes"]["success"] == [True, True]
@@ -91,7 +106,7 @@ def test_crashing_policy_gets_an_error_row(monkeypatch, tmp_path):
     monkeypatch.setitem(registry.POLICIES, "broken_policy", broken)
     suite = (runs.SuiteEntry("find_target_9x10", "t"),)
     rows, timings = runs.run_leaderboard(
-        ["broken_policy", "random"], suite, 1, workers=1, progress=False, max_steps=20
+        ["broken_policy", "random"], suite, 1, secret=None, workers=1, progress=False, max_steps=20
     )
     assert rows[0]["aggregates"] is None and "cannot build" in rows[0]["error"]
     assert rows[1]["aggregates"]["n_episodes"] == 1
@@ -315,8 +330,13 @@ def test_collision_and_drones_lost_columns(tmp_path):
         assert (tmp_path / n).read_bytes() == b, n
 
 
+RANDOM_TARGET = "find_target_20x20_random_target"  # a Find Target row whose target is drawn
+
+
 def test_markdown_opens_with_the_summary_and_links_the_chart():
-    first = _fake_rows()  # on find_target_9x10
+    first = _fake_rows()
+    for r in first:
+        r["scenario"] = RANDOM_TARGET
     # On explore_20x30 every row flies gmp_paper's times (all tied) but gmp_minmax never succeeds.
     second = [
         _fake_row(r["policy"], [None] * 20 if r["policy"] == "gmp_minmax" else BASE_T)
@@ -324,14 +344,17 @@ def test_markdown_opens_with_the_summary_and_links_the_chart():
     ]
     for r in second:
         r["scenario"] = "explore_20x30"
-    suite = tuple(e for e in lbm.SUITE if e.scenario in ("find_target_9x10", "explore_20x30"))
+    suite = tuple(e for e in lbm.SUITE if e.scenario in (RANDOM_TARGET, "explore_20x30"))
+    suite = tuple(sorted(suite, key=lambda e: e.scenario != RANDOM_TARGET))
     pols = [r["policy"] for r in first] + ["random"]  # random did not run
     md = render.render_markdown(first + second, suite, 20, pols)
     head, *sections = md.split("\n## ")
     lines = head.splitlines()
     assert lines[0] == "# swarmzoo leaderboard"
+    assert "Public held-out test seeds from 1,000,000" in head  # no secret seeds given
+    assert "paper reproduction" not in head  # neither scenario publishes its target
     # The summary matrix comes first, then the rule under it, then the chart.
-    top = lines.index("| policy | `find_target_9x10` | `explore_20x30` |")
+    top = lines.index(f"| policy | `{RANDOM_TARGET}` | `explore_20x30` |")
     chart = lines.index("![Success rate of every policy on every scenario](leaderboard.png)")
     assert top <= 5 and top < chart <= top + len(pols) + 6
     assert "highest success rate, ties broken by the lower mission-time IQM" in head
@@ -341,7 +364,7 @@ def test_markdown_opens_with_the_summary_and_links_the_chart():
     }
     assert set(matrix) == set(pols)
     iqm = stats.iqm([t - 3.0 for t in BASE_T])
-    assert matrix["gmp_minmax"][0] == f"**20/20 · {iqm:.1f} s**"  # the best on find_target_9x10
+    assert matrix["gmp_minmax"][0] == f"**20/20 · {iqm:.1f} s**"  # the best on the random target
     assert matrix["gmp_minmax"][1] == "0/20 fail"  # a 0% row is a failure, not a time
     assert matrix["lawnmower"][0].startswith("18/20 · ")  # the lowest IQM, but not the best
     assert not matrix["lawnmower"][0].startswith("**")
@@ -397,3 +420,6 @@ def test_seeds_for_caps_the_large_swarm():
     assert len(runs.seeds_for(big, 20)) == big.max_seeds < 20
     assert all(s in TEST_SEEDS for s in runs.seeds_for(big, 20))
     assert max(DEV_SEEDS) < runs.TEST_SEED_START
+    secret = runs.seeds_for(big, 20, SECRET)
+    assert secret == SECRET.episode_seeds(big.scenario, big.max_seeds)
+    assert not any(s in TEST_SEEDS or s in DEV_SEEDS for s in secret)

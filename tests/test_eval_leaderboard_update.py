@@ -25,20 +25,41 @@ def _render_committed(out):
     return out
 
 
+#: Per-episode fields and aggregates a row written before faults and violations were recorded
+#: lacks, with the value an episode without either has.
+NEWER_EPISODE_FIELDS = {"fault": "", "violation": ""}
+NEWER_AGGREGATES = {"fault_episodes": 0, "violations": 0}
+
+
+def _as_committed(row, committed):
+    """``row`` with the fields ``committed`` (an older row) lacks dropped, once they hold
+    what an episode without a fault or violation holds."""
+    row = json.loads(json.dumps(row))
+    for key, empty in NEWER_EPISODE_FIELDS.items():
+        if key not in committed.get("episodes", {key: 0}):
+            assert set(row["episodes"].pop(key, [])) <= {empty}, key
+    for key, empty in NEWER_AGGREGATES.items():
+        if key not in (committed.get("aggregates") or {key: 0}):
+            assert row["aggregates"].pop(key, empty) == empty, key
+    return row
+
+
 def test_update_reruns_one_row_and_reproduces_the_committed_files(copy_of_results, tmp_path):
+    """On a leaderboard of the public test seeds (its JSON has no seed base), --update keeps
+    those seeds: the rerun row is the committed one."""
     out = copy_of_results
     before = json.loads((out / "leaderboard.json").read_text())
     argv = ["--update", "--policies", "random", "--scenarios", "find_target_9x10"]
     argv += ["--seeds", str(before["seeds_per_row"]), "--out", str(out)]
     assert lbm.main([*argv, "--workers", "1", "--no-chart", "--no-progress"]) == 0
     after = json.loads((out / "leaderboard.json").read_text())
+    assert ("seed_base" in after) == ("seed_base" in before)
     # the same code gives the same row, so every file is what the committed results render to
-    assert after["rows"] == before["rows"]
+    assert [_as_committed(a, b) for a, b in zip(after["rows"], before["rows"])] == before["rows"]
     ref = tmp_path / "ref"  # out is tmp_path itself
     ref.mkdir()
     _render_committed(ref)
-    for name in ("leaderboard.json", "leaderboard.md"):
-        assert (out / name).read_text() == (ref / name).read_text(), name
+    assert (out / "leaderboard.md").read_text() == (ref / "leaderboard.md").read_text()
 
 
 def test_committed_files_are_what_the_committed_results_render_to(tmp_path):

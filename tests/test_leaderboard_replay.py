@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 
 import pytest
+from swarmzoo.eval.leaderboard import document_seeds
 from swarmzoo.eval.runner import run_episode
 
 LEADERBOARD = Path(__file__).resolve().parents[1] / "eval" / "results" / "leaderboard.json"
@@ -28,9 +29,12 @@ ROWS = [
 ]
 
 
+def _board() -> dict:
+    return json.loads(LEADERBOARD.read_text())
+
+
 def _committed() -> dict[tuple[str, str], dict]:
-    board = json.loads(LEADERBOARD.read_text())
-    return {(r["policy"], r["scenario"]): r["episodes"] for r in board["rows"]}
+    return {(r["policy"], r["scenario"]): r["episodes"] for r in _board()["rows"]}
 
 
 def _same(recorded: object, now: object) -> bool:
@@ -45,7 +49,8 @@ def _same(recorded: object, now: object) -> bool:
 def test_committed_episode_replays_bit_for_bit(policy, scenario):
     episodes = _committed()[(policy, scenario)]
     i = len(episodes["seed"]) - 1  # the row's last seed
-    record = vars(run_episode(policy, scenario, episodes["seed"][i]))
+    secret = document_seeds(_board())  # the party seeds derive from the run's secret, if any
+    record = vars(run_episode(policy, scenario, episodes["seed"][i], secret=secret))
     moved = {
         field: (values[i], record[field])
         for field, values in episodes.items()
