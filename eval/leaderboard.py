@@ -181,7 +181,7 @@ def merge_rows(
     policies = sorted({p for p, _ in table}, key=lambda p: (order.get(p, len(order)), p))
     by_name = {e.scenario: e for e in SUITE}
     names = [s["scenario"] for s in doc["suite"]]
-    names += [r["scenario"] for r in rows if r["scenario"] not in names]
+    names += [n for n in dict.fromkeys(r["scenario"] for r in rows) if n not in names]
     suite = tuple(by_name.get(n) or SuiteEntry(n, "", None) for n in names)
     keys = [(p, e.scenario) for e in suite for p in policies if (p, e.scenario) in table]
     return (

@@ -99,6 +99,20 @@ def test_merge_replaces_and_adds_rows_in_suite_and_registry_order():
     assert [e.scenario for e in merged_suite] == [a, b]
 
 
+def test_merge_adds_a_new_scenario_once_whatever_its_row_count():
+    a, b = lbm.SUITE[0].scenario, lbm.SUITE[1].scenario
+    doc = {"suite": [{"scenario": a}], "rows": [{"policy": "gmp_paper", "scenario": a}]}
+    new = [{"policy": p, "scenario": b} for p in ("gmp_paper", "mappo_e2e", "random")]
+    rows, tim, merged_suite, _ = lbm.merge_rows(
+        (doc, [{}]), new, [{}] * 3, ["gmp_paper", "mappo_e2e", "random"]
+    )
+    assert [e.scenario for e in merged_suite] == [a, b]
+    assert [(r["policy"], r["scenario"]) for r in rows] == [("gmp_paper", a)] + [
+        (r["policy"], b) for r in new
+    ]
+    assert len(tim) == 4
+
+
 def test_update_refuses_another_seed_count(copy_of_results, capsys):
     with pytest.raises(SystemExit):
         lbm.main(
