@@ -4,9 +4,9 @@ Every agent of every copy is one *row* of the vectorised env, and one shared pol
 rows: ``num_envs = n_copies * max_agents``. Row ``r`` is agent ``r % max_agents`` (in
 ``possible_agents`` order) of copy ``r // max_agents``.
 
-Why not SuperSuit: it is not installed here (and helpers may not add dependencies), and its
-``pettingzoo_env_to_vec_env_v1`` expects every agent on every step, which for envs whose agents
-die needs its ``black_death`` wrapper (dead agents kept in with zero observations until the
+Why not SuperSuit's ``pettingzoo_env_to_vec_env_v1`` (`swarmzoo.integrations.death_padding`
+makes the env fit it, for SuperSuit users): it expects every agent on every step, which for envs
+whose agents die needs its ``black_death`` wrapper (dead agents kept in with zero observations until the
 copy ends); the per-row episode end at death and the inactive-row conventions below, which
 SB3's rollout buffer needs, are spelled out and tested here instead.
 
