@@ -70,6 +70,9 @@ DEFAULT_SEEDS = 20
 DEFAULT_OUT = Path("eval/results")
 
 SUITE: tuple[SuiteEntry, ...] = (
+    SuiteEntry("ladder_1_find_6x6", "ladder rung 1: one drone, open zone"),
+    SuiteEntry("ladder_2_find_9x10", "ladder rung 2: two drones, open zone"),
+    SuiteEntry("ladder_3_explore_10x10", "ladder rung 3: three drones, three obstacles"),
     SuiteEntry("find_target_9x10", "Table I, paper target"),
     SuiteEntry("find_target_20x20", "Table I, paper target"),
     SuiteEntry("explore_20x30", "Table I"),

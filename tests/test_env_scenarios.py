@@ -29,6 +29,16 @@ EXPECTED_IDS = {
     "explore_swarm_256",
     "random",
     "find_target_20x20_harsh_camera",
+    "ladder_1_find_6x6",
+    "ladder_2_find_9x10",
+    "ladder_3_explore_10x10",
+}
+
+#: The task ladder below Table I: (mission, zone, UAVs, obstacles), from easy to hard.
+LADDER = {
+    "ladder_1_find_6x6": ("find_target", (6.0, 6.0), 1, 0),
+    "ladder_2_find_9x10": ("find_target", (9.0, 10.0), 2, 0),
+    "ladder_3_explore_10x10": ("explore", (10.0, 10.0), 3, 3),
 }
 
 
@@ -48,6 +58,21 @@ def test_table_one_numbers(sid):
     assert b.drone_radius_m == 0.3 and b.dt == 0.1 and b.max_speed_mps == 1.0
 
 
+@pytest.mark.parametrize("sid", sorted(LADDER))
+def test_ladder_rungs_keep_the_contract_and_draw_their_target(sid):
+    mission, zone, n, m = LADDER[sid]
+    env = uav_swarm_v2.parallel_env(sid)
+    env.reset(seed=3)
+    b = env.brief
+    assert (b.mission, b.zone_size, b.n_agents, len(b.obstacles)) == (mission, zone, n, m)
+    assert b.drone_radius_m == 0.3 and b.dt == 0.1 and b.cruise_altitude_m == 1.3
+    assert "gcs" in env.possible_agents  # the same channel and station as Table I
+    if mission == "find_target":
+        first = env.snapshot()["target"].tolist()
+        env.reset(seed=4)
+        assert env.snapshot()["target"].tolist() != first  # drawn per seed, never published
+
+
 def test_variants():
     assert load_scenario("explore_20x30_lossy").comms_loss_prob == 0.3
     f = load_scenario("explore_20x30_failure").faults
@@ -63,7 +88,11 @@ def _check_layout(cfg, lay):
     obs, tk = lay.obstacles, lay.takeoff
     W, H = lay.zone
     spacing, wall = layout.obstacle_spacing(cfg.obstacle_radius, dr)
-    assert len(obs) >= 1
+    open_zone = cfg.n_obstacles == 0 and cfg.random is None  # the open ladder rungs
+    assert (len(obs) == 0) == open_zone
+    if len(obs) == 0:
+        assert (tk > dr).all() and layout.reachable(lay.zone, obs.reshape(0, 3), dr, tk)
+        return
     if len(obs) > 1:
         d = cdist(obs[:, :2], obs[:, :2]) + np.eye(len(obs)) * 1e9
         assert d.min() >= spacing - 1e-9
