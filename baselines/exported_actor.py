@@ -2,8 +2,9 @@
 
     from swarmzoo.baselines.exported_actor import register_rllib_policy
     register_rllib_policy("rllib_ppo", "rllib_ppo.npz")   # POLICIES["rllib_ppo"] for eval
-    from swarmzoo.eval.runner import run_episode
-    run_episode("rllib_ppo", "find_target_9x10", seed=0)
+
+after which ``swarmzoo.eval.runner.run_episode("rllib_ppo", "find_target_9x10", seed=0)``
+evaluates it like any registered policy.
 
 The file (`FORMAT`, written by `swarmzoo.integrations.rllib_export`) is validated before use
 (format, layer shapes chaining, finite weights, activation) and read with ``allow_pickle=False``;
