@@ -2,10 +2,12 @@
 
     swarmzoo-bench [--planners] [--quick] [--json PATH]
     swarmzoo-bench --vector [--peers] [--quick] [--json PATH]
+    swarmzoo-bench --isolation [--quick] [--json PATH]
 
 The benches live in `swarmzoo.eval.bench_env` (``run_env_bench`` / ``format_env_bench``) and
 `swarmzoo.eval.bench_planners` (``run_planner_bench`` / ``format_planner_bench``) and
-`swarmzoo.eval.bench_vector` (the batched core; ``--peers`` adds MPE2 and VMAS); they are
+`swarmzoo.eval.bench_vector` (the batched core; ``--peers`` adds MPE2 and VMAS) and
+`swarmzoo.eval.bench_isolation` (what running every party in its own process costs); they are
 imported only when run, so a missing one is reported clearly instead of breaking the command.
 The SB3 training throughput bench is a command of its own, ``swarmzoo-train-bench``
 (`swarmzoo.training.throughput_bench`), since evaluation does not import training.
@@ -42,11 +44,19 @@ TRAIN_MOVED = (
 
 
 def run(
-    planners: bool, quick: bool, vector: bool = False, peers: bool = False
+    planners: bool, quick: bool, vector: bool = False, peers: bool = False, isolation: bool = False
 ) -> tuple[dict[str, Any], list[str]]:
     """Run the selected benches; returns (results, text blocks)."""
     results: dict[str, Any] = {}
     texts: list[str] = []
+    if isolation:
+        run_i, fmt_i = _load(
+            "swarmzoo.eval.bench_isolation", "run_isolation_bench", "format_isolation_bench"
+        )
+        i_kw: dict[str, Any] = {"scenario": "find_target_9x10", "seeds": (0,)} if quick else {}
+        results["isolation"] = run_i(**i_kw)
+        texts.append(fmt_i(results["isolation"]))
+        return results, texts
     if vector:
         run_v, fmt_v = _load(
             "swarmzoo.eval.bench_vector", "run_vector_bench", "format_vector_bench"
@@ -88,6 +98,11 @@ def main(argv: list[str] | None = None) -> int:
         help="with --vector: also MPE2 simple_spread and VMAS navigation",
     )
     p.add_argument(
+        "--isolation",
+        action="store_true",
+        help="what running every party in its own process costs (gmp_paper on explore_20x30)",
+    )
+    p.add_argument(
         "--train",
         action="store_true",
         help="moved: the SB3 PPO throughput bench is `swarmzoo-train-bench`",
@@ -99,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.peers and not args.vector:
         p.error("--peers needs --vector")
     try:
-        results, texts = run(args.planners, args.quick, args.vector, args.peers)
+        results, texts = run(args.planners, args.quick, args.vector, args.peers, args.isolation)
     except RuntimeError as exc:
         print(f"swarmzoo-bench: {exc}", file=sys.stderr)
         return 1

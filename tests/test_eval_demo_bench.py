@@ -159,6 +159,17 @@ def test_format_vector_bench_reports_the_channel_side_by_side_with_vmas():
     assert "MPE2 env-steps/s" not in text  # not measured: no verdict
 
 
+def test_bench_isolation_quick_times_both_ways_on_identical_records(tmp_path, capsys):
+    out = tmp_path / "iso.json"
+    assert bench.main(["--isolation", "--quick", "--json", str(out)]) == 0
+    r = json.loads(out.read_text())["isolation"]
+    (row,) = r["rows"]
+    assert r["scenario"] == "find_target_9x10" and row["steps"] > 50
+    assert row["inline_s"] > 0 and row["process_s"] > 0
+    assert row["ratio"] == pytest.approx(row["process_s"] / row["inline_s"])
+    assert "Median ratio" in capsys.readouterr().out
+
+
 def test_bench_rejects_peers_without_vector(capsys):
     with pytest.raises(SystemExit):
         bench.main(["--peers"])
