@@ -87,7 +87,7 @@ class ObsLayout(_Fields):
 
     def flight_state(self, obs: np.ndarray) -> str:
         """Name of the flight state encoded in a single observation."""
-        return FLIGHT_STATES[int(np.argmax(self.get(obs, "flight_state")))]
+        return FLIGHT_STATES[int(self.get(obs, "flight_state").argmax())]
 
     def teammates(self, obs: np.ndarray) -> np.ndarray:
         """``(M, 4)`` rows of dx, dy, dz, valid."""

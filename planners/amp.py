@@ -163,7 +163,8 @@ class _Exec:
     def step(self, obs: np.ndarray, now: float) -> tuple[np.ndarray, bool]:
         t, p = self.task, self.amp.params
         pos, yaw, vel = self._state(obs)
-        still = float(np.linalg.norm(vel[:2])) < p.speed_tol_mps
+        vx, vy = vel[:2].tolist()
+        still = math.sqrt(vx * vx + vy * vy) < p.speed_tol_mps  # |vel[:2]|, as np.linalg.norm
         flying = self.amp.layout.flight_state(obs) == "flying"
         two_d = self.amp.brief.mode == "2d"
         if isinstance(t, Takeoff):
@@ -222,7 +223,8 @@ class _Exec:
 
     def _move(self, obs, now, pos, still):
         p = self.amp.params
-        d = float(np.linalg.norm(self.goal[:2] - pos[:2]))
+        dx, dy = (self.goal[:2] - pos[:2]).tolist()
+        d = math.sqrt(dx * dx + dy * dy)  # |goal[:2] - pos[:2]|, as np.linalg.norm
         z_ok = self.amp.brief.mode == "2d" or abs(self.goal[2] - pos[2]) < p.alt_tol_m
         if d < p.pos_tol_m and still and z_ok:
             return self._hold(obs, self.goal), True

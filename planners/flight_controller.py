@@ -21,7 +21,11 @@ own observation only:
 
 from __future__ import annotations
 
+import itertools
 import math
+import struct
+import weakref
+from bisect import bisect_right
 from typing import Protocol
 
 import numpy as np
@@ -51,28 +55,48 @@ def carrot_on_path(path: np.ndarray, pos: np.ndarray, s_min: float, lookahead: f
 
     Returns ``(s_closest, carrot_xy, remaining_length)``.
     """
-    seg = np.diff(path, axis=0)
-    seg_len = np.linalg.norm(seg, axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    total = float(cum[-1])
+    s, (cx, cy), remaining = _carrot(
+        _geometry(path), float(pos[0]), float(pos[1]), s_min, lookahead
+    )
+    return s, np.array([cx, cy]), remaining
+
+
+def _geometry(path: np.ndarray) -> tuple:
+    """The per-path constants of `_carrot`: vertices, segments, their lengths and the
+    cumulative arclength (as floats, computed as numpy computes them: bit-identical)."""
+    pts = np.asarray(path, dtype=np.float64)[:, :2].tolist()
+    seg = [(bx - ax, by - ay) for (ax, ay), (bx, by) in itertools.pairwise(pts)]
+    seg_len = [math.sqrt(sx * sx + sy * sy) for sx, sy in seg]
+    cum = [0.0]
+    for n in seg_len:
+        cum.append(cum[-1] + n)
+    return pts, seg, seg_len, cum
+
+
+def _carrot(geo: tuple, px: float, py: float, s_min: float, lookahead: float) -> tuple:
+    """`carrot_on_path` on 2-vectors as floats: ``(s, (carrot_x, carrot_y), remaining)``."""
+    pts, seg, seg_len, cum = geo
+    total = cum[-1]
     if total <= 1e-9:
-        return 0.0, path[-1].copy(), 0.0
-    safe = np.where(seg_len > 1e-12, seg_len, 1.0)
-    t = np.clip(np.einsum("ij,ij->i", pos - path[:-1], seg) / safe**2, 0.0, 1.0)
-    proj = path[:-1] + t[:, None] * seg
-    d = np.linalg.norm(proj - pos, axis=1)
-    s_proj = cum[:-1] + t * seg_len
-    # Only segments at or after the progress so far (small slack for noise).
-    d = np.where(s_proj >= s_min - 0.05, d, np.inf)
-    if not np.isfinite(d).any():
-        s = s_min
-    else:
-        s = max(float(s_proj[int(np.argmin(d))]), s_min)
+        return 0.0, tuple(pts[-1]), 0.0
+    lim = s_min - 0.05  # only segments at or after the progress so far (slack for noise)
+    best_d, s = math.inf, None
+    for (ax, ay), (sx, sy), n, c in zip(pts, seg, seg_len, cum):
+        safe = n if n > 1e-12 else 1.0
+        t = ((px - ax) * sx + (py - ay) * sy) / (safe * safe)
+        t = _clip(t, 0.0, 1.0)
+        ex, ey = ax + t * sx - px, ay + t * sy - py
+        d = math.sqrt(ex * ex + ey * ey)
+        s_proj = c + t * n
+        if s_proj >= lim and d < best_d:  # the first closest, as np.argmin
+            best_d, s = d, s_proj
+    s = s_min if s is None else max(s, s_min)
     s_c = min(s + lookahead, total)
-    k = int(np.clip(np.searchsorted(cum, s_c, side="right") - 1, 0, len(seg_len) - 1))
+    k = min(max(bisect_right(cum, s_c) - 1, 0), len(seg_len) - 1)
     frac = 0.0 if seg_len[k] <= 1e-12 else (s_c - cum[k]) / seg_len[k]
-    carrot = path[k] + np.clip(frac, 0.0, 1.0) * seg[k]
-    return s, carrot, total - s
+    frac = _clip(frac, 0.0, 1.0)
+    (ax, ay), (sx, sy) = pts[k], seg[k]
+    return s, (ax + frac * sx, ay + frac * sy), total - s
 
 
 class PathFollower:
@@ -117,70 +141,93 @@ class PathFollower:
         self.k_pos, self.k_z, self.k_yaw = float(k_pos), float(k_z), float(k_yaw)
         self._path_id: int | None = None
         self._s = 0.0
+        self._geo_of: weakref.ref | None = None
+        self._geo: tuple = ()
 
     def reset(self) -> None:
         self._path_id = None
         self._s = 0.0
 
-    # --- the pieces ------------------------------------------------------------------------
+    # --- the pieces (on 2-vectors as floats; each step rounds as the numpy expression in its
+    # comment would, float32 included, so the command is bit-identical to that arithmetic) ---
+    def _geometry_of(self, path: np.ndarray) -> tuple:
+        """`_geometry` of ``path``, cached while the same (not mutated) array is followed."""
+        ref = self._geo_of
+        if ref is None or ref() is not path:
+            self._geo = _geometry(path)
+            try:  # a weak reference: an id is never kept alive (nor reused) by the cache
+                self._geo_of = weakref.ref(path)
+            except TypeError:
+                self._geo_of = None
+        return self._geo
+
     def _desired_velocity(
-        self, pos2: np.ndarray, target2: np.ndarray, path: np.ndarray | None, speed_scale: float
-    ) -> np.ndarray:
+        self, px: float, py: float, tx: float, ty: float, path, speed_scale: float
+    ) -> tuple[float, float]:
         v_cap = self.v_cruise * speed_scale
         if path is not None and len(path) >= 2:
             if self._path_id != id(path):
                 self._path_id, self._s = id(path), 0.0
-            self._s, carrot, remaining = carrot_on_path(path, pos2, self._s, self.lookahead_m)
-            to_goal = float(np.linalg.norm(path[-1] - pos2))
-            dist_left = max(remaining, to_goal)
-            aim = carrot - pos2
+            geo = self._geometry_of(path)
+            self._s, (cx, cy), remaining = _carrot(geo, px, py, self._s, self.lookahead_m)
+            gx, gy = geo[0][-1]
+            gx, gy = gx - px, gy - py
+            dist_left = max(remaining, math.sqrt(gx * gx + gy * gy))  # |path[-1] - pos|
+            ax, ay = cx - px, cy - py
         else:
-            aim = target2 - pos2
-            dist_left = float(np.linalg.norm(aim))
-        n = float(np.linalg.norm(aim))
+            ax, ay = tx - px, ty - py
+            dist_left = math.sqrt(ax * ax + ay * ay)
+        n = math.sqrt(ax * ax + ay * ay)
         if n < 1e-9:
-            return np.zeros(2)
+            return 0.0, 0.0
         # Ramp-down: stop on the goal within the acceleration limit; P-control when very close.
         speed = min(v_cap, math.sqrt(2.0 * 0.6 * self.a_max * dist_left), self.k_pos * dist_left)
-        return aim / n * speed
+        return ax / n * speed, ay / n * speed
 
-    def _separate(self, v: np.ndarray, obs: np.ndarray, layout: ObsLayout) -> np.ndarray:
+    def _separate(self, vx: float, vy: float, obs: np.ndarray, layout: ObsLayout) -> tuple:
         if layout.n_teammates == 0:
-            return v
-        mates = layout.teammates(obs)
-        for dx, dy, dz, valid in mates:
-            if valid < 0.5 or abs(dz) > self.separation_dz_m:
+            return vx, vy
+        rnd = _rounding(obs.dtype)  # the observation's precision, as numpy's promotion has it
+        sep, dz_max = self.separation_m, rnd(self.separation_dz_m)
+        for dx, dy, dz, valid in layout.teammates(obs).tolist():
+            if valid < 0.5 or abs(dz) > dz_max:
                 continue
             d = math.hypot(dx, dy)
-            if d >= self.separation_m or d < 1e-6:
+            if d >= sep or d < 1e-6:
                 continue
-            u = np.array([dx, dy]) / d  # toward the teammate
-            w = min(1.0, (self.separation_m - d) / max(self.separation_m - self.min_sep_m, 1e-6))
-            toward = float(v @ u)
-            if toward > 0:
-                v = v - toward * u * w
-            right = np.array([u[1], -u[0]])  # veer right of the teammate
-            v = v - u * (0.6 * self.v_max * w) + right * (0.35 * self.v_max * w)
-        return v
+            rd = rnd(d)
+            ux, uy = rnd(dx / rd), rnd(dy / rd)  # u = np.array([dx, dy]) / d: toward the mate
+            w = min(1.0, (sep - d) / max(sep - self.min_sep_m, 1e-6))
+            toward = vx * ux + vy * uy  # v @ u
+            if toward > 0:  # v = v - toward * u * w
+                rt, rw = rnd(toward), rnd(w)
+                vx, vy = vx - rnd(rnd(rt * ux) * rw), vy - rnd(rnd(rt * uy) * rw)
+            # v = v - u * (0.6 v_max w) + right * (0.35 v_max w), right = (u_y, -u_x): veer right
+            c_away, c_right = rnd(0.6 * self.v_max * w), rnd(0.35 * self.v_max * w)
+            vx = vx - rnd(ux * c_away) + rnd(uy * c_right)
+            vy = vy - rnd(uy * c_away) + rnd(-ux * c_right)
+        return vx, vy
 
-    def _lidar_safety(self, v: np.ndarray, obs: np.ndarray, layout: ObsLayout) -> np.ndarray:
-        ranges = layout.get(obs, "lidar")
-        close = np.flatnonzero(ranges < self.safety_m)
-        if close.size == 0:
-            return v
+    def _lidar_safety(self, vx: float, vy: float, obs: np.ndarray, layout: ObsLayout) -> tuple:
+        ranges = layout.get(obs, "lidar").tolist()
+        rnd = _rounding(obs.dtype)
+        lim = rnd(self.safety_m)  # ranges < safety_m compares in the observation's precision
+        close = [i for i, r in enumerate(ranges) if r < lim]
+        if not close:
+            return vx, vy
         yaw = float(layout.get(obs, "yaw")[0])
         # Weight 0 at safety_m, 1 at 0.1 m from the hull: the approaching velocity is removed
         # progressively and a push away grows as the hull nears the hit.
-        span = max(self.safety_m - (self.radius_m + 0.1), 1e-6)
+        span = rnd(max(self.safety_m - (self.radius_m + 0.1), 1e-6))
         for i in close:
             a = yaw + 2.0 * math.pi * i / len(ranges)
-            u = np.array([math.cos(a), math.sin(a)])
-            w = float(np.clip((self.safety_m - ranges[i]) / span, 0.0, 1.0))
-            toward = float(v @ u)
+            ux, uy = math.cos(a), math.sin(a)
+            w = _clip(rnd(rnd(lim - ranges[i]) / span), 0.0, 1.0)  # (safety_m - r) / span
+            toward = vx * ux + vy * uy
             if toward > 0:
-                v = v - w * toward * u
-            v = v - u * 0.3 * self.v_max * w
-        return v
+                vx, vy = vx - w * toward * ux, vy - w * toward * uy
+            vx, vy = vx - ux * 0.3 * self.v_max * w, vy - uy * 0.3 * self.v_max * w
+        return vx, vy
 
     # --- the interface ---------------------------------------------------------------------
     def command(
@@ -195,28 +242,57 @@ class PathFollower:
         """Normalised ``[vx, vy, vz, yaw_rate]`` toward ``target_xyz`` (along ``path`` if given).
 
         ``yaw_target=None`` faces the direction of travel (or holds yaw when nearly still).
+        ``path`` is read once per array: it must not be changed in place while followed.
         """
-        pos = layout.get(obs, "pos").astype(np.float64)
+        px, py, pz = layout.get(obs, "pos").tolist()
         yaw = float(layout.get(obs, "yaw")[0])
-        target = np.asarray(target_xyz, dtype=np.float64)
-        v = self._desired_velocity(pos[:2], target[:2], path, speed_scale)
-        v = self._separate(v, obs, layout)
-        v = self._lidar_safety(v, obs, layout)
-        sp = float(np.linalg.norm(v))
+        tx, ty, tz = np.asarray(target_xyz, dtype=np.float64)[:3].tolist()
+        vx, vy = self._desired_velocity(px, py, tx, ty, path, speed_scale)
+        vx, vy = self._separate(vx, vy, obs, layout)
+        vx, vy = self._lidar_safety(vx, vy, obs, layout)
+        sp = math.sqrt(vx * vx + vy * vy)
         if sp > self.v_max:
-            v = v / sp * self.v_max
-        vz = float(
-            np.clip(self.k_z * (target[2] - pos[2]), -self.brief.max_vz_mps, self.brief.max_vz_mps)
-        )
+            vx, vy = vx / sp * self.v_max, vy / sp * self.v_max
+        vz_max = self.brief.max_vz_mps
+        vz = _clip(self.k_z * (tz - pz), -vz_max, vz_max)
         if yaw_target is None:
-            yaw_target = math.atan2(v[1], v[0]) if sp > 0.25 * self.v_cruise else yaw
+            yaw_target = math.atan2(vy, vx) if sp > 0.25 * self.v_cruise else yaw
         yaw_rate = self.k_yaw * wrap_angle(yaw_target - yaw)
-        act = np.array(
-            [
-                v[0] / self.v_max,
-                v[1] / self.v_max,
-                vz / self.brief.max_vz_mps,
-                yaw_rate / self.brief.max_yaw_rate_rps,
-            ]
+        act = (
+            vx / self.v_max,
+            vy / self.v_max,
+            vz / vz_max,
+            yaw_rate / self.brief.max_yaw_rate_rps,
         )
-        return np.clip(act, -1.0, 1.0).astype(np.float32)
+        return np.array([_clip(a, -1.0, 1.0) for a in act], dtype=np.float32)
+
+
+def _clip(x: float, lo: float, hi: float) -> float:
+    """``np.clip`` of one float."""
+    return lo if x < lo else min(x, hi)
+
+
+def _same(x: float) -> float:
+    return x
+
+
+_F32 = struct.Struct("f")
+
+
+def _f32(x: float) -> float:
+    """``x`` rounded to float32 (round to nearest even, as numpy casts)."""
+    try:
+        return _F32.unpack(_F32.pack(x))[0]
+    except OverflowError:  # finite but beyond float32: numpy gives inf
+        return math.copysign(math.inf, x)
+
+
+def _rounding(dtype: np.dtype):
+    """``float -> float`` rounding to ``dtype``: `_f32` for float32, else the identity.
+
+    numpy computes ``float32 array op Python float`` in float32; one float64 operation rounded
+    to float32 gives the same bits (double rounding is innocuous for +, -, *, / from float32
+    operands), which is how the controller reproduces that arithmetic on floats. (Float64
+    observations are exact; other dtypes are computed in float64.)
+    """
+    return _f32 if dtype == np.float32 else _same

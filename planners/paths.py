@@ -13,8 +13,9 @@ path is collision-free whatever the node set; since the polygons contain the dis
 path around the polygons is in the graph, so a path is at most as long as the taut string around
 discs of radius ``R / cos(pi / n)`` and at least as long as around discs of radius ``R``.
 
-The static graph (and, up to ``_APSP_MAX`` nodes, its all-pairs shortest paths) is built once in
-``__init__``; a query only connects start and goal to the nodes they see. On big maps the static
+The static graph is built once in ``__init__`` (up to ``_APSP_MAX`` nodes, its all-pairs shortest
+paths too, each source's row computed when a query first needs it); a query only connects start
+and goal to the nodes they see. On big maps the static
 edges are limited to node pairs closer than ``max_edge_m`` (default three mean obstacle spacings)
 and candidate discs per segment come from a k-d tree; the returned polyline is then shortened by
 string pulling, which restores straight runs across open space.
@@ -34,6 +35,7 @@ from swarmzoo.planners.sampling import project_to_free
 _APSP_MAX = 1500  # nodes; above this, per-query Dijkstra on the sparse graph
 _DENSE_PAIRS_MAX = 2_000_000  # pair x disc tests for the unlimited (exact) graph
 _SHRINK = 1.0 - 1e-6
+_LAZY_FILLS = 32  # queries that compute their own all-pairs rows before the rest are filled
 
 
 def segments_clear(
@@ -103,10 +105,10 @@ class PathPlanner:
         self._coo = self._graph.tocoo()
         self._vtree = cKDTree(self.vertices) if len(self.vertices) else None
         self._dist = self._pred = None
-        if nv <= _APSP_MAX:
-            self._dist, self._pred = shortest_path(
-                self._graph, method="D", directed=False, return_predecessors=True
-            )
+        if nv <= _APSP_MAX:  # all-pairs rows, each filled on first use (`_fill_rows`)
+            self._dist, self._pred = np.empty((nv, nv)), np.empty((nv, nv), dtype=np.int32)
+            self._row_done = np.zeros(nv, dtype=bool)
+            self._fills = 0
         self.last_reachable = True
 
     # ----- construction -------------------------------------------------------------------
@@ -166,6 +168,21 @@ class PathPlanner:
             blocked[near[~ok]] = True
         return ~blocked
 
+    def _fill_rows(self, rows: np.ndarray) -> None:
+        """Compute the all-pairs rows ``rows`` not yet known (Dijkstra from each node, as the
+        all-pairs run does row by row: the same numbers); after ``_LAZY_FILLS`` partial fills,
+        all the remaining rows at once."""
+        need = rows[~self._row_done[rows]]
+        if len(need) == 0:
+            return
+        self._fills += 1
+        if self._fills > _LAZY_FILLS:
+            need = np.flatnonzero(~self._row_done)
+        self._dist[need], self._pred[need] = shortest_path(
+            self._graph, method="D", directed=False, return_predecessors=True, indices=need
+        )
+        self._row_done[need] = True
+
     # ----- queries ------------------------------------------------------------------------
     def _free_point(self, p: np.ndarray, name: str) -> np.ndarray:
         p = np.asarray(p, dtype=np.float64).reshape(-1)
@@ -210,6 +227,7 @@ class PathPlanner:
         ds = np.hypot(*(self.vertices[vs] - s).T)
         dg = np.hypot(*(self.vertices[vg] - g).T)
         if self._dist is not None:
+            self._fill_rows(vs)
             tot = ds[:, None] + self._dist[np.ix_(vs, vg)] + dg[None, :]
             a, b = np.unravel_index(int(np.argmin(tot)), tot.shape)
             length = float(tot[a, b])
