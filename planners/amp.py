@@ -186,7 +186,7 @@ class _Exec:
             self.turned += wrap_angle(yaw - self.last_yaw)
             self.last_yaw = yaw
             left = t.angle_rad / t.steps * (self.stage + 1) - self.turned
-            act = self._hold(obs, self.hold, yaw + float(np.clip(left, -2.5, 2.5)))
+            act = self._hold(obs, self.hold, yaw + min(max(left, -2.5), 2.5))
             tol = p.scan_step_tol_rad if self.stage < t.steps - 1 else p.yaw_tol_rad
             if abs(left) < tol:
                 if now - self.stage_t >= t.dwell_s:

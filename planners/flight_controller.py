@@ -143,6 +143,7 @@ class PathFollower:
         self._s = 0.0
         self._geo_of: weakref.ref | None = None
         self._geo: tuple = ()
+        self._lims: dict = {}
 
     def reset(self) -> None:
         self._path_id = None
@@ -150,6 +151,17 @@ class PathFollower:
 
     # --- the pieces (on 2-vectors as floats; each step rounds as the numpy expression in its
     # comment would, float32 included, so the command is bit-identical to that arithmetic) ---
+    def _limits(self, dtype: np.dtype) -> tuple:
+        """The rounding of ``dtype`` (numpy computes ``float32 op Python float`` in float32) and
+        the thresholds as such arithmetic sees them: separation dz, safety range, lidar span."""
+        lim = self._lims.get(dtype)
+        if lim is None:
+            rnd = _rounding(dtype)
+            span = max(self.safety_m - (self.radius_m + 0.1), 1e-6)
+            lim = (rnd, rnd(self.separation_dz_m), rnd(self.safety_m), rnd(span))
+            self._lims[dtype] = lim
+        return lim
+
     def _geometry_of(self, path: np.ndarray) -> tuple:
         """`_geometry` of ``path``, cached while the same (not mutated) array is followed."""
         ref = self._geo_of
@@ -187,8 +199,8 @@ class PathFollower:
     def _separate(self, vx: float, vy: float, obs: np.ndarray, layout: ObsLayout) -> tuple:
         if layout.n_teammates == 0:
             return vx, vy
-        rnd = _rounding(obs.dtype)  # the observation's precision, as numpy's promotion has it
-        sep, dz_max = self.separation_m, rnd(self.separation_dz_m)
+        rnd, dz_max, _, _ = self._limits(obs.dtype)
+        sep = self.separation_m
         for dx, dy, dz, valid in layout.teammates(obs).tolist():
             if valid < 0.5 or abs(dz) > dz_max:
                 continue
@@ -210,15 +222,13 @@ class PathFollower:
 
     def _lidar_safety(self, vx: float, vy: float, obs: np.ndarray, layout: ObsLayout) -> tuple:
         ranges = layout.get(obs, "lidar").tolist()
-        rnd = _rounding(obs.dtype)
-        lim = rnd(self.safety_m)  # ranges < safety_m compares in the observation's precision
+        rnd, _, lim, span = self._limits(obs.dtype)
         close = [i for i, r in enumerate(ranges) if r < lim]
         if not close:
             return vx, vy
         yaw = float(layout.get(obs, "yaw")[0])
         # Weight 0 at safety_m, 1 at 0.1 m from the hull: the approaching velocity is removed
         # progressively and a push away grows as the hull nears the hit.
-        span = rnd(max(self.safety_m - (self.radius_m + 0.1), 1e-6))
         for i in close:
             a = yaw + 2.0 * math.pi * i / len(ranges)
             ux, uy = math.cos(a), math.sin(a)
