@@ -14,6 +14,11 @@ own observation only:
   veer right (everyone veers right, so head-on pairs pass instead of freezing);
 * **lidar safety**: rays shorter than ``safety_m`` remove the velocity component toward the hit.
 
+The arithmetic is scalar float code on the 2-vectors (numpy calls on 2-element arrays cost more
+than the maths); each step rounds as the numpy expression it replaces did, float32 steps of
+float32 observations included (tests/test_planners_follower_exact.py checks bit-identity with
+that numpy code).
+
 `MoveController` is the interface the AMP uses for MoveToPoint; a learned controller (such as
 ``swarmzoo.baselines.learned.LearnedMoveController``) only has to provide ``reset()`` and
 ``command(...)`` with the same signature.
@@ -63,7 +68,8 @@ def carrot_on_path(path: np.ndarray, pos: np.ndarray, s_min: float, lookahead: f
 
 def _geometry(path: np.ndarray) -> tuple:
     """The per-path constants of `_carrot`: vertices, segments, their lengths and the
-    cumulative arclength (as floats, computed as numpy computes them: bit-identical)."""
+    cumulative arclength, as floats (the operations and their order of the numpy code they
+    replace: ``np.diff``, ``np.linalg.norm(axis=1)``, ``np.cumsum``)."""
     pts = np.asarray(path, dtype=np.float64)[:, :2].tolist()
     seg = [(bx - ax, by - ay) for (ax, ay), (bx, by) in itertools.pairwise(pts)]
     seg_len = [math.sqrt(sx * sx + sy * sy) for sx, sy in seg]
