@@ -2,16 +2,16 @@
 Markdown's summary matrix, one table per scenario with its paired comparisons, the chart link."""
 
 import json
-import math
 
 import pytest
+from fake_records import record
 from swarmzoo.envs.seeding import DEV_SEEDS, TEST_SEEDS
 from swarmzoo.eval import leaderboard as lbm
 from swarmzoo.eval import leaderboard_compare as cmp
 from swarmzoo.eval import leaderboard_render as render
 from swarmzoo.eval import leaderboard_runs as runs
 from swarmzoo.eval import stats
-from swarmzoo.eval.metrics import EPISODE_FIELDS, EpisodeRecord
+from swarmzoo.eval.metrics import EPISODE_FIELDS
 from swarmzoo.eval.secret_seeds import SecretSeeds
 
 SECRET = SecretSeeds(base=7, salt="5a" * 16)
@@ -124,24 +124,14 @@ BASE_T = [20.0 + 0.5 * i for i in range(20)]  # gmp_paper's per-seed mission tim
 
 def _rec(policy, seed, t, *, collisions=0, crashed=0, failed=0, scenario="find_target_9x10"):
     ok = t is not None
-    return EpisodeRecord(
-        policy=policy,
+    return record(
+        policy,
+        seed,
+        t if ok else None,
         scenario=scenario,
-        seed=seed,
-        success=ok,
-        mission_time_s=t if ok else math.nan,
-        time_to_find_s=t / 2 if ok else math.nan,
-        coverage=0.5,
-        path_length_m=10.0,
         collisions=collisions,
-        plan_cpu_ms=1.0,
-        steps=100,
-        n_agents=3,
-        lower_bound_s=5.0,
-        wall_s=0.1,
-        drones_lost=crashed + failed,
-        drones_crashed=crashed,
-        drones_failed=failed,
+        crashed=crashed,
+        failed=failed,
     )
 
 

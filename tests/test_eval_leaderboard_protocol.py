@@ -4,15 +4,14 @@
 from __future__ import annotations
 
 import json
-import math
 
 import pytest
+from fake_records import record
 from swarmzoo.eval import leaderboard as lbm
 from swarmzoo.eval import leaderboard_compare as cmp
 from swarmzoo.eval import leaderboard_render as render
 from swarmzoo.eval import leaderboard_runs as runs
 from swarmzoo.eval.formatting import json_safe
-from swarmzoo.eval.metrics import EpisodeRecord
 from swarmzoo.eval.secret_seeds import SecretSeeds
 
 SCENARIO = "find_target_9x10"  # publishes its target
@@ -23,25 +22,7 @@ SEED_ARGS = ["--seed-base", str(SECRET.base), "--seed-salt", SECRET.salt]
 
 
 def _rec(policy, seed, t, scenario=SCENARIO, fault="", violation=""):
-    ok = t is not None and not fault and not violation
-    return EpisodeRecord(
-        policy=policy,
-        scenario=scenario,
-        seed=seed,
-        success=ok,
-        mission_time_s=t if ok else math.nan,
-        time_to_find_s=t / 2 if t is not None else math.nan,
-        coverage=0.5,
-        path_length_m=10.0,
-        collisions=0,
-        plan_cpu_ms=1.0,
-        steps=100,
-        n_agents=2,
-        lower_bound_s=5.0,
-        wall_s=0.1,
-        fault=fault,
-        violation=violation,
-    )
+    return record(policy, seed, t, scenario=scenario, fault=fault, violation=violation, n_agents=2)
 
 
 SEEDS = SECRET.episode_seeds(SCENARIO, 6)
