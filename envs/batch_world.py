@@ -18,8 +18,11 @@ Collisions: drone-obstacle and drone-wall contacts are counted when they begin (
 while their altitudes differ by less than ``drone_overlap_dz``; pairs that overlap in xy at
 different altitudes are ignored by pymunk until they separate, and count as a contact if one
 drone climbs or descends into the other meanwhile (checked in numpy each step, no per-substep
-callbacks). A resolved contact keeps being resolved until the hulls separate in xy. In
-``collision_mode="crash"`` every counted contact crashes the drones involved.
+callbacks). A resolved contact keeps being resolved until the hulls separate in xy. Landed
+drones are out of pymunk, so a flying drone whose hull overlaps a landed drone's in xy below
+``drone_overlap_dz`` (descending onto it, or hovering inside its hull) is a contact of both,
+checked in numpy each step and counted when it begins. In ``collision_mode="crash"`` every
+counted contact crashes the drones involved.
 
 Batching. Every world has its own ``pymunk.Space`` (worlds never share a contact, a spatial hash
 or a floating-point offset, so world ``b`` computes bit for bit what a one-world batch computes
@@ -106,6 +109,7 @@ class BatchWorld:
         self._c_slots: list[tuple | None] = [None] * B  # the cffi handles `_physics` uses
         self._hits: list[tuple[int, int]] = []  # (world, drone) static contacts
         self._dd_new: list[tuple[int, int, int]] = []  # (world, i, j) drone pairs touching
+        self._ground: list[set[tuple[int, int]]] = [set() for _ in range(B)]  # (flying, landed)
         self.built = np.zeros(B, dtype=bool)
 
     def __del__(self) -> None:
@@ -139,6 +143,7 @@ class BatchWorld:
         self.collisions[b] = 0
         self.path_length[b] = 0.0
         self.total_collisions[b] = 0
+        self._ground[b] = set()
         self._vset[b] = 0.0
         if self.mode_2d:
             self.state[b] = FLYING
@@ -208,6 +213,27 @@ class BatchWorld:
             key = (int(i[k]), int(j[k]))
             ignored.discard(key)
             self._dd_new.append((b, *key))
+
+    def _ground_contacts(self) -> None:
+        """Flying drones inside a landed drone's hull (xy overlap, below ``drone_overlap_dz``):
+        a contact of both, appended to ``_dd_new`` when the pair starts to touch."""
+        low = self.z < self.cfg.drone_overlap_dz
+        low &= self.flying
+        low &= (self.n_landed > 0)[:, None]
+        worlds = set(np.flatnonzero(low.any(axis=1)).tolist())
+        worlds.update(b for b, pairs in enumerate(self._ground) if pairs)
+        reach = 2.0 * self.cfg.drone_radius
+        for b in sorted(worlds):
+            fi, lj = np.flatnonzero(low[b]), np.flatnonzero(self.state[b] == LANDED)
+            now: set[tuple[int, int]] = set()
+            if len(fi) and len(lj):
+                pos = self.pos[b]
+                d = pos[fi][:, None, :] - pos[lj][None, :, :]
+                near = np.hypot(d[..., 0], d[..., 1]) < reach
+                now = {(int(fi[a]), int(lj[c])) for a, c in zip(*np.nonzero(near))}
+            for i, j in sorted(now - self._ground[b]):
+                self._dd_new.append((b, i, j))
+            self._ground[b] = now
 
     # ---- state changes ----------------------------------------------------------------------
 
@@ -310,6 +336,8 @@ class BatchWorld:
         for b, slot in enumerate(self._slots):
             if slot is not None and slot.ignored:
                 self._vertical_contacts(b, slot.ignored)
+        if not self.mode_2d and (np.count_nonzero(self.n_landed) or any(self._ground)):
+            self._ground_contacts()
         coll = crashed = None
         hits, dd = self._hits, self._dd_new
         if hits or dd:
@@ -319,7 +347,7 @@ class BatchWorld:
             for b, i, j in dd:
                 coll[b, i] += 1
                 coll[b, j] += 1
-            coll[~flying] = 0
+            coll[~(flying | (self.state == LANDED))] = 0
             self.collisions += coll
             self.total_collisions += coll.sum(axis=1)
             if cfg.collision_mode == "crash" and np.count_nonzero(coll):
