@@ -7,7 +7,8 @@ interval over seeds (`swarmzoo.eval.stats`). A verdict (`time_verdict`, `success
 "faster", "slower", "succeeds more/less often" only when that interval excludes zero with at
 least `swarmzoo.eval.stats.MIN_PAIRED_SEEDS` paired seeds. Per scenario (`scenario_comparisons`)
 every row is compared with `BASELINE`, each learned policy also with its scripted teacher and
-its rival (`LEARNED_TEACHERS`, `LEARNED_RIVALS`).
+its rival (`LEARNED_TEACHERS`, `LEARNED_RIVALS`); against its teacher a learned policy also gets
+a non-inferiority verdict (`noninferiority_verdict`, margin `NONINFERIORITY_MARGIN_S`).
 
 The ranking (`sort_key`, `best_policies`) orders rows by success, then by mission-time IQM; it is
 a reading order, not a claim that one row beats another. Only rows that `ranks` are ranked and
@@ -39,6 +40,9 @@ LEARNED_RIVALS: dict[str, str] = {
     "learned_reassign": "auction_minmax_flyby",
     "learned_reassign_ppo": "auction_minmax_flyby",
 }
+#: A learned policy is non-inferior to its teacher in mission time when the paired interval of
+#: its per-seed difference lies below this margin (s): at most this much slower, at 95%.
+NONINFERIORITY_MARGIN_S = 3.0
 #: Learned policies without a scripted teacher (end to end): compared with `BASELINE` only.
 LEARNED_END_TO_END: tuple[str, ...] = ("mappo_e2e",)
 #: What a comparison role means, as the per-scenario tables say it: the baseline, a learned
@@ -245,9 +249,24 @@ def success_cell(c: dict[str, Any]) -> str:
     return f"{d['estimate']:+.0%} [{d['lo']:+.0%}, {d['hi']:+.0%}] ({d['n']})"
 
 
+def noninferiority_verdict(c: dict[str, Any]) -> str:
+    """Against a teacher: whether the paired mission-time interval's upper end lies below
+    `NONINFERIORITY_MARGIN_S` (with enough paired seeds)."""
+    d, m = c["mission_time_s"], NONINFERIORITY_MARGIN_S
+    if d["n"] < stats.MIN_PAIRED_SEEDS:
+        return f"non-inferiority at {m:g} s: too few paired seeds"
+    if d["hi"] < m:
+        return f"**non-inferior** at {m:g} s (upper end {d['hi']:+.1f} s)"
+    return f"non-inferiority at {m:g} s not shown (upper end {d['hi']:+.1f} s)"
+
+
 def verdict(c: dict[str, Any]) -> str:
-    """Both verdicts of a comparison, time first."""
-    return f"{time_verdict(c)}; {success_verdict(c)}"
+    """Both verdicts of a comparison, time first; against a teacher, the non-inferiority one
+    too (`noninferiority_verdict`)."""
+    out = f"{time_verdict(c)}; {success_verdict(c)}"
+    if "learned_vs_teacher" in c.get("roles", ()):
+        out += f"; {noninferiority_verdict(c)}"
+    return out
 
 
 def comparison_text(c: dict[str, Any]) -> str:

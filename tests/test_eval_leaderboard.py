@@ -3,6 +3,7 @@ Markdown's summary matrix, one table per scenario with its paired comparisons, t
 
 import json
 
+import numpy as np
 import pytest
 from fake_records import record
 from swarmzoo.envs.seeding import DEV_SEEDS, TEST_SEEDS
@@ -413,3 +414,25 @@ def test_seeds_for_caps_the_large_swarm():
     secret = runs.seeds_for(big, 20, SECRET)
     assert secret == SECRET.episode_seeds(big.scenario, big.max_seeds)
     assert not any(s in TEST_SEEDS or s in DEV_SEEDS for s in secret)
+
+
+def test_noninferiority_against_the_teacher():
+    teacher = _fake_row("learned_reassign_teacher", BASE_T)
+
+    def against(shift):
+        rng = np.random.default_rng(0)
+        ts = [t + shift + float(rng.normal(0, 0.5)) for t in BASE_T]
+        return cmp.paired_comparison(
+            _fake_row("learned_reassign", ts), teacher, ["learned_vs_teacher"]
+        )
+
+    near = against(1.0)  # 1 s slower on average: interval well below the 3 s margin
+    assert near["mission_time_s"]["hi"] < cmp.NONINFERIORITY_MARGIN_S
+    assert cmp.noninferiority_verdict(near).startswith("**non-inferior** at 3 s")
+    assert cmp.verdict(near).endswith(cmp.noninferiority_verdict(near))
+    far = against(3.2)  # the interval reaches past the margin
+    assert far["mission_time_s"]["hi"] >= cmp.NONINFERIORITY_MARGIN_S
+    assert cmp.noninferiority_verdict(far).startswith("non-inferiority at 3 s not shown")
+    # Only a comparison with the teacher gets the verdict.
+    vs_base = cmp.paired_comparison(_fake_row("learned_reassign", BASE_T), teacher, ["vs_baseline"])
+    assert "non-inferior" not in cmp.verdict(vs_base)
