@@ -23,7 +23,7 @@ def fly(env, obs, xy, z, steps, record=None):
         pos, vel = L.get(obs["uav_0"], "pos"), L.get(obs["uav_0"], "vel")
         vxy = np.clip(2.0 * (np.asarray(xy) - pos[:2]) - vel[:2], -1, 1)
         vz = np.clip((z - pos[2]) / (vz_max * p.dt), -1, 1)
-        obs, rew, term, trunc, inf = out = env.step(
+        obs, rew, _term, _trunc, inf = out = env.step(
             {"uav_0": np.array([vxy[0], vxy[1], vz, 0.0]), "uav_1": np.zeros(4)}
         )
         if record is not None:
@@ -58,6 +58,7 @@ def test_descending_onto_a_landed_teammate_crashes_both():
     obs, rew, inf = steps[hit]
     assert events_of(inf["uav_0"]) == ["collision", "crashed"]
     assert events_of(inf["uav_1"]) == ["collision", "crashed"]
+    assert rew["uav_0"] < -1.0 and rew["uav_1"] < -1.0  # the collision and the crash terms
     assert flight(env, "uav_0") == flight(env, "uav_1") == "crashed"
     assert env.episode_metrics()["drones_crashed"] == 2 and not env.episode_metrics()["success"]
     z_prev = env.obs_layout.get(steps[hit - 1][0]["uav_0"], "pos")[2]
