@@ -86,17 +86,26 @@ def _register_env_exports() -> None:
 _register_env_exports()
 
 
+#: A policy name ``benchmarl:<folder>`` is the BenchMARL export in that folder
+#: (`swarmzoo.baselines.benchmarl_actor`): the name carries its path, so every process builds it.
+BENCHMARL_PREFIX = "benchmarl:"
+
+
 def list_policies() -> list[str]:
     """Registered policy names, sorted (the reference teams, `REFERENCE_POLICIES`, are not)."""
     return sorted(POLICIES)
 
 
 def make_team(name: str, **kwargs: Any) -> Team:
-    """The `Team` registered as ``name`` (a policy or a reference team); unknown names raise
+    """The `Team` registered as ``name`` (a policy, a reference team or a ``benchmarl:<folder>``
+    export: `BENCHMARL_PREFIX`); unknown names raise
     `ValueError` listing the valid ones (with the closest match first)."""
     for table in (POLICIES, REFERENCE_POLICIES):
         if isinstance(name, str) and name in table:
             return table[name](**kwargs)
+    if isinstance(name, str) and name.startswith(BENCHMARL_PREFIX):
+        factory = _lazy("swarmzoo.baselines.benchmarl_actor", "make_benchmarl_policy")
+        return factory(path=name[len(BENCHMARL_PREFIX) :], name=name, **kwargs)
     import difflib
 
     valid = [*list_policies(), *sorted(REFERENCE_POLICIES)]

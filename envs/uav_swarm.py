@@ -142,8 +142,9 @@ class UavSwarmEnv(ParallelEnv):
     horizontal speed <= ``land_speed``.
 
     **Collisions** (``collision_mode``): ``"crash"`` (default) — any contact with an obstacle,
-    a wall or another drone at overlapping altitude (|dz| < 0.4 m) crashes the drone(s);
-    ``"penalty"`` — counted and penalised, the drone keeps flying.
+    a wall or another drone at overlapping altitude (|dz| < 0.4 m, a landed drone included:
+    descending onto it or hovering in its hull) crashes the drone(s); ``"penalty"`` — counted
+    and penalised, the drone keeps flying.
 
     **Infos** per live drone (the station's info is empty): this step's events only, as ints
     (`swarmzoo.envs.events`):

@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from swarmzoo.baselines.registry import (
+    BENCHMARL_PREFIX,
     CHECKPOINT_POLICIES,
     REFERENCE_POLICIES,
     list_policies,
@@ -219,7 +220,10 @@ def validate_names(parser: argparse.ArgumentParser, policy: str, scenario: str) 
     from swarmzoo.envs.validation import did_you_mean
 
     policies = available_policies() + list(REFERENCE_POLICIES)
-    if policy not in policies:
+    if policy.startswith(BENCHMARL_PREFIX):
+        if not Path(policy[len(BENCHMARL_PREFIX) :]).is_dir():
+            parser.error(f"policy {policy!r}: no BenchMARL export folder at that path")
+    elif policy not in policies:
         parser.error(
             f"unknown policy {policy!r}{did_you_mean(policy, policies)}; valid policies: "
             f"{', '.join(policies) or '(registry not available)'}"
