@@ -119,7 +119,8 @@ def build_row(
     ``fault`` and ``violation`` included).
     """
     errors = [r for r in results if isinstance(r, EpisodeError)]
-    records = [r for r in results if isinstance(r, EpisodeRecord)]
+    # Seed order, as `episodes_columns` and `run_many`: the bootstrap resamples in this order.
+    records = sorted((r for r in results if isinstance(r, EpisodeRecord)), key=lambda r: r.seed)
     row: dict[str, Any] = {
         "policy": policy,
         "scenario": entry.scenario,
