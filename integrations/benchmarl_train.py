@@ -177,7 +177,11 @@ def train_experiment(
     env_config: dict[str, Any] | None = None,
     experiment: dict[str, Any] | None = None,
 ) -> TrainedRun:
-    """`train_benchmarl`, returning the experiment beside the card."""
+    """Train ``algorithm`` (``"mappo"`` / ``"ippo"``) on ``scenario`` for ``frames`` frames with
+    ``comm_dim`` comm floats per party, write the export into ``out`` (module docstring) and
+    return the experiment beside its card. ``env_config``: env overrides; ``experiment``:
+    ExperimentConfig fields over ``experiment.yaml``. Unknown names raise ValueError naming
+    them."""
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ValueError(f"out: {out} exists and is not a folder")
@@ -227,23 +231,9 @@ def train_experiment(
     return TrainedRun(exp, card, out)
 
 
-def train_benchmarl(
-    algorithm: str,
-    scenario: str,
-    frames: int,
-    comm_dim: int,
-    out: str | Path,
-    seed: int = 0,
-    env_config: dict[str, Any] | None = None,
-    experiment: dict[str, Any] | None = None,
-) -> dict[str, Any]:
-    """Train ``algorithm`` (``"mappo"`` / ``"ippo"``) on ``scenario`` for ``frames`` frames with
-    ``comm_dim`` comm floats per party, write the export into ``out`` (module docstring) and
-    return its card. ``env_config``: env overrides; ``experiment``: ExperimentConfig fields
-    over ``experiment.yaml``. Unknown names raise ValueError naming them."""
-    return train_experiment(
-        algorithm, scenario, frames, comm_dim, out, seed, env_config, experiment
-    ).card
+def train_benchmarl(*args: Any, **kwargs: Any) -> dict[str, Any]:
+    """`train_experiment` (same arguments), returning only the card."""
+    return train_experiment(*args, **kwargs).card
 
 
 def _overrides(parser: argparse.ArgumentParser, pairs: list[str]) -> dict[str, Any]:
